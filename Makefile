@@ -1,0 +1,30 @@
+# Every target creates .venv and installs what it needs; only Python >= 3.11 is assumed.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+.PHONY: demo test bench clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -e '.[all,test]'
+	touch $(STAMP)
+
+demo: $(STAMP)
+	@mkdir -p demo
+	$(BIN)/emmd plan bunny --horizon 200 --seed 0 -o demo/bunny_path.csv --preview demo/bunny_path.png
+	@echo "wrote demo/bunny_path.csv and demo/bunny_path.png"
+
+test: $(STAMP)
+	$(BIN)/python -m pytest
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/kernel_throughput.py
+	$(BIN)/python benchmarks/bunny.py
+	$(BIN)/python benchmarks/mixture2d.py
+	$(BIN)/python benchmarks/cli_latency.py
+
+clean:
+	rm -rf $(VENV) demo build *.egg-info
