@@ -1,0 +1,163 @@
+"""Euclidean RBF kernel sums of the E-MMD objective, with analytic gradients.
+
+k(a, b) = exp(-|a - b|^2 / (2 sigma^2)); sigma is a length (never squared).
+
+Conventions (float64 throughout):
+- positions are 3-vectors; 2-D domains pad with z = 0 (the kernel is unchanged);
+- trajectory points ``X`` are (N, 3), row per point;
+- samples are given *transposed*, ``Wt`` (3, M), so the inner loops stream
+  contiguous coordinate arrays (measured 1.6x faster than rows on this machine);
+- weights ``p`` (M,) are non-negative and sum to one.
+
+Every function is parallel over its outer index and uses O(N + M) memory.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import get_num_threads, njit, prange
+
+_JIT = dict(parallel=True, fastmath=True, cache=True, nogil=True)
+
+
+@njit(**_JIT)
+def self_sum_grad(Xt, nblocks, sigma):
+    """S = sum_a sum_b k(x_a, x_b) over ordered pairs (diagonal included), and dS/dx.
+
+    Uses the symmetry k(a, b) = k(b, a): only the N(N-1)/2 pairs b > a are
+    evaluated. Rows go round-robin to ``nblocks`` tasks, each with a private
+    gradient buffer, so threads never write the same memory.
+    ``Xt`` is (3, N); returns (S, grad) with grad of shape (N, 3).
+    """
+    n = Xt.shape[1]
+    x0, x1, x2 = Xt[0], Xt[1], Xt[2]
+    inv2s2 = 0.5 / (sigma * sigma)
+    c = 2.0 / (sigma * sigma)  # (a, b) and (b, a) both count
+    partial = np.zeros(nblocks)
+    gbuf = np.zeros((nblocks, 3, n))
+    for blk in prange(nblocks):
+        acc = 0.0
+        for a in range(blk, n, nblocks):
+            ya0, ya1, ya2 = x0[a], x1[a], x2[a]
+            ga0 = 0.0
+            ga1 = 0.0
+            ga2 = 0.0
+            for b in range(a + 1, n):
+                d0 = ya0 - x0[b]
+                d1 = ya1 - x1[b]
+                d2 = ya2 - x2[b]
+                kv = np.exp(-(d0 * d0 + d1 * d1 + d2 * d2) * inv2s2)
+                acc += kv
+                kc = c * kv
+                ga0 += kc * d0
+                ga1 += kc * d1
+                ga2 += kc * d2
+                gbuf[blk, 0, b] += kc * d0
+                gbuf[blk, 1, b] += kc * d1
+                gbuf[blk, 2, b] += kc * d2
+            gbuf[blk, 0, a] -= ga0
+            gbuf[blk, 1, a] -= ga1
+            gbuf[blk, 2, a] -= ga2
+        partial[blk] = acc
+    grad = np.zeros((n, 3))
+    for blk in range(nblocks):
+        for k in range(3):
+            for a in range(n):
+                grad[a, k] += gbuf[blk, k, a]
+    return n + 2.0 * partial.sum(), grad
+
+
+@njit(**_JIT)
+def cross_sum_grad(X, Wt, p, sigma):
+    """C = sum_a sum_j p_j k(x_a, w_j) and dC/dx_a for every trajectory point.
+
+    ``X`` (N, 3), ``Wt`` (3, M); O(N M) kernel evaluations, parallel over a.
+    """
+    n = X.shape[0]
+    m = Wt.shape[1]
+    w0, w1, w2 = Wt[0], Wt[1], Wt[2]
+    inv2s2 = 0.5 / (sigma * sigma)
+    inv_s2 = 1.0 / (sigma * sigma)
+    rows = np.zeros(n)
+    grad = np.zeros((n, 3))
+    for a in prange(n):
+        xa0, xa1, xa2 = X[a, 0], X[a, 1], X[a, 2]
+        acc = 0.0
+        g0 = 0.0
+        g1 = 0.0
+        g2 = 0.0
+        for j in range(m):
+            d0 = xa0 - w0[j]
+            d1 = xa1 - w1[j]
+            d2 = xa2 - w2[j]
+            kv = p[j] * np.exp(-(d0 * d0 + d1 * d1 + d2 * d2) * inv2s2)
+            acc += kv
+            g0 += kv * d0
+            g1 += kv * d1
+            g2 += kv * d2
+        rows[a] = acc
+        grad[a, 0] = -inv_s2 * g0
+        grad[a, 1] = -inv_s2 * g1
+        grad[a, 2] = -inv_s2 * g2
+    return rows.sum(), grad
+
+
+@njit(**_JIT)
+def cross_sum(X, Wt, p, sigma):
+    """C = sum_a sum_j p_j k(x_a, w_j), value only (evaluation against many samples)."""
+    n = X.shape[0]
+    m = Wt.shape[1]
+    w0, w1, w2 = Wt[0], Wt[1], Wt[2]
+    inv2s2 = 0.5 / (sigma * sigma)
+    rows = np.zeros(n)
+    for a in prange(n):
+        xa0, xa1, xa2 = X[a, 0], X[a, 1], X[a, 2]
+        acc = 0.0
+        for j in range(m):
+            d0 = xa0 - w0[j]
+            d1 = xa1 - w1[j]
+            d2 = xa2 - w2[j]
+            acc += p[j] * np.exp(-(d0 * d0 + d1 * d1 + d2 * d2) * inv2s2)
+        rows[a] = acc
+    return rows.sum()
+
+
+@njit(**_JIT)
+def sample_sum(Wt, p, nblocks, sigma):
+    """Constant term sum_j sum_j' p_j p_j' k(w_j, w_j'), diagonal included.
+
+    Only pairs j' > j are evaluated; rows go round-robin to ``nblocks`` tasks so
+    the triangular work is balanced; memory stays O(M).
+    """
+    m = Wt.shape[1]
+    w0, w1, w2 = Wt[0], Wt[1], Wt[2]
+    inv2s2 = 0.5 / (sigma * sigma)
+    partial = np.zeros(nblocks)
+    for blk in prange(nblocks):
+        tot = 0.0
+        for j in range(blk, m, nblocks):
+            y0, y1, y2 = w0[j], w1[j], w2[j]
+            acc = 0.0
+            for i in range(j + 1, m):
+                d0 = y0 - w0[i]
+                d1 = y1 - w1[i]
+                d2 = y2 - w2[i]
+                acc += p[i] * np.exp(-(d0 * d0 + d1 * d1 + d2 * d2) * inv2s2)
+            tot += p[j] * (p[j] + 2.0 * acc)
+        partial[blk] = tot
+    return partial.sum()
+
+
+def default_blocks() -> int:
+    """Number of round-robin row blocks for the triangular sums (four per thread)."""
+    return 4 * get_num_threads()
+
+
+def as_points3(X: np.ndarray) -> np.ndarray:
+    """(N, 2) or (N, 3) positions -> C-contiguous float64 (N, 3), padding z = 0."""
+    X = np.asarray(X, dtype=np.float64)
+    if X.shape[1] == 3:
+        return np.ascontiguousarray(X)
+    out = np.zeros((X.shape[0], 3))
+    out[:, : X.shape[1]] = X
+    return out
