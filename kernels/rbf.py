@@ -19,6 +19,9 @@ from numba import get_num_threads, njit, prange
 
 _JIT = dict(parallel=True, fastmath=True, cache=True, nogil=True)
 
+CUTOFF_HALF_R2 = 36.0  # skip sample blocks with r^2 / (2 sigma^2) > 36, where k < 2.3e-16
+CUTOFF_SIGMAS = float(np.sqrt(2.0 * CUTOFF_HALF_R2))  # 8.49 bandwidths
+
 
 @njit(**_JIT)
 def self_sum_grad(Xt, nblocks, sigma):
@@ -68,13 +71,18 @@ def self_sum_grad(Xt, nblocks, sigma):
 
 
 @njit(**_JIT)
-def cross_sum_grad(X, Wt, p, sigma):
+def cross_sum_grad(X, Wt, p, blo, bhi, bstart, sigma):
     """C = sum_a sum_j p_j k(x_a, w_j) and dC/dx_a for every trajectory point.
 
-    ``X`` (N, 3), ``Wt`` (3, M); O(N M) kernel evaluations, parallel over a.
+    ``X`` (N, 3); samples ``Wt`` (3, M) in block order with blocks
+    ``bstart[i]:bstart[i+1]`` and their bounding boxes ``blo``/``bhi`` (3, B)
+    (see :func:`sample_blocks`). A block whose box is farther than
+    ``CUTOFF_SIGMAS`` bandwidths from x_a is skipped: each of its terms is below
+    2.3e-16 p_j, under float64 rounding, so the sum is exact to rounding.
+    O(N M) kernel evaluations at most, parallel over a.
     """
     n = X.shape[0]
-    m = Wt.shape[1]
+    nb = blo.shape[1]
     w0, w1, w2 = Wt[0], Wt[1], Wt[2]
     inv2s2 = 0.5 / (sigma * sigma)
     inv_s2 = 1.0 / (sigma * sigma)
@@ -86,15 +94,18 @@ def cross_sum_grad(X, Wt, p, sigma):
         g0 = 0.0
         g1 = 0.0
         g2 = 0.0
-        for j in range(m):
-            d0 = xa0 - w0[j]
-            d1 = xa1 - w1[j]
-            d2 = xa2 - w2[j]
-            kv = p[j] * np.exp(-(d0 * d0 + d1 * d1 + d2 * d2) * inv2s2)
-            acc += kv
-            g0 += kv * d0
-            g1 += kv * d1
-            g2 += kv * d2
+        for b in range(nb):
+            if _box_half_r2(xa0, xa1, xa2, blo, bhi, b) * inv2s2 > CUTOFF_HALF_R2:
+                continue
+            for j in range(bstart[b], bstart[b + 1]):
+                d0 = xa0 - w0[j]
+                d1 = xa1 - w1[j]
+                d2 = xa2 - w2[j]
+                kv = p[j] * np.exp(-(d0 * d0 + d1 * d1 + d2 * d2) * inv2s2)
+                acc += kv
+                g0 += kv * d0
+                g1 += kv * d1
+                g2 += kv * d2
         rows[a] = acc
         grad[a, 0] = -inv_s2 * g0
         grad[a, 1] = -inv_s2 * g1
@@ -103,49 +114,91 @@ def cross_sum_grad(X, Wt, p, sigma):
 
 
 @njit(**_JIT)
-def cross_sum(X, Wt, p, sigma):
-    """C = sum_a sum_j p_j k(x_a, w_j), value only (evaluation against many samples)."""
+def cross_sum(X, Wt, p, blo, bhi, bstart, sigma):
+    """C = sum_a sum_j p_j k(x_a, w_j), value only; same block skipping as :func:`cross_sum_grad`."""
     n = X.shape[0]
-    m = Wt.shape[1]
+    nb = blo.shape[1]
     w0, w1, w2 = Wt[0], Wt[1], Wt[2]
     inv2s2 = 0.5 / (sigma * sigma)
     rows = np.zeros(n)
     for a in prange(n):
         xa0, xa1, xa2 = X[a, 0], X[a, 1], X[a, 2]
         acc = 0.0
-        for j in range(m):
-            d0 = xa0 - w0[j]
-            d1 = xa1 - w1[j]
-            d2 = xa2 - w2[j]
-            acc += p[j] * np.exp(-(d0 * d0 + d1 * d1 + d2 * d2) * inv2s2)
+        for b in range(nb):
+            if _box_half_r2(xa0, xa1, xa2, blo, bhi, b) * inv2s2 > CUTOFF_HALF_R2:
+                continue
+            for j in range(bstart[b], bstart[b + 1]):
+                d0 = xa0 - w0[j]
+                d1 = xa1 - w1[j]
+                d2 = xa2 - w2[j]
+                acc += p[j] * np.exp(-(d0 * d0 + d1 * d1 + d2 * d2) * inv2s2)
         rows[a] = acc
     return rows.sum()
 
 
 @njit(**_JIT)
-def sample_sum(Wt, p, nblocks, sigma):
+def sample_sum(Wt, p, blo, bhi, bstart, sigma):
     """Constant term sum_j sum_j' p_j p_j' k(w_j, w_j'), diagonal included.
 
-    Only pairs j' > j are evaluated; rows go round-robin to ``nblocks`` tasks so
-    the triangular work is balanced; memory stays O(M).
+    Parallel over samples j; pairs j' > j only (symmetry), block skipping as in
+    :func:`cross_sum_grad`. Memory stays O(M).
     """
     m = Wt.shape[1]
+    nb = blo.shape[1]
     w0, w1, w2 = Wt[0], Wt[1], Wt[2]
     inv2s2 = 0.5 / (sigma * sigma)
-    partial = np.zeros(nblocks)
-    for blk in prange(nblocks):
-        tot = 0.0
-        for j in range(blk, m, nblocks):
-            y0, y1, y2 = w0[j], w1[j], w2[j]
-            acc = 0.0
-            for i in range(j + 1, m):
+    rows = np.zeros(m)
+    for j in prange(m):
+        y0, y1, y2 = w0[j], w1[j], w2[j]
+        acc = 0.0
+        for b in range(nb):
+            if bstart[b + 1] <= j + 1:
+                continue
+            if _box_half_r2(y0, y1, y2, blo, bhi, b) * inv2s2 > CUTOFF_HALF_R2:
+                continue
+            for i in range(max(bstart[b], j + 1), bstart[b + 1]):
                 d0 = y0 - w0[i]
                 d1 = y1 - w1[i]
                 d2 = y2 - w2[i]
                 acc += p[i] * np.exp(-(d0 * d0 + d1 * d1 + d2 * d2) * inv2s2)
-            tot += p[j] * (p[j] + 2.0 * acc)
-        partial[blk] = tot
-    return partial.sum()
+        rows[j] = p[j] * (p[j] + 2.0 * acc)
+    return rows.sum()
+
+
+@njit(cache=True, inline="always")
+def _box_half_r2(x0, x1, x2, blo, bhi, b):
+    """Squared distance from a point to the bounding box of block b (0 inside)."""
+    e0 = max(blo[0, b] - x0, 0.0, x0 - bhi[0, b])
+    e1 = max(blo[1, b] - x1, 0.0, x1 - bhi[1, b])
+    e2 = max(blo[2, b] - x2, 0.0, x2 - bhi[2, b])
+    return e0 * e0 + e1 * e1 + e2 * e2
+
+
+def sample_blocks(W3: np.ndarray, block: int = 8):
+    """Order samples (M, 3) into spatially compact blocks of at most ``block`` points.
+
+    Recursive median splits along the longest side (a k-d tree's leaves), so a
+    block's bounding box is small and far blocks can be skipped. Returns
+    (order, blo, bhi, bstart): sample permutation, block boxes (3, B) and starts (B + 1,).
+    """
+    leaves = []
+    stack = [np.arange(len(W3))]
+    while stack:
+        idx = stack.pop()
+        if len(idx) <= block:
+            leaves.append(idx)
+            continue
+        P = W3[idx]
+        axis = int(np.argmax(np.ptp(P, axis=0)))
+        half = len(idx) // 2
+        part = np.argpartition(P[:, axis], half)
+        stack += [idx[part[half:]], idx[part[:half]]]
+    order = np.concatenate(leaves)
+    sizes = np.array([len(leaf) for leaf in leaves])
+    bstart = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+    blo = np.stack([W3[leaf].min(axis=0) for leaf in leaves], axis=1)
+    bhi = np.stack([W3[leaf].max(axis=0) for leaf in leaves], axis=1)
+    return order, np.ascontiguousarray(blo), np.ascontiguousarray(bhi), bstart
 
 
 def default_blocks() -> int:
@@ -161,3 +214,16 @@ def as_points3(X: np.ndarray) -> np.ndarray:
     out = np.zeros((X.shape[0], 3))
     out[:, : X.shape[1]] = X
     return out
+
+
+def warm_up() -> None:
+    """Compile (or load from the cache) every kernel on tiny inputs, outside any timing."""
+    X = np.zeros((2, 3))
+    X[1, 0] = 1.0
+    order, blo, bhi, bstart = sample_blocks(X)
+    Wt = np.ascontiguousarray(X[order].T)
+    p = np.full(2, 0.5)
+    self_sum_grad(np.ascontiguousarray(X.T), 2, 1.0)
+    cross_sum_grad(X, Wt, p, blo, bhi, bstart, 1.0)
+    cross_sum(X, Wt, p, blo, bhi, bstart, 1.0)
+    sample_sum(Wt, p, blo, bhi, bstart, 1.0)

@@ -1,0 +1,25 @@
+"""Axis-aligned boxes in 2-D or 3-D, sampled uniformly."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from emmd_cli.domains import Domain
+from emmd_cli.errors import InputError
+
+
+def box_domain(lo, hi, count: int, rng: np.random.Generator) -> Domain:
+    """A box [lo, hi] (2 or 3 coordinates) with ``count`` uniform samples."""
+    lo = np.asarray(lo, dtype=float)
+    hi = np.asarray(hi, dtype=float)
+    if lo.shape != hi.shape or lo.ndim != 1 or lo.size not in (2, 3):
+        raise InputError("a box needs lo and hi with 2 or 3 coordinates each")
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi > lo)):
+        raise InputError("a box needs finite lo < hi on every axis")
+
+    def draw(n, rng):
+        return lo + (hi - lo) * rng.random((n, lo.size)), None, {}
+
+    surface, _, _ = draw(count, rng)
+    return Domain(kind="box", surface=surface, bounds=(lo, hi), draw=draw,
+                  source=f"box {lo.tolist()}..{hi.tolist()}")

@@ -1,0 +1,90 @@
+"""Turn an INPUT argument (file, bundled mesh name, ``-``) or a spec's domain into a Domain."""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from emmd_cli.domains import Domain
+from emmd_cli.domains.box import box_domain
+from emmd_cli.domains.mesh import MESH_SUFFIXES, check_mesh, read_geometry, surface_sampler
+from emmd_cli.domains.sample_files import cloud_domain, read_csv, read_npy, read_npz
+from emmd_cli.errors import InputError
+
+SAMPLE_SUFFIXES = {".csv", ".npy", ".npz"}
+
+
+def bundled_meshes() -> dict[str, Path]:
+    """Bundled sample meshes by name (file stem, lower case)."""
+    out = {}
+    try:
+        root = resources.files("emmd_cli.sample_meshes")
+        for entry in root.iterdir():
+            if Path(entry.name).suffix.lower() in MESH_SUFFIXES:
+                out[Path(entry.name).stem.lower()] = Path(str(entry))
+    except (ModuleNotFoundError, FileNotFoundError):
+        pass
+    return out
+
+
+def resolve_input(name: str) -> str:
+    """A path for INPUT: an existing file, ``-``, or the name of a bundled sample mesh."""
+    if name == "-" or Path(name).exists():
+        return name
+    bundled = bundled_meshes()
+    if name.lower() in bundled:
+        return str(bundled[name.lower()])
+    hint = f" (bundled meshes: {', '.join(sorted(bundled))})" if bundled else ""
+    raise InputError(f"file not found: {name}{hint}")
+
+
+def load_input(name: str, count: int, rng: np.random.Generator) -> Domain:
+    """Load INPUT; surfaces are sampled with ``count`` area-weighted samples."""
+    path = resolve_input(name)
+    if path == "-":
+        return read_csv("-")
+    p = Path(path)
+    if p.is_dir():
+        raise InputError(f"{path}: is a folder, not a file")
+    suffix = p.suffix.lower()
+    if suffix == ".csv":
+        return read_csv(path)
+    if suffix == ".npy":
+        return read_npy(path)
+    if suffix == ".npz":
+        return read_npz(path)
+    if suffix not in MESH_SUFFIXES:
+        known = ", ".join(sorted(s.lstrip(".").upper() for s in MESH_SUFFIXES | SAMPLE_SUFFIXES))
+        raise InputError(f"{path}: unknown file type '{suffix or '(none)'}'; expected one of {known}")
+    geom = read_geometry(path)
+    if not hasattr(geom, "faces") or len(getattr(geom, "faces", [])) == 0:
+        return cloud_domain(geom, path)
+    return mesh_domain(geom, path, count, rng)
+
+
+def mesh_domain(mesh, path: str, count: int, rng: np.random.Generator) -> Domain:
+    v, f = check_mesh(mesh, path)
+    raw = (mesh.metadata or {}).get("_ply_raw", {}).get("vertex", {}).get("data", {})
+    vfields = {}
+    if isinstance(raw, dict):
+        for k, vals in raw.items():
+            arr = np.asarray(vals)
+            if k not in ("x", "y", "z", "nx", "ny", "nz") and arr.ndim == 1 and len(arr) == len(v):
+                vfields[k] = arr.astype(float)
+    draw = surface_sampler(v, f, vfields)
+    surface, normals, fields = draw(count, rng)
+    return Domain(kind="mesh", surface=surface, normals=normals, fields=fields, draw=draw, source=path)
+
+
+def load_domain(name: str | None, spec, count: int, rng: np.random.Generator) -> Domain:
+    """INPUT if given, else the spec's ``domain`` (box, mesh or points, paths relative to the spec)."""
+    if name is not None:
+        return load_input(name, count, rng)
+    d = spec.domain
+    if d is None:
+        raise InputError("no INPUT given and the spec has no 'domain'")
+    if d.box is not None:
+        return box_domain(d.box.lo, d.box.hi, count, rng)
+    return load_input(spec.resolve(d.mesh or d.points), count, rng)

@@ -1,0 +1,56 @@
+"""The E-MMD objective: value and gradient through the Numba kernel sums.
+
+    E(x)  = 1/N^2 sum_a sum_b k(x_a, x_b) - 2/N sum_a sum_j p_j k(x_a, w_j)
+    MMD^2 = E(x) + sum_j sum_j' p_j p_j' k(w_j, w_j')
+
+x are the N = agents * horizon trajectory points (one shared time average),
+w_j the samples with weights p_j (sum 1). sigma is the RBF bandwidth, a length.
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+import numpy as np
+
+from kernels import rbf
+
+
+class EMMD:
+    """E-MMD against fixed weighted samples with an RBF kernel of bandwidth ``sigma``."""
+
+    def __init__(self, samples: np.ndarray, weights: np.ndarray, sigma: float):
+        self.dim = samples.shape[1]
+        W3 = rbf.as_points3(samples)
+        order, blo, bhi, bstart = rbf.sample_blocks(W3)
+        self.Wt = np.ascontiguousarray(W3[order].T)
+        self.p = np.ascontiguousarray(np.asarray(weights, dtype=np.float64)[order])
+        self._tree = (blo, bhi, bstart)
+        self.sigma = float(sigma)
+        self._blocks = rbf.default_blocks()
+
+    def value_grad(self, X: np.ndarray) -> tuple[float, np.ndarray]:
+        """E(x) and dE/dx for points X (N, dim)."""
+        n = len(X)
+        X3 = rbf.as_points3(X)
+        s, gs = rbf.self_sum_grad(np.ascontiguousarray(X3.T), self._blocks, self.sigma)
+        c, gc = rbf.cross_sum_grad(X3, self.Wt, self.p, *self._tree, self.sigma)
+        value = s / n**2 - 2.0 * c / n
+        grad = gs / n**2 - 2.0 * gc / n
+        return value, grad[:, : self.dim]
+
+    def value(self, X: np.ndarray) -> float:
+        """E(x) without the gradient."""
+        n = len(X)
+        X3 = rbf.as_points3(X)
+        s, _ = rbf.self_sum_grad(np.ascontiguousarray(X3.T), self._blocks, self.sigma)
+        return s / n**2 - 2.0 * rbf.cross_sum(X3, self.Wt, self.p, *self._tree, self.sigma) / n
+
+    @cached_property
+    def constant(self) -> float:
+        """sum_j sum_j' p_j p_j' k(w_j, w_j') (computed once, O(M) memory)."""
+        return float(rbf.sample_sum(self.Wt, self.p, *self._tree, self.sigma))
+
+    def mmd2(self, X: np.ndarray) -> float:
+        """MMD^2 between the time average of X and the weighted samples (>= 0 up to rounding)."""
+        return self.value(X) + self.constant

@@ -1,0 +1,273 @@
+"""The planning pipeline as one library call: ``plan(PlanRequest) -> Plan``.
+
+input + spec -> domain samples and weights -> bandwidth, step bound, initial
+tour -> E-MMD + smoothness under AL-NCG -> trajectory and metrics.
+
+Defaults scale with the domain (documented in the README):
+- samples: 2000 for meshes and boxes (sample files use all their rows);
+- stand-off: 10 % of the domain's largest extent for meshes, 0 otherwise;
+- bandwidth ``auto``: see :func:`emmd_cli.initial.auto_bandwidth`;
+- step bound: 2 x bandwidth; coverage radius: the bandwidth;
+- bounds: the box of a box domain, else none (unless the spec gives them).
+
+The solver works in internal coordinates (x - centre) / sigma, so results do
+not depend on the units of the input.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from emmd_cli.errors import InputError
+
+DEFAULT_SAMPLES = 2000
+DEFAULT_HORIZON = 100
+DEFAULT_MAX_ITER = 200
+DEFAULT_STANDOFF_FRACTION = 0.1
+DEFAULT_STEP_FACTOR = 2.0
+DEFAULT_SMOOTHNESS = 1e-3
+COARSE_FACTOR = 2.0      # coarse-to-fine schedule: first stage at 2 sigma ...
+COARSE_SHARE = 0.3       # ... for 30 % of the iteration budget
+
+
+@dataclass
+class PlanRequest:
+    """What ``emmd plan`` asks for; None means "from the spec, else the default"."""
+
+    input: str | None = None
+    spec: str | None = None
+    horizon: int | None = None
+    samples: int | None = None
+    bandwidth: float | str | None = None
+    standoff: float | None = None
+    max_step: float | None = None
+    agents: int | None = None
+    seed: int = 0
+    max_iter: int | None = None
+    robot: str = "point"
+
+
+@dataclass
+class Problem:
+    """The resolved problem, in domain units."""
+
+    domain: object
+    targets: np.ndarray      # (M, d) sample positions after stand-off
+    weights: np.ndarray      # (M,), sum 1
+    normals: np.ndarray | None
+    sigma: float
+    step: float
+    standoff: float
+    horizon: int
+    agents: int
+    start: np.ndarray | None
+    end: np.ndarray | None
+    bounds: tuple[np.ndarray, np.ndarray] | None
+    settings: dict = field(default_factory=dict)
+
+
+@dataclass
+class Plan:
+    paths: np.ndarray        # (A, T, d) positions in domain units
+    problem: Problem
+    metrics: dict
+    config: dict
+
+    @property
+    def feasible(self) -> bool:
+        return bool(self.metrics["feasible"])
+
+
+def _positive(name: str, value, integer: bool = False):
+    if value is None:
+        return None
+    if integer and (not isinstance(value, (int, np.integer)) or isinstance(value, bool)):
+        raise InputError(f"{name} must be a whole number, got {value!r}")
+    if not np.isfinite(value) or value <= 0:
+        raise InputError(f"{name} must be positive, got {value}")
+    return value
+
+
+def _per_agent(value, agents: int, dim: int, what: str) -> np.ndarray | None:
+    if value is None:
+        return None
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 1:
+        arr = np.repeat(arr[None], agents, axis=0)
+    if arr.shape != (agents, dim):
+        raise InputError(f"robot.{what}: expected {dim} coordinates (or {agents} rows of {dim}), got shape {arr.shape}")
+    return arr
+
+
+def build_problem(req: PlanRequest) -> Problem:
+    """Load and validate everything; InputError for any bad input."""
+    from emmd_cli.domains.load import load_domain
+    from emmd_cli.initial import auto_bandwidth
+    from emmd_cli.spec import load_spec
+    from emmd_cli.utility import importance_weights
+
+    spec = load_spec(req.spec)
+    horizon = _positive("horizon", req.horizon, True) or spec.horizon or DEFAULT_HORIZON
+    if horizon < 2:
+        raise InputError("horizon must be at least 2")
+    count = _positive("samples", req.samples, True) or spec.sampling.count or DEFAULT_SAMPLES
+    agents = _positive("agents", req.agents, True) or spec.robot.agents or 1
+    seed = req.seed if req.seed is not None else (spec.sampling.seed or 0)
+    if req.robot != "point":
+        raise InputError(f"robot '{req.robot}' is not available yet (available: point)")
+    rng = np.random.default_rng(seed)
+    domain = load_domain(req.input, spec, count, rng)
+
+    standoff = req.standoff if req.standoff is not None else spec.sampling.standoff
+    if standoff is not None and (not np.isfinite(standoff) or standoff < 0):
+        raise InputError(f"standoff must be zero or positive, got {standoff}")
+    if standoff is None:
+        standoff = DEFAULT_STANDOFF_FRACTION * domain.extent if domain.kind == "mesh" else 0.0
+    if standoff > 0 and domain.normals is None:
+        raise InputError("a stand-off needs normals: use a mesh or samples with nx,ny,nz")
+    targets = domain.surface + standoff * domain.normals if standoff > 0 else domain.surface.copy()
+    weights = importance_weights(spec.utility, domain.surface, domain.normals, domain.fields, domain.weights)
+
+    bw = req.bandwidth if req.bandwidth is not None else spec.bandwidth
+    if bw is None or bw == "auto":
+        sigma = auto_bandwidth(targets, weights, agents * horizon, rng)
+    else:
+        sigma = float(_positive("bandwidth", float(bw)))
+    step = _positive("max-step", req.max_step) or spec.robot.max_step or DEFAULT_STEP_FACTOR * sigma
+    dim = domain.dim
+    start = _per_agent(spec.robot.start, agents, dim, "start")
+    end = _per_agent(spec.robot.end, agents, dim, "end")
+    bounds = domain.bounds
+    if spec.robot.bounds is not None:
+        lo, hi = np.asarray(spec.robot.bounds.lo, float), np.asarray(spec.robot.bounds.hi, float)
+        if lo.size != dim:
+            raise InputError(f"robot.bounds: expected {dim} coordinates, got {lo.size}")
+        bounds = (lo, hi)
+    if bounds is not None:
+        for what, pts in (("start", start), ("end", end)):
+            if pts is not None and (np.any(pts < bounds[0] - 1e-12) or np.any(pts > bounds[1] + 1e-12)):
+                raise InputError(f"robot.{what} lies outside the robot bounds")
+    settings = {
+        "max_iter": _positive("max-iter", req.max_iter, True) or spec.solver.max_iter or DEFAULT_MAX_ITER,
+        "tol": spec.solver.tol or 1e-3,
+        "smoothness": spec.solver.smoothness if spec.solver.smoothness is not None else DEFAULT_SMOOTHNESS,
+        "beta": spec.solver.beta or "polak-ribiere",
+        "schedule": spec.solver.schedule if spec.solver.schedule is not None else True,
+        "seed": seed,
+    }
+    return Problem(domain=domain, targets=targets, weights=weights, normals=domain.normals, sigma=sigma,
+                   step=step, standoff=float(standoff), horizon=horizon, agents=agents, start=start, end=end,
+                   bounds=bounds, settings=settings)
+
+
+def solve(prob: Problem, progress: Callable[[int, int], None] | None = None) -> Plan:
+    """Initial tour, then AL-NCG (coarse-to-fine in sigma); metrics in domain units."""
+    from emmd_cli import solver
+    from emmd_cli.initial import initial_paths
+    from emmd_cli.metrics import trajectory_metrics
+    from emmd_cli.objective import EMMD
+    from emmd_cli.robots.point import PointRobot
+    from kernels.rbf import warm_up
+
+    warm_up()  # JIT load is start-up, not solving
+    t0 = time.perf_counter()
+    s = prob.settings
+    rng = np.random.default_rng(s["seed"] + 1)
+    A, T, d = prob.agents, prob.horizon, prob.targets.shape[1]
+    centre = prob.targets.mean(axis=0)
+    scale = prob.sigma
+    internal = lambda x: None if x is None else (x - centre) / scale  # noqa: E731
+    lo, hi = (internal(prob.bounds[0]), internal(prob.bounds[1])) if prob.bounds is not None else (None, None)
+    robot = PointRobot(agents=A, horizon=T, dim=d, step=prob.step / scale, start=internal(prob.start),
+                       end=internal(prob.end), lo=lo, hi=hi, smoothness=s["smoothness"])
+    W = internal(prob.targets)
+    X0 = initial_paths(W, prob.weights, A, T, robot.step, rng, robot.start, robot.end)
+    if lo is not None:
+        X0 = np.clip(X0, lo, hi)
+    N = A * T
+    stages = [(COARSE_FACTOR, COARSE_SHARE), (1.0, 1.0 - COARSE_SHARE)] if s["schedule"] else [(1.0, 1.0)]
+    z = X0.ravel()
+    mult = None
+    done = 0
+    iterations = evaluations = 0
+    reasons = []
+    for factor, share in stages:
+        obj = EMMD(W, prob.weights, factor)
+
+        def cost(z, obj=obj):
+            e, ge = obj.value_grad(z.reshape(N, d))
+            r, gr = robot.running_cost(z)
+            return N * N * e + r, N * N * ge.ravel() + gr
+
+        problem = solver.Problem(cost=cost, equality=robot.equality, inequality=robot.inequality,
+                                 violation=robot.violation)
+        budget = max(1, int(round(share * s["max_iter"])))
+        opts = solver.Options(max_iter=budget, tol=s["tol"], beta=s["beta"])
+        base = done
+        cb = (lambda it, f, v, base=base: progress(base + it, s["max_iter"])) if progress else None
+        res = solver.run(problem, z, opts, start=mult, callback=cb)
+        z, mult = res.z, res.multipliers
+        done += res.iterations
+        iterations += res.iterations
+        evaluations += res.evaluations
+        reasons.append(res.stop_reason)
+    if robot.violation(z) > 0.5 * s["tol"]:
+        z = _project(robot, z, s["tol"])
+    solve_seconds = time.perf_counter() - t0
+    paths = robot.states(z) * scale + centre
+    metrics = trajectory_metrics(prob.targets, prob.weights, paths, prob.sigma)
+    viol = robot.violation(z)
+    metrics.update({
+        "max_violation": float(viol),
+        "feasible": bool(viol <= s["tol"]),
+        "solve_seconds": solve_seconds,
+        "iterations": iterations,
+        "evaluations": evaluations,
+        "stop_reason": reasons[-1],
+        "bandwidth": prob.sigma,
+        "max_step_bound": prob.step,
+        "standoff": prob.standoff,
+        "samples": int(len(prob.targets)),
+        "horizon": T,
+        "agents": A,
+    })
+    config = {
+        "input": prob.domain.source, "robot": "point", "horizon": T, "agents": A, "samples": len(prob.targets),
+        "bandwidth": prob.sigma, "max_step": prob.step, "standoff": prob.standoff,
+        "start": None if prob.start is None else prob.start.tolist(),
+        "end": None if prob.end is None else prob.end.tolist(),
+        "bounds": None if prob.bounds is None else [b.tolist() for b in prob.bounds], **s,
+    }
+    return Plan(paths=paths, problem=prob, metrics=metrics, config=config)
+
+
+def _project(robot, z_star: np.ndarray, tol: float) -> np.ndarray:
+    """Nearest trajectory that meets the constraints: min |z - z*|^2 under the robot's constraints.
+
+    No kernel evaluations, so it is cheap; it removes what violation the AL left
+    (typically a few per cent of a step) while moving points by about as much.
+    """
+    from emmd_cli import solver
+
+    def cost(z):
+        dz = z - z_star
+        return float(dz @ dz), 2.0 * dz
+
+    problem = solver.Problem(cost=cost, equality=robot.equality, inequality=robot.inequality,
+                             violation=robot.violation)
+    res = solver.run(problem, z_star, solver.Options(max_iter=2000, tol=0.5 * tol, rho0=100.0, gtol=1e-9))
+    return res.z if res.max_violation < robot.violation(z_star) else z_star
+
+
+def plan(req: PlanRequest, progress: Callable[[int, int], None] | None = None) -> Plan:
+    """Build and solve a plan (raises InputError for bad input)."""
+    return solve(build_problem(req), progress)
+
+
+def config_json(plan: Plan) -> str:
+    return json.dumps(plan.config, sort_keys=True)

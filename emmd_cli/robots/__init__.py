@@ -1,0 +1,1 @@
+"""Robot models: decision variables -> states -> domain points, running cost, constraints."""

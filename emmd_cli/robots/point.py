@@ -1,0 +1,103 @@
+"""Point robot: the state is the position itself (g = identity), A agents of T steps.
+
+Decision variables z are the positions X (A, T, d) flattened, in the solver's
+*internal* coordinates (domain units divided by a length scale), so every
+quantity here is dimensionless. Constraints are scaled by the step bound l:
+
+- step:   (|x_{t+1} - x_t|^2 - l^2) / l^2 <= 0      (inequality, per agent and step)
+- bounds: (lo - x) / l <= 0 and (x - hi) / l <= 0    (inequality, per coordinate)
+- start:  (x_0 - start) / l = 0, end: (x_{T-1} - end) / l = 0   (equalities)
+
+Running cost: ``smoothness * sum_t |x_{t+1} - x_t|^2``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class PointRobot:
+    """Constraint data in internal coordinates (see module docstring)."""
+
+    agents: int
+    horizon: int
+    dim: int
+    step: float                      # l, the step bound
+    start: np.ndarray | None = None  # (A, d)
+    end: np.ndarray | None = None    # (A, d)
+    lo: np.ndarray | None = None     # (d,)
+    hi: np.ndarray | None = None
+    smoothness: float = 0.0
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        return (self.agents, self.horizon, self.dim)
+
+    def states(self, z: np.ndarray) -> np.ndarray:
+        return z.reshape(self.shape)
+
+    def running_cost(self, z: np.ndarray) -> tuple[float, np.ndarray]:
+        X = self.states(z)
+        D = np.diff(X, axis=1)
+        grad = np.zeros(self.shape)
+        grad[:, 1:] += 2.0 * self.smoothness * D
+        grad[:, :-1] -= 2.0 * self.smoothness * D
+        return self.smoothness * float(np.sum(D * D)), grad.ravel()
+
+    def equality(self, z: np.ndarray):
+        X = self.states(z)
+        parts, ends = [], []
+        if self.start is not None:
+            parts.append(((X[:, 0] - self.start) / self.step).ravel())
+            ends.append(0)
+        if self.end is not None:
+            parts.append(((X[:, -1] - self.end) / self.step).ravel())
+            ends.append(-1)
+        if not parts:
+            return np.zeros(0), lambda v: np.zeros_like(z)
+        size = self.agents * self.dim
+
+        def vjp(v):
+            out = np.zeros(self.shape)
+            for i, t in enumerate(ends):
+                out[:, t] += v[i * size:(i + 1) * size].reshape(self.agents, self.dim) / self.step
+            return out.ravel()
+
+        return np.concatenate(parts), vjp
+
+    def inequality(self, z: np.ndarray):
+        X = self.states(z)
+        D = np.diff(X, axis=1)
+        l2 = self.step**2
+        parts = [((np.sum(D * D, axis=2) - l2) / l2).ravel()]
+        nstep = self.agents * (self.horizon - 1)
+        nb = X.size if self.lo is not None else 0
+        if self.lo is not None:
+            parts += [((self.lo - X) / self.step).ravel(), ((X - self.hi) / self.step).ravel()]
+
+        def vjp(v):
+            vs = v[:nstep].reshape(self.agents, self.horizon - 1, 1)
+            gD = 2.0 * D * vs / l2
+            out = np.zeros(self.shape)
+            out[:, 1:] += gD
+            out[:, :-1] -= gD
+            if nb:
+                out += (v[nstep + nb:nstep + 2 * nb] - v[nstep:nstep + nb]).reshape(self.shape) / self.step
+            return out.ravel()
+
+        return np.concatenate(parts), vjp
+
+    def violation(self, z: np.ndarray) -> float:
+        """Largest violation in units of the step bound (steps: |dx| / l - 1)."""
+        X = self.states(z)
+        v = [np.max(np.linalg.norm(np.diff(X, axis=1), axis=2)) / self.step - 1.0 if self.horizon > 1 else 0.0]
+        if self.start is not None:
+            v.append(np.max(np.linalg.norm(X[:, 0] - self.start, axis=1)) / self.step)
+        if self.end is not None:
+            v.append(np.max(np.linalg.norm(X[:, -1] - self.end, axis=1)) / self.step)
+        if self.lo is not None:
+            v.append(np.max(np.maximum(self.lo - X, X - self.hi)) / self.step)
+        return float(max(0.0, *v))

@@ -1,0 +1,257 @@
+"""The YAML utility spec (``--spec``): schema, loading and validation.
+
+Every model forbids unknown keys, so a typo is reported with the key's name.
+Lengths are in the units of the domain (whatever the mesh file uses); angles in
+radians. Relative paths are resolved against the spec file's folder.
+
+Example (see ``examples/`` for commented files)::
+
+    domain: {mesh: part.stl}
+    utility:
+      - {type: uniform, weight: 1}
+      - {type: gaussian, center: [0, 0, 0.1], sigma: 0.05, weight: 4}
+      - {type: cone, direction: [0, 0, 1], half_angle: 0.6, weight: 2}
+      - {type: region, lo: [0, 0, 0], hi: [1, 1, 1], weight: 1}
+      - {type: exclude, lo: [-1, -1, -1], hi: [0, 0, 0]}
+      - {type: field, name: quality, weight: 1}
+    sampling: {count: 2000, seed: 0, standoff: 0.02}
+    robot: {start: [0, 0, 0.3], max_step: 0.05}
+    solver: {max_iter: 400}
+    bandwidth: auto
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated, Literal, Union
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from emmd_cli.errors import InputError
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+def _finite(values):
+    if values is None:
+        return values
+    seq = values if isinstance(values, (list, tuple)) else [values]
+    for v in seq:
+        if isinstance(v, (list, tuple)):
+            _finite(v)
+        elif not math.isfinite(v):
+            raise ValueError("values must be finite numbers")
+    return values
+
+
+Vector = Annotated[list[float], Field(min_length=2, max_length=3)]
+
+
+class BoxSpec(_Strict):
+    lo: Vector
+    hi: Vector
+
+    @model_validator(mode="after")
+    def _check(self):
+        _finite(self.lo), _finite(self.hi)
+        if len(self.lo) != len(self.hi):
+            raise ValueError("box lo and hi must have the same length")
+        if any(h <= l for l, h in zip(self.lo, self.hi)):
+            raise ValueError("box hi must be greater than lo on every axis")
+        return self
+
+
+class DomainSpec(_Strict):
+    """Exactly one of ``box``, ``mesh`` (surface file) or ``points`` (point cloud / sample file)."""
+
+    box: BoxSpec | None = None
+    mesh: str | None = None
+    points: str | None = None
+
+    @model_validator(mode="after")
+    def _one(self):
+        given = [k for k in ("box", "mesh", "points") if getattr(self, k) is not None]
+        if len(given) != 1:
+            raise ValueError("domain needs exactly one of 'box', 'mesh' or 'points'")
+        return self
+
+
+class _Term(_Strict):
+    weight: float = Field(1.0, ge=0)
+
+    @field_validator("weight")
+    @classmethod
+    def _w(cls, v):
+        return _finite(v)
+
+
+class Uniform(_Term):
+    """Utility ``weight`` everywhere."""
+
+    type: Literal["uniform"]
+
+
+class Gaussian(_Term):
+    """``weight * exp(-|s - center|^2 / (2 sigma^2))`` at surface point s; sigma is a length."""
+
+    type: Literal["gaussian"]
+    center: Vector
+    sigma: float = Field(gt=0)
+
+    @field_validator("center")
+    @classmethod
+    def _c(cls, v):
+        return _finite(v)
+
+
+class Cone(_Term):
+    """``weight`` where the surface normal lies within ``half_angle`` (radians) of ``direction``."""
+
+    type: Literal["cone"]
+    direction: Annotated[list[float], Field(min_length=3, max_length=3)]
+    half_angle: float = Field(gt=0, le=math.pi)
+
+    @field_validator("direction")
+    @classmethod
+    def _d(cls, v):
+        _finite(v)
+        if sum(c * c for c in v) == 0:
+            raise ValueError("direction must be non-zero")
+        return v
+
+
+class Region(_Term):
+    """``weight`` inside the axis-aligned box [lo, hi]."""
+
+    type: Literal["region"]
+    lo: Vector
+    hi: Vector
+
+    @model_validator(mode="after")
+    def _check(self):
+        BoxSpec(lo=self.lo, hi=self.hi)
+        return self
+
+
+class Exclude(_Strict):
+    """Utility zero inside the axis-aligned box [lo, hi] (applied after all other terms)."""
+
+    type: Literal["exclude"]
+    lo: Vector
+    hi: Vector
+
+    @model_validator(mode="after")
+    def _check(self):
+        BoxSpec(lo=self.lo, hi=self.hi)
+        return self
+
+
+class FieldTerm(_Term):
+    """``weight * value`` of a per-point field of the input (PLY colour channel or property, CSV column)."""
+
+    type: Literal["field"]
+    name: str = Field(min_length=1)
+
+
+Term = Annotated[Union[Uniform, Gaussian, Cone, Region, Exclude, FieldTerm], Field(discriminator="type")]
+
+
+class SamplingSpec(_Strict):
+    count: int | None = Field(None, gt=0)
+    seed: int | None = None
+    standoff: float | None = Field(None, ge=0)
+
+
+class RobotSpec(_Strict):
+    """Point robot. ``start``/``end``: one position, or one per agent."""
+
+    start: list[float] | list[list[float]] | None = None
+    end: list[float] | list[list[float]] | None = None
+    max_step: float | None = Field(None, gt=0)
+    bounds: BoxSpec | None = None
+    agents: int | None = Field(None, gt=0)
+
+    @field_validator("start", "end")
+    @classmethod
+    def _se(cls, v):
+        return _finite(v)
+
+
+class SolverSpec(_Strict):
+    max_iter: int | None = Field(None, gt=0)
+    tol: float | None = Field(None, gt=0)
+    smoothness: float | None = Field(None, ge=0)
+    beta: Literal["polak-ribiere", "fletcher-reeves", "hestenes-stiefel", "dai-yuan", "hager-zhang"] | None = None
+    schedule: bool | None = None
+
+
+class Spec(_Strict):
+    domain: DomainSpec | None = None
+    utility: list[Term] = Field(default_factory=list)
+    sampling: SamplingSpec = SamplingSpec()
+    robot: RobotSpec = RobotSpec()
+    solver: SolverSpec = SolverSpec()
+    bandwidth: Literal["auto"] | Annotated[float, Field(gt=0)] | None = None
+    horizon: int | None = Field(None, gt=0)
+    base_dir: str = "."  # folder that relative paths refer to (set by load_spec)
+
+    @field_validator("bandwidth")
+    @classmethod
+    def _b(cls, v):
+        return v if v in (None, "auto") else _finite(v)
+
+    def resolve(self, path: str) -> str:
+        """A path from the spec, relative to the spec file's folder."""
+        p = Path(path).expanduser()
+        return str(p if p.is_absolute() else Path(self.base_dir) / p)
+
+
+def _describe(err: ValidationError) -> str:
+    lines = []
+    for e in err.errors():
+        loc = ".".join(str(x) for x in e["loc"] if not (isinstance(x, str) and x in _TERM_TAGS))
+        msg = e["msg"]
+        if e["type"] == "extra_forbidden":
+            msg = "unknown key"
+        lines.append(f"{loc or '(top level)'}: {msg}")
+    return "; ".join(lines)
+
+
+_TERM_TAGS = {"uniform", "gaussian", "cone", "region", "exclude", "field"}
+
+
+def parse_spec(data: object, base_dir: str = ".", source: str = "spec") -> Spec:
+    """Validate an already-parsed YAML document; raise InputError naming the bad keys."""
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise InputError(f"{source}: the top level must be a mapping of keys, not {type(data).__name__}")
+    if "base_dir" in data:
+        raise InputError(f"{source}: base_dir: unknown key")
+    try:
+        return Spec.model_validate({**data, "base_dir": base_dir})
+    except ValidationError as err:
+        raise InputError(f"{source}: {_describe(err)}") from None
+
+
+def load_spec(path: str | None) -> Spec:
+    """Read and validate a YAML spec file (None gives the empty spec)."""
+    if path is None:
+        return Spec()
+    import yaml
+
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(f"spec file not found: {path}") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise InputError(f"cannot read spec file {path}: {err}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        raise InputError(f"{path}: invalid YAML: {str(err).splitlines()[0]}") from None
+    return parse_spec(data, base_dir=str(p.resolve().parent), source=str(path))
