@@ -47,7 +47,7 @@ class PlanRequest:
     standoff: float | None = None
     max_step: float | None = None
     agents: int | None = None
-    seed: int = 0
+    seed: int | None = None
     max_iter: int | None = None
     robot: str = "point"
 
@@ -104,25 +104,27 @@ def _per_agent(value, agents: int, dim: int, what: str) -> np.ndarray | None:
     return arr
 
 
-def build_problem(req: PlanRequest) -> Problem:
-    """Load and validate everything; InputError for any bad input."""
+@dataclass
+class SampleSet:
+    """The domain's samples after stand-off and utility."""
+
+    domain: object
+    targets: np.ndarray      # (M, d) sample positions after stand-off
+    weights: np.ndarray      # (M,), sum 1
+    standoff: float
+
+
+def build_samples(req: PlanRequest, spec=None, rng: np.random.Generator | None = None) -> SampleSet:
+    """Load INPUT (or the spec's domain), push samples along normals, weight them by utility."""
     from emmd_cli.domains.load import load_domain
-    from emmd_cli.initial import auto_bandwidth
     from emmd_cli.spec import load_spec
     from emmd_cli.utility import importance_weights
 
-    spec = load_spec(req.spec)
-    horizon = _positive("horizon", req.horizon, True) or spec.horizon or DEFAULT_HORIZON
-    if horizon < 2:
-        raise InputError("horizon must be at least 2")
+    spec = spec if spec is not None else load_spec(req.spec)
     count = _positive("samples", req.samples, True) or spec.sampling.count or DEFAULT_SAMPLES
-    agents = _positive("agents", req.agents, True) or spec.robot.agents or 1
-    seed = req.seed if req.seed is not None else (spec.sampling.seed or 0)
-    if req.robot != "point":
-        raise InputError(f"robot '{req.robot}' is not available yet (available: point)")
-    rng = np.random.default_rng(seed)
+    if rng is None:
+        rng = np.random.default_rng(req.seed if req.seed is not None else (spec.sampling.seed or 0))
     domain = load_domain(req.input, spec, count, rng)
-
     standoff = req.standoff if req.standoff is not None else spec.sampling.standoff
     if standoff is not None and (not np.isfinite(standoff) or standoff < 0):
         raise InputError(f"standoff must be zero or positive, got {standoff}")
@@ -132,6 +134,25 @@ def build_problem(req: PlanRequest) -> Problem:
         raise InputError("a stand-off needs normals: use a mesh or samples with nx,ny,nz")
     targets = domain.surface + standoff * domain.normals if standoff > 0 else domain.surface.copy()
     weights = importance_weights(spec.utility, domain.surface, domain.normals, domain.fields, domain.weights)
+    return SampleSet(domain=domain, targets=targets, weights=weights, standoff=float(standoff))
+
+
+def build_problem(req: PlanRequest) -> Problem:
+    """Load and validate everything; InputError for any bad input."""
+    from emmd_cli.initial import auto_bandwidth
+    from emmd_cli.spec import load_spec
+
+    spec = load_spec(req.spec)
+    horizon = _positive("horizon", req.horizon, True) or spec.horizon or DEFAULT_HORIZON
+    if horizon < 2:
+        raise InputError("horizon must be at least 2")
+    agents = _positive("agents", req.agents, True) or spec.robot.agents or 1
+    seed = req.seed if req.seed is not None else (spec.sampling.seed or 0)
+    if req.robot != "point":
+        raise InputError(f"robot '{req.robot}' is not available yet (available: point)")
+    rng = np.random.default_rng(seed)
+    ss = build_samples(req, spec, rng)
+    domain, targets, weights, standoff = ss.domain, ss.targets, ss.weights, ss.standoff
 
     bw = req.bandwidth if req.bandwidth is not None else spec.bandwidth
     if bw is None or bw == "auto":

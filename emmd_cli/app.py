@@ -1,0 +1,216 @@
+"""Command line: ``emmd plan``, ``emmd sample``, ``emmd evaluate``.
+
+Only parsing, one library call and printing live here. Data goes to stdout,
+diagnostics to stderr. Exit codes: 0 success; 2 bad input or usage; 3 solved
+but infeasible beyond tolerance (output still written); 1 internal error.
+Heavy modules are imported inside the commands so ``emmd --help`` stays fast.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from typing import Optional
+
+import typer
+
+from emmd_cli.errors import InputError
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+    help="Ergodic coverage trajectories by kernel maximum mean discrepancy (E-MMD).\n\n"
+    "INPUT is a mesh (STL, OBJ, PLY, OFF, GLB), a point cloud (PLY without faces), a sample file "
+    "(CSV with header x,y[,z][,nx,ny,nz][,w], NPY, NPZ), the name of a bundled mesh (bunny, featuretype), "
+    "or - for CSV samples on stdin.",
+)
+
+EXIT_INFEASIBLE = 3
+
+
+def _err(msg: str) -> None:
+    sys.stderr.write(msg.rstrip("\n") + "\n")
+
+
+def _guard(fn):
+    """Run a command body: InputError -> message + exit 2; anything unexpected -> exit 1."""
+    try:
+        return fn()
+    except InputError as err:
+        _err(f"error: {err}")
+        raise typer.Exit(2)
+    except (typer.Exit, typer.Abort):
+        raise
+    except KeyboardInterrupt:
+        _err("interrupted")
+        raise typer.Exit(130)
+    except Exception as err:  # pragma: no cover - a bug, reported without hiding it
+        if os.environ.get("EMMD_DEBUG"):
+            raise
+        _err(f"internal error: {type(err).__name__}: {err} (set EMMD_DEBUG=1 for a traceback)")
+        raise typer.Exit(1)
+
+
+def _bandwidth(value: Optional[str]):
+    if value is None or value == "auto":
+        return value
+    try:
+        bw = float(value)
+    except ValueError:
+        raise InputError(f"--bandwidth must be a positive length or 'auto', got {value!r}") from None
+    if not (bw > 0 and bw != float("inf")):
+        raise InputError(f"--bandwidth must be a positive length or 'auto', got {value!r}")
+    return bw
+
+
+class _Progress:
+    """A rich progress bar on stderr, only when stderr is a terminal and not --quiet."""
+
+    def __init__(self, enabled: bool, total: int):
+        self.bar = None
+        if enabled and sys.stderr.isatty():
+            from rich.console import Console
+            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+            self.bar = Progress(TextColumn("optimizing"), BarColumn(), TextColumn("{task.completed}/{task.total} it"),
+                                TimeElapsedColumn(), console=Console(stderr=True), transient=True)
+            self.task = self.bar.add_task("plan", total=total)
+            self.bar.start()
+
+    def __call__(self, done: int, total: int) -> None:
+        if self.bar is not None:
+            self.bar.update(self.task, completed=min(done, total), total=total)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.stop()
+
+
+_INPUT_HELP = "Mesh, point cloud, sample file, bundled mesh name, or - (CSV on stdin)."
+
+
+@app.command()
+def plan(
+    input: Optional[str] = typer.Argument(None, help=_INPUT_HELP + " Optional when the spec names a domain."),
+    spec: Optional[str] = typer.Option(None, "--spec", help="YAML utility spec (see README)."),
+    horizon: Optional[int] = typer.Option(None, "--horizon", "-T", help="Time steps T per agent [default: 100]."),
+    samples: Optional[int] = typer.Option(None, "--samples", "-M", help="Surface/box samples M [default: 2000]."),
+    bandwidth: Optional[str] = typer.Option(None, "--bandwidth", help="RBF bandwidth sigma (a length) or 'auto' [default: auto]."),
+    robot: str = typer.Option("point", "--robot", help="Robot model: point."),
+    standoff: Optional[float] = typer.Option(None, "--standoff", help="Push samples along normals by D [default: 10% of the mesh extent; 0 otherwise]."),
+    max_step: Optional[float] = typer.Option(None, "--max-step", help="Step bound L: |x[t+1]-x[t]| <= L [default: 2 sigma]."),
+    agents: Optional[int] = typer.Option(None, "--agents", help="Number of robots sharing one time average [default: 1]."),
+    seed: Optional[int] = typer.Option(None, "--seed", help="Random seed (sampling, initialization) [default: 0]."),
+    max_iter: Optional[int] = typer.Option(None, "--max-iter", help="Total conjugate-gradient iterations [default: 200]."),
+    output: Optional[str] = typer.Option(None, "--output", "-o", help="OUT.csv, OUT.npz or - (CSV on stdout) [default: - unless --json]."),
+    json_out: bool = typer.Option(False, "--json", help="Print the metrics as one JSON object on stdout."),
+    preview: Optional[str] = typer.Option(None, "--preview", help="Write a picture of domain and path (PNG/PDF/SVG)."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar or summary on stderr."),
+):
+    """Plan an ergodic coverage trajectory and write it as CSV or NPZ."""
+
+    def body():
+        from emmd_cli.io import check_output, write_plan
+        from emmd_cli.planner import PlanRequest, build_problem, solve
+        from emmd_cli.render import PREVIEW_SUFFIXES, render_preview
+
+        out = output if output is not None else (None if json_out else "-")
+        if out == "-" and json_out:
+            raise InputError("--json and -o - both want stdout; write the trajectory to a file")
+        check_output(out)
+        check_output(preview, PREVIEW_SUFFIXES, "preview")
+        req = PlanRequest(input=input, spec=spec, horizon=horizon, samples=samples, bandwidth=_bandwidth(bandwidth),
+                          standoff=standoff, max_step=max_step, agents=agents, seed=seed, max_iter=max_iter,
+                          robot=robot)
+        prob = build_problem(req)
+        bar = _Progress(not quiet, prob.settings["max_iter"])
+        try:
+            result = solve(prob, bar)
+        finally:
+            bar.close()
+        if out is not None:
+            write_plan(result, out)
+        if preview:
+            m = result.metrics
+            render_preview(prob.targets, prob.weights, result.paths, preview,
+                           f"{prob.domain.source}: T={m['horizon']}, MMD^2={m['mmd2']:.4g}, coverage={m['coverage']:.0%}")
+        m = result.metrics
+        if json_out:
+            print(json.dumps(m, sort_keys=True))
+        if not quiet:
+            _err(f"planned {m['agents']}x{m['horizon']} steps on {prob.domain.source}: MMD^2 {m['mmd2']:.4g}, "
+                 f"coverage {m['coverage']:.1%} (radius {m['coverage_radius']:.3g}), length {m['length']:.4g}, "
+                 f"{'feasible' if m['feasible'] else 'INFEASIBLE'}, {m['solve_seconds']:.2f} s")
+        if not result.feasible:
+            _err(f"error: the plan violates its constraints by {m['max_violation']:.3g} step bounds "
+                 f"(tolerance {prob.settings['tol']:g}); check start/end/bounds against --max-step and --horizon")
+            raise typer.Exit(EXIT_INFEASIBLE)
+
+    _guard(body)
+
+
+@app.command()
+def sample(
+    input: Optional[str] = typer.Argument(None, help=_INPUT_HELP),
+    spec: Optional[str] = typer.Option(None, "--spec", help="YAML utility spec."),
+    samples: Optional[int] = typer.Option(None, "--samples", "-M", help="Number of samples M [default: 2000]."),
+    standoff: Optional[float] = typer.Option(None, "--standoff", help="Push samples along normals by D."),
+    seed: Optional[int] = typer.Option(None, "--seed", help="Random seed [default: 0]."),
+    output: str = typer.Option("-", "--output", "-o", help="SAMPLES.csv, SAMPLES.npz or - (CSV on stdout)."),
+):
+    """Sample the domain (with stand-off and utility weights) and write x,y[,z][,nx,ny,nz],w."""
+
+    def body():
+        from emmd_cli.io import check_output, write_samples
+        from emmd_cli.planner import PlanRequest, build_samples
+
+        check_output(output)
+        ss = build_samples(PlanRequest(input=input, spec=spec, samples=samples, standoff=standoff, seed=seed))
+        write_samples(ss.targets, ss.domain.normals, ss.weights, output)
+
+    _guard(body)
+
+
+@app.command()
+def evaluate(
+    trajectory: str = typer.Argument(..., help="Trajectory CSV (t,x,y[,z]) or NPZ written by emmd plan."),
+    input: Optional[str] = typer.Argument(None, help=_INPUT_HELP + " Sampled as emmd plan would."),
+    samples_file: Optional[str] = typer.Option(None, "--samples", help="Sample file to score against (CSV/NPY/NPZ)."),
+    spec: Optional[str] = typer.Option(None, "--spec", help="YAML utility spec (with INPUT)."),
+    count: Optional[int] = typer.Option(None, "--count", help="Samples drawn from INPUT [default: 2000]."),
+    standoff: Optional[float] = typer.Option(None, "--standoff", help="Stand-off for INPUT samples."),
+    bandwidth: Optional[float] = typer.Option(None, "--bandwidth", help="Bandwidth sigma [default: the NPZ's, else auto]."),
+    radius: Optional[float] = typer.Option(None, "--radius", help="Coverage radius R [default: sigma]."),
+    seed: Optional[int] = typer.Option(None, "--seed", help="Random seed for sampling INPUT [default: 0]."),
+    json_out: bool = typer.Option(False, "--json", help="Print one JSON object."),
+):
+    """Score a trajectory: mmd2, emmd, coverage, length, max_step."""
+
+    def body():
+        from emmd_cli.evaluate import evaluate_trajectory
+
+        if (samples_file is None) == (input is None):
+            raise InputError("give exactly one of INPUT or --samples")
+        for name, val in (("bandwidth", bandwidth), ("radius", radius)):
+            if val is not None and not (0 < val < float("inf")):
+                raise InputError(f"--{name} must be positive, got {val}")
+        m = evaluate_trajectory(trajectory, input=input, samples_file=samples_file, spec=spec, count=count,
+                                standoff=standoff, bandwidth=bandwidth, radius=radius, seed=seed)
+        if json_out:
+            print(json.dumps(m, sort_keys=True))
+        else:
+            for k in sorted(m):
+                print(f"{k:16s} {m[k]:.6g}" if isinstance(m[k], float) else f"{k:16s} {m[k]}")
+
+    _guard(body)
+
+
+def main() -> None:
+    app()
+
+
+if __name__ == "__main__":
+    main()
