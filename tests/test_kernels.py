@@ -1,0 +1,91 @@
+"""Kernel sums against plain NumPy references, and their gradients against finite differences."""
+
+import numpy as np
+import pytest
+
+from emmd_cli.diagnostics import check_gradient
+from emmd_cli.objective import EMMD
+from kernels import rbf
+
+
+def numpy_emmd(X, W, p, s):
+    n = len(X)
+    K = np.exp(-((X[:, None] - X[None]) ** 2).sum(-1) / (2 * s * s))
+    C = np.exp(-((X[:, None] - W[None]) ** 2).sum(-1) / (2 * s * s)) * p
+    KW = np.exp(-((W[:, None] - W[None]) ** 2).sum(-1) / (2 * s * s))
+    return K.sum() / n**2 - 2 * C.sum() / n, p @ KW @ p
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("sigma", [0.05, 0.3, 2.0])
+def test_emmd_matches_numpy(rng, dim, sigma):
+    X = rng.normal(size=(23, dim))
+    W = rng.normal(size=(157, dim))
+    p = rng.random(157)
+    p /= p.sum()
+    obj = EMMD(W, p, sigma)
+    e_ref, c_ref = numpy_emmd(X, W, p, sigma)
+    val, grad = obj.value_grad(X)
+    assert val == pytest.approx(e_ref, rel=1e-12, abs=1e-14)
+    assert obj.value(X) == pytest.approx(e_ref, rel=1e-12, abs=1e-14)
+    assert obj.constant == pytest.approx(c_ref, rel=1e-12)
+    assert obj.mmd2(X) >= -1e-12
+    assert grad.shape == X.shape
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_emmd_gradient_finite_differences(rng, dim):
+    X = rng.normal(size=(17, dim)) * 0.5
+    W = rng.normal(size=(90, dim))
+    p = np.full(90, 1 / 90)
+    obj = EMMD(W, p, 0.4)
+
+    def fg(z):
+        v, g = obj.value_grad(z.reshape(X.shape))
+        return v, g.ravel()
+
+    assert check_gradient(fg, X.ravel(), rng) < 1e-6
+
+
+def test_self_sum_gradient_matches_numpy(rng):
+    X = rng.normal(size=(40, 3))
+    s = 0.6
+    val, grad = rbf.self_sum_grad(np.ascontiguousarray(X.T), 5, s)
+    K = np.exp(-((X[:, None] - X[None]) ** 2).sum(-1) / (2 * s * s))
+    g_ref = (-2 * K[:, :, None] * (X[:, None] - X[None]) / s**2).sum(1)
+    assert val == pytest.approx(K.sum(), rel=1e-13)
+    assert np.allclose(grad, g_ref, atol=1e-12)
+
+
+def test_block_skipping_is_exact_for_far_samples(rng):
+    """Samples far beyond the cutoff contribute nothing; near ones are all counted."""
+    W = np.vstack([rng.normal(size=(64, 3)) * 0.1, rng.normal(size=(64, 3)) * 0.1 + 50.0])
+    p = np.full(128, 1 / 128)
+    X = rng.normal(size=(5, 3)) * 0.1
+    obj = EMMD(W, p, 0.2)
+    e_ref, c_ref = numpy_emmd(X, W, p, 0.2)
+    assert obj.value(X) == pytest.approx(e_ref, rel=1e-13)
+    assert obj.constant == pytest.approx(c_ref, rel=1e-13)
+
+
+def test_sample_blocks_partition(rng):
+    W = rng.random((1001, 3))
+    order, blo, bhi, bstart = rbf.sample_blocks(W, 8)
+    assert sorted(order.tolist()) == list(range(1001))
+    assert bstart[0] == 0 and bstart[-1] == 1001
+    for b in range(len(bstart) - 1):
+        blk = W[order[bstart[b]:bstart[b + 1]]]
+        assert 0 < len(blk) <= 8
+        assert np.all(blk >= blo[:, b] - 1e-15) and np.all(blk <= bhi[:, b] + 1e-15)
+
+
+def test_cache_dir_fallback(tmp_path, monkeypatch):
+    from kernels import cache_dir
+
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    monkeypatch.setattr(cache_dir, "_writable", lambda p: str(p).startswith(str(tmp_path)))
+    monkeypatch.setenv("EMMD_CACHE_DIR", str(tmp_path / "c"))
+    assert cache_dir.ensure_writable_cache() == str(tmp_path / "c")
+    import os
+
+    assert os.environ["NUMBA_CACHE_DIR"] == str(tmp_path / "c")
