@@ -16,13 +16,28 @@ import numpy as np
 from kernels import rbf
 
 
+SKIP_MIN_EXTENT = 10.0  # block skipping pays off when the samples span >= 10 bandwidths
+SKIP_BLOCK = 16
+
+
+def block_size(W3: np.ndarray, sigma: float) -> int:
+    """Samples per skip block: small blocks for domains many bandwidths wide, else one block.
+
+    Measured on this project's benchmark machine: blocks of <= 16 make the bunny
+    objective (span 20 sigma) 1.8x faster, but cost 25 % where nothing can be
+    skipped, so small domains keep a single block.
+    """
+    span = float(np.max(np.ptp(W3, axis=0))) if len(W3) else 0.0
+    return SKIP_BLOCK if span >= SKIP_MIN_EXTENT * sigma else max(1, len(W3))
+
+
 class EMMD:
     """E-MMD against fixed weighted samples with an RBF kernel of bandwidth ``sigma``."""
 
     def __init__(self, samples: np.ndarray, weights: np.ndarray, sigma: float):
         self.dim = samples.shape[1]
         W3 = rbf.as_points3(samples)
-        order, blo, bhi, bstart = rbf.sample_blocks(W3)
+        order, blo, bhi, bstart = rbf.sample_blocks(W3, block_size(W3, sigma))
         self.Wt = np.ascontiguousarray(W3[order].T)
         self.p = np.ascontiguousarray(np.asarray(weights, dtype=np.float64)[order])
         self._tree = (blo, bhi, bstart)

@@ -10,6 +10,9 @@ Conventions (float64 throughout):
 - weights ``p`` (M,) are non-negative and sum to one.
 
 Every function is parallel over its outer index and uses O(N + M) memory.
+Pairs farther apart than ``CUTOFF_SIGMAS`` bandwidths count as exactly zero
+(their kernel value is below 2.3e-16, under float64 rounding of sums that hold
+the diagonal terms k(x, x) = 1).
 """
 
 from __future__ import annotations
@@ -49,7 +52,7 @@ def self_sum_grad(Xt, nblocks, sigma):
                 d0 = ya0 - x0[b]
                 d1 = ya1 - x1[b]
                 d2 = ya2 - x2[b]
-                kv = np.exp(-(d0 * d0 + d1 * d1 + d2 * d2) * inv2s2)
+                kv = _rbf(d0 * d0 + d1 * d1 + d2 * d2, inv2s2)
                 acc += kv
                 kc = c * kv
                 ga0 += kc * d0
@@ -101,7 +104,7 @@ def cross_sum_grad(X, Wt, p, blo, bhi, bstart, sigma):
                 d0 = xa0 - w0[j]
                 d1 = xa1 - w1[j]
                 d2 = xa2 - w2[j]
-                kv = p[j] * np.exp(-(d0 * d0 + d1 * d1 + d2 * d2) * inv2s2)
+                kv = p[j] * _rbf(d0 * d0 + d1 * d1 + d2 * d2, inv2s2)
                 acc += kv
                 g0 += kv * d0
                 g1 += kv * d1
@@ -131,7 +134,7 @@ def cross_sum(X, Wt, p, blo, bhi, bstart, sigma):
                 d0 = xa0 - w0[j]
                 d1 = xa1 - w1[j]
                 d2 = xa2 - w2[j]
-                acc += p[j] * np.exp(-(d0 * d0 + d1 * d1 + d2 * d2) * inv2s2)
+                acc += p[j] * _rbf(d0 * d0 + d1 * d1 + d2 * d2, inv2s2)
         rows[a] = acc
     return rows.sum()
 
@@ -160,9 +163,22 @@ def sample_sum(Wt, p, blo, bhi, bstart, sigma):
                 d0 = y0 - w0[i]
                 d1 = y1 - w1[i]
                 d2 = y2 - w2[i]
-                acc += p[i] * np.exp(-(d0 * d0 + d1 * d1 + d2 * d2) * inv2s2)
+                acc += p[i] * _rbf(d0 * d0 + d1 * d1 + d2 * d2, inv2s2)
         rows[j] = p[j] * (p[j] + 2.0 * acc)
     return rows.sum()
+
+
+@njit(cache=True, inline="always")
+def _rbf(r2, inv2s2):
+    """exp(-r2 / (2 sigma^2)), exactly 0 beyond the cutoff.
+
+    The exponent is clamped before exp so no subnormal number is ever formed:
+    exp(-e) for e in [708, 745] is subnormal, and arithmetic on subnormals was
+    measured 30x slower here (a domain 38 bandwidths wide).
+    """
+    e = r2 * inv2s2
+    kv = np.exp(-min(e, CUTOFF_HALF_R2))
+    return kv if e < CUTOFF_HALF_R2 else 0.0
 
 
 @njit(cache=True, inline="always")
@@ -174,7 +190,7 @@ def _box_half_r2(x0, x1, x2, blo, bhi, b):
     return e0 * e0 + e1 * e1 + e2 * e2
 
 
-def sample_blocks(W3: np.ndarray, block: int = 8):
+def sample_blocks(W3: np.ndarray, block: int = 16):
     """Order samples (M, 3) into spatially compact blocks of at most ``block`` points.
 
     Recursive median splits along the longest side (a k-d tree's leaves), so a
