@@ -38,6 +38,12 @@ def check_output(path: str | None, suffixes=OUTPUT_SUFFIXES, what: str = "output
         raise InputError(f"{what} {path}: not writable")
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def atomic_write(path: str, write) -> None:
     """Call ``write(file_object)`` on a temporary file beside ``path``, then rename it into place."""
     p = Path(path)
@@ -45,6 +51,7 @@ def atomic_write(path: str, write) -> None:
     try:
         with os.fdopen(fd, "wb") as fh:
             write(fh)
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; a plain open() would honour the umask
         os.replace(tmp, p)
     except OSError as err:
         Path(tmp).unlink(missing_ok=True)
