@@ -67,11 +67,26 @@ def _bandwidth(value: Optional[str]):
 
 
 class _Progress:
-    """A rich progress bar on stderr, only when stderr is a terminal and not --quiet."""
+    """A rich progress bar on stderr for runs over a second; only when stderr is a terminal and not --quiet."""
+
+    DELAY = 1.0
 
     def __init__(self, enabled: bool, total: int):
+        import time
+
+        self.enabled = enabled and sys.stderr.isatty()
         self.bar = None
-        if enabled and sys.stderr.isatty():
+        self.total = total
+        self.t0 = time.monotonic()
+
+    def __call__(self, done: int, total: int) -> None:
+        import time
+
+        if not self.enabled:
+            return
+        if self.bar is None:
+            if time.monotonic() - self.t0 < self.DELAY:
+                return
             from rich.console import Console
             from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -79,10 +94,7 @@ class _Progress:
                                 TimeElapsedColumn(), console=Console(stderr=True), transient=True)
             self.task = self.bar.add_task("plan", total=total)
             self.bar.start()
-
-    def __call__(self, done: int, total: int) -> None:
-        if self.bar is not None:
-            self.bar.update(self.task, completed=min(done, total), total=total)
+        self.bar.update(self.task, completed=min(done, total), total=total)
 
     def close(self) -> None:
         if self.bar is not None:

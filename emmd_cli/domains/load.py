@@ -9,7 +9,7 @@ import numpy as np
 
 from emmd_cli.domains import Domain
 from emmd_cli.domains.box import box_domain
-from emmd_cli.domains.mesh import MESH_SUFFIXES, check_mesh, read_geometry, surface_sampler
+from emmd_cli.domains.mesh import MESH_SUFFIXES, check_mesh, read_geometry, surface_sampler, vertex_fields
 from emmd_cli.domains.sample_files import cloud_domain, read_csv, read_npy, read_npz
 from emmd_cli.errors import InputError
 
@@ -66,14 +66,7 @@ def load_input(name: str, count: int, rng: np.random.Generator) -> Domain:
 
 def mesh_domain(mesh, path: str, count: int, rng: np.random.Generator) -> Domain:
     v, f = check_mesh(mesh, path)
-    raw = (mesh.metadata or {}).get("_ply_raw", {}).get("vertex", {}).get("data", {})
-    vfields = {}
-    if isinstance(raw, dict):
-        for k, vals in raw.items():
-            arr = np.asarray(vals)
-            if k not in ("x", "y", "z", "nx", "ny", "nz") and arr.ndim == 1 and len(arr) == len(v):
-                vfields[k] = arr.astype(float)
-    draw = surface_sampler(v, f, vfields)
+    draw = surface_sampler(v, f, vertex_fields(mesh, len(v)))
     surface, normals, fields = draw(count, rng)
     return Domain(kind="mesh", surface=surface, normals=normals, fields=fields, draw=draw, source=path)
 

@@ -46,6 +46,18 @@ def read_geometry(path: str):
     return geom
 
 
+def vertex_fields(geom, count: int) -> dict[str, np.ndarray]:
+    """Scalar per-vertex PLY properties (colour channels, quality, ...) other than positions and normals."""
+    raw = (geom.metadata or {}).get("_ply_raw", {}).get("vertex", {}).get("data", {})
+    out = {}
+    if isinstance(raw, dict):
+        for name, vals in raw.items():
+            arr = np.asarray(vals)
+            if name not in ("x", "y", "z", "nx", "ny", "nz") and arr.size == count and arr.dtype.kind in "fiub":
+                out[name] = arr.reshape(-1).astype(float)
+    return out
+
+
 def check_mesh(mesh, path: str) -> tuple[np.ndarray, np.ndarray]:
     """Vertices and faces of a usable mesh, or InputError (empty, NaN, zero area)."""
     v = np.asarray(mesh.vertices, dtype=float)

@@ -140,16 +140,14 @@ def _as_float(arr, path: str) -> np.ndarray:
 
 def cloud_domain(cloud, path: str) -> Domain:
     """A trimesh PointCloud (PLY without faces) with its vertex properties as fields."""
+    from emmd_cli.domains.mesh import vertex_fields
+
     xyz = np.asarray(cloud.vertices, dtype=float)
-    raw = (cloud.metadata or {}).get("_ply_raw", {}).get("vertex", {}).get("data", {})
-    fields, normals = {}, None
-    if isinstance(raw, dict):
-        fields = {k: np.asarray(v, dtype=float).reshape(-1) for k, v in raw.items()
-                  if k not in ("x", "y", "z", "nx", "ny", "nz") and np.asarray(v).ndim == 1
-                  and len(v) == len(xyz)}
-        if all(k in raw for k in _NORMALS):
-            normals = np.stack([np.asarray(raw[k], dtype=float) for k in _NORMALS], axis=1)
     if len(xyz) == 0:
         raise InputError(f"{path}: the point cloud has no points")
-    dom = samples_domain(xyz, normals, None, fields, path)
+    raw = (cloud.metadata or {}).get("_ply_raw", {}).get("vertex", {}).get("data", {})
+    normals = None
+    if isinstance(raw, dict) and all(k in raw for k in _NORMALS):
+        normals = np.column_stack([np.asarray(raw[k], dtype=float).reshape(-1) for k in _NORMALS])
+    dom = samples_domain(xyz, normals, None, vertex_fields(cloud, len(xyz)), path)
     return Domain(kind="cloud", surface=dom.surface, normals=dom.normals, fields=dom.fields, source=path)
