@@ -148,7 +148,8 @@ def plan(
         if preview:
             m = result.metrics
             render_preview(prob.targets, prob.weights, result.paths, preview,
-                           f"{prob.domain.source}: T={m['horizon']}, MMD^2={m['mmd2']:.4g}, coverage={m['coverage']:.0%}")
+                           f"{prob.domain.source}: T={m['horizon']}, MMD^2={m['mmd2']:.4g}, coverage={m['coverage']:.0%}",
+                           mesh=prob.domain.mesh)
         m = result.metrics
         if json_out:
             print(json.dumps(m, sort_keys=True))

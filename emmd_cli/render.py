@@ -1,7 +1,7 @@
 """Preview pictures (``--preview out.png``): the domain samples coloured by utility and the paths.
 
 Needs matplotlib (``pip install 'emmd[plot]'``). 3-D domains are drawn from two
-viewpoints side by side. The file is written atomically.
+viewpoints side by side (z up, then y up, as many scans are). The file is written atomically.
 """
 
 from __future__ import annotations
@@ -28,8 +28,16 @@ def _pyplot():
     return plt
 
 
-def render_preview(samples: np.ndarray, weights: np.ndarray, paths: np.ndarray, path: str, title: str = "") -> None:
-    """Draw samples (coloured by weight) and (A, T, d) paths into an image file."""
+def _draw_mesh(ax, v: np.ndarray, f: np.ndarray, max_faces: int = 6000) -> None:
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    faces = f[:: max(1, len(f) // max_faces)]
+    ax.add_collection3d(Poly3DCollection(v[faces], facecolor=(0.75, 0.75, 0.78, 0.35), edgecolor="none"))
+
+
+def render_preview(samples: np.ndarray, weights: np.ndarray, paths: np.ndarray, path: str, title: str = "",
+                   mesh: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+    """Draw samples (coloured by weight), the mesh surface if given, and (A, T, d) paths into an image file."""
     plt = _pyplot()
     step = max(1, len(samples) // _MAX_DRAWN)
     S, w = samples[::step], weights[::step]
@@ -49,15 +57,17 @@ def render_preview(samples: np.ndarray, weights: np.ndarray, paths: np.ndarray, 
         fig = plt.figure(figsize=(12, 6))
         lo, hi = samples.min(axis=0), samples.max(axis=0)
         centre, half = (lo + hi) / 2, (hi - lo).max() / 2
-        for i, (elev, azim) in enumerate(((20, -60), (20, 120))):
+        for i, (elev, azim, up) in enumerate(((20, -60, "z"), (15, -75, "y"))):  # two up axes: scans are often +y up
             ax = fig.add_subplot(1, 2, i + 1, projection="3d")
+            if mesh is not None:
+                _draw_mesh(ax, *mesh)
             ax.scatter(S[:, 0], S[:, 1], S[:, 2], c=w, s=4, cmap="viridis", alpha=0.5, linewidths=0)
             for a, P in enumerate(paths):
                 ax.plot(P[:, 0], P[:, 1], P[:, 2], "-", color=colours((a + 1) % 10), lw=1.3)
                 ax.scatter(*P[0], color=colours((a + 1) % 10), s=25)
             for k, setter in enumerate((ax.set_xlim, ax.set_ylim, ax.set_zlim)):
                 setter(centre[k] - half, centre[k] + half)
-            ax.view_init(elev=elev, azim=azim)
+            ax.view_init(elev=elev, azim=azim, vertical_axis=up)
             ax.set_box_aspect((1, 1, 1))
             ax.set_xlabel("x")
             ax.set_ylabel("y")

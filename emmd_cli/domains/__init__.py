@@ -39,6 +39,7 @@ class Domain:
     bounds: tuple[np.ndarray, np.ndarray] | None = None
     draw: Callable | None = None
     source: str = ""
+    mesh: tuple[np.ndarray, np.ndarray] | None = None  # (vertices, faces) of a mesh domain, for previews
 
     @property
     def dim(self) -> int:

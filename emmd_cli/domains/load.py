@@ -68,7 +68,8 @@ def mesh_domain(mesh, path: str, count: int, rng: np.random.Generator) -> Domain
     v, f = check_mesh(mesh, path)
     draw = surface_sampler(v, f, vertex_fields(mesh, len(v)))
     surface, normals, fields = draw(count, rng)
-    return Domain(kind="mesh", surface=surface, normals=normals, fields=fields, draw=draw, source=path)
+    return Domain(kind="mesh", surface=surface, normals=normals, fields=fields, draw=draw, source=path,
+                  mesh=(v, f))
 
 
 def load_domain(name: str | None, spec, count: int, rng: np.random.Generator) -> Domain:
