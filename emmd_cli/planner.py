@@ -31,7 +31,7 @@ DEFAULT_MAX_ITER = 200
 DEFAULT_STANDOFF_FRACTION = 0.1
 DEFAULT_STEP_FACTOR = 2.0
 DEFAULT_SMOOTHNESS = 1e-3
-COARSE_FACTOR = 2.0      # coarse-to-fine schedule: first stage at 2 sigma ...
+COARSE_FACTOR = 2.0      # optional coarse-to-fine schedule (spec solver.schedule: true): 2 sigma ...
 COARSE_SHARE = 0.3       # ... for 30 % of the iteration budget
 
 
@@ -178,7 +178,7 @@ def build_problem(req: PlanRequest) -> Problem:
         "tol": spec.solver.tol or 1e-3,
         "smoothness": spec.solver.smoothness if spec.solver.smoothness is not None else DEFAULT_SMOOTHNESS,
         "beta": spec.solver.beta or "polak-ribiere",
-        "schedule": spec.solver.schedule if spec.solver.schedule is not None else True,
+        "schedule": bool(spec.solver.schedule),
         "seed": seed,
     }
     return Problem(domain=domain, targets=targets, weights=weights, normals=domain.normals, sigma=sigma,
