@@ -16,9 +16,8 @@ not depend on the units of the input.
 
 from __future__ import annotations
 
-import json
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
@@ -53,8 +52,8 @@ class PlanRequest:
 
 
 @dataclass
-class Problem:
-    """The resolved problem, in domain units."""
+class PlanProblem:
+    """The resolved planning problem, in domain units."""
 
     domain: object
     targets: np.ndarray      # (M, d) sample positions after stand-off
@@ -74,7 +73,7 @@ class Problem:
 @dataclass
 class Plan:
     paths: np.ndarray        # (A, T, d) positions in domain units
-    problem: Problem
+    problem: PlanProblem
     metrics: dict
     config: dict
 
@@ -137,7 +136,7 @@ def build_samples(req: PlanRequest, spec=None, rng: np.random.Generator | None =
     return SampleSet(domain=domain, targets=targets, weights=weights, standoff=float(standoff))
 
 
-def build_problem(req: PlanRequest) -> Problem:
+def build_problem(req: PlanRequest) -> PlanProblem:
     """Load and validate everything; InputError for any bad input."""
     from emmd_cli.initial import auto_bandwidth
     from emmd_cli.spec import load_spec
@@ -181,12 +180,12 @@ def build_problem(req: PlanRequest) -> Problem:
         "schedule": bool(spec.solver.schedule),
         "seed": seed,
     }
-    return Problem(domain=domain, targets=targets, weights=weights, normals=domain.normals, sigma=sigma,
+    return PlanProblem(domain=domain, targets=targets, weights=weights, normals=domain.normals, sigma=sigma,
                    step=step, standoff=float(standoff), horizon=horizon, agents=agents, start=start, end=end,
                    bounds=bounds, settings=settings)
 
 
-def solve(prob: Problem, progress: Callable[[int, int], None] | None = None) -> Plan:
+def solve(prob: PlanProblem, progress: Callable[[int, int], None] | None = None) -> Plan:
     """Initial tour, then AL-NCG (coarse-to-fine in sigma); metrics in domain units."""
     from emmd_cli import solver
     from emmd_cli.initial import initial_paths
@@ -288,7 +287,3 @@ def _project(robot, z_star: np.ndarray, tol: float) -> np.ndarray:
 def plan(req: PlanRequest, progress: Callable[[int, int], None] | None = None) -> Plan:
     """Build and solve a plan (raises InputError for bad input)."""
     return solve(build_problem(req), progress)
-
-
-def config_json(plan: Plan) -> str:
-    return json.dumps(plan.config, sort_keys=True)
