@@ -12,6 +12,7 @@ import io
 import os
 import sys
 import tempfile
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -129,7 +130,7 @@ def read_trajectory(path: str) -> tuple[np.ndarray, float | None]:
             z = np.load(path, allow_pickle=False)
             traj = np.asarray(z["trajectory"], dtype=float)
             bw = float(z["bandwidth"]) if "bandwidth" in z.files else None
-        except (OSError, ValueError, KeyError, EOFError) as err:
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as err:
             raise InputError(f"{path}: not a trajectory NPZ ({err})") from None
         paths = traj[None] if traj.ndim == 2 else traj
     else:
@@ -145,7 +146,8 @@ def _read_trajectory_csv(path: str) -> np.ndarray:
     try:
         with open(path, encoding="utf-8") as fh:
             header = [h.strip().lower() for h in fh.readline().split(",")]
-            data = np.loadtxt(fh, delimiter=",", ndmin=2, dtype=float)
+            body = fh.read()
+        data = np.loadtxt(io.StringIO(body), delimiter=",", ndmin=2, dtype=float) if body.strip() else np.zeros((0, 0))
     except (OSError, UnicodeDecodeError, ValueError) as err:
         raise InputError(f"{path}: not a trajectory CSV ({err})") from None
     if "x" not in header or "y" not in header or data.size == 0 or data.shape[1] != len(header):

@@ -63,8 +63,11 @@ def importance_weights(terms, surface, normals, fields, given: np.ndarray | None
     """Normalized weights p_j >= 0, sum 1; InputError when the utility vanishes everywhere."""
     u = utility(terms, surface, normals, fields)
     if given is not None:
-        u = u * given
-    total = u.sum()
-    if not np.isfinite(total) or total <= 0:
+        u = u * (given / given.max())  # scaled first, so huge weights cannot overflow the sum
+    if not np.all(np.isfinite(u)):
+        raise InputError("the utility is not finite at some samples (check term weights)")
+    top = u.max()
+    if top <= 0:
         raise InputError("the utility is zero at every sample (check exclude boxes and weights)")
-    return u / total
+    u = u / top
+    return u / u.sum()

@@ -471,3 +471,51 @@ def test_no_args_shows_help():
     r = run()
     assert "Usage" in r.output
     assert "Traceback" not in r.output
+
+
+# ------------------------------------------------------------------------------------- input formats
+
+
+ONE_TRIANGLE_STL = b"""solid NAME
+facet normal 0 0 1
+ outer loop
+  vertex 0 0 0
+  vertex 1 0 0
+  vertex 0 1 0
+ endloop
+endfacet
+endsolid NAME
+"""
+
+
+def test_ascii_stl(tmp_path):
+    f = tmp_path / "tri.stl"
+    f.write_bytes(ONE_TRIANGLE_STL.replace(b"NAME", b"tri"))
+    r = ok(run("sample", f, "--samples", "20", "--standoff", "0"))
+    header, data = read_csv(r.stdout, text=True)
+    assert header == ["x", "y", "z", "nx", "ny", "nz", "w"]
+    assert np.allclose(data[:, 2], 0) and np.allclose(np.abs(data[:, 5]), 1)
+
+
+def test_ascii_stl_with_latin1_solid_name(tmp_path):
+    """A valid ASCII STL whose solid name is not UTF-8 (e.g. exported on Windows) should load.
+
+    trimesh falls back to charset_normalizer for non-UTF-8 text, which is not a declared dependency.
+    """
+    f = tmp_path / "latin1.stl"
+    f.write_bytes(ONE_TRIANGLE_STL.replace(b"NAME", "pi\xe8ce".encode("latin-1")))
+    r = ok(run("sample", f, "--samples", "20", "--standoff", "0"))
+    assert r.stdout.splitlines()[0] == "x,y,z,nx,ny,nz,w"
+
+
+def test_plan_off_and_obj(tmp_path):
+    off = tmp_path / "sq.off"
+    off.write_text("OFF\n4 2 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n3 0 2 3\n")
+    obj = tmp_path / "sq.obj"
+    obj.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3\nf 1 3 4\n")
+    for f in (off, obj):
+        r = ok(run("plan", f, "--horizon", "10", "--samples", "200", "--max-iter", "20", "-q", "--json",
+                   "-o", tmp_path / (f.stem + f.suffix[1:] + ".csv")))
+        m = json.loads(r.stdout)
+        assert m["samples"] == 200
+        assert m["standoff"] == pytest.approx(0.1, rel=0.05)  # 10 % of the (sampled) extent by default

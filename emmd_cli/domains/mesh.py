@@ -64,6 +64,9 @@ def check_mesh(mesh, path: str) -> tuple[np.ndarray, np.ndarray]:
     f = np.asarray(mesh.faces, dtype=np.int64)
     if len(v) == 0 or len(f) == 0:
         raise InputError(f"{path}: the mesh has no faces")
+    if v.ndim != 2 or v.shape[1] != 3 or f.ndim != 2 or f.shape[1] != 3:
+        raise InputError(f"{path}: the mesh needs 3-D vertices and triangular faces "
+                         f"(got vertices {v.shape}, faces {f.shape})")
     if not np.all(np.isfinite(v)):
         raise InputError(f"{path}: the mesh has NaN or infinite vertex coordinates")
     if f.min() < 0 or f.max() >= len(v):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import io
 import sys
+import zipfile
 
 import numpy as np
 
@@ -34,9 +35,11 @@ def samples_domain(xyz, normals, weights, fields, source: str) -> Domain:
     _finite_or_fail(xyz, "coordinates", source)
     if normals is not None:
         normals = np.asarray(normals, dtype=float)
-        _finite_or_fail(normals, "normals", source)
         if xyz.shape[1] != 3:
             raise InputError(f"{source}: normals need 3-D samples")
+        if normals.shape != xyz.shape:
+            raise InputError(f"{source}: normals have shape {normals.shape}, expected {xyz.shape} (one nx,ny,nz per sample)")
+        _finite_or_fail(normals, "normals", source)
         norm = np.linalg.norm(normals, axis=1, keepdims=True)
         if np.any(norm == 0):
             raise InputError(f"{source}: some normals are zero vectors")
@@ -118,8 +121,14 @@ def read_npz(path: str) -> Domain:
         raise InputError(f"{path}: not an NPZ archive")
     if "samples" not in z.files:
         raise InputError(f"{path}: no 'samples' array (has: {', '.join(z.files) or 'nothing'})")
-    get = lambda k: _as_float(z[k], path) if k in z.files else None  # noqa: E731
-    return samples_domain(get("samples"), get("normals"), get("weights"), {}, path)
+    arrays = {}
+    for key in ("samples", "normals", "weights"):
+        if key in z.files:
+            try:
+                arrays[key] = _as_float(z[key], path)
+            except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
+                raise InputError(f"{path}: cannot read array '{key}' ({err})") from None
+    return samples_domain(arrays["samples"], arrays.get("normals"), arrays.get("weights"), {}, path)
 
 
 def _load_numpy(path: str):
@@ -127,7 +136,7 @@ def _load_numpy(path: str):
         return np.load(path, allow_pickle=False)
     except FileNotFoundError:
         raise InputError(f"file not found: {path}") from None
-    except (OSError, ValueError, EOFError) as err:
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
         raise InputError(f"{path}: not a readable NumPy file ({err})") from None
 
 
@@ -148,6 +157,9 @@ def cloud_domain(cloud, path: str) -> Domain:
     raw = (cloud.metadata or {}).get("_ply_raw", {}).get("vertex", {}).get("data", {})
     normals = None
     if isinstance(raw, dict) and all(k in raw for k in _NORMALS):
-        normals = np.column_stack([np.asarray(raw[k], dtype=float).reshape(-1) for k in _NORMALS])
+        cols = [np.asarray(raw[k]) for k in _NORMALS]
+        if not all(c.size == len(xyz) and c.dtype.kind in "fiu" for c in cols):
+            raise InputError(f"{path}: the nx, ny, nz properties need one number per point")
+        normals = np.column_stack([c.reshape(-1).astype(float) for c in cols])
     dom = samples_domain(xyz, normals, None, vertex_fields(cloud, len(xyz)), path)
     return Domain(kind="cloud", surface=dom.surface, normals=dom.normals, fields=dom.fields, source=path)
