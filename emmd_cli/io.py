@@ -12,7 +12,6 @@ import io
 import os
 import sys
 import tempfile
-import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -130,8 +129,8 @@ def read_trajectory(path: str) -> tuple[np.ndarray, float | None]:
             z = np.load(path, allow_pickle=False)
             traj = np.asarray(z["trajectory"], dtype=float)
             bw = float(z["bandwidth"]) if "bandwidth" in z.files else None
-        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as err:
-            raise InputError(f"{path}: not a trajectory NPZ ({err})") from None
+        except Exception as err:  # numpy's many errors for a corrupt archive or header
+            raise InputError(f"{path}: not a trajectory NPZ ({type(err).__name__}: {err})") from None
         paths = traj[None] if traj.ndim == 2 else traj
     else:
         paths, bw = _read_trajectory_csv(path), None

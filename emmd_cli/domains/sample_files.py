@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import io
 import sys
-import zipfile
 
 import numpy as np
 
@@ -126,8 +125,8 @@ def read_npz(path: str) -> Domain:
         if key in z.files:
             try:
                 arrays[key] = _as_float(z[key], path)
-            except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
-                raise InputError(f"{path}: cannot read array '{key}' ({err})") from None
+            except Exception as err:  # corrupt member: zip, header or pickled-object errors
+                raise InputError(f"{path}: cannot read array '{key}' ({type(err).__name__}: {err})") from None
     return samples_domain(arrays["samples"], arrays.get("normals"), arrays.get("weights"), {}, path)
 
 
@@ -136,8 +135,8 @@ def _load_numpy(path: str):
         return np.load(path, allow_pickle=False)
     except FileNotFoundError:
         raise InputError(f"file not found: {path}") from None
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
-        raise InputError(f"{path}: not a readable NumPy file ({err})") from None
+    except Exception as err:  # numpy raises ValueError, BadZipFile, SyntaxError, TokenError... on bad headers
+        raise InputError(f"{path}: not a readable NumPy file ({type(err).__name__}: {err})") from None
 
 
 def _as_float(arr, path: str) -> np.ndarray:
