@@ -25,6 +25,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bunny.py
 	$(BIN)/python benchmarks/mixture2d.py
 	$(BIN)/python benchmarks/cli_latency.py
+	$(BIN)/python benchmarks/ablation_schedule.py
 
 clean:
 	rm -rf $(VENV) demo build *.egg-info
