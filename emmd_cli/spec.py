@@ -23,6 +23,7 @@ Example (see ``examples/`` for commented files)::
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 from typing import Annotated, Literal, Union
 
@@ -35,18 +36,6 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
-def _finite(values):
-    if values is None:
-        return values
-    seq = values if isinstance(values, (list, tuple)) else [values]
-    for v in seq:
-        if isinstance(v, (list, tuple)):
-            _finite(v)
-        elif not math.isfinite(v):
-            raise ValueError("values must be finite numbers")
-    return values
-
-
 Vector = Annotated[list[float], Field(min_length=2, max_length=3)]
 
 
@@ -56,7 +45,6 @@ class BoxSpec(_Strict):
 
     @model_validator(mode="after")
     def _check(self):
-        _finite(self.lo), _finite(self.hi)
         if len(self.lo) != len(self.hi):
             raise ValueError("box lo and hi must have the same length")
         if any(h <= l for l, h in zip(self.lo, self.hi)):
@@ -82,11 +70,6 @@ class DomainSpec(_Strict):
 class _Term(_Strict):
     weight: float = Field(1.0, ge=0)
 
-    @field_validator("weight")
-    @classmethod
-    def _w(cls, v):
-        return _finite(v)
-
 
 class Uniform(_Term):
     """Utility ``weight`` everywhere."""
@@ -101,11 +84,6 @@ class Gaussian(_Term):
     center: Vector
     sigma: float = Field(gt=0)
 
-    @field_validator("center")
-    @classmethod
-    def _c(cls, v):
-        return _finite(v)
-
 
 class Cone(_Term):
     """``weight`` where the surface normal lies within ``half_angle`` (radians) of ``direction``."""
@@ -117,36 +95,21 @@ class Cone(_Term):
     @field_validator("direction")
     @classmethod
     def _d(cls, v):
-        _finite(v)
         if sum(c * c for c in v) == 0:
             raise ValueError("direction must be non-zero")
         return v
 
 
-class Region(_Term):
+class Region(_Term, BoxSpec):
     """``weight`` inside the axis-aligned box [lo, hi]."""
 
     type: Literal["region"]
-    lo: Vector
-    hi: Vector
-
-    @model_validator(mode="after")
-    def _check(self):
-        BoxSpec(lo=self.lo, hi=self.hi)
-        return self
 
 
-class Exclude(_Strict):
+class Exclude(BoxSpec):
     """Utility zero inside the axis-aligned box [lo, hi] (applied after all other terms)."""
 
     type: Literal["exclude"]
-    lo: Vector
-    hi: Vector
-
-    @model_validator(mode="after")
-    def _check(self):
-        BoxSpec(lo=self.lo, hi=self.hi)
-        return self
 
 
 class FieldTerm(_Term):
@@ -174,11 +137,6 @@ class RobotSpec(_Strict):
     bounds: BoxSpec | None = None
     agents: int | None = Field(None, gt=0)
 
-    @field_validator("start", "end")
-    @classmethod
-    def _se(cls, v):
-        return _finite(v)
-
 
 class SolverSpec(_Strict):
     max_iter: int | None = Field(None, gt=0)
@@ -198,11 +156,6 @@ class Spec(_Strict):
     horizon: int | None = Field(None, gt=0)
     base_dir: str = "."  # folder that relative paths refer to (set by load_spec)
 
-    @field_validator("bandwidth")
-    @classmethod
-    def _b(cls, v):
-        return v if v in (None, "auto") else _finite(v)
-
     def resolve(self, path: str) -> str:
         """A path from the spec, relative to the spec file's folder."""
         p = Path(path).expanduser()
@@ -210,16 +163,18 @@ class Spec(_Strict):
 
 
 def _describe(err: ValidationError) -> str:
-    lines = []
+    """One ``key.path: problem`` per bad key, without pydantic's union-branch labels."""
+    by_loc: dict[str, str] = {}
     for e in err.errors():
-        loc = ".".join(str(x) for x in e["loc"] if not (isinstance(x, str) and x in _TERM_TAGS))
-        msg = e["msg"]
-        if e["type"] == "extra_forbidden":
-            msg = "unknown key"
-        lines.append(f"{loc or '(top level)'}: {msg}")
-    return "; ".join(lines)
+        parts = [str(x) for x in e["loc"]
+                 if not (isinstance(x, str) and (x in _TERM_TAGS or _BRANCH.match(x)))]
+        loc = ".".join(parts) or "(top level)"
+        msg = "unknown key" if e["type"] == "extra_forbidden" else e["msg"]
+        by_loc.setdefault(loc, msg)
+    return "; ".join(f"{loc}: {msg}" for loc, msg in by_loc.items())
 
 
+_BRANCH = re.compile(r"^([a-z_]+\[.*\]|constrained-\w+|function-\w+.*)$")
 _TERM_TAGS = {"uniform", "gaussian", "cone", "region", "exclude", "field"}
 
 
