@@ -69,3 +69,43 @@ class EMMD:
     def mmd2(self, X: np.ndarray) -> float:
         """MMD^2 between the time average of X and the weighted samples (>= 0 up to rounding)."""
         return self.value(X) + self.constant
+
+
+class PoseEMMD:
+    """E-MMD between camera poses and target poses with the pose kernel of :mod:`kernels.pose`.
+
+    Poses are positions (N, 3) and unit viewing directions (N, 3); targets likewise
+    with weights p. ``sigma_p`` is a length, ``sigma_r`` an angle in radians.
+    """
+
+    def __init__(self, positions: np.ndarray, directions: np.ndarray, weights: np.ndarray,
+                 sigma_p: float, sigma_r: float):
+        W3 = np.asarray(positions, dtype=np.float64)
+        order, blo, bhi, bstart = rbf.sample_blocks(W3, block_size(W3, sigma_p))
+        self.Wt = np.ascontiguousarray(W3[order].T)
+        self.Vt = np.ascontiguousarray(np.asarray(directions, dtype=np.float64)[order].T)
+        self.p = np.ascontiguousarray(np.asarray(weights, dtype=np.float64)[order])
+        self._tree = (blo, bhi, bstart)
+        self.sigma_p, self.sigma_r = float(sigma_p), float(sigma_r)
+        self._blocks = rbf.default_blocks()
+
+    def value_grad(self, P: np.ndarray, Z: np.ndarray):
+        """E and its gradients with respect to positions and directions, each (N, 3)."""
+        from kernels import pose
+
+        n = len(P)
+        P = np.ascontiguousarray(P, dtype=np.float64)
+        Z = np.ascontiguousarray(Z, dtype=np.float64)
+        s, gps, gzs = pose.self_sum_grad(np.ascontiguousarray(P.T), np.ascontiguousarray(Z.T), self._blocks,
+                                         self.sigma_p, self.sigma_r)
+        c, gpc, gzc = pose.cross_sum_grad(P, Z, self.Wt, self.Vt, self.p, *self._tree, self.sigma_p, self.sigma_r)
+        return s / n**2 - 2.0 * c / n, gps / n**2 - 2.0 * gpc / n, gzs / n**2 - 2.0 * gzc / n
+
+    @cached_property
+    def constant(self) -> float:
+        from kernels import pose
+
+        return float(pose.sample_sum(self.Wt, self.Vt, self.p, *self._tree, self.sigma_p, self.sigma_r))
+
+    def mmd2(self, P: np.ndarray, Z: np.ndarray) -> float:
+        return self.value_grad(P, Z)[0] + self.constant

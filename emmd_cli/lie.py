@@ -1,0 +1,210 @@
+"""SO(3) and SE(3): small immutable groups (exp, log, inverse, multiply) and batched array functions.
+
+Conventions: angles in radians; rotation vectors phi (axis * angle); quaternions are
+``wxyz`` = (qw, qx, qy, qz), unit, with qw >= 0 when produced here. SE(3) tangent
+vectors are (rho, phi): translation part first. Batched functions take (..., 3)
+arrays. Formulas switch to Taylor series below 1e-4 rad and go through unit
+quaternions, so exp/log stay accurate near 0 and near pi.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+_SMALL = 1e-4
+
+
+def hat(v: np.ndarray) -> np.ndarray:
+    """(..., 3) -> (..., 3, 3) skew matrices, hat(a) @ b = a x b."""
+    v = np.asarray(v, dtype=float)
+    out = np.zeros(v.shape[:-1] + (3, 3))
+    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
+    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
+    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
+    return out
+
+
+def quat_from_rotvec(phi: np.ndarray) -> np.ndarray:
+    """Rotation vectors (..., 3) -> unit quaternions wxyz (..., 4)."""
+    phi = np.asarray(phi, dtype=float)
+    th = np.linalg.norm(phi, axis=-1, keepdims=True)
+    small = th < _SMALL
+    safe = np.where(small, 1.0, th)
+    s = np.where(small, 0.5 - th**2 / 48.0, np.sin(0.5 * safe) / safe)  # sin(th/2)/th
+    return np.concatenate([np.cos(0.5 * th), s * phi], axis=-1)
+
+
+def rotvec_from_quat(q: np.ndarray) -> np.ndarray:
+    """Unit quaternions wxyz (..., 4) -> rotation vectors (..., 3) with angle in [0, pi]."""
+    q = np.asarray(q, dtype=float)
+    q = np.where(q[..., :1] < 0, -q, q)
+    w, v = q[..., :1], q[..., 1:]
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    small = n < _SMALL
+    # angle = 2 atan2(n, w); phi = angle * v / n, with the series 2/w (1 - n^2/(3 w^2)) for small n
+    ratio = np.where(small, 2.0 / np.maximum(w, 1e-300) * (1.0 - n**2 / (3.0 * np.maximum(w, 1e-300) ** 2)),
+                     2.0 * np.arctan2(n, w) / np.where(small, 1.0, n))
+    return ratio * v
+
+
+def matrix_from_quat(q: np.ndarray) -> np.ndarray:
+    """wxyz (..., 4) -> rotation matrices (..., 3, 3)."""
+    q = np.asarray(q, dtype=float)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    R = np.empty(q.shape[:-1] + (3, 3))
+    R[..., 0, 0] = 1 - 2 * (y * y + z * z)
+    R[..., 0, 1] = 2 * (x * y - w * z)
+    R[..., 0, 2] = 2 * (x * z + w * y)
+    R[..., 1, 0] = 2 * (x * y + w * z)
+    R[..., 1, 1] = 1 - 2 * (x * x + z * z)
+    R[..., 1, 2] = 2 * (y * z - w * x)
+    R[..., 2, 0] = 2 * (x * z - w * y)
+    R[..., 2, 1] = 2 * (y * z + w * x)
+    R[..., 2, 2] = 1 - 2 * (x * x + y * y)
+    return R
+
+
+def quat_from_matrix(R: np.ndarray) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) -> unit quaternions wxyz with qw >= 0 (Shepperd's method)."""
+    R = np.asarray(R, dtype=float)
+    m00, m11, m22 = R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]
+    tr = m00 + m11 + m22
+    cands = np.stack([
+        np.stack([1 + tr, R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], -1),
+        np.stack([R[..., 2, 1] - R[..., 1, 2], 1 + m00 - m11 - m22, R[..., 0, 1] + R[..., 1, 0], R[..., 0, 2] + R[..., 2, 0]], -1),
+        np.stack([R[..., 0, 2] - R[..., 2, 0], R[..., 0, 1] + R[..., 1, 0], 1 - m00 + m11 - m22, R[..., 1, 2] + R[..., 2, 1]], -1),
+        np.stack([R[..., 1, 0] - R[..., 0, 1], R[..., 0, 2] + R[..., 2, 0], R[..., 1, 2] + R[..., 2, 1], 1 - m00 - m11 + m22], -1),
+    ], axis=-2)
+    pick = np.argmax(np.stack([tr, m00, m11, m22], -1), axis=-1)
+    q = np.take_along_axis(cands, pick[..., None, None], axis=-2)[..., 0, :]
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    return np.where(q[..., :1] < 0, -q, q)
+
+
+def so3_exp(phi: np.ndarray) -> np.ndarray:
+    """Rotation vectors (..., 3) -> matrices (..., 3, 3)."""
+    return matrix_from_quat(quat_from_rotvec(phi))
+
+
+def so3_log(R: np.ndarray) -> np.ndarray:
+    """Matrices (..., 3, 3) -> rotation vectors (..., 3), angle in [0, pi]."""
+    return rotvec_from_quat(quat_from_matrix(R))
+
+
+def right_jacobian(phi: np.ndarray) -> np.ndarray:
+    """J_r(phi) (..., 3, 3): Exp(phi + d) ~= Exp(phi) Exp(J_r(phi) d) for small d."""
+    phi = np.asarray(phi, dtype=float)
+    th = np.linalg.norm(phi, axis=-1)[..., None, None]
+    small = th < _SMALL
+    safe = np.where(small, 1.0, th)
+    a = np.where(small, 0.5 - th**2 / 24.0, (1 - np.cos(safe)) / safe**2)
+    b = np.where(small, 1.0 / 6.0 - th**2 / 120.0, (safe - np.sin(safe)) / safe**3)
+    K = hat(phi)
+    return np.eye(3) - a * K + b * (K @ K)
+
+
+def _se3_V(phi: np.ndarray) -> np.ndarray:
+    th = np.linalg.norm(phi, axis=-1)[..., None, None]
+    small = th < _SMALL
+    safe = np.where(small, 1.0, th)
+    a = np.where(small, 0.5 - th**2 / 24.0, (1 - np.cos(safe)) / safe**2)
+    b = np.where(small, 1.0 / 6.0 - th**2 / 120.0, (safe - np.sin(safe)) / safe**3)
+    K = hat(phi)
+    return np.eye(3) + a * K + b * (K @ K)
+
+
+@dataclass(frozen=True)
+class SO3:
+    """A rotation, stored as a unit quaternion ``wxyz``."""
+
+    wxyz: tuple[float, float, float, float]
+
+    @staticmethod
+    def identity() -> "SO3":
+        return SO3((1.0, 0.0, 0.0, 0.0))
+
+    @staticmethod
+    def exp(phi) -> "SO3":
+        return SO3(tuple(quat_from_rotvec(phi).tolist()))
+
+    @staticmethod
+    def from_matrix(R) -> "SO3":
+        return SO3(tuple(quat_from_matrix(R).tolist()))
+
+    def log(self) -> np.ndarray:
+        return rotvec_from_quat(np.array(self.wxyz))
+
+    def as_matrix(self) -> np.ndarray:
+        return matrix_from_quat(np.array(self.wxyz))
+
+    def inverse(self) -> "SO3":
+        w, x, y, z = self.wxyz
+        return SO3((w, -x, -y, -z))
+
+    def multiply(self, other: "SO3") -> "SO3":
+        w1, x1, y1, z1 = self.wxyz
+        w2, x2, y2, z2 = other.wxyz
+        return SO3((w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                    w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2))
+
+    def apply(self, v) -> np.ndarray:
+        return self.as_matrix() @ np.asarray(v, dtype=float)
+
+
+@dataclass(frozen=True)
+class SE3:
+    """A rigid transform x -> R x + t (rotation ``SO3``, translation t)."""
+
+    rotation: SO3
+    translation: tuple[float, float, float]
+
+    @staticmethod
+    def identity() -> "SE3":
+        return SE3(SO3.identity(), (0.0, 0.0, 0.0))
+
+    @staticmethod
+    def exp(xi) -> "SE3":
+        """Tangent (rho, phi) -> transform; t = V(phi) rho."""
+        xi = np.asarray(xi, dtype=float)
+        rho, phi = xi[:3], xi[3:]
+        return SE3(SO3.exp(phi), tuple((_se3_V(phi) @ rho).tolist()))
+
+    def log(self) -> np.ndarray:
+        phi = self.rotation.log()
+        rho = np.linalg.solve(_se3_V(phi), np.array(self.translation))
+        return np.concatenate([rho, phi])
+
+    def inverse(self) -> "SE3":
+        Rinv = self.rotation.inverse()
+        return SE3(Rinv, tuple((-Rinv.apply(self.translation)).tolist()))
+
+    def multiply(self, other: "SE3") -> "SE3":
+        return SE3(self.rotation.multiply(other.rotation),
+                   tuple((self.rotation.apply(other.translation) + np.array(self.translation)).tolist()))
+
+    def apply(self, v) -> np.ndarray:
+        return self.rotation.apply(v) + np.array(self.translation)
+
+    def as_matrix(self) -> np.ndarray:
+        M = np.eye(4)
+        M[:3, :3] = self.rotation.as_matrix()
+        M[:3, 3] = self.translation
+        return M
+
+
+def camera_rotation_looking(direction: np.ndarray) -> np.ndarray:
+    """Rotations (..., 3, 3) whose body z axis is the unit ``direction`` (..., 3); roll chosen smoothly.
+
+    The body x axis is the projection of world x (or world y when the direction is
+    close to world x) onto the plane orthogonal to z.
+    """
+    z = np.asarray(direction, dtype=float)
+    z = z / np.linalg.norm(z, axis=-1, keepdims=True)
+    ref = np.where(np.abs(z[..., :1]) < 0.9, np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
+    x = ref - np.sum(ref * z, axis=-1, keepdims=True) * z
+    x /= np.linalg.norm(x, axis=-1, keepdims=True)
+    y = np.cross(z, x)
+    return np.stack([x, y, z], axis=-1)
