@@ -9,7 +9,8 @@ import numpy as np
 
 from emmd_cli.domains import Domain
 from emmd_cli.domains.box import box_domain
-from emmd_cli.domains.mesh import MESH_SUFFIXES, check_mesh, read_geometry, surface_sampler, vertex_fields
+from emmd_cli.domains.mesh import (MESH_SUFFIXES, check_mesh, orient_outward, read_geometry, surface_sampler,
+                                   vertex_fields)
 from emmd_cli.domains.sample_files import cloud_domain, read_csv, read_npy, read_npz
 from emmd_cli.errors import InputError
 
@@ -66,6 +67,8 @@ def load_input(name: str, count: int, rng: np.random.Generator) -> Domain:
 
 def mesh_domain(mesh, path: str, count: int, rng: np.random.Generator) -> Domain:
     v, f = check_mesh(mesh, path)
+    mesh = orient_outward(type(mesh)(vertices=v, faces=f, process=False))
+    v, f = np.asarray(mesh.vertices, dtype=float), np.asarray(mesh.faces, dtype=np.int64)
     draw = surface_sampler(v, f, vertex_fields(mesh, len(v)))
     surface, normals, fields = draw(count, rng)
     return Domain(kind="mesh", surface=surface, normals=normals, fields=fields, draw=draw, source=path,

@@ -1,0 +1,160 @@
+"""Drone with a camera: full poses (position p_t, rotation R_t) over T steps, g = the camera pose.
+
+Decision variables per step are the position and a local rotation perturbation
+phi_t around a reference rotation: R_t = Rbar_t Exp(phi_t). Between outer
+iterations of the solver the references are re-centred (Rbar_t <- R_t, phi_t <- 0),
+so no parametrization singularity is ever met. All quantities are in the
+solver's internal units (lengths divided by the position bandwidth).
+
+Constraints (inequalities, scaled to be dimensionless):
+- step:      (|p_{t+1} - p_t|^2 - l^2) / l^2 <= 0
+- turn:      (1 + 2 cos(turn) - <R_t, R_{t+1}>_F) / (2 (1 - cos(turn))) <= 0, i.e. the
+             rotation angle between consecutive poses is at most ``turn`` radians
+- clearance: (c - d(p_t)) / c <= 0, d the distance to the nearest dense surface sample
+A given start pose is held fixed (its variables never move). Running cost:
+``smooth_p * sum |p_{t+1} - 2 p_t + p_{t-1}|^2 + smooth_r * sum (3 - <R_t, R_{t+1}>_F)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from emmd_cli import lie
+
+E3 = np.array([0.0, 0.0, 1.0])
+
+
+def _vee_skew(W: np.ndarray) -> np.ndarray:
+    """(W32 - W23, W13 - W31, W21 - W12): the gradient of <R Exp(d), C> in d at 0, for W = R^T C."""
+    return np.stack([W[..., 2, 1] - W[..., 1, 2], W[..., 0, 2] - W[..., 2, 0], W[..., 1, 0] - W[..., 0, 1]], -1)
+
+
+@dataclass
+class DroneRobot:
+    horizon: int
+    step: float
+    turn: float
+    Rbar: np.ndarray                          # (T, 3, 3) reference rotations (re-centred in place)
+    fixed_position: np.ndarray | None = None  # start position, held fixed
+    fixed_rotation: bool = False              # hold Rbar[0] (the start rotation) fixed
+    clearance: float | None = None
+    surface_tree: object = None               # scipy cKDTree of dense surface samples
+    surface_points: np.ndarray | None = None
+    smooth_p: float = 1e-3
+    smooth_r: float = 1e-3
+    _mask: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self):
+        T = self.horizon
+        mask = np.ones((2, T, 3))
+        if self.fixed_position is not None:
+            mask[0, 0] = 0.0
+        if self.fixed_rotation:
+            mask[1, 0] = 0.0
+        self._mask = mask.ravel()
+
+    # --- variables -------------------------------------------------------------------------------
+    def split(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        v = z.reshape(2, self.horizon, 3)
+        return v[0], v[1]
+
+    def pack(self, P: np.ndarray, Phi: np.ndarray) -> np.ndarray:
+        return np.concatenate([P.ravel(), Phi.ravel()])
+
+    def rotations(self, z: np.ndarray) -> np.ndarray:
+        _, Phi = self.split(z)
+        return self.Rbar @ lie.so3_exp(Phi)
+
+    def poses(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Positions (T, 3) and rotations (T, 3, 3); the camera looks along R[:, :, 2]."""
+        return self.split(z)[0], self.rotations(z)
+
+    def recentre(self, z: np.ndarray) -> np.ndarray:
+        """Fold phi into the references; the poses (and so every function value) are unchanged."""
+        P, _ = self.split(z)
+        self.Rbar = self.rotations(z)
+        return self.pack(P, np.zeros_like(P))
+
+    def _chain(self, z, gP, gD):
+        """Gradient in z from gradients in positions and in body rotation increments d (R Exp(d))."""
+        _, Phi = self.split(z)
+        gPhi = np.einsum("tji,tj->ti", lie.right_jacobian(Phi), gD)
+        return self.pack(gP, gPhi) * self._mask
+
+    def direction_gradient(self, R: np.ndarray, gZ: np.ndarray) -> np.ndarray:
+        """Body-increment gradient from a gradient with respect to the viewing direction z = R e3."""
+        return np.cross(E3, np.einsum("tji,tj->ti", R, gZ))
+
+    # --- cost ------------------------------------------------------------------------------------
+    def objective_chain(self, z, gP, gZ):
+        """Gradient in z of a function of positions and viewing directions."""
+        _, R = self.poses(z)
+        return self._chain(z, gP, self.direction_gradient(R, gZ))
+
+    def running_cost(self, z):
+        P, R = self.poses(z)
+        A = P[2:] - 2 * P[1:-1] + P[:-2]
+        gP = np.zeros_like(P)
+        gP[2:] += 2 * A
+        gP[1:-1] -= 4 * A
+        gP[:-2] += 2 * A
+        W = np.einsum("tji,tjk->tik", R[:-1], R[1:])  # R_t^T R_{t+1}
+        tr = np.trace(W, axis1=1, axis2=2)
+        gD = np.zeros_like(P)
+        gD[:-1] -= _vee_skew(W)
+        gD[1:] -= _vee_skew(np.transpose(W, (0, 2, 1)))
+        val = self.smooth_p * float(np.sum(A * A)) + self.smooth_r * float(np.sum(3.0 - tr))
+        return val, self._chain(z, self.smooth_p * gP, self.smooth_r * gD)
+
+    # --- constraints -----------------------------------------------------------------------------
+    def equality(self, z):
+        return np.zeros(0), lambda v: np.zeros_like(z)
+
+    def _clearance(self, P):
+        d, idx = self.surface_tree.query(P)
+        return np.maximum(d, 1e-12), self.surface_points[idx]
+
+    def inequality(self, z):
+        P, R = self.poses(z)
+        T = self.horizon
+        D = P[1:] - P[:-1]
+        l2 = self.step**2
+        W = np.einsum("tji,tjk->tik", R[:-1], R[1:])
+        cth = np.cos(self.turn)
+        scale_r = 2.0 * (1.0 - cth)
+        parts = [(np.sum(D * D, axis=1) - l2) / l2, (1.0 + 2.0 * cth - np.trace(W, axis1=1, axis2=2)) / scale_r]
+        if self.clearance is not None:
+            d, q = self._clearance(P)
+            parts.append((self.clearance - d) / self.clearance)
+
+        def vjp(v):
+            vs, vr = v[:T - 1], v[T - 1:2 * (T - 1)]
+            gP = np.zeros_like(P)
+            gD = np.zeros_like(P)
+            g = 2.0 * D * (vs / l2)[:, None]
+            gP[1:] += g
+            gP[:-1] -= g
+            gD[:-1] -= _vee_skew(W) * (vr / scale_r)[:, None]
+            gD[1:] -= _vee_skew(np.transpose(W, (0, 2, 1))) * (vr / scale_r)[:, None]
+            if self.clearance is not None:
+                vc = v[2 * (T - 1):]
+                gP -= (P - q) / d[:, None] * (vc / self.clearance)[:, None]
+            return self._chain(z, gP, gD)
+
+        return np.concatenate(parts), vjp
+
+    def violation(self, z) -> float:
+        """Largest violation: step and clearance in their own units (|dp|/l - 1, 1 - d/c), turns as angle/turn - 1."""
+        P, R = self.poses(z)
+        v = [np.max(np.linalg.norm(np.diff(P, axis=0), axis=1)) / self.step - 1.0]
+        W = np.einsum("tji,tjk->tik", R[:-1], R[1:])
+        ang = np.linalg.norm(lie.so3_log(W), axis=1)
+        v.append(np.max(ang) / self.turn - 1.0)
+        if self.clearance is not None:
+            d, _ = self._clearance(P)
+            v.append(np.max(1.0 - d / self.clearance))
+        if self.fixed_position is not None:
+            v.append(np.linalg.norm(P[0] - self.fixed_position) / self.step)
+        return float(max(0.0, *v))
