@@ -111,7 +111,11 @@ def plan(
     horizon: Optional[int] = typer.Option(None, "--horizon", "-T", help="Time steps T per agent [default: 100]."),
     samples: Optional[int] = typer.Option(None, "--samples", "-M", help="Surface/box samples M [default: 2000]."),
     bandwidth: Optional[str] = typer.Option(None, "--bandwidth", help="RBF bandwidth sigma (a length) or 'auto' [default: auto]."),
-    robot: str = typer.Option("point", "--robot", help="Robot model: point."),
+    robot: str = typer.Option("point", "--robot", help="Robot model: point, or drone (camera poses)."),
+    kernel: str = typer.Option("pose", "--kernel", help="Drone kernel: pose (RBF x von Mises-Fisher on the view)."),
+    max_turn: Optional[float] = typer.Option(None, "--max-turn", help="Drone: max rotation per step, radians [default: 0.5]."),
+    clearance: Optional[float] = typer.Option(None, "--clearance", help="Drone: min distance to the surface [default: stand-off / 2]."),
+    flip_normals: bool = typer.Option(False, "--flip-normals", help="Reverse the mesh normals (if the outward guess is wrong)."),
     standoff: Optional[float] = typer.Option(None, "--standoff", help="Push samples along normals by D [default: 10% of the mesh extent; 0 otherwise]."),
     max_step: Optional[float] = typer.Option(None, "--max-step", help="Step bound L: |x[t+1]-x[t]| <= L [default: 2 sigma]."),
     agents: Optional[int] = typer.Option(None, "--agents", help="Number of robots sharing one time average [default: 1]."),
@@ -136,7 +140,8 @@ def plan(
         check_output(preview, PREVIEW_SUFFIXES, "preview")
         req = PlanRequest(input=input, spec=spec, horizon=horizon, samples=samples, bandwidth=_bandwidth(bandwidth),
                           standoff=standoff, max_step=max_step, agents=agents, seed=seed, max_iter=max_iter,
-                          robot=robot)
+                          robot=robot, kernel=kernel, max_turn=max_turn, clearance=clearance,
+                          flip_normals=flip_normals or None)
         prob = build_problem(req)
         bar = _Progress(not quiet, prob.settings["max_iter"])
         try:
@@ -149,13 +154,13 @@ def plan(
             m = result.metrics
             render_preview(prob.targets, prob.weights, result.paths, preview,
                            f"{prob.domain.source}: T={m['horizon']}, MMD^2={m['mmd2']:.4g}, coverage={m['coverage']:.0%}",
-                           mesh=prob.domain.mesh)
+                           mesh=prob.domain.mesh, frustum_size=0.5 * prob.standoff)
         m = result.metrics
         if json_out:
             print(json.dumps(m, sort_keys=True))
         if not quiet:
-            _err(f"planned {m['agents']}x{m['horizon']} steps on {prob.domain.source}: MMD^2 {m['mmd2']:.4g}, "
-                 f"coverage {m['coverage']:.1%} (radius {m['coverage_radius']:.3g}), length {m['length']:.4g}, "
+            _err(f"planned {m['agents']}x{m['horizon']} {prob.robot} steps on {prob.domain.source}: "
+                 f"MMD^2 {m['mmd2']:.4g}, coverage {m['coverage']:.1%}, length {m['length']:.4g}, "
                  f"{'feasible' if m['feasible'] else 'INFEASIBLE'}, {m['solve_seconds']:.2f} s")
         if not result.feasible:
             _err(f"error: the plan violates its constraints by {m['max_violation']:.3g} step bounds "

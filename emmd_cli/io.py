@@ -1,7 +1,7 @@
 """Writers and readers: trajectory CSV/NPZ, sample CSV/NPZ; every file is written atomically.
 
-Trajectory CSV: a header, then one row per step: ``t,x,y[,z]`` (``agent`` first
-with several agents). NPZ: ``trajectory`` ((T, d), or (A, T, d) with several
+Trajectory CSV: a header, then one row per step: ``t,x,y[,z]`` for points,
+``t,x,y,z,qw,qx,qy,qz`` for drones (``agent`` first with several agents). NPZ: ``trajectory`` ((T, d), or (A, T, d) with several
 agents), ``samples``, ``weights``, ``bandwidth``, ``metrics_json``, ``config_json``.
 Samples CSV: ``x,y[,z][,nx,ny,nz],w``. ``-`` means standard output (CSV).
 """
@@ -20,6 +20,7 @@ from emmd_cli.errors import InputError
 
 OUTPUT_SUFFIXES = (".csv", ".npz")
 _AXES = ("x", "y", "z")
+_QUAT = ("qw", "qx", "qy", "qz")
 
 
 def check_output(path: str | None, suffixes=OUTPUT_SUFFIXES, what: str = "output") -> None:
@@ -70,14 +71,19 @@ def _csv_text(header: list[str], rows: np.ndarray, int_cols: int = 0) -> str:
     return buf.getvalue()
 
 
+def state_columns(width: int) -> list[str]:
+    """Column names of a state row: positions (2 or 3) or a camera pose (position + wxyz quaternion)."""
+    return list(_AXES[:width]) if width <= 3 else [*_AXES, *_QUAT]
+
+
 def trajectory_csv(paths: np.ndarray) -> str:
-    """CSV text of (A, T, d) paths."""
-    A, T, d = paths.shape
+    """CSV text of (A, T, w) paths (w = 2, 3 or 7)."""
+    A, T, w = paths.shape
     t = np.arange(T, dtype=float)
     if A == 1:
-        return _csv_text(["t", *_AXES[:d]], np.column_stack([t, paths[0]]), int_cols=1)
+        return _csv_text(["t", *state_columns(w)], np.column_stack([t, paths[0]]), int_cols=1)
     rows = np.vstack([np.column_stack([np.full(T, a), t, paths[a]]) for a in range(A)])
-    return _csv_text(["agent", "t", *_AXES[:d]], rows, int_cols=2)
+    return _csv_text(["agent", "t", *state_columns(w)], rows, int_cols=2)
 
 
 def _emit(path: str, text: str | None = None, arrays: dict | None = None) -> None:
@@ -96,8 +102,9 @@ def write_plan(plan, path: str) -> None:
 
     if path != "-" and Path(path).suffix.lower() == ".npz":
         traj = plan.paths[0] if plan.paths.shape[0] == 1 else plan.paths
+        extra = {"normals": plan.problem.normals} if plan.problem.normals is not None else {}
         _emit(path, arrays={
-            "trajectory": traj, "samples": plan.problem.targets, "weights": plan.problem.weights,
+            **extra, "trajectory": traj, "samples": plan.problem.targets, "weights": plan.problem.weights,
             "bandwidth": np.float64(plan.problem.sigma), "metrics_json": np.array(json.dumps(plan.metrics)),
             "config_json": np.array(json.dumps(plan.config)),
         })

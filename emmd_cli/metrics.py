@@ -71,3 +71,36 @@ def trajectory_metrics(samples, weights, paths, sigma: float, radius: float | No
         "length": path_length(paths),
         "max_step": max_step(paths),
     }
+
+
+# --- cameras (drone) ---------------------------------------------------------------------------------
+DEFAULT_HALF_FOV = 0.6          # radians (about a 69 degree field of view)
+DEFAULT_MAX_INCIDENCE = 1.3     # radians (75 degrees) between the surface normal and the view ray
+DEFAULT_RANGE_FACTOR = 2.0      # range = 2 x stand-off
+
+
+def camera_seen(surface: np.ndarray, normals: np.ndarray, positions: np.ndarray, views: np.ndarray,
+                max_range: float, half_fov: float = DEFAULT_HALF_FOV,
+                max_incidence: float = DEFAULT_MAX_INCIDENCE, chunk: int = 4096) -> np.ndarray:
+    """Boolean (M,): a surface sample is seen when some camera has it within ``max_range``, inside its
+    cone of half-angle ``half_fov`` about the view direction, and faces it (the angle between the
+    sample's normal and the ray back to the camera is at most ``max_incidence``). No occlusion."""
+    seen = np.zeros(len(surface), dtype=bool)
+    cos_fov, cos_inc = np.cos(half_fov), np.cos(max_incidence)
+    for i in range(0, len(surface), chunk):
+        S, Nrm = surface[i:i + chunk], normals[i:i + chunk]
+        ray = S[:, None, :] - positions[None]            # camera -> sample
+        dist = np.linalg.norm(ray, axis=2)
+        unit = ray / np.maximum(dist, 1e-300)[..., None]
+        in_fov = np.einsum("mtk,tk->mt", unit, views) >= cos_fov
+        facing = -np.einsum("mtk,mk->mt", unit, Nrm) >= cos_inc
+        seen[i:i + chunk] = np.any((dist <= max_range) & in_fov & facing, axis=1)
+    return seen
+
+
+def camera_metrics(surface, normals, weights, positions, views, max_range: float, **kw) -> dict:
+    """Seen share of surface area (samples are area-uniform) and of utility, with the sensor model used."""
+    seen = camera_seen(surface, normals, positions, views, max_range, **kw)
+    return {"seen_area_share": float(seen.mean()), "seen_utility_share": float(weights[seen].sum() / weights.sum()),
+            "sensor": {"range": float(max_range), "half_fov": float(kw.get("half_fov", DEFAULT_HALF_FOV)),
+                       "max_incidence": float(kw.get("max_incidence", DEFAULT_MAX_INCIDENCE)), "occlusion": False}}

@@ -17,7 +17,7 @@ not depend on the units of the input.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
@@ -30,6 +30,10 @@ DEFAULT_MAX_ITER = 200
 DEFAULT_STANDOFF_FRACTION = 0.1
 DEFAULT_STEP_FACTOR = 2.0
 DEFAULT_SMOOTHNESS = 1e-3
+DEFAULT_MAX_TURN = 0.5             # drone: radians per step
+DEFAULT_CLEARANCE_FRACTION = 0.5   # drone: clearance = half the stand-off
+DEFAULT_ROTATION_BANDWIDTH = 0.5   # drone: sigma_r, radians
+ROBOTS = ("point", "drone")
 COARSE_FACTOR = 2.0      # optional coarse-to-fine schedule (spec solver.schedule: true): 2 sigma ...
 COARSE_SHARE = 0.3       # ... for 30 % of the iteration budget
 
@@ -49,6 +53,10 @@ class PlanRequest:
     seed: int | None = None
     max_iter: int | None = None
     robot: str = "point"
+    max_turn: float | None = None      # drone: radians per step
+    clearance: float | None = None     # drone: a length
+    flip_normals: bool | None = None
+    kernel: str = "pose"               # drone: pose (RBF x von Mises-Fisher)
 
 
 @dataclass
@@ -68,6 +76,11 @@ class PlanProblem:
     end: np.ndarray | None
     bounds: tuple[np.ndarray, np.ndarray] | None
     settings: dict = field(default_factory=dict)
+    robot: str = "point"
+    turn: float = 0.0                        # drone: max rotation per step (radians)
+    clearance: float = 0.0                   # drone: min distance to the surface
+    sigma_r: float = 0.0                     # drone: rotation bandwidth (radians)
+    start_rotation: np.ndarray | None = None  # drone: (3, 3) start rotation, if given
 
 
 @dataclass
@@ -128,7 +141,10 @@ def build_samples(req: PlanRequest, spec=None, rng: np.random.Generator | None =
     if standoff is not None and (not np.isfinite(standoff) or standoff < 0):
         raise InputError(f"standoff must be zero or positive, got {standoff}")
     if standoff is None:
-        standoff = DEFAULT_STANDOFF_FRACTION * domain.extent if domain.kind == "mesh" else 0.0
+        standoff = DEFAULT_STANDOFF_FRACTION * domain.extent if domain.kind == "mesh" or req.robot == "drone" else 0.0
+    flip = req.flip_normals if req.flip_normals is not None else bool(spec.robot.flip_normals)
+    if flip and domain.normals is not None:
+        domain = replace(domain, normals=-domain.normals)
     if standoff > 0 and domain.normals is None:
         raise InputError("a stand-off needs normals: use a mesh or samples with nx,ny,nz")
     targets = domain.surface + standoff * domain.normals if standoff > 0 else domain.surface.copy()
@@ -147,11 +163,23 @@ def build_problem(req: PlanRequest) -> PlanProblem:
         raise InputError("horizon must be at least 2")
     agents = _positive("agents", req.agents, True) or spec.robot.agents or 1
     seed = req.seed if req.seed is not None else (spec.sampling.seed or 0)
-    if req.robot != "point":
-        raise InputError(f"robot '{req.robot}' is not available yet (available: point)")
+    if req.robot not in ROBOTS:
+        raise InputError(f"robot '{req.robot}' is not available (available: {', '.join(ROBOTS)})")
+    drone = req.robot == "drone"
+    if drone:
+        if req.kernel != "pose":
+            raise InputError(f"--kernel {req.kernel} is not available yet (available: pose)")
+        if agents != 1:
+            raise InputError("--robot drone plans one drone (--agents 1)")
+        if req.standoff is not None and req.standoff <= 0:
+            raise InputError(f"a drone needs a positive --standoff (cameras look at the surface from it), got {req.standoff}")
     rng = np.random.default_rng(seed)
     ss = build_samples(req, spec, rng)
     domain, targets, weights, standoff = ss.domain, ss.targets, ss.weights, ss.standoff
+    if drone and (domain.dim != 3 or domain.normals is None):
+        raise InputError("--robot drone needs a 3-D surface with normals (a mesh, or samples with nx,ny,nz)")
+    if drone and standoff <= 0:
+        raise InputError("a drone needs a positive stand-off (sampling.standoff or --standoff)")
 
     bw = req.bandwidth if req.bandwidth is not None else spec.bandwidth
     if bw is None or bw == "auto":
@@ -160,7 +188,17 @@ def build_problem(req: PlanRequest) -> PlanProblem:
         sigma = float(_positive("bandwidth", float(bw)))
     step = _positive("max-step", req.max_step) or spec.robot.max_step or DEFAULT_STEP_FACTOR * sigma
     dim = domain.dim
-    start = _per_agent(spec.robot.start, agents, dim, "start")
+    start_rotation = None
+    start_value = spec.robot.start
+    if drone and start_value is not None and np.asarray(start_value, dtype=float).shape == (7,):
+        from emmd_cli.lie import matrix_from_quat
+
+        q = np.asarray(start_value[3:], dtype=float)
+        if np.linalg.norm(q) == 0:
+            raise InputError("robot.start: the quaternion qw,qx,qy,qz must be non-zero")
+        start_rotation = matrix_from_quat(q)
+        start_value = start_value[:3]
+    start = _per_agent(start_value, agents, dim, "start")
     end = _per_agent(spec.robot.end, agents, dim, "end")
     bounds = domain.bounds
     if spec.robot.bounds is not None:
@@ -180,13 +218,33 @@ def build_problem(req: PlanRequest) -> PlanProblem:
         "schedule": bool(spec.solver.schedule),
         "seed": seed,
     }
+    turn = clearance = sigma_r = 0.0
+    if drone:
+        turn = float(_positive("max-turn", req.max_turn) or spec.robot.max_turn or DEFAULT_MAX_TURN)
+        clearance = req.clearance if req.clearance is not None else spec.robot.clearance
+        if clearance is not None and (not np.isfinite(clearance) or clearance < 0):
+            raise InputError(f"clearance must be zero or positive, got {clearance}")
+        clearance = float(DEFAULT_CLEARANCE_FRACTION * standoff if clearance is None else clearance)
+        if clearance >= standoff:
+            raise InputError(f"clearance {clearance:g} must be below the stand-off {standoff:g} (targets sit at the stand-off)")
+        sigma_r = float(spec.rotation_bandwidth or DEFAULT_ROTATION_BANDWIDTH)
     return PlanProblem(domain=domain, targets=targets, weights=weights, normals=domain.normals, sigma=sigma,
-                   step=step, standoff=float(standoff), horizon=horizon, agents=agents, start=start, end=end,
-                   bounds=bounds, settings=settings)
+                       step=step, standoff=float(standoff), horizon=horizon, agents=agents, start=start, end=end,
+                       bounds=bounds, settings=settings, robot=req.robot, turn=turn, clearance=clearance,
+                       sigma_r=sigma_r, start_rotation=start_rotation)
 
 
 def solve(prob: PlanProblem, progress: Callable[[int, int], None] | None = None) -> Plan:
-    """Initial tour, then AL-NCG (coarse-to-fine in sigma); metrics in domain units."""
+    """Solve a built problem with its robot's pipeline."""
+    if prob.robot == "drone":
+        from emmd_cli.plan_drone import solve_drone
+
+        return solve_drone(prob, progress)
+    return _solve_point(prob, progress)
+
+
+def _solve_point(prob: PlanProblem, progress: Callable[[int, int], None] | None = None) -> Plan:
+    """Point robots: initial tour, then AL-NCG (optionally coarse-to-fine in sigma); metrics in domain units."""
     from emmd_cli import solver
     from emmd_cli.initial import initial_paths
     from emmd_cli.metrics import trajectory_metrics

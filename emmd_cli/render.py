@@ -35,10 +35,32 @@ def _draw_mesh(ax, v: np.ndarray, f: np.ndarray, max_faces: int = 6000) -> None:
     ax.add_collection3d(Poly3DCollection(v[faces], facecolor=(0.75, 0.75, 0.78, 0.35), edgecolor="none"))
 
 
+def _draw_frusta(ax, positions: np.ndarray, quats: np.ndarray, size: float, half_fov: float, count: int = 25):
+    """Camera frusta (pyramids along the body z axis) at about ``count`` poses."""
+    from emmd_cli.lie import matrix_from_quat
+
+    r = size * np.tan(half_fov)
+    corners = np.array([[r, r, size], [-r, r, size], [-r, -r, size], [r, -r, size]])
+    for t in range(0, len(positions), max(1, len(positions) // count)):
+        R = matrix_from_quat(quats[t])
+        c = positions[t] + corners @ R.T
+        for k in range(4):
+            ax.plot(*np.stack([positions[t], c[k]]).T, color="crimson", lw=0.6)
+            ax.plot(*np.stack([c[k], c[(k + 1) % 4]]).T, color="crimson", lw=0.6)
+
+
 def render_preview(samples: np.ndarray, weights: np.ndarray, paths: np.ndarray, path: str, title: str = "",
-                   mesh: tuple[np.ndarray, np.ndarray] | None = None) -> None:
-    """Draw samples (coloured by weight), the mesh surface if given, and (A, T, d) paths into an image file."""
+                   mesh: tuple[np.ndarray, np.ndarray] | None = None, frustum_size: float | None = None) -> None:
+    """Draw samples (coloured by weight), the mesh surface if given, and (A, T, d) paths into an image file.
+
+    Paths of width 7 are camera poses (x, y, z, qw, qx, qy, qz): frusta of depth
+    ``frustum_size`` are drawn along them.
+    """
+    from emmd_cli.metrics import DEFAULT_HALF_FOV
+
     plt = _pyplot()
+    quats = paths[..., 3:] if paths.shape[-1] == 7 else None
+    paths = paths[..., :3] if quats is not None else paths
     step = max(1, len(samples) // _MAX_DRAWN)
     S, w = samples[::step], weights[::step]
     d = samples.shape[1]
@@ -64,7 +86,9 @@ def render_preview(samples: np.ndarray, weights: np.ndarray, paths: np.ndarray, 
             ax.scatter(S[:, 0], S[:, 1], S[:, 2], c=w, s=4, cmap="viridis", alpha=0.5, linewidths=0)
             for a, P in enumerate(paths):
                 ax.plot(P[:, 0], P[:, 1], P[:, 2], "-", color=colours((a + 1) % 10), lw=1.3)
-                ax.scatter(*P[0], color=colours((a + 1) % 10), s=25)
+                ax.scatter([P[0, 0]], [P[0, 1]], [P[0, 2]], color=colours((a + 1) % 10), s=25)
+                if quats is not None:
+                    _draw_frusta(ax, P, quats[a], frustum_size or 0.05 * (hi - lo).max(), DEFAULT_HALF_FOV)
             for k, setter in enumerate((ax.set_xlim, ax.set_ylim, ax.set_zlim)):
                 setter(centre[k] - half, centre[k] + half)
             ax.view_init(elev=elev, azim=azim, vertical_axis=up)

@@ -32,6 +32,7 @@ class Problem:
     equality: ConstraintFn | None = None
     inequality: ConstraintFn | None = None
     violation: Callable[[np.ndarray], float] | None = None
+    recentre: Callable[[np.ndarray], np.ndarray] | None = None  # re-parametrize between outer iterations
 
 
 @dataclass
@@ -115,7 +116,7 @@ def run(problem: Problem, z0: np.ndarray, options: Options | None = None,
     stalled = 0
     while iterations < opt.max_iter and outer < opt.max_outer:
         inner = minimize(lagrangian, z, min(opt.inner_iter, opt.max_iter - iterations), opt.gtol, opt.beta)
-        z = inner.z
+        z = inner.z if problem.recentre is None else problem.recentre(inner.z)
         iterations += inner.iterations
         evaluations += inner.evaluations
         outer += 1

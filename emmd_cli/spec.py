@@ -129,11 +129,18 @@ class SamplingSpec(_Strict):
 
 
 class RobotSpec(_Strict):
-    """Point robot. ``start``/``end``: one position, or one per agent."""
+    """``start``/``end``: one position, or one per agent; a drone's start may be x,y,z,qw,qx,qy,qz.
+
+    ``max_turn`` (radians per step), ``clearance`` (a length) and ``flip_normals``
+    apply to drones.
+    """
 
     start: list[float] | list[list[float]] | None = None
     end: list[float] | list[list[float]] | None = None
     max_step: float | None = Field(None, gt=0)
+    max_turn: float | None = Field(None, gt=0, le=math.pi)
+    clearance: float | None = Field(None, ge=0)
+    flip_normals: bool | None = None
     bounds: BoxSpec | None = None
     agents: int | None = Field(None, gt=0)
 
@@ -153,6 +160,7 @@ class Spec(_Strict):
     robot: RobotSpec = RobotSpec()
     solver: SolverSpec = SolverSpec()
     bandwidth: Literal["auto"] | Annotated[float, Field(gt=0)] | None = None
+    rotation_bandwidth: float | None = Field(None, gt=0)  # radians, drone pose kernel
     horizon: int | None = Field(None, gt=0)
     base_dir: str = "."  # folder that relative paths refer to (set by load_spec)
 

@@ -10,7 +10,9 @@ Constraints (inequalities, scaled to be dimensionless):
 - step:      (|p_{t+1} - p_t|^2 - l^2) / l^2 <= 0
 - turn:      (1 + 2 cos(turn) - <R_t, R_{t+1}>_F) / (2 (1 - cos(turn))) <= 0, i.e. the
              rotation angle between consecutive poses is at most ``turn`` radians
-- clearance: (c - d(p_t)) / c <= 0, d the distance to the nearest dense surface sample
+- clearance: (c - d(p_t)) / c <= 0, d a soft minimum (temperature ``clearance_tau``, about the
+             sample spacing) of the distances to the 8 nearest dense surface samples; a hard
+             minimum has kinks where the nearest sample changes, which stall the line search
 A given start pose is held fixed (its variables never move). Running cost:
 ``smooth_p * sum |p_{t+1} - 2 p_t + p_{t-1}|^2 + smooth_r * sum (3 - <R_t, R_{t+1}>_F)``.
 """
@@ -42,6 +44,7 @@ class DroneRobot:
     clearance: float | None = None
     surface_tree: object = None               # scipy cKDTree of dense surface samples
     surface_points: np.ndarray | None = None
+    clearance_tau: float = 1.0
     smooth_p: float = 1e-3
     smooth_r: float = 1e-3
     _mask: np.ndarray = field(init=False, repr=False)
@@ -113,8 +116,16 @@ class DroneRobot:
         return np.zeros(0), lambda v: np.zeros_like(z)
 
     def _clearance(self, P):
-        d, idx = self.surface_tree.query(P)
-        return np.maximum(d, 1e-12), self.surface_points[idx]
+        """Soft-min distance (T,) to the surface samples and its gradient (T, 3) in p."""
+        d, idx = self.surface_tree.query(P, k=8)
+        d = np.maximum(d, 1e-12)
+        tau = self.clearance_tau
+        w = np.exp(-(d - d[:, :1]) / tau)
+        total = w.sum(axis=1)
+        soft = d[:, 0] - tau * np.log(total)
+        unit = (P[:, None, :] - self.surface_points[idx]) / d[..., None]
+        grad = np.einsum("tk,tkj->tj", w / total[:, None], unit)
+        return soft, grad
 
     def inequality(self, z):
         P, R = self.poses(z)
@@ -126,7 +137,7 @@ class DroneRobot:
         scale_r = 2.0 * (1.0 - cth)
         parts = [(np.sum(D * D, axis=1) - l2) / l2, (1.0 + 2.0 * cth - np.trace(W, axis1=1, axis2=2)) / scale_r]
         if self.clearance is not None:
-            d, q = self._clearance(P)
+            d, dgrad = self._clearance(P)
             parts.append((self.clearance - d) / self.clearance)
 
         def vjp(v):
@@ -140,7 +151,7 @@ class DroneRobot:
             gD[1:] -= _vee_skew(np.transpose(W, (0, 2, 1))) * (vr / scale_r)[:, None]
             if self.clearance is not None:
                 vc = v[2 * (T - 1):]
-                gP -= (P - q) / d[:, None] * (vc / self.clearance)[:, None]
+                gP -= dgrad * (vc / self.clearance)[:, None]
             return self._chain(z, gP, gD)
 
         return np.concatenate(parts), vjp

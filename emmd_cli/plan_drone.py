@@ -1,0 +1,116 @@
+"""The drone pipeline: camera poses around a surface with the pose kernel (see :mod:`emmd_cli.robots.drone`).
+
+Target poses: surface sample s with outward normal n and stand-off d gives the
+position s + d n and the viewing direction -n. The solver works in internal units
+(lengths / sigma_p), so plans do not depend on the units of the mesh.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from emmd_cli import lie
+
+CLEARANCE_SAMPLES = 20_000  # dense surface samples (at least) for the clearance k-d tree
+INIT_CLEARANCE_MARGIN = 1.5  # initial points closer than 1.5 x clearance move to their nearest target
+
+
+def _clearance_points(prob, rng) -> np.ndarray:
+    dom = prob.domain
+    n = max(CLEARANCE_SAMPLES, 2 * len(dom.surface))
+    return dom.draw(n, rng)[0] if dom.draw is not None else dom.surface
+
+
+def solve_drone(prob, progress=None):
+    from scipy.spatial import cKDTree
+
+    from emmd_cli import solver
+    from emmd_cli.initial import initial_paths
+    from emmd_cli.metrics import DEFAULT_RANGE_FACTOR, camera_metrics, path_length
+    from emmd_cli.objective import PoseEMMD
+    from emmd_cli.planner import Plan, _project
+    from emmd_cli.proximity import point_mesh_distance
+    from emmd_cli.robots.drone import DroneRobot
+    from kernels.pose import warm_up
+
+    warm_up()
+    s = prob.settings
+    rng = np.random.default_rng(s["seed"] + 1)
+    T = prob.horizon
+    dense = _clearance_points(prob, np.random.default_rng(s["seed"] + 2))
+    t0 = time.perf_counter()
+    centre, scale = prob.targets.mean(axis=0), prob.sigma
+    W = (prob.targets - centre) / scale
+    V = -prob.normals
+    dense_int = (dense - centre) / scale
+    tree = cKDTree(dense_int)
+    spacing = float(np.median(tree.query(dense_int[:: max(1, len(dense_int) // 2000)], k=2)[0][:, 1]))
+    start_p = None if prob.start is None else (prob.start[0, :3] - centre) / scale
+    R_start = prob.start_rotation
+    P0 = initial_paths(W, prob.weights, 1, T, prob.step / scale, rng,
+                       None if start_p is None else start_p[None])[0]
+    target_tree = cKDTree(W)
+    if prob.clearance > 0:  # tour chords can graze concave parts: start those points at a target pose
+        close = tree.query(P0)[0] < INIT_CLEARANCE_MARGIN * prob.clearance / scale
+        close[0] = close[0] and start_p is None
+        P0[close] = W[target_tree.query(P0[close])[1]]
+    _, nearest = target_tree.query(P0)
+    R0 = lie.camera_rotation_looking(V[nearest])
+    if R_start is not None:
+        R0[0] = R_start
+    robot = DroneRobot(horizon=T, step=prob.step / scale, turn=prob.turn, Rbar=R0, fixed_position=start_p,
+                       fixed_rotation=R_start is not None,
+                       clearance=prob.clearance / scale if prob.clearance > 0 else None,
+                       surface_tree=tree, surface_points=dense_int, clearance_tau=0.5 * spacing,
+                       smooth_p=s["smoothness"], smooth_r=s["smoothness"])
+    obj = PoseEMMD(W, V, prob.weights, 1.0, prob.sigma_r)
+    N2 = float(T * T)
+
+    def cost(z):
+        P, R = robot.poses(z)
+        e, gP, gZ = obj.value_grad(P, R[:, :, 2])
+        r, gr = robot.running_cost(z)
+        return N2 * e + r, N2 * robot.objective_chain(z, gP, gZ) + gr
+
+    problem = solver.Problem(cost=cost, equality=robot.equality, inequality=robot.inequality,
+                             violation=robot.violation, recentre=robot.recentre)
+    z = robot.pack(P0, np.zeros_like(P0))
+    cb = (lambda it, f, v: progress(it, s["max_iter"])) if progress else None
+    res = solver.run(problem, z, solver.Options(max_iter=s["max_iter"], tol=s["tol"], beta=s["beta"]), callback=cb)
+    z = res.z
+    if robot.violation(z) > 0.5 * s["tol"]:
+        z = robot.recentre(_project(robot, z, s["tol"]))
+    solve_seconds = time.perf_counter() - t0
+
+    P_int, R = robot.poses(z)
+    P = P_int * scale + centre
+    quat = lie.quat_from_matrix(R)
+    views = R[:, :, 2]
+    pose_obj = PoseEMMD(prob.targets, V, prob.weights, prob.sigma, prob.sigma_r)
+    mmd2 = pose_obj.mmd2(P, views)
+    dom = prob.domain
+    clear = (point_mesh_distance(P, *dom.mesh) if dom.mesh is not None
+             else cKDTree(dense).query(P)[0])
+    turns = np.linalg.norm(lie.so3_log(np.einsum("tji,tjk->tik", R[:-1], R[1:])), axis=1)
+    viol = robot.violation(z)
+    metrics = {
+        "mmd2": float(mmd2), "emmd": float(mmd2 - pose_obj.constant),
+        "length": path_length(P[None]), "max_step": float(np.max(np.linalg.norm(np.diff(P, axis=0), axis=1))),
+        "max_turn": float(turns.max()), "min_clearance": float(clear.min()),
+        "max_violation": float(viol), "feasible": bool(viol <= s["tol"]),
+        "solve_seconds": solve_seconds, "iterations": res.iterations, "evaluations": res.evaluations,
+        "stop_reason": res.stop_reason, "bandwidth": prob.sigma, "rotation_bandwidth": prob.sigma_r,
+        "max_step_bound": prob.step, "max_turn_bound": prob.turn, "clearance_bound": prob.clearance,
+        "standoff": prob.standoff, "samples": int(len(prob.targets)), "horizon": T, "agents": 1, "robot": "drone",
+        "kernel": "pose",
+    }
+    cam = camera_metrics(dom.surface, dom.normals, prob.weights, P, views, DEFAULT_RANGE_FACTOR * prob.standoff)
+    metrics.update(cam)
+    metrics["coverage"] = cam["seen_area_share"]
+    config = {"input": dom.source, "robot": "drone", "kernel": "pose", "horizon": T, "samples": len(prob.targets),
+              "bandwidth": prob.sigma, "rotation_bandwidth": prob.sigma_r, "max_step": prob.step,
+              "max_turn": prob.turn, "clearance": prob.clearance, "standoff": prob.standoff,
+              "start": None if prob.start is None else prob.start.tolist(), **s}
+    return Plan(paths=np.concatenate([P, quat], axis=1)[None], problem=prob, metrics=metrics, config=config)
