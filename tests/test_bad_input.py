@@ -643,7 +643,7 @@ def test_no_input_no_domain(tmp_path):
     assert_bad(r, tmp_path, before, out, ["INPUT"])
 
 
-@pytest.mark.parametrize("robot", ["drone", "panda", "submarine"])
+@pytest.mark.parametrize("robot", ["panda", "submarine"])
 def test_robot_not_available(tmp_path, robot):
     out = tmp_path / "out.csv"
     before = listing(tmp_path)
@@ -750,3 +750,26 @@ def test_weights_whose_sum_overflows(tmp_path):
     assert "Warning" not in r.output
     w = np.load(out)["weights"]
     assert np.allclose(w, [0.5, 0.5, 0.5e-308])
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--robot", "drone", "--standoff", "0"], "standoff"),
+    (["--robot", "drone", "--standoff", "-0.01"], "standoff"),
+    (["--robot", "drone", "--standoff", "0.01", "--clearance", "0.02"], "clearance"),
+    (["--robot", "drone", "--max-turn", "0"], "max-turn"),
+    (["--robot", "drone", "--kernel", "quaternion"], "kernel"),
+    (["--robot", "drone", "--agents", "2"], "agents"),
+])
+def test_bad_drone_options(tmp_path, args, needle):
+    out = tmp_path / "out.csv"
+    before = listing(tmp_path)
+    r = run("plan", "bunny", *FAST, *args, "-o", out)
+    assert_bad(r, tmp_path, before, out, [needle])
+
+
+def test_drone_on_a_2d_domain(tmp_path):
+    f = write(tmp_path, "s.csv", "x,y\n0,0\n1,0\n0,1\n1,1\n")
+    out = tmp_path / "out.csv"
+    before = listing(tmp_path)
+    r = run("plan", f, *FAST, "--robot", "drone", "-o", out)  # default stand-off: needs normals
+    assert_bad(r, tmp_path, before, out, ["normals"])
