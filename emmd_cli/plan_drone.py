@@ -2,7 +2,9 @@
 
 Target poses: surface sample s with outward normal n and stand-off d gives the
 position s + d n and the viewing direction -n. The solver works in internal units
-(lengths / sigma_p), so plans do not depend on the units of the mesh.
+(lengths / sigma_p), so plans do not depend on the units of the mesh. Targets whose
+pose lies closer than the clearance to the surface (concave corners, joints between
+bodies) get zero weight: no camera may go there.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ import time
 import numpy as np
 
 from emmd_cli import lie
+from emmd_cli.errors import InputError
 
 CLEARANCE_SAMPLES = 20_000  # dense surface samples (at least) for the clearance k-d tree
 INIT_CLEARANCE_MARGIN = 1.5  # initial points closer than 1.5 x clearance move to their nearest target
@@ -47,9 +50,16 @@ def solve_drone(prob, progress=None):
     dense_int = (dense - centre) / scale
     tree = cKDTree(dense_int)
     spacing = float(np.median(tree.query(dense_int[:: max(1, len(dense_int) // 2000)], k=2)[0][:, 1]))
+    weights = prob.weights
+    if prob.clearance > 0:  # targets in concave corners cannot be reached within the clearance
+        blocked = tree.query(W)[0] < prob.clearance / scale
+        if blocked.all():
+            raise InputError("every target pose is closer than the clearance to the surface; lower --clearance")
+        weights = np.where(blocked, 0.0, weights)
+        weights = weights / weights.sum()
     start_p = None if prob.start is None else (prob.start[0, :3] - centre) / scale
     R_start = prob.start_rotation
-    P0 = initial_paths(W, prob.weights, 1, T, prob.step / scale, rng,
+    P0 = initial_paths(W, weights, 1, T, prob.step / scale, rng,
                        None if start_p is None else start_p[None])[0]
     target_tree = cKDTree(W)
     if prob.clearance > 0:  # tour chords can graze concave parts: start those points at a target pose
@@ -65,7 +75,7 @@ def solve_drone(prob, progress=None):
                        clearance=prob.clearance / scale if prob.clearance > 0 else None,
                        surface_tree=tree, surface_points=dense_int, clearance_tau=0.5 * spacing,
                        smooth_p=s["smoothness"], smooth_r=s["smoothness"])
-    obj = PoseEMMD(W, V, prob.weights, 1.0, prob.sigma_r)
+    obj = PoseEMMD(W, V, weights, 1.0, prob.sigma_r)
     N2 = float(T * T)
 
     def cost(z):
@@ -88,7 +98,7 @@ def solve_drone(prob, progress=None):
     P = P_int * scale + centre
     quat = lie.quat_from_matrix(R)
     views = R[:, :, 2]
-    pose_obj = PoseEMMD(prob.targets, V, prob.weights, prob.sigma, prob.sigma_r)
+    pose_obj = PoseEMMD(prob.targets, V, weights, prob.sigma, prob.sigma_r)
     mmd2 = pose_obj.mmd2(P, views)
     dom = prob.domain
     clear = (point_mesh_distance(P, *dom.mesh) if dom.mesh is not None
@@ -106,7 +116,7 @@ def solve_drone(prob, progress=None):
         "standoff": prob.standoff, "samples": int(len(prob.targets)), "horizon": T, "agents": 1, "robot": "drone",
         "kernel": "pose",
     }
-    cam = camera_metrics(dom.surface, dom.normals, prob.weights, P, views, DEFAULT_RANGE_FACTOR * prob.standoff)
+    cam = camera_metrics(dom.surface, dom.normals, weights, P, views, DEFAULT_RANGE_FACTOR * prob.standoff)
     metrics.update(cam)
     metrics["coverage"] = cam["seen_area_share"]
     config = {"input": dom.source, "robot": "drone", "kernel": "pose", "horizon": T, "samples": len(prob.targets),

@@ -34,6 +34,7 @@ DEFAULT_MAX_TURN = 0.5             # drone: radians per step
 DEFAULT_CLEARANCE_FRACTION = 0.5   # drone: clearance = half the stand-off
 DEFAULT_ROTATION_BANDWIDTH = 0.5   # drone: sigma_r, radians
 ROBOTS = ("point", "drone")
+PROJECTION_ITERATIONS = 300  # budget of the final projection onto the constraints (no kernels)
 COARSE_FACTOR = 2.0      # optional coarse-to-fine schedule (spec solver.schedule: true): 2 sigma ...
 COARSE_SHARE = 0.3       # ... for 30 % of the iteration budget
 
@@ -338,7 +339,7 @@ def _project(robot, z_star: np.ndarray, tol: float) -> np.ndarray:
 
     problem = solver.Problem(cost=cost, equality=robot.equality, inequality=robot.inequality,
                              violation=robot.violation)
-    res = solver.run(problem, z_star, solver.Options(max_iter=2000, tol=0.5 * tol, rho0=100.0, gtol=1e-9))
+    res = solver.run(problem, z_star, solver.Options(max_iter=PROJECTION_ITERATIONS, tol=0.5 * tol, rho0=100.0, gtol=1e-9))
     return res.z if res.max_violation < robot.violation(z_star) else z_star
 
 

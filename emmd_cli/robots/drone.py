@@ -11,7 +11,7 @@ Constraints (inequalities, scaled to be dimensionless):
 - turn:      (1 + 2 cos(turn) - <R_t, R_{t+1}>_F) / (2 (1 - cos(turn))) <= 0, i.e. the
              rotation angle between consecutive poses is at most ``turn`` radians
 - clearance: (c - d(p_t)) / c <= 0, d a soft minimum (temperature ``clearance_tau``, about the
-             sample spacing) of the distances to the 8 nearest dense surface samples; a hard
+             sample spacing) of the distances to the 6 nearest dense surface samples; a hard
              minimum has kinks where the nearest sample changes, which stall the line search
 A given start pose is held fixed (its variables never move). Running cost:
 ``smooth_p * sum |p_{t+1} - 2 p_t + p_{t-1}|^2 + smooth_r * sum (3 - <R_t, R_{t+1}>_F)``.
@@ -26,6 +26,7 @@ import numpy as np
 from emmd_cli import lie
 
 E3 = np.array([0.0, 0.0, 1.0])
+CLEARANCE_NEIGHBOURS = 6
 
 
 def _vee_skew(W: np.ndarray) -> np.ndarray:
@@ -116,8 +117,11 @@ class DroneRobot:
         return np.zeros(0), lambda v: np.zeros_like(z)
 
     def _clearance(self, P):
-        """Soft-min distance (T,) to the surface samples and its gradient (T, 3) in p."""
-        d, idx = self.surface_tree.query(P, k=8)
+        """Soft-min distance (T,) to the surface samples and its gradient (T, 3) in p (last result cached)."""
+        key = P.tobytes()
+        if getattr(self, "_clear_key", None) == key:
+            return self._clear_val
+        d, idx = self.surface_tree.query(P, k=CLEARANCE_NEIGHBOURS)
         d = np.maximum(d, 1e-12)
         tau = self.clearance_tau
         w = np.exp(-(d - d[:, :1]) / tau)
@@ -125,6 +129,7 @@ class DroneRobot:
         soft = d[:, 0] - tau * np.log(total)
         unit = (P[:, None, :] - self.surface_points[idx]) / d[..., None]
         grad = np.einsum("tk,tkj->tj", w / total[:, None], unit)
+        self._clear_key, self._clear_val = key, (soft, grad)
         return soft, grad
 
     def inequality(self, z):
