@@ -34,7 +34,7 @@ DEFAULT_MAX_TURN = 0.5             # drone: radians per step
 DEFAULT_CLEARANCE_FRACTION = 0.5   # drone: clearance = half the stand-off
 DEFAULT_ROTATION_BANDWIDTH = 0.5   # drone: sigma_r, radians
 ROBOTS = ("point", "drone")
-PROJECTION_ITERATIONS = 300  # budget of the final projection onto the constraints (no kernels)
+PROJECTION_ITERATIONS = 1000  # budget of the final projection onto the constraints (no kernels)
 COARSE_FACTOR = 2.0      # optional coarse-to-fine schedule (spec solver.schedule: true): 2 sigma ...
 COARSE_SHARE = 0.3       # ... for 30 % of the iteration budget
 
