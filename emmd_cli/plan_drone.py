@@ -20,10 +20,13 @@ CLEARANCE_SAMPLES = 20_000  # dense surface samples (at least) for the clearance
 INIT_CLEARANCE_MARGIN = 1.5  # initial points closer than 1.5 x clearance move to their nearest target
 
 
-def _clearance_points(prob, rng) -> np.ndarray:
+def _clearance_points(prob, rng) -> tuple[np.ndarray, np.ndarray]:
+    """Dense surface samples and their normals for the clearance query."""
     dom = prob.domain
-    n = max(CLEARANCE_SAMPLES, 2 * len(dom.surface))
-    return dom.draw(n, rng)[0] if dom.draw is not None else dom.surface
+    if dom.draw is None:
+        return dom.surface, prob.normals
+    pts, nrm, _ = dom.draw(max(CLEARANCE_SAMPLES, len(dom.surface)), rng)
+    return pts, (-nrm if prob.flipped else nrm)
 
 
 def solve_drone(prob, progress=None):
@@ -42,7 +45,7 @@ def solve_drone(prob, progress=None):
     s = prob.settings
     rng = np.random.default_rng(s["seed"] + 1)
     T = prob.horizon
-    dense = _clearance_points(prob, np.random.default_rng(s["seed"] + 2))
+    dense, dense_normals = _clearance_points(prob, np.random.default_rng(s["seed"] + 2))
     t0 = time.perf_counter()
     centre, scale = prob.targets.mean(axis=0), prob.sigma
     W = (prob.targets - centre) / scale
@@ -73,7 +76,8 @@ def solve_drone(prob, progress=None):
     robot = DroneRobot(horizon=T, step=prob.step / scale, turn=prob.turn, Rbar=R0, fixed_position=start_p,
                        fixed_rotation=R_start is not None,
                        clearance=prob.clearance / scale if prob.clearance > 0 else None,
-                       surface_tree=tree, surface_points=dense_int, clearance_tau=0.5 * spacing,
+                       surface_tree=tree, surface_points=dense_int, surface_normals=dense_normals,
+                       clearance_tau=0.5 * spacing,
                        smooth_p=s["smoothness"], smooth_r=s["smoothness"])
     obj = PoseEMMD(W, V, weights, 1.0, prob.sigma_r)
     N2 = float(T * T)

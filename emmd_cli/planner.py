@@ -82,6 +82,7 @@ class PlanProblem:
     clearance: float = 0.0                   # drone: min distance to the surface
     sigma_r: float = 0.0                     # drone: rotation bandwidth (radians)
     start_rotation: np.ndarray | None = None  # drone: (3, 3) start rotation, if given
+    flipped: bool = False                     # normals were reversed (--flip-normals)
 
 
 @dataclass
@@ -125,6 +126,7 @@ class SampleSet:
     targets: np.ndarray      # (M, d) sample positions after stand-off
     weights: np.ndarray      # (M,), sum 1
     standoff: float
+    flipped: bool = False
 
 
 def build_samples(req: PlanRequest, spec=None, rng: np.random.Generator | None = None) -> SampleSet:
@@ -150,7 +152,7 @@ def build_samples(req: PlanRequest, spec=None, rng: np.random.Generator | None =
         raise InputError("a stand-off needs normals: use a mesh or samples with nx,ny,nz")
     targets = domain.surface + standoff * domain.normals if standoff > 0 else domain.surface.copy()
     weights = importance_weights(spec.utility, domain.surface, domain.normals, domain.fields, domain.weights)
-    return SampleSet(domain=domain, targets=targets, weights=weights, standoff=float(standoff))
+    return SampleSet(domain=domain, targets=targets, weights=weights, standoff=float(standoff), flipped=flip)
 
 
 def build_problem(req: PlanRequest) -> PlanProblem:
@@ -232,7 +234,7 @@ def build_problem(req: PlanRequest) -> PlanProblem:
     return PlanProblem(domain=domain, targets=targets, weights=weights, normals=domain.normals, sigma=sigma,
                        step=step, standoff=float(standoff), horizon=horizon, agents=agents, start=start, end=end,
                        bounds=bounds, settings=settings, robot=req.robot, turn=turn, clearance=clearance,
-                       sigma_r=sigma_r, start_rotation=start_rotation)
+                       sigma_r=sigma_r, start_rotation=start_rotation, flipped=ss.flipped)
 
 
 def solve(prob: PlanProblem, progress: Callable[[int, int], None] | None = None) -> Plan:

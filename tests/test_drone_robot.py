@@ -13,8 +13,10 @@ from emmd_cli.robots.drone import DroneRobot
 def drone(rng):
     T = 6
     surf = rng.normal(size=(200, 3)) * 3
+    nrm = surf / np.linalg.norm(surf, axis=1, keepdims=True)
     return DroneRobot(horizon=T, step=0.8, turn=0.5, Rbar=lie.so3_exp(rng.normal(size=(T, 3))),
-                      fixed_position=None, clearance=0.7, surface_tree=cKDTree(surf), surface_points=surf, clearance_tau=0.3,
+                      fixed_position=None, clearance=0.7, surface_tree=cKDTree(surf), surface_points=surf, surface_normals=nrm,
+                      clearance_tau=0.3,
                       smooth_p=0.3, smooth_r=0.2)
 
 

@@ -10,9 +10,8 @@ Constraints (inequalities, scaled to be dimensionless):
 - step:      (|p_{t+1} - p_t|^2 - l^2) / l^2 <= 0
 - turn:      (1 + 2 cos(turn) - <R_t, R_{t+1}>_F) / (2 (1 - cos(turn))) <= 0, i.e. the
              rotation angle between consecutive poses is at most ``turn`` radians
-- clearance: (c - d(p_t)) / c <= 0, d a soft minimum (temperature ``clearance_tau``, about the
-             sample spacing) of the distances to the 6 nearest dense surface samples; a hard
-             minimum has kinks where the nearest sample changes, which stall the line search
+- clearance: (c - d(p_t)) / c <= 0, d a smooth signed distance built from the 6 nearest dense
+             surface samples and their normals (see ``_clearance``)
 A given start pose is held fixed (its variables never move). Running cost:
 ``smooth_p * sum |p_{t+1} - 2 p_t + p_{t-1}|^2 + smooth_r * sum (3 - <R_t, R_{t+1}>_F)``.
 """
@@ -45,6 +44,7 @@ class DroneRobot:
     clearance: float | None = None
     surface_tree: object = None               # scipy cKDTree of dense surface samples
     surface_points: np.ndarray | None = None
+    surface_normals: np.ndarray | None = None
     clearance_tau: float = 1.0
     smooth_p: float = 1e-3
     smooth_r: float = 1e-3
@@ -117,20 +117,37 @@ class DroneRobot:
         return np.zeros(0), lambda v: np.zeros_like(z)
 
     def _clearance(self, P):
-        """Soft-min distance (T,) to the surface samples and its gradient (T, 3) in p (last result cached)."""
+        """Signed soft distance (T,) to the surface and its gradient (T, 3) in p (last result cached).
+
+        With the 6 nearest dense samples s_k (unit outward normals n_k) and soft-min
+        weights w_k = softmax(-|p - s_k| / tau): u = soft-min of |p - s_k| (smooth
+        where a hard minimum has kinks), h = sum w_k (p - s_k).n_k (signed height over
+        the local tangent planes), distance = u tanh(h / tau). Inside a body it is
+        negative, so a camera that slipped into a thin part is pushed out instead of
+        resting on the part's axis, where the unsigned distance peaks.
+        """
         key = P.tobytes()
         if getattr(self, "_clear_key", None) == key:
             return self._clear_val
         d, idx = self.surface_tree.query(P, k=CLEARANCE_NEIGHBOURS)
         d = np.maximum(d, 1e-12)
         tau = self.clearance_tau
-        w = np.exp(-(d - d[:, :1]) / tau)
-        total = w.sum(axis=1)
-        soft = d[:, 0] - tau * np.log(total)
-        unit = (P[:, None, :] - self.surface_points[idx]) / d[..., None]
-        grad = np.einsum("tk,tkj->tj", w / total[:, None], unit)
-        self._clear_key, self._clear_val = key, (soft, grad)
-        return soft, grad
+        e = np.exp(-(d - d[:, :1]) / tau)
+        w = e / e.sum(axis=1, keepdims=True)
+        diff = P[:, None, :] - self.surface_points[idx]
+        unit = diff / d[..., None]
+        nrm = self.surface_normals[idx]
+        u = d[:, 0] - tau * np.log(e.sum(axis=1))
+        gu = np.einsum("tk,tkj->tj", w, unit)
+        hk = np.einsum("tkj,tkj->tk", diff, nrm)
+        h = np.sum(w * hk, axis=1)
+        # dw_k/dp = w_k (gu - unit_k) / tau
+        gh = np.einsum("tk,tkj->tj", w, nrm) + np.einsum("tk,tkj->tj", w * hk, gu[:, None, :] - unit) / tau
+        th = np.tanh(h / tau)
+        dist = u * th
+        grad = th[:, None] * gu + (u * (1.0 - th * th) / tau)[:, None] * gh
+        self._clear_key, self._clear_val = key, (dist, grad)
+        return dist, grad
 
     def inequality(self, z):
         P, R = self.poses(z)
