@@ -50,10 +50,22 @@ def auto_bandwidth(points: np.ndarray, weights: np.ndarray, n_points: int, rng: 
     return AUTO_BANDWIDTH_FACTOR * float(np.median(np.sqrt(d2.min(axis=1))))
 
 
-def _tour(P: np.ndarray, first: int) -> np.ndarray:
-    """Open path through all of P from ``first``: nearest neighbour, then 2-opt."""
+BLOCKED_FACTOR = 100.0  # a chord through an obstacle counts as a hundred times its length
+
+
+def _tour(P: np.ndarray, first: int, blocked=None) -> np.ndarray:
+    """Open path through all of P from ``first``: nearest neighbour, then 2-opt.
+
+    ``blocked(A, B) -> bool array`` marks chords A-B that pass too close to an
+    obstacle; they count ``BLOCKED_FACTOR`` times their length.
+    """
     n = len(P)
     D = np.sqrt(np.sum((P[:, None] - P[None]) ** 2, axis=2))
+    if blocked is not None:
+        i, j = np.triu_indices(n, 1)
+        bad = blocked(P[i], P[j])
+        D[i[bad], j[bad]] *= BLOCKED_FACTOR
+        D[j[bad], i[bad]] *= BLOCKED_FACTOR
     order = [first]
     left = np.ones(n, dtype=bool)
     left[first] = False
@@ -99,15 +111,15 @@ def resample(path: np.ndarray, count: int) -> np.ndarray:
 
 
 def initial_paths(points, weights, agents: int, horizon: int, step: float, rng,
-                  start: np.ndarray | None = None, end: np.ndarray | None = None) -> np.ndarray:
-    """(A, T, d) initial positions whose tour fits in 90 % of the step budget."""
+                  start: np.ndarray | None = None, end: np.ndarray | None = None, blocked=None) -> np.ndarray:
+    """(A, T, d) initial positions whose tour fits in 90 % of the step budget (see :func:`_tour` for ``blocked``)."""
     budget = 0.9 * step * (horizon - 1)
     order_all = spread_points(points, weights, 2 * agents * horizon, rng)
     k = min(len(order_all), agents * horizon)
     for _ in range(8):
         P = points[order_all[:k]]
         first = int(np.argmin(np.sum((P - start[0]) ** 2, axis=1))) if start is not None else 0
-        tour = P[_tour(P, first)]
+        tour = P[_tour(P, first, blocked)]
         length = _length(tour)
         if length <= agents * budget or k <= 2:
             break

@@ -44,8 +44,8 @@ def rotvec_from_quat(q: np.ndarray) -> np.ndarray:
     n = np.linalg.norm(v, axis=-1, keepdims=True)
     small = n < _SMALL
     # angle = 2 atan2(n, w); phi = angle * v / n, with the series 2/w (1 - n^2/(3 w^2)) for small n
-    ratio = np.where(small, 2.0 / np.maximum(w, 1e-300) * (1.0 - n**2 / (3.0 * np.maximum(w, 1e-300) ** 2)),
-                     2.0 * np.arctan2(n, w) / np.where(small, 1.0, n))
+    ws = np.where(small, w, 1.0)  # small n means w near 1: the series is safe there
+    ratio = np.where(small, 2.0 / ws * (1.0 - n**2 / (3.0 * ws**2)), 2.0 * np.arctan2(n, w) / np.where(small, 1.0, n))
     return ratio * v
 
 

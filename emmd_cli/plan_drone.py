@@ -17,7 +17,6 @@ from emmd_cli import lie
 from emmd_cli.errors import InputError
 
 CLEARANCE_SAMPLES = 20_000  # dense surface samples (at least) for the clearance k-d tree
-INIT_CLEARANCE_MARGIN = 1.5  # initial points closer than 1.5 x clearance move to their nearest target
 
 
 def _clearance_points(prob, rng) -> tuple[np.ndarray, np.ndarray]:
@@ -27,6 +26,17 @@ def _clearance_points(prob, rng) -> tuple[np.ndarray, np.ndarray]:
         return dom.surface, prob.normals
     pts, nrm, _ = dom.draw(max(CLEARANCE_SAMPLES, len(dom.surface)), rng)
     return pts, (-nrm if prob.flipped else nrm)
+
+
+def _limit_turns(R: np.ndarray, turn: float) -> np.ndarray:
+    """Rotations turned toward the given ones by at most ``turn`` radians per step (geodesically)."""
+    out = R.copy()
+    for t in range(1, len(R)):
+        rel = lie.so3_log(out[t - 1].T @ R[t])
+        angle = np.linalg.norm(rel)
+        if angle > turn:
+            out[t] = out[t - 1] @ lie.so3_exp(rel * (turn / angle))
+    return out
 
 
 def solve_drone(prob, progress=None):
@@ -62,17 +72,25 @@ def solve_drone(prob, progress=None):
         weights = weights / weights.sum()
     start_p = None if prob.start is None else (prob.start[0, :3] - centre) / scale
     R_start = prob.start_rotation
+    blocked = None
+    if prob.clearance > 0:
+        c_int = prob.clearance / scale
+
+        def blocked(A, B):  # chords that come closer than the clearance at any eighth point
+            out = np.zeros(len(A), dtype=bool)
+            for f in np.arange(1, 8) / 8.0:
+                out |= tree.query(A + f * (B - A))[0] < c_int
+            return out
+
     P0 = initial_paths(W, weights, 1, T, prob.step / scale, rng,
-                       None if start_p is None else start_p[None])[0]
-    target_tree = cKDTree(W)
-    if prob.clearance > 0:  # tour chords can graze concave parts: start those points at a target pose
-        close = tree.query(P0)[0] < INIT_CLEARANCE_MARGIN * prob.clearance / scale
-        close[0] = close[0] and start_p is None
-        P0[close] = W[target_tree.query(P0[close])[1]]
-    _, nearest = target_tree.query(P0)
+                       None if start_p is None else start_p[None], blocked=blocked)[0]
+    usable = np.flatnonzero(weights > 0)
+    target_tree = cKDTree(W[usable])
+    nearest = usable[target_tree.query(P0)[1]]
     R0 = lie.camera_rotation_looking(V[nearest])
     if R_start is not None:
         R0[0] = R_start
+    R0 = _limit_turns(R0, 0.9 * prob.turn)
     robot = DroneRobot(horizon=T, step=prob.step / scale, turn=prob.turn, Rbar=R0, fixed_position=start_p,
                        fixed_rotation=R_start is not None,
                        clearance=prob.clearance / scale if prob.clearance > 0 else None,

@@ -10,8 +10,8 @@ Constraints (inequalities, scaled to be dimensionless):
 - step:      (|p_{t+1} - p_t|^2 - l^2) / l^2 <= 0
 - turn:      (1 + 2 cos(turn) - <R_t, R_{t+1}>_F) / (2 (1 - cos(turn))) <= 0, i.e. the
              rotation angle between consecutive poses is at most ``turn`` radians
-- clearance: (c - d(p_t)) / c <= 0, d a smooth signed distance built from the 6 nearest dense
-             surface samples and their normals (see ``_clearance``)
+- clearance: (c - d(x)) / c <= 0 at every position and every step midpoint, d a smooth signed
+             distance built from the 6 nearest dense surface samples and their normals (``_clearance``)
 A given start pose is held fixed (its variables never move). Running cost:
 ``smooth_p * sum |p_{t+1} - 2 p_t + p_{t-1}|^2 + smooth_r * sum (3 - <R_t, R_{t+1}>_F)``.
 """
@@ -116,6 +116,11 @@ class DroneRobot:
     def equality(self, z):
         return np.zeros(0), lambda v: np.zeros_like(z)
 
+    @staticmethod
+    def _clearance_points(P):
+        """Camera positions and step midpoints: a straight flight between waypoints may not cut a thin part."""
+        return np.vstack([P, 0.5 * (P[1:] + P[:-1])])
+
     def _clearance(self, P):
         """Signed soft distance (T,) to the surface and its gradient (T, 3) in p (last result cached).
 
@@ -159,7 +164,7 @@ class DroneRobot:
         scale_r = 2.0 * (1.0 - cth)
         parts = [(np.sum(D * D, axis=1) - l2) / l2, (1.0 + 2.0 * cth - np.trace(W, axis1=1, axis2=2)) / scale_r]
         if self.clearance is not None:
-            d, dgrad = self._clearance(P)
+            d, dgrad = self._clearance(self._clearance_points(P))
             parts.append((self.clearance - d) / self.clearance)
 
         def vjp(v):
@@ -172,8 +177,10 @@ class DroneRobot:
             gD[:-1] -= _vee_skew(W) * (vr / scale_r)[:, None]
             gD[1:] -= _vee_skew(np.transpose(W, (0, 2, 1))) * (vr / scale_r)[:, None]
             if self.clearance is not None:
-                vc = v[2 * (T - 1):]
-                gP -= dgrad * (vc / self.clearance)[:, None]
+                gc = dgrad * (v[2 * (T - 1):] / self.clearance)[:, None]
+                gP -= gc[:T]
+                gP[:-1] -= 0.5 * gc[T:]
+                gP[1:] -= 0.5 * gc[T:]
             return self._chain(z, gP, gD)
 
         return np.concatenate(parts), vjp
@@ -186,7 +193,7 @@ class DroneRobot:
         ang = np.linalg.norm(lie.so3_log(W), axis=1)
         v.append(np.max(ang) / self.turn - 1.0)
         if self.clearance is not None:
-            d, _ = self._clearance(P)
+            d, _ = self._clearance(self._clearance_points(P))
             v.append(np.max(1.0 - d / self.clearance))
         if self.fixed_position is not None:
             v.append(np.linalg.norm(P[0] - self.fixed_position) / self.step)
