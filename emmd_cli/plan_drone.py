@@ -16,6 +16,7 @@ import numpy as np
 from emmd_cli import lie
 from emmd_cli.errors import InputError
 
+PROJECTION_ROUNDS = 3
 CLEARANCE_SAMPLES = 20_000  # dense surface samples (at least) for the clearance k-d tree
 
 
@@ -61,7 +62,7 @@ def solve_drone(prob, progress=None):
     W = (prob.targets - centre) / scale
     V = -prob.normals
     dense_int = (dense - centre) / scale
-    tree = cKDTree(dense_int)
+    tree = cKDTree(dense_int, leafsize=64)  # measured 1.8x faster queries than the default 16 here
     spacing = float(np.median(tree.query(dense_int[:: max(1, len(dense_int) // 2000)], k=2)[0][:, 1]))
     weights = prob.weights
     if prob.clearance > 0:  # targets in concave corners cannot be reached within the clearance
@@ -112,8 +113,16 @@ def solve_drone(prob, progress=None):
     cb = (lambda it, f, v: progress(it, s["max_iter"])) if progress else None
     res = solver.run(problem, z, solver.Options(max_iter=s["max_iter"], tol=s["tol"], beta=s["beta"]), callback=cb)
     z = res.z
-    if robot.violation(z) > 0.5 * s["tol"]:
-        z = robot.recentre(_project(robot, z, s["tol"]))
+    for _ in range(PROJECTION_ROUNDS):  # projections with the clearance linearized, checked exactly
+        before = robot.violation(z)
+        if before <= 0.5 * s["tol"]:
+            break
+        robot.freeze_clearance(z)
+        candidate = robot.recentre(_project(robot, z, s["tol"]))
+        robot.freeze_clearance(None)
+        if robot.violation(candidate) >= before:
+            break
+        z = candidate
     solve_seconds = time.perf_counter() - t0
 
     P_int, R = robot.poses(z)

@@ -27,6 +27,7 @@ from emmd_cli.errors import InputError
 DEFAULT_SAMPLES = 2000
 DEFAULT_HORIZON = 100
 DEFAULT_MAX_ITER = 200
+DEFAULT_MAX_ITER_DRONE = 150       # drone: each iteration also queries the clearance k-d tree
 DEFAULT_STANDOFF_FRACTION = 0.1
 DEFAULT_STEP_FACTOR = 2.0
 DEFAULT_SMOOTHNESS = 1e-3
@@ -214,7 +215,8 @@ def build_problem(req: PlanRequest) -> PlanProblem:
             if pts is not None and (np.any(pts < bounds[0] - 1e-12) or np.any(pts > bounds[1] + 1e-12)):
                 raise InputError(f"robot.{what} lies outside the robot bounds")
     settings = {
-        "max_iter": _positive("max-iter", req.max_iter, True) or spec.solver.max_iter or DEFAULT_MAX_ITER,
+        "max_iter": (_positive("max-iter", req.max_iter, True) or spec.solver.max_iter
+                     or (DEFAULT_MAX_ITER_DRONE if req.robot == "drone" else DEFAULT_MAX_ITER)),
         "tol": spec.solver.tol or 1e-3,
         "smoothness": spec.solver.smoothness if spec.solver.smoothness is not None else DEFAULT_SMOOTHNESS,
         "beta": spec.solver.beta or "polak-ribiere",

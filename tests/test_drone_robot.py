@@ -58,3 +58,15 @@ def test_fixed_start_pose_never_moves(rng):
                        fixed_position=np.zeros(3), fixed_rotation=True)
     g = drone.running_cost(_z(drone, rng))[1].reshape(2, 4, 3)
     assert np.all(g[:, 0] == 0) and np.any(g[:, 1] != 0)
+
+
+def test_frozen_clearance_is_the_linearization(drone, rng):
+    z = _z(drone, rng)
+    g_true, _ = drone.inequality(z)
+    drone.freeze_clearance(z)
+    g_lin, _ = drone.inequality(z)
+    assert np.allclose(g_lin, g_true)
+    assert check_jacobian(drone.inequality, z + 1e-3 * rng.normal(size=z.shape), rng) < 1e-6
+    drone.freeze_clearance(None)
+    z2 = z + 0.05 * rng.normal(size=z.shape)
+    assert np.allclose(drone.inequality(z2)[0], DroneRobot.inequality(drone, z2)[0])

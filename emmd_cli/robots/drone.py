@@ -121,6 +121,21 @@ class DroneRobot:
         """Camera positions and step midpoints: a straight flight between waypoints may not cut a thin part."""
         return np.vstack([P, 0.5 * (P[1:] + P[:-1])])
 
+    def freeze_clearance(self, z: np.ndarray | None) -> None:
+        """Replace the clearance distance by its linearization at ``z`` (None restores it).
+
+        The final projection moves waypoints by a few per cent of a step, where the
+        linear model is accurate, and then needs no k-d tree queries at all.
+        """
+        if z is None:
+            self._lin = None
+            return
+        X = self._clearance_points(self.split(z)[0])
+        self._lin = None
+        self._clear_key = None
+        d, g = self._clearance(X)
+        self._lin = (X.copy(), d.copy(), g.copy())
+
     def _clearance(self, P):
         """Signed soft distance (T,) to the surface and its gradient (T, 3) in p (last result cached).
 
@@ -131,6 +146,10 @@ class DroneRobot:
         negative, so a camera that slipped into a thin part is pushed out instead of
         resting on the part's axis, where the unsigned distance peaks.
         """
+        lin = getattr(self, "_lin", None)
+        if lin is not None:
+            X0, d0, g0 = lin
+            return d0 + np.einsum("tj,tj->t", g0, P - X0), g0
         key = P.tobytes()
         if getattr(self, "_clear_key", None) == key:
             return self._clear_val
