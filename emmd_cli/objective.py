@@ -109,3 +109,42 @@ class PoseEMMD:
 
     def mmd2(self, P: np.ndarray, Z: np.ndarray) -> float:
         return self.value_grad(P, Z)[0] + self.constant
+
+
+class SE3EMMD:
+    """E-MMD between camera poses and target poses with the SE(3) log-map kernel (:mod:`kernels.se3`).
+
+    Targets: positions (M, 3) and rotations (M, 3, 3). ``sigma_p`` a length,
+    ``sigma_r`` radians, ``sigma_roll`` radians or None (free roll about the optical axis).
+    """
+
+    def __init__(self, positions, rotations, weights, sigma_p: float, sigma_r: float, sigma_roll: float | None = None):
+        W3 = np.ascontiguousarray(positions, dtype=np.float64)
+        order, blo, bhi, bstart = rbf.sample_blocks(W3, block_size(W3, sigma_p))
+        self.Wp = np.ascontiguousarray(W3[order])
+        self.Wr9 = np.ascontiguousarray(np.asarray(rotations, dtype=np.float64)[order].reshape(-1, 9))
+        self.p = np.ascontiguousarray(np.asarray(weights, dtype=np.float64)[order])
+        self._tree = (blo, bhi, bstart)
+        self.sigma_p, self.sigma_r = float(sigma_p), float(sigma_r)
+        self.inv_roll2 = 0.0 if sigma_roll is None else 1.0 / float(sigma_roll) ** 2
+
+    def value_grad(self, P: np.ndarray, R: np.ndarray):
+        """E and its gradients (N, 3) in positions and in body rotation increments (R -> R Exp(d))."""
+        from kernels import se3
+
+        n = len(P)
+        P = np.ascontiguousarray(P, dtype=np.float64)
+        R9 = np.ascontiguousarray(np.asarray(R, dtype=np.float64).reshape(-1, 9))
+        args = (self.sigma_p, self.sigma_r, self.inv_roll2)
+        s, gps, gds = se3.self_sum_grad(P, R9, *args)
+        c, gpc, gdc = se3.cross_sum_grad(P, R9, self.Wp, self.Wr9, self.p, *self._tree, *args)
+        return s / n**2 - 2.0 * c / n, gps / n**2 - 2.0 * gpc / n, gds / n**2 - 2.0 * gdc / n
+
+    @cached_property
+    def constant(self) -> float:
+        from kernels import se3
+
+        return float(se3.sample_sum(self.Wp, self.Wr9, self.p, self.sigma_p, self.sigma_r, self.inv_roll2))
+
+    def mmd2(self, P: np.ndarray, R: np.ndarray) -> float:
+        return self.value_grad(P, R)[0] + self.constant
