@@ -112,7 +112,7 @@ def plan(
     samples: Optional[int] = typer.Option(None, "--samples", "-M", help="Surface/box samples M [default: 2000]."),
     bandwidth: Optional[str] = typer.Option(None, "--bandwidth", help="RBF bandwidth sigma (a length) or 'auto' [default: auto]."),
     robot: str = typer.Option("point", "--robot", help="Robot model: point, or drone (camera poses)."),
-    kernel: str = typer.Option("pose", "--kernel", help="Drone kernel: pose (RBF x von Mises-Fisher on the view)."),
+    kernel: str = typer.Option("pose", "--kernel", help="Drone kernel: pose (RBF x von Mises-Fisher on the view, fast) or se3 (log-map kernel)."),
     max_turn: Optional[float] = typer.Option(None, "--max-turn", help="Drone: max rotation per step, radians [default: 0.5]."),
     clearance: Optional[float] = typer.Option(None, "--clearance", help="Drone: min distance to the surface [default: stand-off / 2]."),
     flip_normals: bool = typer.Option(False, "--flip-normals", help="Reverse the mesh normals (if the outward guess is wrong)."),

@@ -46,13 +46,17 @@ def solve_drone(prob, progress=None):
     from emmd_cli import solver
     from emmd_cli.initial import initial_paths
     from emmd_cli.metrics import DEFAULT_RANGE_FACTOR, camera_metrics, path_length
-    from emmd_cli.objective import PoseEMMD
+    from emmd_cli.objective import PoseEMMD, SE3EMMD
     from emmd_cli.planner import Plan, _project
     from emmd_cli.proximity import point_mesh_distance
     from emmd_cli.robots.drone import DroneRobot
     from kernels.pose import warm_up
 
     warm_up()
+    if prob.kernel == "se3":
+        from kernels.se3 import warm_up as warm_up_se3
+
+        warm_up_se3()
     s = prob.settings
     rng = np.random.default_rng(s["seed"] + 1)
     T = prob.horizon
@@ -98,13 +102,18 @@ def solve_drone(prob, progress=None):
                        surface_tree=tree, surface_points=dense_int, surface_normals=dense_normals,
                        clearance_tau=0.5 * spacing,
                        smooth_p=s["smoothness"], smooth_r=s["smoothness"])
-    obj = PoseEMMD(W, V, weights, 1.0, prob.sigma_r)
+    se3 = prob.kernel == "se3"
+    RW = lie.camera_rotation_looking(V) if se3 else None
+    obj = SE3EMMD(W, RW, weights, 1.0, prob.sigma_r) if se3 else PoseEMMD(W, V, weights, 1.0, prob.sigma_r)
     N2 = float(T * T)
 
     def cost(z):
         P, R = robot.poses(z)
-        e, gP, gZ = obj.value_grad(P, R[:, :, 2])
         r, gr = robot.running_cost(z)
+        if se3:
+            e, gP, gD = obj.value_grad(P, R)
+            return N2 * e + r, N2 * robot._chain(z, gP, gD) + gr
+        e, gP, gZ = obj.value_grad(P, R[:, :, 2])
         return N2 * e + r, N2 * robot.objective_chain(z, gP, gZ) + gr
 
     problem = solver.Problem(cost=cost, equality=robot.equality, inequality=robot.inequality,
@@ -129,8 +138,9 @@ def solve_drone(prob, progress=None):
     P = P_int * scale + centre
     quat = lie.quat_from_matrix(R)
     views = R[:, :, 2]
-    pose_obj = PoseEMMD(prob.targets, V, weights, prob.sigma, prob.sigma_r)
-    mmd2 = pose_obj.mmd2(P, views)
+    pose_obj = (SE3EMMD(prob.targets, RW, weights, prob.sigma, prob.sigma_r) if se3
+                else PoseEMMD(prob.targets, V, weights, prob.sigma, prob.sigma_r))
+    mmd2 = pose_obj.mmd2(P, R if se3 else views)
     dom = prob.domain
     clear = (point_mesh_distance(P, *dom.mesh) if dom.mesh is not None
              else cKDTree(dense).query(P)[0])
@@ -145,12 +155,12 @@ def solve_drone(prob, progress=None):
         "stop_reason": res.stop_reason, "bandwidth": prob.sigma, "rotation_bandwidth": prob.sigma_r,
         "max_step_bound": prob.step, "max_turn_bound": prob.turn, "clearance_bound": prob.clearance,
         "standoff": prob.standoff, "samples": int(len(prob.targets)), "horizon": T, "agents": 1, "robot": "drone",
-        "kernel": "pose",
+        "kernel": prob.kernel,
     }
     cam = camera_metrics(dom.surface, dom.normals, weights, P, views, DEFAULT_RANGE_FACTOR * prob.standoff)
     metrics.update(cam)
     metrics["coverage"] = cam["seen_area_share"]
-    config = {"input": dom.source, "robot": "drone", "kernel": "pose", "horizon": T, "samples": len(prob.targets),
+    config = {"input": dom.source, "robot": "drone", "kernel": prob.kernel, "horizon": T, "samples": len(prob.targets),
               "bandwidth": prob.sigma, "rotation_bandwidth": prob.sigma_r, "max_step": prob.step,
               "max_turn": prob.turn, "clearance": prob.clearance, "standoff": prob.standoff,
               "start": None if prob.start is None else prob.start.tolist(), **s}

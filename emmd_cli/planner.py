@@ -35,6 +35,7 @@ DEFAULT_MAX_TURN = 0.5             # drone: radians per step
 DEFAULT_CLEARANCE_FRACTION = 0.5   # drone: clearance = half the stand-off
 DEFAULT_ROTATION_BANDWIDTH = 0.5   # drone: sigma_r, radians
 ROBOTS = ("point", "drone")
+KERNELS = ("pose", "se3")          # drone kernels
 PROJECTION_ITERATIONS = 1000  # budget of the final projection onto the constraints (no kernels)
 COARSE_FACTOR = 2.0      # optional coarse-to-fine schedule (spec solver.schedule: true): 2 sigma ...
 COARSE_SHARE = 0.3       # ... for 30 % of the iteration budget
@@ -58,7 +59,7 @@ class PlanRequest:
     max_turn: float | None = None      # drone: radians per step
     clearance: float | None = None     # drone: a length
     flip_normals: bool | None = None
-    kernel: str = "pose"               # drone: pose (RBF x von Mises-Fisher)
+    kernel: str = "pose"               # drone: pose (RBF x von Mises-Fisher) or se3 (log-map kernel)
 
 
 @dataclass
@@ -83,6 +84,7 @@ class PlanProblem:
     clearance: float = 0.0                   # drone: min distance to the surface
     sigma_r: float = 0.0                     # drone: rotation bandwidth (radians)
     start_rotation: np.ndarray | None = None  # drone: (3, 3) start rotation, if given
+    kernel: str = "pose"                      # drone: pose or se3
     flipped: bool = False                     # normals were reversed (--flip-normals)
 
 
@@ -171,8 +173,8 @@ def build_problem(req: PlanRequest) -> PlanProblem:
         raise InputError(f"robot '{req.robot}' is not available (available: {', '.join(ROBOTS)})")
     drone = req.robot == "drone"
     if drone:
-        if req.kernel != "pose":
-            raise InputError(f"--kernel {req.kernel} is not available yet (available: pose)")
+        if req.kernel not in KERNELS:
+            raise InputError(f"--kernel {req.kernel} is not available (available: {', '.join(KERNELS)})")
         if agents != 1:
             raise InputError("--robot drone plans one drone (--agents 1)")
         if req.standoff is not None and req.standoff <= 0:
@@ -236,7 +238,7 @@ def build_problem(req: PlanRequest) -> PlanProblem:
     return PlanProblem(domain=domain, targets=targets, weights=weights, normals=domain.normals, sigma=sigma,
                        step=step, standoff=float(standoff), horizon=horizon, agents=agents, start=start, end=end,
                        bounds=bounds, settings=settings, robot=req.robot, turn=turn, clearance=clearance,
-                       sigma_r=sigma_r, start_rotation=start_rotation, flipped=ss.flipped)
+                       sigma_r=sigma_r, start_rotation=start_rotation, flipped=ss.flipped, kernel=req.kernel)
 
 
 def solve(prob: PlanProblem, progress: Callable[[int, int], None] | None = None) -> Plan:

@@ -207,3 +207,17 @@ def sample_sum(Wp, Wr9, p, sigma_p, sigma_r, inv_roll2):
             acc += p[i] * _pair(Wp[j], Rj, Wp[i], Wr9[i].reshape(3, 3), sp2, sr2, inv_roll2, out)
         rows[j] = p[j] * (p[j] + 2.0 * acc)
     return rows.sum()
+
+
+def warm_up() -> None:
+    """Compile or load every SE(3) kernel on tiny inputs."""
+    from kernels.rbf import sample_blocks
+
+    P = np.zeros((2, 3))
+    P[1, 0] = 1.0
+    R9 = np.tile(np.eye(3).ravel(), (2, 1))
+    order, blo, bhi, bstart = sample_blocks(P)
+    w = np.full(2, 0.5)
+    self_sum_grad(P, R9, 1.0, 1.0, 0.0)
+    cross_sum_grad(P, R9, P, R9, w, blo, bhi, bstart, 1.0, 1.0, 0.0)
+    sample_sum(P, R9, w, 1.0, 1.0, 0.0)
