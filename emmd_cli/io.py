@@ -127,7 +127,8 @@ def write_samples(targets: np.ndarray, normals: np.ndarray | None, weights: np.n
 
 
 def read_trajectory(path: str) -> tuple[np.ndarray, float | None]:
-    """(A, T, d) positions and the stored bandwidth (NPZ) from a trajectory file."""
+    """(A, T, w) states and the stored bandwidth (NPZ): w = 2 or 3 positions, or 7 for camera poses
+    (x, y, z, qw, qx, qy, qz; quaternions are normalized)."""
     p = Path(path)
     if not p.is_file():
         raise InputError(f"trajectory file not found: {path}")
@@ -141,10 +142,15 @@ def read_trajectory(path: str) -> tuple[np.ndarray, float | None]:
         paths = traj[None] if traj.ndim == 2 else traj
     else:
         paths, bw = _read_trajectory_csv(path), None
-    if paths.ndim != 3 or paths.shape[2] not in (2, 3) or paths.shape[1] < 1:
-        raise InputError(f"{path}: expected positions with 2 or 3 coordinates")
+    if paths.ndim != 3 or paths.shape[2] not in (2, 3, 7) or paths.shape[1] < 1:
+        raise InputError(f"{path}: expected positions with 2 or 3 coordinates, or x,y,z,qw,qx,qy,qz poses")
     if not np.all(np.isfinite(paths)):
         raise InputError(f"{path}: the trajectory has NaN or infinite values")
+    if paths.shape[2] == 7:
+        norm = np.linalg.norm(paths[..., 3:], axis=-1, keepdims=True)
+        if np.any(norm == 0):
+            raise InputError(f"{path}: some quaternions are zero")
+        paths = np.concatenate([paths[..., :3], paths[..., 3:] / norm], axis=-1)
     return paths, bw
 
 
@@ -158,8 +164,10 @@ def _read_trajectory_csv(path: str) -> np.ndarray:
         raise InputError(f"{path}: not a trajectory CSV ({err})") from None
     if "x" not in header or "y" not in header or data.size == 0 or data.shape[1] != len(header):
         raise InputError(f"{path}: a trajectory CSV needs a header with x,y[,z] and at least one row")
-    cols = [header.index(a) for a in _AXES if a in header]
-    xyz = data[:, cols]
+    names = [*_AXES, *_QUAT] if all(q in header for q in _QUAT) else list(_AXES)
+    if all(q in header for q in _QUAT) and "z" not in header:
+        raise InputError(f"{path}: camera poses need x,y,z")
+    xyz = data[:, [header.index(a) for a in names if a in header]]
     if "agent" not in header:
         return xyz[None]
     agent = data[:, header.index("agent")].astype(int)

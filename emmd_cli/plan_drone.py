@@ -138,8 +138,9 @@ def solve_drone(prob, progress=None):
     P = P_int * scale + centre
     quat = lie.quat_from_matrix(R)
     views = R[:, :, 2]
-    pose_obj = (SE3EMMD(prob.targets, RW, weights, prob.sigma, prob.sigma_r) if se3
-                else PoseEMMD(prob.targets, V, weights, prob.sigma, prob.sigma_r))
+    # metrics score against every requested target, including those the clearance rules out
+    pose_obj = (SE3EMMD(prob.targets, RW, prob.weights, prob.sigma, prob.sigma_r) if se3
+                else PoseEMMD(prob.targets, V, prob.weights, prob.sigma, prob.sigma_r))
     mmd2 = pose_obj.mmd2(P, R if se3 else views)
     dom = prob.domain
     clear = (point_mesh_distance(P, *dom.mesh) if dom.mesh is not None
@@ -157,7 +158,7 @@ def solve_drone(prob, progress=None):
         "standoff": prob.standoff, "samples": int(len(prob.targets)), "horizon": T, "agents": 1, "robot": "drone",
         "kernel": prob.kernel,
     }
-    cam = camera_metrics(dom.surface, dom.normals, weights, P, views, DEFAULT_RANGE_FACTOR * prob.standoff)
+    cam = camera_metrics(dom.surface, dom.normals, prob.weights, P, views, DEFAULT_RANGE_FACTOR * prob.standoff)
     metrics.update(cam)
     metrics["coverage"] = cam["seen_area_share"]
     config = {"input": dom.source, "robot": "drone", "kernel": prob.kernel, "horizon": T, "samples": len(prob.targets),

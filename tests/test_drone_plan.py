@@ -68,3 +68,25 @@ def test_start_pose_is_held(portal, tmp_path):
     res = _plan(portal["m"][0], spec=str(spec))
     assert np.allclose(res.paths[0, 0, :3], [0, -4, 5])
     assert np.allclose(res.paths[0, 0, 3:], q, atol=1e-12)
+
+
+def test_evaluate_scores_camera_poses(portal, tmp_path):
+    from typer.testing import CliRunner
+
+    from emmd_cli.app import app
+
+    path, _ = portal["m"]
+    out = tmp_path / "p.npz"
+    runner = CliRunner()
+    r = runner.invoke(app, ["plan", path, "--robot", "drone", "--horizon", "25", "--samples", "800",
+                            "--standoff", "2", "--max-iter", "40", "-o", str(out), "--json", "-q"])
+    assert r.exit_code == 0, r.output
+    import json
+
+    planned = json.loads(r.stdout)
+    r = runner.invoke(app, ["evaluate", str(out), path, "--count", "800", "--standoff", "2", "--json"])
+    assert r.exit_code == 0, r.output
+    got = json.loads(r.stdout)
+    assert got["seen_area_share"] == pytest.approx(planned["seen_area_share"])
+    assert got["mmd2"] == pytest.approx(planned["mmd2"], rel=1e-9)
+    assert got["min_clearance"] == pytest.approx(planned["min_clearance"], rel=1e-9)
