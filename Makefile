@@ -26,6 +26,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/mixture2d.py
 	$(BIN)/python benchmarks/cli_latency.py
 	$(BIN)/python benchmarks/ablation_schedule.py
+	$(BIN)/python benchmarks/turbine.py
 
 clean:
 	rm -rf $(VENV) demo build *.egg-info

@@ -24,7 +24,8 @@ app = typer.Typer(
     rich_markup_mode=None,
     help="Ergodic coverage trajectories by kernel maximum mean discrepancy (E-MMD).\n\n"
     "INPUT is a mesh (STL, OBJ, PLY, OFF, GLB), a point cloud (PLY without faces), a sample file "
-    "(CSV with header x,y[,z][,nx,ny,nz][,w], NPY, NPZ), the name of a bundled mesh (bunny, featuretype), "
+    "(CSV with header x,y[,z][,nx,ny,nz][,w], NPY, NPZ), the name of a bundled mesh (bunny, featuretype, "
+    "wind_turbine, submarine, portal_frame, truss_bridge), "
     "or - for CSV samples on stdin.",
 )
 
