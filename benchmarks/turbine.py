@@ -21,11 +21,12 @@ from _common import ROOT, emit
 T, M, STANDOFF, STEP = 100, 20000, 5.0, 8.0
 
 
-def run(path: str, seed: int, scale: float = 1.0, standoff: float = STANDOFF, step: float = STEP, samples: int = M):
+def run(path: str, seed: int, scale: float = 1.0, standoff: float = STANDOFF, step: float = STEP, samples: int = M,
+        kernel: str = "pose"):
     from emmd_cli.planner import PlanRequest, build_problem, solve
 
     prob = build_problem(PlanRequest(input=path, robot="drone", horizon=T, samples=samples, standoff=standoff * scale,
-                                     max_step=step * scale, seed=seed))
+                                     max_step=step * scale, seed=seed, kernel=kernel))
     return solve(prob)
 
 
@@ -43,6 +44,9 @@ def main(seeds: int = 3) -> None:
                                        "min_clearance", "clearance_bound", "seen_area_share", "mmd2",
                                        "iterations", "evaluations", "bandwidth")} | {"seed": seed})
     sensor = m["sensor"]
+    run(turbine, 0, samples=500, kernel="se3")  # warm-up
+    se3 = run(turbine, 0, kernel="se3").metrics
+    se3_run = {k: se3[k] for k in ("solve_seconds", "feasible", "min_clearance", "seen_area_share", "mmd2")}
     units = {}
     with tempfile.TemporaryDirectory() as tmp:
         sub = trimesh.load(str(ROOT / "sample_meshes" / "submarine.stl"))
@@ -76,6 +80,7 @@ def main(seeds: int = 3) -> None:
         "targets": {"solve_seconds": 5.0},
         "runs": runs,
         "units_submarine_metres_vs_scaled": units,
+        "se3_kernel_seed0": se3_run,
     })
 
 

@@ -144,7 +144,8 @@ class SE3EMMD:
     def constant(self) -> float:
         from kernels import se3
 
-        return float(se3.sample_sum(self.Wp, self.Wr9, self.p, self.sigma_p, self.sigma_r, self.inv_roll2))
+        return float(se3.sample_sum(self.Wp, self.Wr9, self.p, *self._tree, self.sigma_p, self.sigma_r,
+                                    self.inv_roll2))
 
     def mmd2(self, P: np.ndarray, R: np.ndarray) -> float:
         return self.value_grad(P, R)[0] + self.constant

@@ -24,44 +24,58 @@ _JIT = dict(parallel=True, fastmath=True, cache=True, nogil=True)
 _SMALL = 1e-4
 
 
+@njit(cache=True, fastmath=True, inline="always")
+def _cross(a0, a1, a2, b0, b1, b2):
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+
+
+@njit(cache=True, fastmath=True, inline="always")
+def _vinv(p0, p1, p2, cv, sign, v0, v1, v2):
+    """(I + sign/2 hat(phi) + cv hat(phi)^2) v: V^-1 v for sign = -1, V^-T v and J_r^-1 v for sign = +1."""
+    c0, c1, c2 = _cross(p0, p1, p2, v0, v1, v2)
+    d0, d1, d2 = _cross(p0, p1, p2, c0, c1, c2)
+    h = 0.5 * sign
+    return v0 + h * c0 + cv * d0, v1 + h * c1 + cv * d1, v2 + h * c2 + cv * d2
+
+
 @njit(cache=True, fastmath=True)
 def _pair(pa, Ra, pb, Rb, sp2, sr2, inv_roll2, out):
-    """k(A, B) and its gradients: out[0:3] d/dp_a, [3:6] d/dd_a, [6:9] d/dp_b, [9:12] d/dd_b."""
-    # relative rotation R = Ra^T Rb and translation t = Ra^T (pb - pa)
-    R = np.empty((3, 3))
+    """k(A, B) and its gradients: out[0:3] d/dp_a, [3:6] d/dd_a, [6:9] d/dp_b, [9:12] d/dd_b.
+
+    Written with scalars and cross products only (no temporary arrays): hat(phi) v = phi x v.
+    """
+    # relative rotation R = Ra^T Rb (only the entries the log needs) and t = Ra^T (pb - pa)
+    r = np.empty(9)
     for i in range(3):
         for j in range(3):
-            R[i, j] = Ra[0, i] * Rb[0, j] + Ra[1, i] * Rb[1, j] + Ra[2, i] * Rb[2, j]
+            r[3 * i + j] = Ra[0, i] * Rb[0, j] + Ra[1, i] * Rb[1, j] + Ra[2, i] * Rb[2, j]
     dp0, dp1, dp2 = pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]
-    t = np.empty(3)
-    for i in range(3):
-        t[i] = Ra[0, i] * dp0 + Ra[1, i] * dp1 + Ra[2, i] * dp2
+    t0 = Ra[0, 0] * dp0 + Ra[1, 0] * dp1 + Ra[2, 0] * dp2
+    t1 = Ra[0, 1] * dp0 + Ra[1, 1] * dp1 + Ra[2, 1] * dp2
+    t2 = Ra[0, 2] * dp0 + Ra[1, 2] * dp1 + Ra[2, 2] * dp2
     # SO(3) log, robust near 0 and pi
-    s0 = 0.5 * (R[2, 1] - R[1, 2])
-    s1 = 0.5 * (R[0, 2] - R[2, 0])
-    s2 = 0.5 * (R[1, 0] - R[0, 1])
-    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
+    s0 = 0.5 * (r[7] - r[5])
+    s1 = 0.5 * (r[2] - r[6])
+    s2 = 0.5 * (r[3] - r[1])
+    c = 0.5 * (r[0] + r[4] + r[8] - 1.0)
     sn = np.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
     th = np.arctan2(sn, c)
-    phi = np.empty(3)
     if th < np.pi - 1e-3:
         f = 1.0 + th * th / 6.0 if sn < _SMALL else th / sn
-        phi[0], phi[1], phi[2] = f * s0, f * s1, f * s2
-    else:  # near pi: axis from the symmetric part
+        p0, p1, p2 = f * s0, f * s1, f * s2
+    else:  # near pi: (R + R^T)/2 = c I + (1 - c) a a^T, so column k is (1 - c) a_k a
         k = 0
-        if R[1, 1] > R[k, k]:
+        if r[4] > r[4 * k]:
             k = 1
-        if R[2, 2] > R[k, k]:
+        if r[8] > r[4 * k]:
             k = 2
-        ax = np.empty(3)
-        for i in range(3):
-            ax[i] = 0.5 * (R[i, k] + R[k, i])
-        ax[k] = R[k, k] - c  # (R + R^T)/2 = c I + (1 - c) a a^T: column k is (1 - c) a_k a
-        nrm = np.sqrt(ax[0] ** 2 + ax[1] ** 2 + ax[2] ** 2)
-        sgn = 1.0 if (ax[0] * s0 + ax[1] * s1 + ax[2] * s2) >= 0 else -1.0
-        for i in range(3):
-            phi[i] = sgn * th * ax[i] / nrm
-    th2 = phi[0] ** 2 + phi[1] ** 2 + phi[2] ** 2
+        a0 = 0.5 * (r[k] + r[3 * k]) if k != 0 else r[0] - c
+        a1 = 0.5 * (r[3 + k] + r[3 * k + 1]) if k != 1 else r[4] - c
+        a2 = 0.5 * (r[6 + k] + r[3 * k + 2]) if k != 2 else r[8] - c
+        nrm = np.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+        sgn = 1.0 if (a0 * s0 + a1 * s1 + a2 * s2) >= 0 else -1.0
+        p0, p1, p2 = sgn * th * a0 / nrm, sgn * th * a1 / nrm, sgn * th * a2 / nrm
+    th2 = p0 * p0 + p1 * p1 + p2 * p2
     th = np.sqrt(th2)
     if th < _SMALL:
         a = 0.5 - th2 / 24.0
@@ -76,58 +90,47 @@ def _pair(pa, Ra, pb, Rb, sp2, sr2, inv_roll2, out):
         ap = (th * st - 2.0 * (1.0 - ct)) / (th2 * th2)
         bp = (th * (1.0 - ct) - 3.0 * (th - st)) / (th2 * th2 * th)
         cv = (1.0 - th * st / (2.0 * (1.0 - ct))) / th2
-    # Phi = hat(phi), Phi2 = Phi @ Phi
-    P = np.zeros((3, 3))
-    P[0, 1], P[0, 2], P[1, 0], P[1, 2], P[2, 0], P[2, 1] = -phi[2], phi[1], phi[2], -phi[0], -phi[1], phi[0]
-    P2 = P @ P
-    Vinv = np.empty((3, 3))
-    Jrinv = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            eye = 1.0 if i == j else 0.0
-            Vinv[i, j] = eye - 0.5 * P[i, j] + cv * P2[i, j]
-            Jrinv[i, j] = eye + 0.5 * P[i, j] + cv * P2[i, j]
-    rho = Vinv @ t
-    q = (rho[0] ** 2 + rho[1] ** 2 + rho[2] ** 2) / sp2 + (phi[0] ** 2 + phi[1] ** 2) / sr2 + phi[2] ** 2 * inv_roll2
-    e = 0.5 * q
-    if e > CUTOFF_HALF_R2:
+    rho0, rho1, rho2 = _vinv(p0, p1, p2, cv, -1.0, t0, t1, t2)
+    q = (rho0 * rho0 + rho1 * rho1 + rho2 * rho2) / sp2 + (p0 * p0 + p1 * p1) / sr2 + p2 * p2 * inv_roll2
+    if 0.5 * q > CUTOFF_HALF_R2:
         for i in range(12):
             out[i] = 0.0
         return 0.0
-    kv = np.exp(-e)
-    g_rho = 2.0 * rho / sp2
-    g_t = Vinv.T @ g_rho
-    g_phi = np.empty(3)
-    g_phi[0] = 2.0 * phi[0] / sr2
-    g_phi[1] = 2.0 * phi[1] / sr2
-    g_phi[2] = 2.0 * phi[2] * inv_roll2
-    # d rho / d phi_i = -Vinv dV_i rho, dV_i = ap phi_i Phi + a E_i + bp phi_i Phi2 + b (E_i Phi + Phi E_i)
-    Prho = P @ rho
-    P2rho = P2 @ rho
+    kv = np.exp(-0.5 * q)
+    gr0, gr1, gr2 = 2.0 * rho0 / sp2, 2.0 * rho1 / sp2, 2.0 * rho2 / sp2
+    gt0, gt1, gt2 = _vinv(p0, p1, p2, cv, 1.0, gr0, gr1, gr2)          # V^-T g_rho
+    g0, g1, g2 = 2.0 * p0 / sr2, 2.0 * p1 / sr2, 2.0 * p2 * inv_roll2
+    # d rho / d phi_i = -V^-1 dV_i rho, so d q / d phi_i gains -(dV_i rho) . g_t, with
+    # dV_i rho = ap phi_i (phi x rho) + a e_i x rho + bp phi_i phi x (phi x rho) + b (e_i x (phi x rho) + phi x (e_i x rho))
+    x0, x1, x2 = _cross(p0, p1, p2, rho0, rho1, rho2)
+    y0, y1, y2 = _cross(p0, p1, p2, x0, x1, x2)
     for i in range(3):
-        Ei = np.zeros((3, 3))
+        pi = p0 if i == 0 else (p1 if i == 1 else p2)
+        e0, e1, e2 = (1.0, 0.0, 0.0) if i == 0 else ((0.0, 1.0, 0.0) if i == 1 else (0.0, 0.0, 1.0))
+        u0, u1, u2 = _cross(e0, e1, e2, rho0, rho1, rho2)
+        v0, v1, v2 = _cross(e0, e1, e2, x0, x1, x2)
+        w0, w1, w2 = _cross(p0, p1, p2, u0, u1, u2)
+        d0 = ap * pi * x0 + a * u0 + bp * pi * y0 + b * (v0 + w0)
+        d1 = ap * pi * x1 + a * u1 + bp * pi * y1 + b * (v1 + w1)
+        d2 = ap * pi * x2 + a * u2 + bp * pi * y2 + b * (v2 + w2)
+        dq = -(d0 * gt0 + d1 * gt1 + d2 * gt2)
         if i == 0:
-            Ei[1, 2], Ei[2, 1] = -1.0, 1.0
+            g0 += dq
         elif i == 1:
-            Ei[0, 2], Ei[2, 0] = 1.0, -1.0
+            g1 += dq
         else:
-            Ei[0, 1], Ei[1, 0] = -1.0, 1.0
-        dV_rho = ap * phi[i] * Prho + a * (Ei @ rho) + bp * phi[i] * P2rho + b * (Ei @ Prho + P @ (Ei @ rho))
-        m = -(Vinv @ dV_rho)
-        g_phi[i] += m[0] * g_rho[0] + m[1] * g_rho[1] + m[2] * g_rho[2]
-    # chain to the poses; k = exp(-q/2) so dk = -k/2 dq
-    h = -0.5 * kv
-    gpa = -(Ra @ g_t)
-    gda = -(Vinv.T @ g_phi)
-    gda[0] -= t[1] * g_t[2] - t[2] * g_t[1]
-    gda[1] -= t[2] * g_t[0] - t[0] * g_t[2]
-    gda[2] -= t[0] * g_t[1] - t[1] * g_t[0]
-    gdb = Jrinv.T @ g_phi
-    for i in range(3):
-        out[i] = h * gpa[i]
-        out[3 + i] = h * gda[i]
-        out[6 + i] = -h * gpa[i]
-        out[9 + i] = h * gdb[i]
+            g2 += dq
+    h = -0.5 * kv  # k = exp(-q/2): dk = -k/2 dq
+    gpa0 = -(Ra[0, 0] * gt0 + Ra[0, 1] * gt1 + Ra[0, 2] * gt2)
+    gpa1 = -(Ra[1, 0] * gt0 + Ra[1, 1] * gt1 + Ra[1, 2] * gt2)
+    gpa2 = -(Ra[2, 0] * gt0 + Ra[2, 1] * gt1 + Ra[2, 2] * gt2)
+    va0, va1, va2 = _vinv(p0, p1, p2, cv, 1.0, g0, g1, g2)            # V^-T g_phi
+    tc0, tc1, tc2 = _cross(t0, t1, t2, gt0, gt1, gt2)
+    vb0, vb1, vb2 = _vinv(p0, p1, p2, cv, -1.0, g0, g1, g2)           # J_r^-T g_phi
+    out[0], out[1], out[2] = h * gpa0, h * gpa1, h * gpa2
+    out[3], out[4], out[5] = -h * (va0 + tc0), -h * (va1 + tc1), -h * (va2 + tc2)
+    out[6], out[7], out[8] = -h * gpa0, -h * gpa1, -h * gpa2
+    out[9], out[10], out[11] = h * vb0, h * vb1, h * vb2
     return kv
 
 
@@ -194,17 +197,24 @@ def cross_sum_grad(P, R9, Wp, Wr9, p, blo, bhi, bstart, sigma_p, sigma_r, inv_ro
 
 
 @njit(**_JIT)
-def sample_sum(Wp, Wr9, p, sigma_p, sigma_r, inv_roll2):
-    """Constant term sum_j sum_j' p_j p_j' k(B_j, B_j'), O(M^2) evaluations, O(M) memory."""
+def sample_sum(Wp, Wr9, p, blo, bhi, bstart, sigma_p, sigma_r, inv_roll2):
+    """Constant term sum_j sum_j' p_j p_j' k(B_j, B_j'); pairs j' > j, far blocks skipped, O(M) memory."""
     m = Wp.shape[0]
+    nb = blo.shape[1]
     sp2, sr2 = sigma_p * sigma_p, sigma_r * sigma_r
+    inv2s2 = 0.5 / sp2
     rows = np.zeros(m)
     for j in prange(m):
         out = np.empty(12)
         Rj = Wr9[j].reshape(3, 3)
         acc = 0.0
-        for i in range(j + 1, m):
-            acc += p[i] * _pair(Wp[j], Rj, Wp[i], Wr9[i].reshape(3, 3), sp2, sr2, inv_roll2, out)
+        for blk in range(nb):
+            if bstart[blk + 1] <= j + 1:
+                continue
+            if _box_half_r2(Wp[j, 0], Wp[j, 1], Wp[j, 2], blo, bhi, blk) * inv2s2 > CUTOFF_HALF_R2:
+                continue
+            for i in range(max(bstart[blk], j + 1), bstart[blk + 1]):
+                acc += p[i] * _pair(Wp[j], Rj, Wp[i], Wr9[i].reshape(3, 3), sp2, sr2, inv_roll2, out)
         rows[j] = p[j] * (p[j] + 2.0 * acc)
     return rows.sum()
 
@@ -220,4 +230,4 @@ def warm_up() -> None:
     w = np.full(2, 0.5)
     self_sum_grad(P, R9, 1.0, 1.0, 0.0)
     cross_sum_grad(P, R9, P, R9, w, blo, bhi, bstart, 1.0, 1.0, 0.0)
-    sample_sum(P, R9, w, 1.0, 1.0, 0.0)
+    sample_sum(P, R9, w, blo, bhi, bstart, 1.0, 1.0, 0.0)
