@@ -94,25 +94,26 @@ def so3_log(R: np.ndarray) -> np.ndarray:
     return rotvec_from_quat(quat_from_matrix(R))
 
 
-def right_jacobian(phi: np.ndarray) -> np.ndarray:
-    """J_r(phi) (..., 3, 3): Exp(phi + d) ~= Exp(phi) Exp(J_r(phi) d) for small d."""
+def _jacobian_terms(phi: np.ndarray):
+    """hat(phi) and the coefficients a = (1 - cos th) / th^2, b = (th - sin th) / th^3 (series when small)."""
     phi = np.asarray(phi, dtype=float)
     th = np.linalg.norm(phi, axis=-1)[..., None, None]
     small = th < _SMALL
     safe = np.where(small, 1.0, th)
     a = np.where(small, 0.5 - th**2 / 24.0, (1 - np.cos(safe)) / safe**2)
     b = np.where(small, 1.0 / 6.0 - th**2 / 120.0, (safe - np.sin(safe)) / safe**3)
-    K = hat(phi)
+    return hat(phi), a, b
+
+
+def right_jacobian(phi: np.ndarray) -> np.ndarray:
+    """J_r(phi) (..., 3, 3): Exp(phi + d) ~= Exp(phi) Exp(J_r(phi) d) for small d."""
+    K, a, b = _jacobian_terms(phi)
     return np.eye(3) - a * K + b * (K @ K)
 
 
 def _se3_V(phi: np.ndarray) -> np.ndarray:
-    th = np.linalg.norm(phi, axis=-1)[..., None, None]
-    small = th < _SMALL
-    safe = np.where(small, 1.0, th)
-    a = np.where(small, 0.5 - th**2 / 24.0, (1 - np.cos(safe)) / safe**2)
-    b = np.where(small, 1.0 / 6.0 - th**2 / 120.0, (safe - np.sin(safe)) / safe**3)
-    K = hat(phi)
+    """The SO(3) left Jacobian V(phi), which maps rho to the SE(3) translation."""
+    K, a, b = _jacobian_terms(phi)
     return np.eye(3) + a * K + b * (K @ K)
 
 
