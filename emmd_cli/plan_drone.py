@@ -44,6 +44,7 @@ def solve_drone(prob, progress=None):
     from scipy.spatial import cKDTree
 
     from emmd_cli import solver
+    from emmd_cli.clearance import SurfaceDistance
     from emmd_cli.initial import initial_paths
     from emmd_cli.metrics import DEFAULT_RANGE_FACTOR, camera_metrics, path_length
     from emmd_cli.objective import PoseEMMD, SE3EMMD
@@ -66,11 +67,10 @@ def solve_drone(prob, progress=None):
     W = (prob.targets - centre) / scale
     V = -prob.normals
     dense_int = (dense - centre) / scale
-    tree = cKDTree(dense_int, leafsize=64)  # measured 1.8x faster queries than the default 16 here
-    spacing = float(np.median(tree.query(dense_int[:: max(1, len(dense_int) // 2000)], k=2)[0][:, 1]))
+    surface = SurfaceDistance(dense_int, dense_normals)
     weights = prob.weights
     if prob.clearance > 0:  # targets in concave corners cannot be reached within the clearance
-        blocked = tree.query(W)[0] < prob.clearance / scale
+        blocked = surface.unsigned(W) < prob.clearance / scale
         if blocked.all():
             raise InputError("every target pose is closer than the clearance to the surface; lower --clearance")
         weights = np.where(blocked, 0.0, weights)
@@ -84,7 +84,7 @@ def solve_drone(prob, progress=None):
         def blocked(A, B):  # chords that come closer than the clearance at any eighth point
             out = np.zeros(len(A), dtype=bool)
             for f in np.arange(1, 8) / 8.0:
-                out |= tree.query(A + f * (B - A))[0] < c_int
+                out |= surface.unsigned(A + f * (B - A)) < c_int
             return out
 
     P0 = initial_paths(W, weights, 1, T, prob.step / scale, rng,
@@ -99,8 +99,7 @@ def solve_drone(prob, progress=None):
     robot = DroneRobot(horizon=T, step=prob.step / scale, turn=prob.turn, Rbar=R0, fixed_position=start_p,
                        fixed_rotation=R_start is not None,
                        clearance=prob.clearance / scale if prob.clearance > 0 else None,
-                       surface_tree=tree, surface_points=dense_int, surface_normals=dense_normals,
-                       clearance_tau=0.5 * spacing,
+                       surface=surface,
                        smooth_p=s["smoothness"], smooth_r=s["smoothness"])
     se3 = prob.kernel == "se3"
     RW = lie.camera_rotation_looking(V) if se3 else None

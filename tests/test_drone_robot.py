@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
-from scipy.spatial import cKDTree
 
 from emmd_cli import lie
+from emmd_cli.clearance import SurfaceDistance
 from emmd_cli.diagnostics import check_gradient, check_jacobian
 from emmd_cli.robots.drone import DroneRobot
 
@@ -15,8 +15,7 @@ def drone(rng):
     surf = rng.normal(size=(200, 3)) * 3
     nrm = surf / np.linalg.norm(surf, axis=1, keepdims=True)
     return DroneRobot(horizon=T, step=0.8, turn=0.5, Rbar=lie.so3_exp(rng.normal(size=(T, 3))),
-                      fixed_position=None, clearance=0.7, surface_tree=cKDTree(surf), surface_points=surf, surface_normals=nrm,
-                      clearance_tau=0.3,
+                      fixed_position=None, clearance=0.7, surface=SurfaceDistance(surf, nrm),
                       smooth_p=0.3, smooth_r=0.2)
 
 

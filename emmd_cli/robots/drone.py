@@ -10,8 +10,8 @@ Constraints (inequalities, scaled to be dimensionless):
 - step:      (|p_{t+1} - p_t|^2 - l^2) / l^2 <= 0
 - turn:      (1 + 2 cos(turn) - <R_t, R_{t+1}>_F) / (2 (1 - cos(turn))) <= 0, i.e. the
              rotation angle between consecutive poses is at most ``turn`` radians
-- clearance: (c - d(x)) / c <= 0 at every position and every step midpoint, d a smooth signed
-             distance built from the 6 nearest dense surface samples and their normals (``_clearance``)
+- clearance: (c - d(x)) / c <= 0 at every position and every step midpoint, d the smooth signed
+             distance of :mod:`emmd_cli.clearance`
 A given start pose is held fixed (its variables never move). Running cost:
 ``smooth_p * sum |p_{t+1} - 2 p_t + p_{t-1}|^2 + smooth_r * sum (3 - <R_t, R_{t+1}>_F)``.
 """
@@ -25,7 +25,6 @@ import numpy as np
 from emmd_cli import lie
 
 E3 = np.array([0.0, 0.0, 1.0])
-CLEARANCE_NEIGHBOURS = 6
 
 
 def _vee_skew(W: np.ndarray) -> np.ndarray:
@@ -42,10 +41,7 @@ class DroneRobot:
     fixed_position: np.ndarray | None = None  # start position, held fixed
     fixed_rotation: bool = False              # hold Rbar[0] (the start rotation) fixed
     clearance: float | None = None
-    surface_tree: object = None               # scipy cKDTree of dense surface samples
-    surface_points: np.ndarray | None = None
-    surface_normals: np.ndarray | None = None
-    clearance_tau: float = 1.0
+    surface: object = None                    # emmd_cli.clearance.SurfaceDistance (internal units)
     smooth_p: float = 1e-3
     smooth_r: float = 1e-3
     _mask: np.ndarray = field(init=False, repr=False)
@@ -122,56 +118,9 @@ class DroneRobot:
         return np.vstack([P, 0.5 * (P[1:] + P[:-1])])
 
     def freeze_clearance(self, z: np.ndarray | None) -> None:
-        """Replace the clearance distance by its linearization at ``z`` (None restores it).
-
-        The final projection moves waypoints by a few per cent of a step, where the
-        linear model is accurate, and then needs no k-d tree queries at all.
-        """
-        if z is None:
-            self._lin = None
-            return
-        X = self._clearance_points(self.split(z)[0])
-        self._lin = None
-        self._clear_key = None
-        d, g = self._clearance(X)
-        self._lin = (X.copy(), d.copy(), g.copy())
-
-    def _clearance(self, P):
-        """Signed soft distance (T,) to the surface and its gradient (T, 3) in p (last result cached).
-
-        With the 6 nearest dense samples s_k (unit outward normals n_k) and soft-min
-        weights w_k = softmax(-|p - s_k| / tau): u = soft-min of |p - s_k| (smooth
-        where a hard minimum has kinks), h = sum w_k (p - s_k).n_k (signed height over
-        the local tangent planes), distance = u tanh(h / tau). Inside a body it is
-        negative, so a camera that slipped into a thin part is pushed out instead of
-        resting on the part's axis, where the unsigned distance peaks.
-        """
-        lin = getattr(self, "_lin", None)
-        if lin is not None:
-            X0, d0, g0 = lin
-            return d0 + np.einsum("tj,tj->t", g0, P - X0), g0
-        key = P.tobytes()
-        if getattr(self, "_clear_key", None) == key:
-            return self._clear_val
-        d, idx = self.surface_tree.query(P, k=CLEARANCE_NEIGHBOURS)
-        d = np.maximum(d, 1e-12)
-        tau = self.clearance_tau
-        e = np.exp(-(d - d[:, :1]) / tau)
-        w = e / e.sum(axis=1, keepdims=True)
-        diff = P[:, None, :] - self.surface_points[idx]
-        unit = diff / d[..., None]
-        nrm = self.surface_normals[idx]
-        u = d[:, 0] - tau * np.log(e.sum(axis=1))
-        gu = np.einsum("tk,tkj->tj", w, unit)
-        hk = np.einsum("tkj,tkj->tk", diff, nrm)
-        h = np.sum(w * hk, axis=1)
-        # dw_k/dp = w_k (gu - unit_k) / tau
-        gh = np.einsum("tk,tkj->tj", w, nrm) + np.einsum("tk,tkj->tj", w * hk, gu[:, None, :] - unit) / tau
-        th = np.tanh(h / tau)
-        dist = u * th
-        grad = th[:, None] * gu + (u * (1.0 - th * th) / tau)[:, None] * gh
-        self._clear_key, self._clear_val = key, (dist, grad)
-        return dist, grad
+        """Linearize the clearance distance at ``z`` (None restores it): the final projection moves
+        waypoints by a few per cent of a step, where the linear model is accurate and needs no queries."""
+        self.surface.freeze(None if z is None else self._clearance_points(self.split(z)[0]))
 
     def inequality(self, z):
         P, R = self.poses(z)
@@ -183,7 +132,7 @@ class DroneRobot:
         scale_r = 2.0 * (1.0 - cth)
         parts = [(np.sum(D * D, axis=1) - l2) / l2, (1.0 + 2.0 * cth - np.trace(W, axis1=1, axis2=2)) / scale_r]
         if self.clearance is not None:
-            d, dgrad = self._clearance(self._clearance_points(P))
+            d, dgrad = self.surface(self._clearance_points(P))
             parts.append((self.clearance - d) / self.clearance)
 
         def vjp(v):
@@ -212,7 +161,7 @@ class DroneRobot:
         ang = np.linalg.norm(lie.so3_log(W), axis=1)
         v.append(np.max(ang) / self.turn - 1.0)
         if self.clearance is not None:
-            d, _ = self._clearance(self._clearance_points(P))
+            d, _ = self.surface(self._clearance_points(P))
             v.append(np.max(1.0 - d / self.clearance))
         if self.fixed_position is not None:
             v.append(np.linalg.norm(P[0] - self.fixed_position) / self.step)
