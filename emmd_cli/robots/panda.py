@@ -1,0 +1,145 @@
+"""Franka Emika Panda with a wrist camera: joint angles q_t (7 per step), g = the camera pose by FK.
+
+Decision variables are the joint angles (radians). The camera pose is the flange pose
+times a fixed tool transform (see :mod:`kernels.kinematics`); positions enter the
+objective in the solver's internal units ((x - centre) / scale). Constraints:
+- joint limits:     (q - q_max) / range <= 0, (q_min - q) / range <= 0
+- joint velocities: (+-(q_{t+1} - q_t) - v_max dt) / (v_max dt) <= 0 (linear)
+- clearance:        (c - d(x)) / c <= 0 at every camera position and step midpoint
+A given start configuration is held fixed; an end configuration is an equality.
+Running cost: ``smoothness * sum |q_{t+1} - 2 q_t + q_{t-1}|^2`` (joint accelerations).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from kernels.kinematics import forward
+
+E3 = np.array([0.0, 0.0, 1.0])
+Q_MIN = np.array([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973])
+Q_MAX = np.array([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973])
+V_MAX = np.array([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61])      # rad/s
+READY = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
+
+
+@dataclass
+class PandaRobot:
+    horizon: int
+    dt: float
+    tool: np.ndarray                   # 4 x 4 camera frame in the flange frame (metres)
+    centre: np.ndarray                 # base-frame point that maps to internal 0
+    scale: float                       # metres per internal unit
+    start: np.ndarray = field(default_factory=lambda: READY.copy())
+    end: np.ndarray | None = None
+    clearance: float | None = None     # internal units
+    surface: object = None             # emmd_cli.clearance.SurfaceDistance (internal units)
+    smoothness: float = 1e-3
+    q_min: np.ndarray = field(default_factory=lambda: Q_MIN.copy())
+    q_max: np.ndarray = field(default_factory=lambda: Q_MAX.copy())
+
+    def __post_init__(self):
+        self.vstep = V_MAX * self.dt
+        self.range = self.q_max - self.q_min
+        mask = np.ones((self.horizon, 7))
+        mask[0] = 0.0
+        self._mask = mask.ravel()
+
+    def joints(self, z):
+        return z.reshape(self.horizon, 7)
+
+    def poses(self, z):
+        """Camera positions (internal units), rotations and Jacobians (J_v in internal units per radian)."""
+        P, R, J = forward(self.joints(z), self.tool)
+        J = J.copy()
+        J[:, :3] /= self.scale
+        return (P - self.centre) / self.scale, R, J
+
+    def chain(self, z, gP, gD, R, J):
+        """Joint gradient from gradients in camera positions and body rotation increments."""
+        gw = np.einsum("tij,tj->ti", R, gD)                   # world angular gradient
+        g = np.einsum("tki,tk->ti", J[:, :3], gP) + np.einsum("tki,tk->ti", J[:, 3:], gw)
+        return g.ravel() * self._mask
+
+    def running_cost(self, z):
+        Q = self.joints(z)
+        A = Q[2:] - 2 * Q[1:-1] + Q[:-2]
+        g = np.zeros_like(Q)
+        g[2:] += 2 * A
+        g[1:-1] -= 4 * A
+        g[:-2] += 2 * A
+        return self.smoothness * float(np.sum(A * A)), self.smoothness * g.ravel() * self._mask
+
+    def equality(self, z):
+        if self.end is None:
+            return np.zeros(0), lambda v: np.zeros_like(z)
+        Q = self.joints(z)
+
+        def vjp(v):
+            g = np.zeros_like(Q)
+            g[-1] = v / self.range
+            return g.ravel() * self._mask
+
+        return (Q[-1] - self.end) / self.range, vjp
+
+    def _clearance_points(self, P):
+        return np.vstack([P, 0.5 * (P[1:] + P[:-1])])
+
+    def inequality(self, z):
+        Q = self.joints(z)
+        T = self.horizon
+        D = np.diff(Q, axis=0)
+        parts = [((Q - self.q_max) / self.range).ravel(), ((self.q_min - Q) / self.range).ravel(),
+                 ((D - self.vstep) / self.vstep).ravel(), ((-D - self.vstep) / self.vstep).ravel()]
+        if self.clearance is not None:
+            P, R, J = self.poses(z)
+            d, dgrad = self.surface(self._clearance_points(P))
+            parts.append((self.clearance - d) / self.clearance)
+        n = T * 7
+        m = (T - 1) * 7
+
+        def vjp(v):
+            g = (v[:n] - v[n:2 * n]).reshape(T, 7) / self.range
+            gv = (v[2 * n:2 * n + m] - v[2 * n + m:2 * n + 2 * m]).reshape(T - 1, 7) / self.vstep
+            g[1:] += gv
+            g[:-1] -= gv
+            out = g.ravel() * self._mask
+            if self.clearance is not None:
+                gc = -dgrad * (v[2 * n + 2 * m:] / self.clearance)[:, None]
+                gP = gc[:T].copy()
+                gP[:-1] += 0.5 * gc[T:]
+                gP[1:] += 0.5 * gc[T:]
+                out = out + self.chain(z, gP, np.zeros_like(gP), R, J)
+            return out
+
+        return np.concatenate(parts), vjp
+
+    def freeze_clearance(self, z):
+        self.surface.freeze(None if z is None else self._clearance_points(self.poses(z)[0]))
+
+    def violation(self, z) -> float:
+        Q = self.joints(z)
+        D = np.diff(Q, axis=0)
+        v = [np.max((Q - self.q_max) / self.range), np.max((self.q_min - Q) / self.range),
+             np.max(np.abs(D) / self.vstep - 1.0)]
+        if self.clearance is not None:
+            d, _ = self.surface(self._clearance_points(self.poses(z)[0]))
+            v.append(np.max(1.0 - d / self.clearance))
+        if self.end is not None:
+            v.append(np.max(np.abs(Q[-1] - self.end) / self.range))
+        return float(max(0.0, *v))
+
+    def enforce_limits(self, z):
+        """Exact joint and velocity limits: a forward pass that clips each step, then each angle.
+
+        Clipping q_t into [q_min, q_max] cannot lengthen the step from q_{t-1}, which is
+        already inside, so both limits then hold exactly.
+        """
+        Q = self.joints(z).copy()
+        Q[0] = np.clip(Q[0], self.q_min, self.q_max)
+        for t in range(1, self.horizon):
+            step = np.clip(Q[t] - Q[t - 1], -self.vstep, self.vstep)
+            Q[t] = np.clip(Q[t - 1] + step, self.q_min, self.q_max)
+        return Q.ravel()
