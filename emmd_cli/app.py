@@ -112,7 +112,7 @@ def plan(
     horizon: Optional[int] = typer.Option(None, "--horizon", "-T", help="Time steps T per agent [default: 100]."),
     samples: Optional[int] = typer.Option(None, "--samples", "-M", help="Surface/box samples M [default: 2000]."),
     bandwidth: Optional[str] = typer.Option(None, "--bandwidth", help="RBF bandwidth sigma (a length) or 'auto' [default: auto]."),
-    robot: str = typer.Option("point", "--robot", help="Robot model: point, or drone (camera poses)."),
+    robot: str = typer.Option("point", "--robot", help="Robot model: point, drone (camera poses) or panda (arm with a wrist camera)."),
     kernel: str = typer.Option("pose", "--kernel", help="Drone kernel: pose (RBF x von Mises-Fisher on the view, fast) or se3 (log-map kernel)."),
     max_turn: Optional[float] = typer.Option(None, "--max-turn", help="Drone: max rotation per step, radians [default: 0.5]."),
     clearance: Optional[float] = typer.Option(None, "--clearance", help="Drone: min distance to the surface [default: stand-off / 2]."),

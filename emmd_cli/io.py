@@ -1,7 +1,8 @@
 """Writers and readers: trajectory CSV/NPZ, sample CSV/NPZ; every file is written atomically.
 
 Trajectory CSV: a header, then one row per step: ``t,x,y[,z]`` for points,
-``t,x,y,z,qw,qx,qy,qz`` for drones (``agent`` first with several agents). NPZ: ``trajectory`` ((T, d), or (A, T, d) with several
+``t,x,y,z,qw,qx,qy,qz`` for drones, ``t,q1..q7,x,y,z,qw,qx,qy,qz`` for the panda
+(``agent`` first with several agents). NPZ: ``trajectory`` ((T, d), or (A, T, d) with several
 agents), ``samples``, ``weights``, ``bandwidth``, ``metrics_json``, ``config_json``.
 Samples CSV: ``x,y[,z][,nx,ny,nz],w``. ``-`` means standard output (CSV).
 """
@@ -72,8 +73,12 @@ def _csv_text(header: list[str], rows: np.ndarray, int_cols: int = 0) -> str:
 
 
 def state_columns(width: int) -> list[str]:
-    """Column names of a state row: positions (2 or 3) or a camera pose (position + wxyz quaternion)."""
-    return list(_AXES[:width]) if width <= 3 else [*_AXES, *_QUAT]
+    """Column names of a state row: positions (2 or 3), a camera pose (position + wxyz quaternion, 7),
+    or a panda's 7 joint angles followed by its camera pose (14)."""
+    if width <= 3:
+        return list(_AXES[:width])
+    joints = [f"q{i}" for i in range(1, 8)] if width == 14 else []
+    return [*joints, *_AXES, *_QUAT]
 
 
 def trajectory_csv(paths: np.ndarray) -> str:

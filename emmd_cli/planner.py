@@ -34,7 +34,10 @@ DEFAULT_SMOOTHNESS = 1e-3
 DEFAULT_MAX_TURN = 0.5             # drone: radians per step
 DEFAULT_CLEARANCE_FRACTION = 0.5   # drone: clearance = half the stand-off
 DEFAULT_ROTATION_BANDWIDTH = 0.5   # drone: sigma_r, radians
-ROBOTS = ("point", "drone")
+ROBOTS = ("point", "drone", "panda")
+CAMERA_ROBOTS = ("drone", "panda")
+DEFAULT_DT = 0.1                   # panda: seconds per step
+DEFAULT_CAMERA_OFFSET = (0.0, 0.0, 0.05)  # panda: camera 5 cm beyond the flange, looking along its z axis
 KERNELS = ("pose", "se3")          # drone kernels
 PROJECTION_ITERATIONS = 1000  # budget of the final projection onto the constraints (no kernels)
 COARSE_FACTOR = 2.0      # optional coarse-to-fine schedule (spec solver.schedule: true): 2 sigma ...
@@ -84,7 +87,11 @@ class PlanProblem:
     clearance: float = 0.0                   # drone: min distance to the surface
     sigma_r: float = 0.0                     # drone: rotation bandwidth (radians)
     start_rotation: np.ndarray | None = None  # drone: (3, 3) start rotation, if given
-    kernel: str = "pose"                      # drone: pose or se3
+    kernel: str = "pose"                      # drone/panda: pose or se3
+    dt: float = 0.0                           # panda: seconds per step
+    joint_start: np.ndarray | None = None     # panda: (7,) radians
+    joint_end: np.ndarray | None = None
+    tool: np.ndarray | None = None            # panda: 4 x 4 camera frame in the flange frame
     flipped: bool = False                     # normals were reversed (--flip-normals)
 
 
@@ -143,11 +150,13 @@ def build_samples(req: PlanRequest, spec=None, rng: np.random.Generator | None =
     if rng is None:
         rng = np.random.default_rng(req.seed if req.seed is not None else (spec.sampling.seed or 0))
     domain = load_domain(req.input, spec, count, rng)
+    if spec.robot.object_pose is not None:
+        domain = place(domain, spec.robot.object_pose)
     standoff = req.standoff if req.standoff is not None else spec.sampling.standoff
     if standoff is not None and (not np.isfinite(standoff) or standoff < 0):
         raise InputError(f"standoff must be zero or positive, got {standoff}")
     if standoff is None:
-        standoff = DEFAULT_STANDOFF_FRACTION * domain.extent if domain.kind == "mesh" or req.robot == "drone" else 0.0
+        standoff = DEFAULT_STANDOFF_FRACTION * domain.extent if domain.kind == "mesh" or req.robot in CAMERA_ROBOTS else 0.0
     flip = req.flip_normals if req.flip_normals is not None else bool(spec.robot.flip_normals)
     if flip and domain.normals is not None:
         domain = replace(domain, normals=-domain.normals)
@@ -156,6 +165,51 @@ def build_samples(req: PlanRequest, spec=None, rng: np.random.Generator | None =
     targets = domain.surface + standoff * domain.normals if standoff > 0 else domain.surface.copy()
     weights = importance_weights(spec.utility, domain.surface, domain.normals, domain.fields, domain.weights)
     return SampleSet(domain=domain, targets=targets, weights=weights, standoff=float(standoff), flipped=flip)
+
+
+def place(domain, pose):
+    """The domain moved by a rigid pose (x, y, z, qw, qx, qy, qz): object frame -> robot base frame."""
+    from emmd_cli.lie import matrix_from_quat
+
+    pose = np.asarray(pose, dtype=float)
+    if np.linalg.norm(pose[3:]) == 0:
+        raise InputError("robot.object_pose: the quaternion qw,qx,qy,qz must be non-zero")
+    if domain.dim != 3:
+        raise InputError("robot.object_pose needs a 3-D domain")
+    Rm, t = matrix_from_quat(pose[3:]), pose[:3]
+    move = lambda X: X @ Rm.T + t  # noqa: E731
+    turn = lambda N: None if N is None else N @ Rm.T  # noqa: E731
+    draw = None
+    if domain.draw is not None:
+        def draw(n, rng, inner=domain.draw):
+            pts, nrm, fields = inner(n, rng)
+            return move(pts), turn(nrm), fields
+    mesh = None if domain.mesh is None else (move(domain.mesh[0]), domain.mesh[1])
+    return replace(domain, surface=move(domain.surface), normals=turn(domain.normals), draw=draw, mesh=mesh)
+
+
+def _panda_joints(spec) -> dict:
+    """Start/end joint angles, time step and camera offset of a panda plan, validated."""
+    from emmd_cli.robots.panda import Q_MAX, Q_MIN, READY
+
+    out = {}
+    for key, value, default in (("joint_start", spec.robot.start, READY), ("joint_end", spec.robot.end, None)):
+        if value is None:
+            out[key] = None if default is None else default.copy()
+            continue
+        q = np.asarray(value, dtype=float)
+        if q.shape != (7,):
+            raise InputError(f"robot.{key.split('_')[1]}: a panda needs 7 joint angles (radians), got shape {q.shape}")
+        if np.any(q < Q_MIN) or np.any(q > Q_MAX):
+            bad = int(np.argmax((q < Q_MIN) | (q > Q_MAX)))
+            raise InputError(f"robot.{key.split('_')[1]}: joint {bad + 1} = {q[bad]:g} rad is outside "
+                             f"[{Q_MIN[bad]:g}, {Q_MAX[bad]:g}]")
+        out[key] = q
+    out["dt"] = float(spec.robot.dt or DEFAULT_DT)
+    tool = np.eye(4)
+    tool[:3, 3] = spec.robot.camera_offset if spec.robot.camera_offset is not None else DEFAULT_CAMERA_OFFSET
+    out["tool"] = tool
+    return out
 
 
 def build_problem(req: PlanRequest) -> PlanProblem:
@@ -171,21 +225,21 @@ def build_problem(req: PlanRequest) -> PlanProblem:
     seed = req.seed if req.seed is not None else (spec.sampling.seed or 0)
     if req.robot not in ROBOTS:
         raise InputError(f"robot '{req.robot}' is not available (available: {', '.join(ROBOTS)})")
-    drone = req.robot == "drone"
+    drone = req.robot in CAMERA_ROBOTS
     if drone:
         if req.kernel not in KERNELS:
             raise InputError(f"--kernel {req.kernel} is not available (available: {', '.join(KERNELS)})")
         if agents != 1:
-            raise InputError("--robot drone plans one drone (--agents 1)")
+            raise InputError(f"--robot {req.robot} plans one robot (--agents 1)")
         if req.standoff is not None and req.standoff <= 0:
-            raise InputError(f"a drone needs a positive --standoff (cameras look at the surface from it), got {req.standoff}")
+            raise InputError(f"a camera robot needs a positive --standoff (cameras look at the surface from it), got {req.standoff}")
     rng = np.random.default_rng(seed)
     ss = build_samples(req, spec, rng)
     domain, targets, weights, standoff = ss.domain, ss.targets, ss.weights, ss.standoff
     if drone and (domain.dim != 3 or domain.normals is None):
-        raise InputError("--robot drone needs a 3-D surface with normals (a mesh, or samples with nx,ny,nz)")
+        raise InputError(f"--robot {req.robot} needs a 3-D surface with normals (a mesh, or samples with nx,ny,nz)")
     if drone and standoff <= 0:
-        raise InputError("a drone needs a positive stand-off (sampling.standoff or --standoff)")
+        raise InputError(f"--robot {req.robot} needs a positive stand-off (sampling.standoff or --standoff)")
 
     bw = req.bandwidth if req.bandwidth is not None else spec.bandwidth
     if bw is None or bw == "auto":
@@ -196,6 +250,9 @@ def build_problem(req: PlanRequest) -> PlanProblem:
     dim = domain.dim
     start_rotation = None
     start_value = spec.robot.start
+    joints = _panda_joints(spec) if req.robot == "panda" else {}
+    if req.robot == "panda":
+        start_value = None
     if drone and start_value is not None and np.asarray(start_value, dtype=float).shape == (7,):
         from emmd_cli.lie import matrix_from_quat
 
@@ -205,7 +262,7 @@ def build_problem(req: PlanRequest) -> PlanProblem:
         start_rotation = matrix_from_quat(q)
         start_value = start_value[:3]
     start = _per_agent(start_value, agents, dim, "start")
-    end = _per_agent(spec.robot.end, agents, dim, "end")
+    end = _per_agent(spec.robot.end if req.robot != "panda" else None, agents, dim, "end")
     bounds = domain.bounds
     if spec.robot.bounds is not None:
         lo, hi = np.asarray(spec.robot.bounds.lo, float), np.asarray(spec.robot.bounds.hi, float)
@@ -218,7 +275,7 @@ def build_problem(req: PlanRequest) -> PlanProblem:
                 raise InputError(f"robot.{what} lies outside the robot bounds")
     settings = {
         "max_iter": (_positive("max-iter", req.max_iter, True) or spec.solver.max_iter
-                     or (DEFAULT_MAX_ITER_DRONE if req.robot == "drone" else DEFAULT_MAX_ITER)),
+                     or (DEFAULT_MAX_ITER_DRONE if req.robot in CAMERA_ROBOTS else DEFAULT_MAX_ITER)),
         "tol": spec.solver.tol or 1e-3,
         "smoothness": spec.solver.smoothness if spec.solver.smoothness is not None else DEFAULT_SMOOTHNESS,
         "beta": spec.solver.beta or "polak-ribiere",
@@ -238,7 +295,8 @@ def build_problem(req: PlanRequest) -> PlanProblem:
     return PlanProblem(domain=domain, targets=targets, weights=weights, normals=domain.normals, sigma=sigma,
                        step=step, standoff=float(standoff), horizon=horizon, agents=agents, start=start, end=end,
                        bounds=bounds, settings=settings, robot=req.robot, turn=turn, clearance=clearance,
-                       sigma_r=sigma_r, start_rotation=start_rotation, flipped=ss.flipped, kernel=req.kernel)
+                       sigma_r=sigma_r, start_rotation=start_rotation, flipped=ss.flipped, kernel=req.kernel,
+                       **joints)
 
 
 def solve(prob: PlanProblem, progress: Callable[[int, int], None] | None = None) -> Plan:
@@ -247,6 +305,10 @@ def solve(prob: PlanProblem, progress: Callable[[int, int], None] | None = None)
         from emmd_cli.plan_drone import solve_drone
 
         return solve_drone(prob, progress)
+    if prob.robot == "panda":
+        from emmd_cli.plan_panda import solve_panda
+
+        return solve_panda(prob, progress)
     return _solve_point(prob, progress)
 
 

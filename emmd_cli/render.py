@@ -59,6 +59,8 @@ def render_preview(samples: np.ndarray, weights: np.ndarray, paths: np.ndarray, 
     from emmd_cli.metrics import DEFAULT_HALF_FOV
 
     plt = _pyplot()
+    if paths.shape[-1] == 14:  # panda: joints first, then the camera pose
+        paths = paths[..., 7:]
     quats = paths[..., 3:] if paths.shape[-1] == 7 else None
     paths = paths[..., :3] if quats is not None else paths
     step = max(1, len(samples) // _MAX_DRAWN)
@@ -77,7 +79,8 @@ def render_preview(samples: np.ndarray, weights: np.ndarray, paths: np.ndarray, 
         fig.colorbar(sc, ax=ax, shrink=0.8, label="sample weight")
     else:
         fig = plt.figure(figsize=(12, 6))
-        lo, hi = samples.min(axis=0), samples.max(axis=0)
+        pts = np.vstack([samples, paths.reshape(-1, 3)])
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
         centre, half = (lo + hi) / 2, (hi - lo).max() / 2
         for i, (elev, azim, up) in enumerate(((20, -60, "z"), (15, -75, "y"))):  # two up axes: scans are often +y up
             ax = fig.add_subplot(1, 2, i + 1, projection="3d")

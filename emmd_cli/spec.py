@@ -132,7 +132,9 @@ class RobotSpec(_Strict):
     """``start``/``end``: one position, or one per agent; a drone's start may be x,y,z,qw,qx,qy,qz.
 
     ``max_turn`` (radians per step), ``clearance`` (a length) and ``flip_normals``
-    apply to drones.
+    apply to drones; a panda's ``start``/``end`` are 7 joint angles (radians), ``dt`` the
+    time step (s), ``object_pose`` places the mesh in the robot base frame and
+    ``camera_offset`` puts the camera in the flange frame.
     """
 
     start: list[float] | list[list[float]] | None = None
@@ -141,6 +143,9 @@ class RobotSpec(_Strict):
     max_turn: float | None = Field(None, gt=0, le=math.pi)
     clearance: float | None = Field(None, ge=0)
     flip_normals: bool | None = None
+    dt: float | None = Field(None, gt=0)                 # panda: seconds per step
+    object_pose: Annotated[list[float], Field(min_length=7, max_length=7)] | None = None  # x,y,z,qw,qx,qy,qz
+    camera_offset: Annotated[list[float], Field(min_length=3, max_length=3)] | None = None  # flange frame, metres
     bounds: BoxSpec | None = None
     agents: int | None = Field(None, gt=0)
 
