@@ -643,7 +643,7 @@ def test_no_input_no_domain(tmp_path):
     assert_bad(r, tmp_path, before, out, ["INPUT"])
 
 
-@pytest.mark.parametrize("robot", ["panda", "submarine"])
+@pytest.mark.parametrize("robot", ["submarine", "tank"])
 def test_robot_not_available(tmp_path, robot):
     out = tmp_path / "out.csv"
     before = listing(tmp_path)
