@@ -27,6 +27,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/cli_latency.py
 	$(BIN)/python benchmarks/ablation_schedule.py
 	$(BIN)/python benchmarks/turbine.py
+	$(BIN)/python benchmarks/panda.py
 
 clean:
 	rm -rf $(VENV) demo build *.egg-info
