@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench clean
+.PHONY: demo test bench paper clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -28,6 +28,9 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/ablation_schedule.py
 	$(BIN)/python benchmarks/turbine.py
 	$(BIN)/python benchmarks/panda.py
+
+paper: $(STAMP)
+	$(BIN)/python benchmarks/paper.py
 
 clean:
 	rm -rf $(VENV) demo build *.egg-info

@@ -227,6 +227,55 @@ def evaluate(
     _guard(body)
 
 
+@app.command()
+def compare(
+    input: Optional[str] = typer.Argument(None, help=_INPUT_HELP + " Optional when the spec names a domain."),
+    methods: str = typer.Option("emmd,fes,smc,hedac,tsp,lb-spectral", "--methods",
+                                help="Comma-separated: emmd, fes, smc, hedac, tsp, lb-spectral (inapplicable ones are skipped)."),
+    spec: Optional[str] = typer.Option(None, "--spec", help="YAML utility spec."),
+    horizon: Optional[int] = typer.Option(None, "--horizon", "-T", help="Time steps T [default: 100]."),
+    samples: Optional[int] = typer.Option(None, "--samples", "-M", help="Samples M [default: 2000]."),
+    bandwidth: Optional[str] = typer.Option(None, "--bandwidth", help="Bandwidth sigma or 'auto'."),
+    standoff: Optional[float] = typer.Option(None, "--standoff", help="Push samples along normals by D."),
+    max_step: Optional[float] = typer.Option(None, "--max-step", help="Step bound L [default: 2 sigma]."),
+    seed: Optional[int] = typer.Option(None, "--seed", help="Random seed [default: 0]."),
+    json_out: bool = typer.Option(False, "--json", help='Print {"methods": {name: {mmd2, coverage, length, spectral, seconds}}}.'),
+    preview: Optional[str] = typer.Option(None, "--preview", help="Write a panel of every method's path (PNG/PDF/SVG)."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress on stderr."),
+):
+    """Run the baselines and E-MMD on the same task and score them with the same metrics."""
+
+    def body():
+        from emmd_cli.compare import compare as run_compare
+        from emmd_cli.io import check_output
+        from emmd_cli.planner import PlanRequest
+        from emmd_cli.render import PREVIEW_SUFFIXES, render_panels
+
+        check_output(preview, PREVIEW_SUFFIXES, "preview")
+        names = [m.strip() for m in methods.split(",") if m.strip()]
+        if not names:
+            raise InputError("--methods needs at least one method")
+        req = PlanRequest(input=input, spec=spec, horizon=horizon, samples=samples, bandwidth=_bandwidth(bandwidth),
+                          standoff=standoff, max_step=max_step, seed=seed)
+        note = (lambda name: _err(f"running {name} ...")) if not quiet else None
+        result = run_compare(req, names, note)
+        paths, prob = result.pop("_paths"), result.pop("_problem")
+        if preview:
+            render_panels(prob.targets, prob.weights, paths, preview, mesh=prob.domain.mesh)
+        if json_out:
+            print(json.dumps(result, sort_keys=True, default=float))
+            return
+        print(f"{'method':16s} {'mmd2':>10s} {'coverage':>9s} {'length':>10s} {'spectral':>11s} {'seconds':>8s}")
+        for name, m in result["methods"].items():
+            if "skipped" in m:
+                print(f"{name:16s} skipped: {m['skipped']}")
+                continue
+            spec_v = "-" if m["spectral"] is None else f"{m['spectral']:.4g}"
+            print(f"{name:16s} {m['mmd2']:10.4g} {m['coverage']:9.3f} {m['length']:10.4g} {spec_v:>11s} {m['seconds']:8.2f}")
+
+    _guard(body)
+
+
 def main() -> None:
     app()
 

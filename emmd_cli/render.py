@@ -107,3 +107,37 @@ def render_preview(samples: np.ndarray, weights: np.ndarray, paths: np.ndarray, 
         atomic_write(path, lambda fh: fig.savefig(fh, format=fmt, dpi=110))
     finally:
         plt.close(fig)
+
+
+def render_panels(samples: np.ndarray, weights: np.ndarray, paths_by_name: dict, path: str,
+                  mesh: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+    """One panel per method: the samples (coloured by weight) and that method's path."""
+    plt = _pyplot()
+    names = list(paths_by_name)
+    cols = min(3, max(1, len(names)))
+    rows = -(-len(names) // cols)
+    d = samples.shape[1]
+    fig = plt.figure(figsize=(4.5 * cols, 4.2 * rows))
+    step = max(1, len(samples) // _MAX_DRAWN)
+    S, w = samples[::step], weights[::step]
+    for i, name in enumerate(names):
+        P = paths_by_name[name][0][:, :d]
+        if d == 2:
+            ax = fig.add_subplot(rows, cols, i + 1)
+            ax.scatter(S[:, 0], S[:, 1], c=w, s=4, cmap="viridis", alpha=0.5, linewidths=0)
+            ax.plot(P[:, 0], P[:, 1], "-", color="tab:orange", lw=1.2)
+            ax.set_aspect("equal")
+        else:
+            ax = fig.add_subplot(rows, cols, i + 1, projection="3d")
+            if mesh is not None:
+                _draw_mesh(ax, *mesh)
+            ax.scatter(S[:, 0], S[:, 1], S[:, 2], c=w, s=2, cmap="viridis", alpha=0.3, linewidths=0)
+            ax.plot(P[:, 0], P[:, 1], P[:, 2], "-", color="tab:orange", lw=1.0)
+            ax.set_box_aspect((1, 1, 1))
+        ax.set_title(name, fontsize=10)
+    fig.tight_layout()
+    fmt = Path(path).suffix.lower().lstrip(".") or "png"
+    try:
+        atomic_write(path, lambda fh: fig.savefig(fh, format=fmt, dpi=100))
+    finally:
+        plt.close(fig)

@@ -1,0 +1,102 @@
+"""``emmd compare``: every method on the same task, scored by the same metrics.
+
+Scores: ``mmd2`` against dense fresh samples of the domain (20,000 for meshes and
+boxes; the given samples for sample files), ``coverage`` (weighted share of those
+samples within sigma of the path), ``length``, ``spectral`` (the Fourier metric of SMC
+on boxes, the Laplace-Beltrami metric on meshes, else None) and ``seconds`` (the
+method's own compute time). With both ``emmd`` and ``tsp``, ``tsp@emmd-length`` is
+the TSP tour cut to the E-MMD path's length.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from emmd_cli.baselines import Gaussian, NotApplicable, Task, get
+from emmd_cli.errors import InputError
+
+FRESH_SAMPLES = 20_000
+
+
+def density_from_spec(spec, dim: int):
+    """Gaussian components of the utility when it is only Gaussian terms (else None).
+
+    A term ``weight * exp(-|x - c|^2 / (2 s^2))`` is the density weight (2 pi s^2)^(d/2) N(c, s^2 I).
+    """
+    terms = [t for t in spec.utility]
+    if not terms or any(t.type != "gaussian" for t in terms):
+        return None
+    mass = np.array([t.weight * (2 * np.pi * t.sigma**2) ** (dim / 2) for t in terms])
+    if mass.sum() <= 0:
+        return None
+    return tuple(Gaussian(np.asarray(t.center, dtype=float), float(t.sigma), float(m / mass.sum()))
+                 for t, m in zip(terms, mass))
+
+
+def build_task(req) -> tuple[Task, np.ndarray, np.ndarray, object]:
+    """The shared task, plus dense scoring samples and weights, and the built problem."""
+    from emmd_cli.planner import build_problem
+    from emmd_cli.spec import load_spec
+    from emmd_cli.utility import importance_weights
+
+    prob = build_problem(req)
+    spec = load_spec(req.spec)
+    dom = prob.domain
+    task = Task(samples=prob.targets, weights=prob.weights, horizon=prob.horizon, step=prob.step, sigma=prob.sigma,
+                seed=prob.settings["seed"], bounds=prob.bounds, mesh=dom.mesh, standoff=prob.standoff,
+                normals=dom.normals, density=density_from_spec(spec, dom.dim),
+                start=None if prob.start is None else prob.start[0])
+    if dom.draw is not None:
+        surf, nrm, fields = dom.draw(FRESH_SAMPLES, np.random.default_rng(task.seed + 10_000))
+        fresh = surf + prob.standoff * nrm if prob.standoff > 0 else surf
+        fresh_w = importance_weights(spec.utility, surf, nrm, fields, None)
+    else:
+        fresh, fresh_w = prob.targets, prob.weights
+    return task, fresh, fresh_w, prob
+
+
+def spectral_score(task: Task, paths: np.ndarray, fresh, fresh_w):
+    if task.bounds is not None:
+        from emmd_cli.baselines.smc import fourier_metric
+
+        return float(fourier_metric(paths, fresh, fresh_w, task.bounds))
+    if task.mesh is not None:
+        from emmd_cli.baselines.lb_spectral import spectral_metric
+
+        return float(spectral_metric(paths, fresh, fresh_w, *task.mesh))
+    return None
+
+
+def score(task: Task, paths: np.ndarray, seconds: float, fresh, fresh_w) -> dict:
+    from emmd_cli.metrics import coverage, mmd2, path_length
+
+    return {"mmd2": float(mmd2(fresh, fresh_w, paths, task.sigma)[0]),
+            "coverage": coverage(fresh, fresh_w, paths, task.sigma), "length": path_length(paths),
+            "spectral": spectral_score(task, paths, fresh, fresh_w), "seconds": float(seconds)}
+
+
+def compare(req, methods: list[str], progress=None) -> dict:
+    """``{"methods": {name: {mmd2, coverage, length, spectral, seconds} or {"skipped": reason}}, ...}``."""
+    for name in methods:
+        get(name)  # unknown names fail before any work
+    task, fresh, fresh_w, prob = build_task(req)
+    out, paths = {}, {}
+    for name in methods:
+        if progress:
+            progress(name)
+        try:
+            res = get(name)(task)
+        except NotApplicable as why:
+            out[name] = {"skipped": str(why)}
+            continue
+        paths[name] = res.paths
+        out[name] = score(task, res.paths, res.seconds, fresh, fresh_w) | {"info": res.info}
+    if "emmd" in paths and "tsp" in paths:
+        from emmd_cli.baselines.tsp import tsp_path
+
+        cut = tsp_path(task.samples, task.horizon, length=out["emmd"]["length"])[None]
+        out["tsp@emmd-length"] = score(task, cut, out["tsp"]["seconds"], fresh, fresh_w)
+        paths["tsp@emmd-length"] = cut
+    return {"methods": out, "task": {"horizon": task.horizon, "samples": int(len(task.samples)), "sigma": task.sigma,
+                                     "step": task.step, "scored_against": int(len(fresh)), "input": prob.domain.source},
+            "_paths": paths, "_problem": prob}
