@@ -1,0 +1,194 @@
+"""Fast Ergodic Search (Sun et al., 2024): the kernel L2 ergodic metric for an analytic density.
+
+For a density p (Gaussian components, ``task.density``) and a trajectory x_1..x_T,
+
+    E(x) = -2/T sum_t p(x_t) + 1/T^2 sum_t sum_t' N(x_t | x_t', s^2 I)
+
+with N the normalized Gaussian density of isotropic standard deviation s. Up to the
+constant ||p||^2 this is the L2 distance between p and the trajectory's empirical
+measure smoothed by the kernel, so its minimizers spend time where p is large while
+the pairwise term spreads the points out.
+
+Bandwidth (:func:`choose_bandwidth`): T samples of p stand in for an ideal
+trajectory; dE/dx at them is 2/T (grad KDE_s - grad p), small only when the kernel
+neither over-smooths (large s) nor resolves the individual samples (small s). Among
+``BANDWIDTH_CANDIDATES`` values of s on a log grid from 1 % to 100 % of the largest
+extent of ``task.samples`` we take the one with the smallest squared gradient norm.
+
+Solver (:func:`run`): exactly the set-up of the planner's point robot
+(:func:`emmd_cli.planner._solve_point`): internal coordinates (x - centre) / sigma,
+:class:`~emmd_cli.robots.point.PointRobot` step, box and start constraints with the
+planner's small smoothness term, the same initial tour, AL-NCG
+(:func:`emmd_cli.solver.run`) and the same final projection onto the constraints.
+Only the objective differs. It is scaled by T^2 (2 pi s^2)^(d/2), which turns the
+kernel sum into unnormalized RBF sums exactly like the planner's N^2 x E-MMD, so the
+solver's tolerances mean the same thing.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from emmd_cli.baselines import Gaussian, NotApplicable, Result, Task
+from emmd_cli.errors import InputError
+
+MAX_ITER = 200               # solver budget (NCG iterations over all outer iterations)
+TOL = 1e-3                   # feasibility tolerance, in units of the step bound (as the planner)
+BANDWIDTH_CANDIDATES = 30    # log grid of s ...
+BANDWIDTH_RANGE = (0.01, 1.0)  # ... from 1 % to 100 % of the largest extent of the samples
+
+
+def components(task: Task) -> tuple[Gaussian, ...]:
+    """The task's Gaussian components with weights normalized to sum 1 (validated)."""
+    if task.density is None:
+        raise NotApplicable("fes needs an analytic density: Gaussian utility terms in the spec")
+    comps = tuple(task.density)
+    if not comps:
+        raise InputError("fes: the analytic density has no components")
+    d = task.dim
+    total = 0.0
+    for g in comps:
+        if np.asarray(g.mean).shape != (d,):
+            raise InputError(f"fes: a density component has mean of shape {np.asarray(g.mean).shape}, expected ({d},)")
+        if not (np.isfinite(g.sigma) and g.sigma > 0):
+            raise InputError(f"fes: density component sigma must be positive, got {g.sigma}")
+        if not (np.isfinite(g.weight) and g.weight >= 0):
+            raise InputError(f"fes: density component weight must be zero or positive, got {g.weight}")
+        total += float(g.weight)
+    if total <= 0:
+        raise InputError("fes: the density component weights sum to zero")
+    return tuple(Gaussian(np.asarray(g.mean, dtype=float), float(g.sigma), float(g.weight) / total) for g in comps)
+
+
+def _density_grad(comps, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """p(X) (n,) and grad p(X) (n, d) of the mixture sum_k w_k N(X | m_k, sigma_k^2 I)."""
+    X = np.asarray(X, dtype=float)
+    d = X.shape[1]
+    p = np.zeros(len(X))
+    g = np.zeros_like(X)
+    for c in comps:
+        D = X - c.mean
+        v = c.weight * (2.0 * np.pi * c.sigma**2) ** (-0.5 * d) * np.exp(-0.5 * np.sum(D * D, axis=1) / c.sigma**2)
+        p += v
+        g -= (v / c.sigma**2)[:, None] * D
+    return p, g
+
+
+def density(task_or_components, X: np.ndarray) -> np.ndarray:
+    """The mixture density at points X (n, d); pass a Task or the output of :func:`components`."""
+    comps = components(task_or_components) if isinstance(task_or_components, Task) else task_or_components
+    return _density_grad(comps, X)[0]
+
+
+def density_grad(task_or_components, X: np.ndarray) -> np.ndarray:
+    """grad p at points X (n, d)."""
+    comps = components(task_or_components) if isinstance(task_or_components, Task) else task_or_components
+    return _density_grad(comps, X)[1]
+
+
+def metric_value_grad(X: np.ndarray, comps, s: float) -> tuple[float, np.ndarray]:
+    """The kernel ergodic metric E(X) for points X (T, d) and its gradient dE/dX (T, d).
+
+    comps: Gaussian components (weights summing to 1, see :func:`components`); s: the
+    kernel's standard deviation, in the units of X.
+    """
+    X = np.asarray(X, dtype=float)
+    T, d = X.shape
+    p, gp = _density_grad(comps, X)
+    D = X[:, None, :] - X[None, :, :]                       # (T, T, d): x_t - x_t'
+    K = (2.0 * np.pi * s * s) ** (-0.5 * d) * np.exp(-0.5 * np.sum(D * D, axis=2) / (s * s))
+    value = -2.0 / T * float(p.sum()) + float(K.sum()) / T**2
+    # d/dx_k sum_t sum_t' K(x_t - x_t') = 2 sum_t' K_kt' * (-(x_k - x_t') / s^2)  (K symmetric)
+    grad = -2.0 / T * gp - 2.0 / (T**2 * s * s) * np.einsum("ij,ijd->id", K, D)
+    return value, grad
+
+
+def sample_density(comps, count: int, rng: np.random.Generator) -> np.ndarray:
+    """``count`` samples (count, d) of the mixture."""
+    w = np.array([c.weight for c in comps])
+    k = rng.choice(len(comps), size=count, p=w / w.sum())
+    means = np.stack([c.mean for c in comps])[k]
+    sig = np.array([c.sigma for c in comps])[k]
+    return means + sig[:, None] * rng.standard_normal((count, means.shape[1]))
+
+
+def bandwidth_candidates(task: Task) -> np.ndarray:
+    """The log grid of kernel bandwidths s the rule chooses from (domain units)."""
+    extent = float(np.max(np.ptp(np.asarray(task.samples, dtype=float), axis=0)))
+    if not (np.isfinite(extent) and extent > 0):
+        extent = max(max(c.sigma for c in components(task)), 1e-12) * 10.0
+    lo, hi = BANDWIDTH_RANGE
+    return np.geomspace(lo * extent, hi * extent, BANDWIDTH_CANDIDATES)
+
+
+def bandwidth_scores(task: Task) -> tuple[np.ndarray, np.ndarray]:
+    """(candidates, ||dE/dX||^2 at T samples of p for each candidate); samples seeded by task.seed."""
+    comps = components(task)
+    X = sample_density(comps, task.horizon, np.random.default_rng(task.seed))
+    cand = bandwidth_candidates(task)
+    scores = np.array([float(np.sum(metric_value_grad(X, comps, s)[1] ** 2)) for s in cand])
+    return cand, scores
+
+
+def choose_bandwidth(task: Task) -> float:
+    """The candidate s whose metric gradient at samples of p is smallest."""
+    cand, scores = bandwidth_scores(task)
+    return float(cand[int(np.argmin(scores))])
+
+
+def run(task: Task) -> Result:
+    """Minimize the FES metric under the planner's point-robot constraints; see the module docstring."""
+    from emmd_cli import solver
+    from emmd_cli.initial import initial_paths
+    from emmd_cli.planner import DEFAULT_SMOOTHNESS, _project
+    from emmd_cli.robots.point import PointRobot
+
+    comps = components(task)  # NotApplicable without a density
+    t0 = time.perf_counter()
+    s = choose_bandwidth(task)
+    T, d = int(task.horizon), task.dim
+    W = np.asarray(task.samples, dtype=float)
+    centre = W.mean(axis=0)
+    scale = float(task.sigma)
+    internal = lambda x: None if x is None else (np.asarray(x, dtype=float) - centre) / scale  # noqa: E731
+    lo, hi = (internal(task.bounds[0]), internal(task.bounds[1])) if task.bounds is not None else (None, None)
+    start = None if task.start is None else internal(task.start).reshape(1, d)
+    robot = PointRobot(agents=1, horizon=T, dim=d, step=task.step / scale, start=start, lo=lo, hi=hi,
+                       smoothness=DEFAULT_SMOOTHNESS)
+    rng = np.random.default_rng(task.seed + 1)
+    X0 = initial_paths(internal(W), np.asarray(task.weights, dtype=float), 1, T, robot.step, rng, robot.start, None)
+    if lo is not None:
+        X0 = np.clip(X0, lo, hi)
+    factor = T * T * (2.0 * np.pi * s * s) ** (0.5 * d)   # -> unnormalized kernel sums, like N^2 x E-MMD
+
+    def domain(z):
+        return z.reshape(T, d) * scale + centre
+
+    def cost(z):
+        e, ge = metric_value_grad(domain(z), comps, s)
+        r, gr = robot.running_cost(z)
+        return factor * e + r, factor * scale * ge.ravel() + gr
+
+    problem = solver.Problem(cost=cost, equality=robot.equality, inequality=robot.inequality,
+                             violation=robot.violation)
+    z0 = X0.ravel()
+    res = solver.run(problem, z0, solver.Options(max_iter=MAX_ITER, tol=TOL))
+    z = res.z
+    if robot.violation(z) > 0.5 * TOL:
+        z = _project(robot, z, TOL)
+    seconds = time.perf_counter() - t0
+    viol = robot.violation(z)
+    paths = robot.states(z) * scale + centre
+    info = {
+        "bandwidth_s": s,
+        "metric": metric_value_grad(paths[0], comps, s)[0],
+        "initial_metric": metric_value_grad(domain(z0), comps, s)[0],
+        "max_violation": float(viol),
+        "feasible": bool(viol <= TOL),
+        "iterations": res.iterations,
+        "evaluations": res.evaluations,
+        "stop_reason": res.stop_reason,
+    }
+    return Result(paths=paths, seconds=seconds, info=info)
