@@ -94,7 +94,8 @@ def compare(req, methods: list[str], progress=None) -> dict:
     if "emmd" in paths and "tsp" in paths:
         from emmd_cli.baselines.tsp import tsp_path
 
-        cut = tsp_path(task.samples, task.horizon, length=out["emmd"]["length"])[None]
+        cut = tsp_path(task.samples, task.horizon, length=out["emmd"]["length"], weights=task.weights,
+                       seed=task.seed)[None]
         out["tsp@emmd-length"] = score(task, cut, out["tsp"]["seconds"], fresh, fresh_w)
         paths["tsp@emmd-length"] = cut
     return {"methods": out, "task": {"horizon": task.horizon, "samples": int(len(task.samples)), "sigma": task.sigma,

@@ -1,0 +1,215 @@
+"""TSP baseline: a closed tour through the samples (``fast_tsp``), cut open, resampled.
+
+The closed tour is cut at its longest edge, which gives an open path, and that path
+is resampled to ``task.horizon`` points at equal arc length
+(:func:`emmd_cli.initial.resample`). A TSP tour ignores the step bound on purpose.
+The resampled points are ``path_length / (T - 1)`` apart along the path, and their
+straight steps are at most that. ``run`` reports whether the largest step is more than
+``task.step``. It does not clip the path.
+
+Conventions: lengths are in domain units. An order is a permutation of
+``range(n)``. A polyline is an (n, d) array of positions. ``fast_tsp`` 0.2.2 takes
+integer distances no larger than 65535 (uint16), so distances are scaled to at most
+:data:`INT_SCALE`. That is a relative rounding of about 1e-5 of the largest distance.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import time
+
+import fast_tsp
+import numpy as np
+
+from emmd_cli.baselines import Result, Task
+from emmd_cli.initial import resample
+
+MAX_SAMPLES = 2000     # more samples than this: a weighted subsample, deterministic in task.seed
+INT_SCALE = 60000      # the largest distance becomes this integer (fast_tsp's limit is 65535)
+TSP_SECONDS = 2.0      # fast_tsp's wall-clock budget; it stops earlier once converged
+_TOURS: dict = {}      # memoized tours, keyed by the bytes of the points
+_TOURS_KEPT = 4
+
+
+def subsample(weights: np.ndarray, count: int, seed: int) -> np.ndarray:
+    """Sorted indices of ``count`` distinct samples drawn by weight, deterministic in ``seed``.
+
+    Weighted sampling without replacement (Efraimidis-Spirakis keys log(u) / w).
+    Zero-weight samples are taken only if there are fewer than ``count`` positive ones.
+    """
+    m = len(weights)
+    if m <= count:
+        return np.arange(m)
+    u = np.random.default_rng(seed).random(m)
+    with np.errstate(divide="ignore"):
+        keys = np.where(weights > 0, np.log(u) / np.maximum(weights, 1e-300), -np.inf)
+    return np.sort(np.argsort(-keys, kind="stable")[:count])
+
+
+def _distances(points: np.ndarray) -> np.ndarray:
+    """(n, n) Euclidean distance matrix."""
+    return np.sqrt(np.sum((points[:, None] - points[None]) ** 2, axis=2))
+
+
+def _integer_distances(D: np.ndarray) -> np.ndarray:
+    """Distances rounded to integers in [0, INT_SCALE] (the largest one is INT_SCALE)."""
+    top = D.max()
+    if top <= 0:
+        return np.zeros(D.shape, dtype=np.int64)
+    Di = np.rint(D / top * INT_SCALE).astype(np.int64)
+    return np.minimum(Di, Di.T)  # exactly symmetric
+
+
+def _canonical(order: np.ndarray) -> np.ndarray:
+    """The same closed tour, rotated to start at node 0 and turned so order[1] < order[-1]."""
+    order = np.roll(order, -int(np.argmin(order)))
+    if len(order) > 2 and order[1] > order[-1]:
+        order = np.concatenate([order[:1], order[1:][::-1]])
+    return order
+
+
+def tour(points: np.ndarray, seed: int = 0, seconds: float | None = None) -> np.ndarray:
+    """Visiting order (n,) of a short closed tour through all ``points`` (n, d).
+
+    ``fast_tsp.find_tour`` on the rounded distance matrix. For 20 points or fewer it is
+    exact (for the rounded distances). For more it is a local search limited to
+    ``seconds`` of wall-clock time (default :data:`TSP_SECONDS`), and it stops early once
+    converged. fast_tsp has no random seed, so ``seed`` is accepted for the common
+    interface only. Searches over more than 20 points may end differently from run to
+    run. So tours are memoized on the points (a few point sets are kept), and
+    :func:`run` and a later :func:`tsp_path` on the same points share one tour. The
+    order is canonical: it starts at 0 and order[1] < order[-1].
+    """
+    del seed
+    n = len(points)
+    if n <= 3:
+        return np.arange(n)
+    P = np.ascontiguousarray(points, dtype=float)
+    key = (hashlib.sha1(P.tobytes()).hexdigest(), P.shape)
+    if key not in _TOURS:
+        budget = TSP_SECONDS if seconds is None else seconds
+        Di = _integer_distances(_distances(P))
+        order = fast_tsp.find_tour(Di, duration_seconds=budget, stop_when_converged=True)
+        if len(_TOURS) >= _TOURS_KEPT:
+            _TOURS.pop(next(iter(_TOURS)))
+        _TOURS[key] = _canonical(np.asarray(order, dtype=np.int64))
+    return _TOURS[key].copy()
+
+
+def closed_length(points: np.ndarray, order: np.ndarray) -> float:
+    """Length of the closed tour ``order`` through ``points``, in domain units."""
+    P = points[order]
+    return float(np.sum(np.linalg.norm(P - np.roll(P, -1, axis=0), axis=1)))
+
+
+def open_path(points: np.ndarray, order: np.ndarray) -> np.ndarray:
+    """(n, d) polyline: the closed tour cut at its longest edge (n - 1 edges remain)."""
+    P = points[order]
+    if len(P) < 2:
+        return P.copy()
+    edges = np.linalg.norm(np.roll(P, -1, axis=0) - P, axis=1)  # edge i joins P[i] and P[i + 1 mod n]
+    cut = int(np.argmax(edges))
+    return np.roll(P, -(cut + 1), axis=0)
+
+
+def polyline_length(path: np.ndarray) -> float:
+    """Arc length of an open polyline, in domain units."""
+    return float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
+
+
+def truncate(path: np.ndarray, length: float) -> np.ndarray:
+    """The first ``length`` of arc length of the polyline ``path``.
+
+    The whole path if it is shorter than ``length``. Only the first point if ``length`` <= 0.
+    """
+    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    if length >= s[-1]:
+        return path.copy()
+    if length <= 0:
+        return path[:1].copy()
+    k = int(np.searchsorted(s, length, side="right"))  # s[k-1] <= length < s[k]
+    f = (length - s[k - 1]) / seg[k - 1]
+    end = path[k - 1] + f * (path[k] - path[k - 1])
+    return np.vstack([path[:k], end])
+
+
+def resample_to_length(path: np.ndarray, T: int, length: float) -> np.ndarray:
+    """(T, d) points at equal arc length along a prefix of ``path``, whose own length is ``length``.
+
+    The T points are joined by straight steps, and these cut the corners of the path.
+    So the prefix is a little longer than ``length``: its arc length L' >= length is
+    found by bisection, so that the length of the resampled polyline is ``length``. If
+    even the whole path resamples to a shorter polyline, the whole path is used.
+    """
+    short = lambda L: polyline_length(resample(truncate(path, L), T)) - length  # noqa: E731
+    lo, hi = max(length, 0.0), polyline_length(path)
+    if lo >= hi or short(hi) <= 0:
+        return resample(path, T)
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if short(mid) < 0:
+            lo = mid
+        else:
+            hi = mid
+        if hi - lo <= 1e-13 * max(1.0, hi):
+            break
+    return resample(truncate(path, hi), T)
+
+
+def tsp_path(points: np.ndarray, T: int, length: float | None = None, order: np.ndarray | None = None,
+             seconds: float | None = None, weights: np.ndarray | None = None, seed: int = 0) -> np.ndarray:
+    """(T, d) positions at equal arc length along the open TSP path through ``points``.
+
+    ``length`` (domain units): use only a first part of the open path, chosen so that the
+    returned T-point polyline is ``length`` long (see :func:`resample_to_length`). This is
+    how "the TSP tour of the same length" as another path is built. If the whole path is
+    shorter than ``length``, or ``length`` is None, the whole path is used. ``order`` reuses
+    a tour of ``points`` from :func:`tour`. With more than :data:`MAX_SAMPLES` points and no
+    order, a subsample is toured (by ``weights``, uniform if None, and ``seed``, as in :func:`run`).
+    """
+    points = np.asarray(points, dtype=float)
+    if order is None:
+        w = np.full(len(points), 1.0 / len(points)) if weights is None else np.asarray(weights, dtype=float)
+        points = points[subsample(w, MAX_SAMPLES, seed)]
+        order = tour(points, seed, seconds)
+    path = open_path(points, np.asarray(order))
+    return resample(path, T) if length is None else resample_to_length(path, T, length)
+
+
+def _oriented(path: np.ndarray, start: np.ndarray | None) -> np.ndarray:
+    """With a start: the path runs from its end nearer to ``start``, with ``start`` prepended."""
+    if start is None:
+        return path
+    if np.linalg.norm(path[-1] - start) < np.linalg.norm(path[0] - start):
+        path = path[::-1]
+    return np.vstack([start[None], path])
+
+
+def run(task: Task) -> Result:
+    """The TSP baseline: closed tour through (a subsample of) the samples, cut, resampled to T.
+
+    With task.start, the open path runs from its end nearer to the start, and the start
+    is put in front of it. info: tour_length (closed tour, domain units), path_length
+    (the open path that was resampled, including any leg from the start),
+    samples_used, max_step (largest step of the result), exceeds_step
+    (max_step > task.step; TSP does not respect the step bound), step_bound. Tours are
+    memoized (:func:`tour`), so a second run on the same points reports almost no seconds.
+    """
+    t0 = time.perf_counter()
+    idx = subsample(np.asarray(task.weights, dtype=float), MAX_SAMPLES, task.seed)
+    P = np.asarray(task.samples, dtype=float)[idx]
+    order = tour(P, task.seed)
+    path = _oriented(open_path(P, order), task.start)
+    X = resample(path, task.horizon)
+    seconds = time.perf_counter() - t0
+    max_step = float(np.max(np.linalg.norm(np.diff(X, axis=0), axis=1), initial=0.0))
+    info = {
+        "tour_length": closed_length(P, order),
+        "path_length": polyline_length(path),
+        "samples_used": int(len(P)),
+        "max_step": max_step,
+        "step_bound": float(task.step),
+        "exceeds_step": bool(max_step > task.step),
+    }
+    return Result(paths=X[None], seconds=seconds, info=info)
