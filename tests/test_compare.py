@@ -1,0 +1,45 @@
+"""emmd compare through CliRunner: every method on one task, the same metrics, JSON shape, skips."""
+
+import json
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from emmd_cli.app import app
+
+EX = Path(__file__).resolve().parents[1] / "examples"
+KEYS = {"mmd2", "coverage", "length", "spectral", "seconds"}
+
+
+def _run(*args):
+    r = CliRunner().invoke(app, ["compare", *args])
+    assert r.exit_code == 0, r.output
+    return r
+
+
+def test_box_mixture_all_methods(tmp_path):
+    png = tmp_path / "panel.png"
+    r = _run("--spec", str(EX / "mixture_box.yaml"), "--methods", "emmd,fes,smc,hedac,tsp,lb-spectral",
+             "--horizon", "40", "--samples", "600", "--json", "--preview", str(png), "-q")
+    out = json.loads(r.stdout)["methods"]
+    for name in ("emmd", "fes", "smc", "hedac", "tsp", "tsp@emmd-length"):
+        assert KEYS <= set(out[name]), name
+        assert out[name]["mmd2"] >= -1e-12 and 0 <= out[name]["coverage"] <= 1
+        assert out[name]["spectral"] is not None  # the Fourier metric on boxes
+    assert "skipped" in out["lb-spectral"]  # needs a mesh
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert out["tsp@emmd-length"]["length"] == pytest.approx(out["emmd"]["length"], rel=1e-6)
+
+
+def test_mesh_methods_and_table():
+    r = _run("bunny", "--methods", "emmd,tsp,lb-spectral,smc", "--horizon", "30", "--samples", "500", "-q")
+    lines = r.stdout.strip().splitlines()
+    assert lines[0].split()[:2] == ["method", "mmd2"]
+    assert any(line.startswith("smc") and "skipped" in line for line in lines)
+    assert any(line.startswith("lb-spectral") and "skipped" not in line for line in lines)
+
+
+def test_unknown_method_is_exit_2():
+    r = CliRunner().invoke(app, ["compare", "bunny", "--methods", "emmd,magic"])
+    assert r.exit_code == 2 and "magic" in r.stderr
