@@ -10,6 +10,7 @@ bodies) get zero weight: no camera may go there.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -29,6 +30,26 @@ def _clearance_points(prob, rng) -> tuple[np.ndarray, np.ndarray]:
     return pts, (-nrm if prob.flipped else nrm)
 
 
+@dataclass(frozen=True)
+class CameraFrame:
+    """The shared set-up of camera robots, in internal units ((x - centre) / scale, scale = sigma_p)."""
+
+    centre: np.ndarray
+    scale: float
+    targets: np.ndarray        # (M, 3) target positions
+    views: np.ndarray          # (M, 3) target viewing directions (-normals)
+    surface: object            # SurfaceDistance over dense surface samples
+
+
+def camera_frame(prob) -> CameraFrame:
+    from emmd_cli.clearance import SurfaceDistance
+
+    dense, dense_normals = _clearance_points(prob, np.random.default_rng(prob.settings["seed"] + 2))
+    centre, scale = prob.targets.mean(axis=0), prob.sigma
+    return CameraFrame(centre=centre, scale=scale, targets=(prob.targets - centre) / scale, views=-prob.normals,
+                       surface=SurfaceDistance((dense - centre) / scale, dense_normals))
+
+
 def _limit_turns(R: np.ndarray, turn: float) -> np.ndarray:
     """Rotations turned toward the given ones by at most ``turn`` radians per step (geodesically)."""
     out = R.copy()
@@ -44,7 +65,6 @@ def solve_drone(prob, progress=None):
     from scipy.spatial import cKDTree
 
     from emmd_cli import solver
-    from emmd_cli.clearance import SurfaceDistance
     from emmd_cli.initial import initial_paths
     from emmd_cli.metrics import DEFAULT_RANGE_FACTOR, camera_metrics, path_length
     from emmd_cli.objective import PoseEMMD, SE3EMMD
@@ -61,13 +81,9 @@ def solve_drone(prob, progress=None):
     s = prob.settings
     rng = np.random.default_rng(s["seed"] + 1)
     T = prob.horizon
-    dense, dense_normals = _clearance_points(prob, np.random.default_rng(s["seed"] + 2))
     t0 = time.perf_counter()
-    centre, scale = prob.targets.mean(axis=0), prob.sigma
-    W = (prob.targets - centre) / scale
-    V = -prob.normals
-    dense_int = (dense - centre) / scale
-    surface = SurfaceDistance(dense_int, dense_normals)
+    frame = camera_frame(prob)
+    centre, scale, W, V, surface = frame.centre, frame.scale, frame.targets, frame.views, frame.surface
     weights = prob.weights
     if prob.clearance > 0:  # targets in concave corners cannot be reached within the clearance
         blocked = surface.unsigned(W) < prob.clearance / scale
@@ -143,7 +159,7 @@ def solve_drone(prob, progress=None):
     mmd2 = pose_obj.mmd2(P, R if se3 else views)
     dom = prob.domain
     clear = (point_mesh_distance(P, *dom.mesh) if dom.mesh is not None
-             else cKDTree(dense).query(P)[0])
+             else surface.unsigned(P_int) * scale)
     turns = np.linalg.norm(lie.so3_log(np.einsum("tji,tjk->tik", R[:-1], R[1:])), axis=1)
     viol = robot.violation(z)
     metrics = {

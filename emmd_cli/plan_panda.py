@@ -40,10 +40,9 @@ def _cost(robot, obj, se3: bool, N2: float):
 
 def solve_panda(prob, progress=None):
     from emmd_cli import solver
-    from emmd_cli.clearance import SurfaceDistance
     from emmd_cli.metrics import DEFAULT_RANGE_FACTOR, camera_seen, path_length
     from emmd_cli.objective import PoseEMMD, SE3EMMD
-    from emmd_cli.plan_drone import _clearance_points
+    from emmd_cli.plan_drone import camera_frame
     from emmd_cli.planner import Plan, _project
     from emmd_cli.proximity import point_mesh_distance
     from emmd_cli.robots.panda import PandaRobot
@@ -54,12 +53,9 @@ def solve_panda(prob, progress=None):
     forward(np.zeros((1, 7)))
     s = prob.settings
     T = prob.horizon
-    dense, dense_normals = _clearance_points(prob, np.random.default_rng(s["seed"] + 2))
     t0 = time.perf_counter()
-    centre, scale = prob.targets.mean(axis=0), prob.sigma
-    W = (prob.targets - centre) / scale
-    V = -prob.normals
-    surface = SurfaceDistance((dense - centre) / scale, dense_normals)
+    frame = camera_frame(prob)
+    centre, scale, W, V, surface = frame.centre, frame.scale, frame.targets, frame.views, frame.surface
     reachable = np.linalg.norm(prob.targets - SHOULDER, axis=1) <= REACH
     if not reachable.any():
         raise InputError(f"the object lies out of the arm's reach (every target is more than {REACH} m from "

@@ -76,6 +76,15 @@ class Result:
     info: dict = field(default_factory=dict)
 
 
+def unit_or_random(v: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """v / |v|, or a random unit vector when v vanishes (a symmetric start)."""
+    n = np.linalg.norm(v)
+    if n > 1e-300 and np.isfinite(n):
+        return v / n
+    r = rng.standard_normal(len(v))
+    return r / np.linalg.norm(r)
+
+
 def get(name: str) -> Callable[[Task], Result]:
     """The ``run`` function of a method by name; InputError for unknown or unsuitable names."""
     if name not in METHODS:

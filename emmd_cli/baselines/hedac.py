@@ -48,7 +48,7 @@ from scipy.ndimage import gaussian_filter
 from scipy.sparse.linalg import splu
 from scipy.spatial import cKDTree
 
-from emmd_cli.baselines import NotApplicable, Result, Task
+from emmd_cli.baselines import NotApplicable, Result, Task, unit_or_random
 
 GRID = 100          # cells per side of the 2-D grid
 BETA = 1.0          # screening coefficient (dimensionless)
@@ -60,15 +60,6 @@ MAX_FACES = 100_000  # refinement stops at edges of about the size giving this m
 def default_alpha(extent: float) -> float:
     """alpha = (0.2 * extent)^2, squared domain units."""
     return (ALPHA_SCALE * extent) ** 2
-
-
-def _unit(v: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """v / |v|, or a random unit vector when v vanishes."""
-    n = np.linalg.norm(v)
-    if n > 1e-300 and np.isfinite(n):
-        return v / n
-    r = rng.standard_normal(len(v))
-    return r / np.linalg.norm(r)
 
 
 def source_density(target: np.ndarray, coverage: np.ndarray, mass: np.ndarray | float = 1.0) -> np.ndarray:
@@ -169,7 +160,7 @@ def grid_path(task: Task, n: int = GRID) -> tuple[np.ndarray, dict]:
         u = solve(source_density(target, coverage))
         gx, gy = np.gradient(u, h[0], h[1]) if min(u.shape) > 1 else (np.zeros_like(u), np.zeros_like(u))
         g = np.array([bilinear(gx, x, lo, h), bilinear(gy, x, lo, h)])
-        x = np.clip(x + task.step * _unit(g, rng), lo, hi)
+        x = np.clip(x + task.step * unit_or_random(g, rng), lo, hi)
         path[t] = x
     return path, {"grid": [n, n], "alpha": alpha, "beta": beta}
 
@@ -388,7 +379,7 @@ def surface_step(surface: "Surface", p: np.ndarray, face: int, q: np.ndarray, di
                 break  # no progress: try another direction
             scale *= min(max(step / moved, 0.5), 0.999)
         r = rng.standard_normal(3)
-        direction = _unit(r - (r @ n) * n, rng)
+        direction = unit_or_random(r - (r @ n) * n, rng)
     return p, face, q
 
 
@@ -457,7 +448,7 @@ def mesh_path(task: Task) -> tuple[np.ndarray, dict]:
         if np.linalg.norm(tangent) <= 1e-300:
             r = rng.standard_normal(3)
             tangent = r - (r @ n) * n
-        p, face, q = surface_step(surface, p, face, q, _unit(tangent, rng), task.step, task.standoff, rng)
+        p, face, q = surface_step(surface, p, face, q, unit_or_random(tangent, rng), task.step, task.standoff, rng)
         path[t] = q
     return path, {"vertices": len(surface.V), "input_vertices": len(task.mesh[0]), "alpha": alpha, "beta": beta}
 

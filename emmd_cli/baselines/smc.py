@@ -23,7 +23,7 @@ import time
 
 import numpy as np
 
-from emmd_cli.baselines import NotApplicable, Result, Task
+from emmd_cli.baselines import NotApplicable, Result, Task, unit_or_random
 
 K_2D = 20  # basis functions per dimension in 2-D (400 in all)
 K_3D = 8   # ... and in 3-D (512 in all)
@@ -142,15 +142,6 @@ def reflect_step(x: np.ndarray, direction: np.ndarray, step: float, lo: np.ndarr
     return np.clip(cand, lo, hi)
 
 
-def _unit(v: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """v / |v|, or a random unit vector when v vanishes (a symmetric start)."""
-    n = np.linalg.norm(v)
-    if n > 1e-300 and np.isfinite(n):
-        return v / n
-    r = rng.standard_normal(len(v))
-    return r / np.linalg.norm(r)
-
-
 def smc_path(task: Task, K: int) -> np.ndarray:
     """(T, d) SMC trajectory: x_{t+1} = x_t - step * B / |B|, B = sum_k Lambda_k S_k grad f_k(x_t).
 
@@ -173,7 +164,7 @@ def smc_path(task: Task, K: int) -> np.ndarray:
         f, grad = basis_and_gradient(x, lo, L, K, h)
         S += f - phi
         B = np.sum(lam * S * grad, axis=axes)
-        x = reflect_step(x, -_unit(B, rng), task.step, lo, hi)
+        x = reflect_step(x, -unit_or_random(B, rng), task.step, lo, hi)
         path[t] = x
     return path
 
