@@ -54,20 +54,40 @@ def horizon_factor(spec: str, method: str, target: float, base: int, factors=(1,
     return None, rows
 
 
+SCALING = ((100, 1000), (200, 1000), (400, 1000), (800, 1000), (1600, 1000),
+           (200, 2000), (200, 4000), (200, 8000), (200, 16000))
+
+
 def scaling() -> list[str]:
+    """Time of one objective + gradient in T and M (3-D, unit cube, sigma 1: nothing skipped), and a figure."""
     from emmd_cli.objective import EMMD
+    from emmd_cli.render import _pyplot
 
     rng = np.random.default_rng(0)
     lines = ["| T | M | ms per objective + gradient (3-D, no skipping) |", "|---|---|---|"]
-    for T, M in ((100, 1000), (200, 1000), (400, 1000), (800, 1000), (200, 2000), (200, 4000), (200, 8000)):
+    rows = []
+    for T, M in SCALING:
         obj = EMMD(rng.random((M, 3)), np.full(M, 1 / M), 1.0)
         X = rng.random((T, 3))
         obj.value_grad(X)
         t0 = time.perf_counter()
         for _ in range(10):
             obj.value_grad(X)
-        lines.append(f"| {T} | {M} | {(time.perf_counter() - t0) / 10 * 1e3:.2f} |")
-    return lines
+        ms = (time.perf_counter() - t0) / 10 * 1e3
+        rows.append((T, M, ms))
+        lines.append(f"| {T} | {M} | {ms:.2f} |")
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.5))
+    for ax, key, fixed, label in ((axes[0], 0, 1000, "horizon T (M = 1000)"), (axes[1], 1, 200, "samples M (T = 200)")):
+        pts = [(r[key], r[2]) for r in rows if r[1 - key] == fixed]
+        ax.loglog(*zip(*pts), "o-")
+        ax.set_xlabel(label)
+        ax.set_ylabel("ms per evaluation")
+        ax.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(OUT / "scaling.png", dpi=100)
+    plt.close(fig)
+    return lines + ["", "![scaling](scaling.png)"]
 
 
 def main() -> None:
@@ -89,8 +109,14 @@ def main() -> None:
         md += [f"{method.upper()} horizon needed to reach E-MMD's MMD² {e:.4g} at T = 100: "
                + (f"**{fac}x**" if fac else "not reached by 16x") + " (MMD² by factor: "
                + ", ".join(f"{k}x: {v:.4g}" for k, v in rows if v is not None) + ").", ""]
-    uni = run_compare(["emmd", "tsp"], 200, preview="bunny_uniform.png", input=str(ROOT / "sample_meshes" / "bunny.ply"))
-    md += ["## Uniform bunny, T = 200 (E-MMD vs TSP)", "", *table(uni), "", "![paths](bunny_uniform.png)", ""]
+    uni = run_compare(["emmd", "tsp", "hedac", "lb-spectral"], 200, preview="bunny_uniform.png",
+                      input=str(ROOT / "sample_meshes" / "bunny.ply"))
+    md += ["## Uniform bunny, T = 200 (E-MMD vs TSP, and every method that applies)", "", *table(uni), "",
+           "![paths](bunny_uniform.png)", ""]
+    best = min((m["mmd2"], n) for n, m in uni["methods"].items() if "mmd2" in m)
+    e_cov, t_cov = uni["methods"]["emmd"]["coverage"], uni["methods"]["tsp@emmd-length"]["coverage"]
+    md += [f"Lowest MMD²: **{best[1]}**. Coverage of E-MMD {e_cov:.3f} vs the TSP tour of the same length "
+           f"{t_cov:.3f}.", ""]
     non = run_compare(["emmd", "lb-spectral"], 200, preview="bunny_nonuniform.png", spec=str(ex / "bunny_nonuniform.yaml"))
     md += ["## Non-uniform bunny, T = 200 (E-MMD vs Laplace-Beltrami)", "", *table(non), "",
            "![paths](bunny_nonuniform.png)", ""]
@@ -101,7 +127,16 @@ def main() -> None:
     md += ["## Where our numbers differ from the paper's", "",
            "- Our baselines are our own implementations on our own meshes and samplers, run on a 2-core shared "
            "machine; the paper's absolute seconds and coverages come from other code, meshes and sensor models.",
-           "- Coverage here is a radius test around the path (point robots), not a camera model.", ""]
+           "- The horizon SMC and HEDAC need to reach E-MMD's MMD² is measured above on the 2-D mixture; the paper "
+           "reports about 8x. Our SMC and HEDAC move at the full step every time step, and our HEDAC blurs its "
+           "target by one bandwidth, both of which help them; the factor also depends on the bandwidth used to score.",
+           "- FES here optimizes its kernel L2 metric with our own AL-NCG solver and its gradient-norm bandwidth rule; "
+           "its MMD² is scored with the task's bandwidth, not its own, which favours E-MMD (it optimizes exactly "
+           "that metric).",
+           "- Coverage here is a radius test around the path (point robots), not a camera model; the structures "
+           "compare point-robot paths over the stand-off samples (the drone's camera results are in the README).",
+           "- The dimension scaling figure is left out: the kernels work in 3-D (2-D domains are padded with z = 0).",
+           ""]
     (OUT / "paper.md").write_text("\n".join(md) + "\n")
     print(f"wrote {OUT / 'paper.md'}")
 
