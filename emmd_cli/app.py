@@ -42,7 +42,7 @@ def _guard(fn):
         return fn()
     except InputError as err:
         _err(f"error: {err}")
-        raise typer.Exit(2)
+        raise typer.Exit(err.exit_code)
     except (typer.Exit, typer.Abort):
         raise
     except KeyboardInterrupt:

@@ -49,7 +49,3 @@ class Domain:
     def extent(self) -> float:
         span = self.surface.max(axis=0) - self.surface.min(axis=0)
         return float(span.max())
-
-    @property
-    def has_faces(self) -> bool:
-        return self.kind == "mesh"
