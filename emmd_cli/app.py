@@ -164,8 +164,9 @@ def plan(
                  f"MMD^2 {m['mmd2']:.4g}, coverage {m['coverage']:.1%}, length {m['length']:.4g}, "
                  f"{'feasible' if m['feasible'] else 'INFEASIBLE'}, {m['solve_seconds']:.2f} s")
         if not result.feasible:
-            _err(f"error: the plan violates its constraints by {m['max_violation']:.3g} step bounds "
-                 f"(tolerance {prob.settings['tol']:g}); check start/end/bounds against --max-step and --horizon")
+            _err(f"error: the plan violates its constraints by {m['max_violation']:.3g} (relative to the bound "
+                 f"broken most; tolerance {prob.settings['tol']:g}); they may be impossible together: check "
+                 "start/end/bounds against --max-step, --max-turn, --clearance and --horizon")
             raise typer.Exit(EXIT_INFEASIBLE)
 
     _guard(body)
@@ -277,6 +278,10 @@ def compare(
 
 
 def main() -> None:
+    import signal
+
+    if hasattr(signal, "SIGPIPE"):  # `emmd ... | head` ends quietly, like any Unix filter
+        signal.signal(signal.SIGPIPE, signal.SIG_DFL)
     app()
 
 
