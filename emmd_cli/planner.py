@@ -1,4 +1,5 @@
-"""The planning pipeline as one library call: ``plan(PlanRequest) -> Plan``.
+"""The planning pipeline as one library call: ``plan(PlanRequest) -> Plan`` (point robots here;
+drones in :mod:`emmd_cli.plan_drone`, the Panda in :mod:`emmd_cli.plan_panda`).
 
 input + spec -> domain samples and weights -> bandwidth, step bound, initial
 tour -> E-MMD + smoothness under AL-NCG -> trajectory and metrics.
@@ -225,8 +226,8 @@ def build_problem(req: PlanRequest) -> PlanProblem:
     seed = req.seed if req.seed is not None else (spec.sampling.seed or 0)
     if req.robot not in ROBOTS:
         raise InputError(f"robot '{req.robot}' is not available (available: {', '.join(ROBOTS)})")
-    drone = req.robot in CAMERA_ROBOTS
-    if drone:
+    camera = req.robot in CAMERA_ROBOTS  # drone or panda
+    if camera:
         if req.kernel not in KERNELS:
             raise InputError(f"--kernel {req.kernel} is not available (available: {', '.join(KERNELS)})")
         if agents != 1:
@@ -236,9 +237,9 @@ def build_problem(req: PlanRequest) -> PlanProblem:
     rng = np.random.default_rng(seed)
     ss = build_samples(req, spec, rng)
     domain, targets, weights, standoff = ss.domain, ss.targets, ss.weights, ss.standoff
-    if drone and (domain.dim != 3 or domain.normals is None):
+    if camera and (domain.dim != 3 or domain.normals is None):
         raise InputError(f"--robot {req.robot} needs a 3-D surface with normals (a mesh, or samples with nx,ny,nz)")
-    if drone and standoff <= 0:
+    if camera and standoff <= 0:
         raise InputError(f"--robot {req.robot} needs a positive stand-off (sampling.standoff or --standoff)")
 
     bw = req.bandwidth if req.bandwidth is not None else spec.bandwidth
@@ -253,7 +254,7 @@ def build_problem(req: PlanRequest) -> PlanProblem:
     joints = _panda_joints(spec) if req.robot == "panda" else {}
     if req.robot == "panda":
         start_value = None
-    if drone and start_value is not None and np.asarray(start_value, dtype=float).shape == (7,):
+    if camera and start_value is not None and np.asarray(start_value, dtype=float).shape == (7,):
         from emmd_cli.lie import matrix_from_quat
 
         q = np.asarray(start_value[3:], dtype=float)
@@ -283,7 +284,7 @@ def build_problem(req: PlanRequest) -> PlanProblem:
         "seed": seed,
     }
     turn = clearance = sigma_r = 0.0
-    if drone:
+    if camera:
         turn = float(_positive("max-turn", req.max_turn) or spec.robot.max_turn or DEFAULT_MAX_TURN)
         clearance = req.clearance if req.clearance is not None else spec.robot.clearance
         if clearance is not None and (not np.isfinite(clearance) or clearance < 0):
