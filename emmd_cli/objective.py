@@ -55,11 +55,8 @@ class EMMD:
         return value, grad[:, : self.dim]
 
     def value(self, X: np.ndarray) -> float:
-        """E(x) without the gradient."""
-        n = len(X)
-        X3 = rbf.as_points3(X)
-        s, _ = rbf.self_sum_grad(np.ascontiguousarray(X3.T), self._blocks, self.sigma)
-        return s / n**2 - 2.0 * rbf.cross_sum(X3, self.Wt, self.p, *self._tree, self.sigma) / n
+        """E(x) (the gradient is computed and dropped: one kernel to keep, little extra work)."""
+        return self.value_grad(X)[0]
 
     @cached_property
     def constant(self) -> float:

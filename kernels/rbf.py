@@ -117,29 +117,6 @@ def cross_sum_grad(X, Wt, p, blo, bhi, bstart, sigma):
 
 
 @njit(**_JIT)
-def cross_sum(X, Wt, p, blo, bhi, bstart, sigma):
-    """C = sum_a sum_j p_j k(x_a, w_j), value only; same block skipping as :func:`cross_sum_grad`."""
-    n = X.shape[0]
-    nb = blo.shape[1]
-    w0, w1, w2 = Wt[0], Wt[1], Wt[2]
-    inv2s2 = 0.5 / (sigma * sigma)
-    rows = np.zeros(n)
-    for a in prange(n):
-        xa0, xa1, xa2 = X[a, 0], X[a, 1], X[a, 2]
-        acc = 0.0
-        for b in range(nb):
-            if _box_half_r2(xa0, xa1, xa2, blo, bhi, b) * inv2s2 > CUTOFF_HALF_R2:
-                continue
-            for j in range(bstart[b], bstart[b + 1]):
-                d0 = xa0 - w0[j]
-                d1 = xa1 - w1[j]
-                d2 = xa2 - w2[j]
-                acc += p[j] * _rbf(d0 * d0 + d1 * d1 + d2 * d2, inv2s2)
-        rows[a] = acc
-    return rows.sum()
-
-
-@njit(**_JIT)
 def sample_sum(Wt, p, blo, bhi, bstart, sigma):
     """Constant term sum_j sum_j' p_j p_j' k(w_j, w_j'), diagonal included.
 
@@ -241,5 +218,4 @@ def warm_up() -> None:
     p = np.full(2, 0.5)
     self_sum_grad(np.ascontiguousarray(X.T), 2, 1.0)
     cross_sum_grad(X, Wt, p, blo, bhi, bstart, 1.0)
-    cross_sum(X, Wt, p, blo, bhi, bstart, 1.0)
     sample_sum(Wt, p, blo, bhi, bstart, 1.0)
