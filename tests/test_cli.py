@@ -519,3 +519,14 @@ def test_plan_off_and_obj(tmp_path):
         m = json.loads(r.stdout)
         assert m["samples"] == 200
         assert m["standoff"] == pytest.approx(0.1, rel=0.05)  # 10 % of the (sampled) extent by default
+
+
+def test_help_imports_no_heavy_modules():
+    """`emmd --help` stays fast: the CLI module imports neither Numba, trimesh, SciPy nor matplotlib."""
+    import subprocess
+    import sys
+
+    code = ("import sys, emmd_cli.app; heavy = [m for m in ('numba', 'trimesh', 'scipy', 'matplotlib') "
+            "if m in sys.modules]; print(heavy); sys.exit(1 if heavy else 0)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
