@@ -138,8 +138,8 @@ def _pair(pa, Ra, pb, Rb, sp2, sr2, inv_roll2, out):
 def self_sum_grad(P, R9, sigma_p, sigma_r, inv_roll2):
     """S = sum over ordered pairs (diagonal included); gradients (N, 3) in positions and body increments.
 
-    Each task owns row a and evaluates all b != a, using d/dA of k(A, B) and
-    d/dA of k(B, A) = k(A, B) read from the (B, A) evaluation's second slot.
+    Each task owns row a. The kernel is symmetric as a function, k(A, B) = k(B, A), so
+    d/dA of k(B, A) equals d/dA of k(A, B): one evaluation per ordered pair, counted twice.
     """
     n = P.shape[0]
     sp2, sr2 = sigma_p * sigma_p, sigma_r * sigma_r
@@ -148,18 +148,15 @@ def self_sum_grad(P, R9, sigma_p, sigma_r, inv_roll2):
     gd = np.zeros((n, 3))
     for a in prange(n):
         out = np.empty(12)
-        out2 = np.empty(12)
         Ra = R9[a].reshape(3, 3)
         acc = 1.0
         for b in range(n):
             if b == a:
                 continue
-            Rb = R9[b].reshape(3, 3)
-            acc += _pair(P[a], Ra, P[b], Rb, sp2, sr2, inv_roll2, out)
-            _pair(P[b], Rb, P[a], Ra, sp2, sr2, inv_roll2, out2)
+            acc += _pair(P[a], Ra, P[b], R9[b].reshape(3, 3), sp2, sr2, inv_roll2, out)
             for i in range(3):
-                gp[a, i] += out[i] + out2[6 + i]
-                gd[a, i] += out[3 + i] + out2[9 + i]
+                gp[a, i] += 2.0 * out[i]
+                gd[a, i] += 2.0 * out[3 + i]
         rows[a] = acc
     return rows.sum(), gp, gd
 
