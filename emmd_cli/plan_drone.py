@@ -68,7 +68,8 @@ def solve_drone(prob, progress=None):
     from emmd_cli.initial import initial_paths
     from emmd_cli.metrics import DEFAULT_RANGE_FACTOR, camera_metrics, path_length
     from emmd_cli.objective import PoseEMMD, SE3EMMD
-    from emmd_cli.planner import Plan, _project
+    from emmd_cli.planner import Plan
+    from emmd_cli.projection import project_linearized
     from emmd_cli.proximity import point_mesh_distance
     from emmd_cli.robots.drone import DroneRobot
     from kernels.pose import warm_up
@@ -137,16 +138,7 @@ def solve_drone(prob, progress=None):
     cb = (lambda it, f, v: progress(it, s["max_iter"])) if progress else None
     res = solver.run(problem, z, solver.Options(max_iter=s["max_iter"], tol=s["tol"], beta=s["beta"]), callback=cb)
     z = res.z
-    for _ in range(PROJECTION_ROUNDS):  # projections with the clearance linearized, checked exactly
-        before = robot.violation(z)
-        if before <= 0.5 * s["tol"]:
-            break
-        robot.freeze_clearance(z)
-        candidate = robot.recentre(_project(robot, z, s["tol"]))
-        robot.freeze_clearance(None)
-        if robot.violation(candidate) >= before:
-            break
-        z = candidate
+    z = project_linearized(robot, z, s["tol"], PROJECTION_ROUNDS, after=robot.recentre)
     solve_seconds = time.perf_counter() - t0
 
     P_int, R = robot.poses(z)

@@ -43,7 +43,8 @@ def solve_panda(prob, progress=None):
     from emmd_cli.metrics import DEFAULT_RANGE_FACTOR, camera_seen, path_length
     from emmd_cli.objective import PoseEMMD, SE3EMMD
     from emmd_cli.plan_drone import camera_frame
-    from emmd_cli.planner import Plan, _project
+    from emmd_cli.planner import Plan
+    from emmd_cli.projection import project_linearized
     from emmd_cli.proximity import point_mesh_distance
     from emmd_cli.robots.panda import PandaRobot
     from kernels.kinematics import forward
@@ -86,12 +87,7 @@ def solve_panda(prob, progress=None):
         opts = solver.Options(max_iter=max(1, int(share * s["max_iter"])), tol=s["tol"], beta=s["beta"])
         res = solver.run(problem, z, opts, callback=cb, start=None if res is None else res.multipliers)
         z = res.z
-    if robot.violation(z) > 0.5 * s["tol"]:
-        robot.freeze_clearance(z)
-        candidate = _project(robot, z, s["tol"])
-        robot.freeze_clearance(None)
-        if robot.violation(candidate) < robot.violation(z):
-            z = candidate
+    z = project_linearized(robot, z, s["tol"], rounds=1)
     z = robot.enforce_limits(z)
     solve_seconds = time.perf_counter() - t0
 

@@ -40,7 +40,6 @@ CAMERA_ROBOTS = ("drone", "panda")
 DEFAULT_DT = 0.1                   # panda: seconds per step
 DEFAULT_CAMERA_OFFSET = (0.0, 0.0, 0.05)  # panda: camera 5 cm beyond the flange, looking along its z axis
 KERNELS = ("pose", "se3")          # drone kernels
-PROJECTION_ITERATIONS = 1000  # budget of the final projection onto the constraints (no kernels)
 COARSE_FACTOR = 2.0      # optional coarse-to-fine schedule (spec solver.schedule: true): 2 sigma ...
 COARSE_SHARE = 0.3       # ... for 30 % of the iteration budget
 
@@ -319,6 +318,7 @@ def _solve_point(prob: PlanProblem, progress: Callable[[int, int], None] | None 
     from emmd_cli.initial import initial_paths
     from emmd_cli.metrics import trajectory_metrics
     from emmd_cli.objective import EMMD
+    from emmd_cli.projection import project
     from emmd_cli.robots.point import PointRobot
     from kernels.rbf import warm_up
 
@@ -365,7 +365,7 @@ def _solve_point(prob: PlanProblem, progress: Callable[[int, int], None] | None 
         evaluations += res.evaluations
         reasons.append(res.stop_reason)
     if robot.violation(z) > 0.5 * s["tol"]:
-        z = _project(robot, z, s["tol"])
+        z = project(robot, z, s["tol"])
     solve_seconds = time.perf_counter() - t0
     paths = robot.states(z) * scale + centre
     metrics = trajectory_metrics(prob.targets, prob.weights, paths, prob.sigma)
@@ -392,24 +392,6 @@ def _solve_point(prob: PlanProblem, progress: Callable[[int, int], None] | None 
         "bounds": None if prob.bounds is None else [b.tolist() for b in prob.bounds], **s,
     }
     return Plan(paths=paths, problem=prob, metrics=metrics, config=config)
-
-
-def _project(robot, z_star: np.ndarray, tol: float) -> np.ndarray:
-    """Nearest trajectory that meets the constraints: min |z - z*|^2 under the robot's constraints.
-
-    No kernel evaluations, so it is cheap; it removes what violation the AL left
-    (typically a few per cent of a step) while moving points by about as much.
-    """
-    from emmd_cli import solver
-
-    def cost(z):
-        dz = z - z_star
-        return float(dz @ dz), 2.0 * dz
-
-    problem = solver.Problem(cost=cost, equality=robot.equality, inequality=robot.inequality,
-                             violation=robot.violation)
-    res = solver.run(problem, z_star, solver.Options(max_iter=PROJECTION_ITERATIONS, tol=0.5 * tol, rho0=100.0, gtol=1e-9))
-    return res.z if res.max_violation < robot.violation(z_star) else z_star
 
 
 def plan(req: PlanRequest, progress: Callable[[int, int], None] | None = None) -> Plan:

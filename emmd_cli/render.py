@@ -28,6 +28,16 @@ def _pyplot():
     return plt
 
 
+def _save(plt, fig, path: str, dpi: int) -> None:
+    """Lay out, write atomically in the format the extension names, and close the figure."""
+    fig.tight_layout()
+    fmt = Path(path).suffix.lower().lstrip(".") or "png"
+    try:
+        atomic_write(path, lambda fh: fig.savefig(fh, format=fmt, dpi=dpi))
+    finally:
+        plt.close(fig)
+
+
 def _draw_mesh(ax, v: np.ndarray, f: np.ndarray, max_faces: int = 6000) -> None:
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
@@ -101,12 +111,7 @@ def render_preview(samples: np.ndarray, weights: np.ndarray, paths: np.ndarray, 
             ax.set_zlabel("z")
     if title:
         fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fmt = Path(path).suffix.lower().lstrip(".") or "png"
-    try:
-        atomic_write(path, lambda fh: fig.savefig(fh, format=fmt, dpi=110))
-    finally:
-        plt.close(fig)
+    _save(plt, fig, path, dpi=110)
 
 
 def render_panels(samples: np.ndarray, weights: np.ndarray, paths_by_name: dict, path: str,
@@ -135,9 +140,4 @@ def render_panels(samples: np.ndarray, weights: np.ndarray, paths_by_name: dict,
             ax.plot(P[:, 0], P[:, 1], P[:, 2], "-", color="tab:orange", lw=1.0)
             ax.set_box_aspect((1, 1, 1))
         ax.set_title(name, fontsize=10)
-    fig.tight_layout()
-    fmt = Path(path).suffix.lower().lstrip(".") or "png"
-    try:
-        atomic_write(path, lambda fh: fig.savefig(fh, format=fmt, dpi=100))
-    finally:
-        plt.close(fig)
+    _save(plt, fig, path, dpi=100)

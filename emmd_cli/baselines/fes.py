@@ -142,7 +142,8 @@ def run(task: Task) -> Result:
     """Minimize the FES metric under the planner's point-robot constraints; see the module docstring."""
     from emmd_cli import solver
     from emmd_cli.initial import initial_paths
-    from emmd_cli.planner import DEFAULT_SMOOTHNESS, _project
+    from emmd_cli.planner import DEFAULT_SMOOTHNESS
+    from emmd_cli.projection import project
     from emmd_cli.robots.point import PointRobot
 
     comps = components(task)  # NotApplicable without a density
@@ -177,7 +178,7 @@ def run(task: Task) -> Result:
     res = solver.run(problem, z0, solver.Options(max_iter=MAX_ITER, tol=TOL))
     z = res.z
     if robot.violation(z) > 0.5 * TOL:
-        z = _project(robot, z, TOL)
+        z = project(robot, z, TOL)
     seconds = time.perf_counter() - t0
     viol = robot.violation(z)
     paths = robot.states(z) * scale + centre

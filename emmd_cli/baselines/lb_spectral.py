@@ -61,7 +61,7 @@ from scipy.spatial import cKDTree
 from emmd_cli import solver
 from emmd_cli.baselines import NotApplicable, Result, Task
 from emmd_cli.initial import initial_paths
-from emmd_cli.planner import _project  # the planner's final projection onto the constraints
+from emmd_cli.projection import project  # the planners' final projection onto the constraints
 from emmd_cli.robots.point import PointRobot
 
 DEFAULT_K = 120          # eigenpairs (fewer if the mesh has fewer vertices)
@@ -351,7 +351,7 @@ def _clip_steps(X: np.ndarray, step: float) -> np.ndarray:
 def _feasible(robot, z: np.ndarray) -> np.ndarray:
     """Remove leftover violation: the planner's projection, then greedy step clipping if any is left."""
     if robot.violation(z) > 0.5 * TOL:
-        z = _project(robot, z, TOL)
+        z = project(robot, z, TOL)
     if robot.violation(z) > 0.0:
         z = _clip_steps(robot.states(z), robot.step * (1.0 - 1e-12)).ravel()
     return z
