@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import statistics
 import tempfile
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -40,9 +41,8 @@ def main(seeds: int = 4) -> None:
                 else:
                     fresh = fresh_mix
                 for sched in (False, True):
-                    prob.settings["schedule"] = sched
-                    plan = solve(prob)
-                    res[sched].append(mmd2(fresh, np.full(len(fresh), 1 / len(fresh)), plan.paths, prob.sigma)[0])
+                    plan = solve(replace(prob, solver=replace(prob.solver, schedule=sched)))
+                    res[sched].append(mmd2(fresh, np.full(len(fresh), 1 / len(fresh)), plan.trajectory.states, prob.sigma)[0])
             out[name] = {"median_mmd2_fresh_off": statistics.median(res[False]),
                          "median_mmd2_fresh_on": statistics.median(res[True]), "off": res[False], "on": res[True]}
     emit("ablation_schedule", out)

@@ -49,7 +49,7 @@ def main(seeds: int = 5) -> None:
             res = solve(prob)
             m = res.metrics
             runs.append({"seed": seed, "solve_seconds": m["solve_seconds"], "mmd2_train": m["mmd2"],
-                         "mmd2_fresh20k": mmd2(fresh, fresh_w, res.paths, SIGMA)[0],
+                         "mmd2_fresh20k": mmd2(fresh, fresh_w, res.trajectory.states, SIGMA)[0],
                          "max_step_rel_excess": m["max_step"] / STEP - 1.0, "feasible": m["feasible"],
                          "iterations": m["iterations"], "evaluations": m["evaluations"], "coverage": m["coverage"]})
     med = lambda k: statistics.median(r[k] for r in runs)  # noqa: E731

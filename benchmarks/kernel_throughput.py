@@ -12,7 +12,9 @@ import numpy as np
 
 from _common import emit, timed
 
-from kernels import rbf
+from emmd_cli.kernels import rbf
+from emmd_cli.kernels.common import default_blocks, sample_blocks
+from emmd_cli.kernels.warmup import warm_up
 
 
 def numpy_cross(X, W, p, s):
@@ -27,16 +29,16 @@ def main(repeats: int = 7) -> None:
     X = rng.random((T, 3))
     W = rng.random((M, 3))
     p = np.full(M, 1.0 / M)
-    order, blo, bhi, bstart = rbf.sample_blocks(W, M)  # one block: raw throughput
+    order, blo, bhi, bstart = sample_blocks(W, M)  # one block: raw throughput
     Wt = np.ascontiguousarray(W[order].T)
     pp = p[order].copy()
     sigma = 1.0  # the unit cube is well inside the cutoff: every pair is evaluated
-    rbf.warm_up()
+    warm_up("rbf")
     cross = lambda: rbf.cross_sum_grad(X, Wt, pp, blo, bhi, bstart, sigma)  # noqa: E731
     cross()
     t_cross, all_cross, _ = timed(cross, repeats)
     Xt = np.ascontiguousarray(rng.random((3, 3000)))
-    selfs = lambda: rbf.self_sum_grad(Xt, rbf.default_blocks(), sigma)  # noqa: E731
+    selfs = lambda: rbf.self_sum_grad(Xt, default_blocks(), sigma)  # noqa: E731
     selfs()
     t_self, all_self, _ = timed(selfs, repeats)
     Tn, Mn = 200, 5000  # NumPy baseline on a smaller problem (memory T*M*3)

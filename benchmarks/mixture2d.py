@@ -51,8 +51,8 @@ def main(seeds: int = 3) -> None:
             res = solve(prob)
             sigma = prob.sigma
             iid = [mmd2(fresh, fw, draw(T, rng)[None], sigma)[0] for _ in range(50)]
-            share = np.bincount(responsibility(res.paths[0]), minlength=3) / T
-            runs.append({"seed": seed, "bandwidth": sigma, "mmd2_path": mmd2(fresh, fw, res.paths, sigma)[0],
+            share = np.bincount(responsibility(res.trajectory.states[0]), minlength=3) / T
+            runs.append({"seed": seed, "bandwidth": sigma, "mmd2_path": mmd2(fresh, fw, res.trajectory.states, sigma)[0],
                          "mmd2_iid_median": statistics.median(iid), "time_share": share.tolist(),
                          "share_error_max": float(np.max(np.abs(share - WEIGHTS))),
                          "solve_seconds": res.metrics["solve_seconds"], "feasible": res.metrics["feasible"]})

@@ -59,11 +59,11 @@ def main(seeds: int = 3) -> None:
             p_s = Path(tmp) / f"sub_{factor:g}.stl"
             scaled.export(str(p_s))
             b = run(str(p_s), 0, scale=factor, standoff=3.0, step=6.0)
-            Ra, Rb = matrix_from_quat(a.paths[0, :, 3:]), matrix_from_quat(b.paths[0, :, 3:])
+            Ra, Rb = matrix_from_quat(a.trajectory.states[0, :, 3:]), matrix_from_quat(b.trajectory.states[0, :, 3:])
             angle = np.arccos(np.clip((np.einsum("tij,tij->t", Ra, Rb) - 1) / 2, -1, 1))
             units[f"x{factor:g}"] = {
-                "max_position_deviation_m": float(np.max(np.abs(b.paths[0, :, :3] / factor - a.paths[0, :, :3]))),
-                "median_position_deviation_m": float(np.median(np.linalg.norm(b.paths[0, :, :3] / factor - a.paths[0, :, :3], axis=1))),
+                "max_position_deviation_m": float(np.max(np.abs(b.trajectory.states[0, :, :3] / factor - a.trajectory.states[0, :, :3]))),
+                "median_position_deviation_m": float(np.median(np.linalg.norm(b.trajectory.states[0, :, :3] / factor - a.trajectory.states[0, :, :3], axis=1))),
                 "max_rotation_deviation_rad": float(angle.max()),
                 "seen_area_share": [a.metrics["seen_area_share"], b.metrics["seen_area_share"]],
                 "mmd2": [a.metrics["mmd2"], b.metrics["mmd2"]],

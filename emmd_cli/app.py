@@ -144,7 +144,7 @@ def plan(
                           robot=robot, kernel=kernel, max_turn=max_turn, clearance=clearance,
                           flip_normals=flip_normals or None)
         prob = build_problem(req)
-        bar = _Progress(not quiet, prob.settings["max_iter"])
+        bar = _Progress(not quiet, prob.solver.max_iter)
         try:
             result = solve(prob, bar)
         finally:
@@ -153,7 +153,7 @@ def plan(
             write_plan(result, out)
         if preview:
             m = result.metrics
-            render_preview(prob.targets, prob.weights, result.paths, preview,
+            render_preview(prob.targets, prob.weights, result.trajectory, preview,
                            f"{prob.domain.source}: T={m['horizon']}, MMD^2={m['mmd2']:.4g}, coverage={m['coverage']:.0%}",
                            mesh=prob.domain.mesh, frustum_size=0.5 * prob.standoff)
         m = result.metrics
@@ -165,7 +165,7 @@ def plan(
                  f"{'feasible' if m['feasible'] else 'INFEASIBLE'}, {m['solve_seconds']:.2f} s")
         if not result.feasible:
             _err(f"error: the plan violates its constraints by {m['max_violation']:.3g} (relative to the bound "
-                 f"broken most; tolerance {prob.settings['tol']:g}); they may be impossible together: check "
+                 f"broken most; tolerance {prob.solver.tol:g}); they may be impossible together: check "
                  "start/end/bounds against --max-step, --max-turn, --clearance and --horizon")
             raise typer.Exit(EXIT_INFEASIBLE)
 
@@ -185,7 +185,8 @@ def sample(
 
     def body():
         from emmd_cli.io import check_output, write_samples
-        from emmd_cli.planner import PlanRequest, build_samples
+        from emmd_cli.planner import PlanRequest
+        from emmd_cli.sampling import build_samples
 
         check_output(output)
         ss = build_samples(PlanRequest(input=input, spec=spec, samples=samples, standoff=standoff, seed=seed))

@@ -12,16 +12,21 @@ median sample spacing. Lengths in whatever units the samples are given.
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 NEIGHBOURS = 6
+
+
+def clearance_points(P: np.ndarray) -> np.ndarray:
+    """Camera positions and step midpoints (2T - 1, 3): a straight flight between waypoints may not cut a
+    thin part."""
+    return np.vstack([P, 0.5 * (P[1:] + P[:-1])])
 
 
 class SurfaceDistance:
     """``dist, grad = surface(X)`` for points X (n, 3); ``freeze(X)`` switches to the linearization at X."""
 
     def __init__(self, points: np.ndarray, normals: np.ndarray):
-        from scipy.spatial import cKDTree
-
         self.points = np.ascontiguousarray(points, dtype=float)
         self.normals = np.ascontiguousarray(normals, dtype=float)
         self.tree = cKDTree(self.points, leafsize=64)  # measured 1.8x faster queries than the default 16

@@ -13,7 +13,12 @@ from __future__ import annotations
 import numpy as np
 
 from emmd_cli.baselines import Gaussian, NotApplicable, Task, get
-from emmd_cli.errors import InputError
+from emmd_cli.baselines.smc import fourier_metric
+from emmd_cli.metrics import coverage, mmd2
+from emmd_cli import polyline
+from emmd_cli.planner import build_problem
+from emmd_cli.spec import load_spec
+from emmd_cli.utility import importance_weights
 
 FRESH_SAMPLES = 20_000
 
@@ -35,15 +40,11 @@ def density_from_spec(spec, dim: int):
 
 def build_task(req) -> tuple[Task, np.ndarray, np.ndarray, object]:
     """The shared task, plus dense scoring samples and weights, and the built problem."""
-    from emmd_cli.planner import build_problem
-    from emmd_cli.spec import load_spec
-    from emmd_cli.utility import importance_weights
-
     prob = build_problem(req)
     spec = load_spec(req.spec)
     dom = prob.domain
     task = Task(samples=prob.targets, weights=prob.weights, horizon=prob.horizon, step=prob.step, sigma=prob.sigma,
-                seed=prob.settings["seed"], bounds=prob.bounds, mesh=dom.mesh, standoff=prob.standoff,
+                seed=prob.solver.seed, bounds=prob.bounds, mesh=dom.mesh, standoff=prob.standoff,
                 normals=dom.normals, density=density_from_spec(spec, dom.dim),
                 start=None if prob.start is None else prob.start[0])
     if dom.draw is not None:
@@ -57,21 +58,17 @@ def build_task(req) -> tuple[Task, np.ndarray, np.ndarray, object]:
 
 def spectral_score(task: Task, paths: np.ndarray, fresh, fresh_w):
     if task.bounds is not None:
-        from emmd_cli.baselines.smc import fourier_metric
-
         return float(fourier_metric(paths, fresh, fresh_w, task.bounds))
     if task.mesh is not None:
-        from emmd_cli.baselines.lb_spectral import spectral_metric
+        from emmd_cli.baselines.lb_spectral import spectral_metric  # optional extra (robust-laplacian)
 
         return float(spectral_metric(paths, fresh, fresh_w, *task.mesh))
     return None
 
 
 def score(task: Task, paths: np.ndarray, seconds: float, fresh, fresh_w) -> dict:
-    from emmd_cli.metrics import coverage, mmd2, path_length
-
     return {"mmd2": float(mmd2(fresh, fresh_w, paths, task.sigma)[0]),
-            "coverage": coverage(fresh, fresh_w, paths, task.sigma), "length": path_length(paths),
+            "coverage": coverage(fresh, fresh_w, paths, task.sigma), "length": polyline.length(paths),
             "spectral": spectral_score(task, paths, fresh, fresh_w), "seconds": float(seconds)}
 
 
@@ -92,7 +89,7 @@ def compare(req, methods: list[str], progress=None) -> dict:
         paths[name] = res.paths
         out[name] = score(task, res.paths, res.seconds, fresh, fresh_w) | {"info": res.info}
     if "emmd" in paths and "tsp" in paths:
-        from emmd_cli.baselines.tsp import tsp_path
+        from emmd_cli.baselines.tsp import tsp_path  # optional extra (fast-tsp)
 
         cut = tsp_path(task.samples, task.horizon, length=out["emmd"]["length"], weights=task.weights,
                        seed=task.seed)[None]

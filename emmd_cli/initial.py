@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from emmd_cli import polyline
+
 AUTO_BANDWIDTH_FACTOR = 0.6
 
 
@@ -94,22 +96,6 @@ def _tour(P: np.ndarray, first: int, blocked=None) -> np.ndarray:
     return order
 
 
-def _length(path: np.ndarray) -> float:
-    return float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
-
-
-def resample(path: np.ndarray, count: int) -> np.ndarray:
-    """``count`` points at equal arc length along a polyline."""
-    if len(path) == 1:
-        return np.repeat(path, count, axis=0)
-    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
-    if s[-1] == 0:
-        return np.repeat(path[:1], count, axis=0)
-    t = np.linspace(0.0, s[-1], count)
-    return np.stack([np.interp(t, s, path[:, k]) for k in range(path.shape[1])], axis=1)
-
-
 def initial_paths(points, weights, agents: int, horizon: int, step: float, rng,
                   start: np.ndarray | None = None, end: np.ndarray | None = None, blocked=None) -> np.ndarray:
     """(A, T, d) initial positions whose tour fits in 90 % of the step budget (see :func:`_tour` for ``blocked``)."""
@@ -120,7 +106,7 @@ def initial_paths(points, weights, agents: int, horizon: int, step: float, rng,
         P = points[order_all[:k]]
         first = int(np.argmin(np.sum((P - start[0]) ** 2, axis=1))) if start is not None else 0
         tour = P[_tour(P, first, blocked)]
-        length = _length(tour)
+        length = polyline.length(tour)
         if length <= agents * budget or k <= 2:
             break
         k = max(2, int(k * (agents * budget / length) ** 2 * 0.9))
@@ -132,5 +118,5 @@ def initial_paths(points, weights, agents: int, horizon: int, step: float, rng,
             seg = np.vstack([start[a], seg])
         if end is not None:
             seg = np.vstack([seg, end[a]])
-        paths.append(resample(seg, horizon))
+        paths.append(polyline.resample(seg, horizon))
     return np.stack(paths)

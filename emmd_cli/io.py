@@ -1,15 +1,17 @@
 """Writers and readers: trajectory CSV/NPZ, sample CSV/NPZ; every file is written atomically.
 
-Trajectory CSV: a header, then one row per step: ``t,x,y[,z]`` for points,
-``t,x,y,z,qw,qx,qy,qz`` for drones, ``t,q1..q7,x,y,z,qw,qx,qy,qz`` for the panda
-(``agent`` first with several agents). NPZ: ``trajectory`` ((T, d), or (A, T, d) with several
-agents), ``samples``, ``weights``, ``bandwidth``, ``metrics_json``, ``config_json``.
+Trajectory CSV: a header, then one row per step: ``t`` and the state columns of the
+trajectory's kind (:mod:`emmd_cli.trajectory`; ``agent`` first with several agents).
+NPZ: ``kind``, ``trajectory`` ((T, w), or (A, T, w) with several agents), ``samples``,
+``weights``, ``bandwidth``, ``metrics_json``, ``config_json``. CSV readers accept a UTF-8
+byte-order mark, quoted header names and CRLF line ends.
 Samples CSV: ``x,y[,z][,nx,ny,nz],w``. ``-`` means standard output (CSV).
 """
 
 from __future__ import annotations
 
 import io
+import json
 import os
 import sys
 import tempfile
@@ -18,10 +20,10 @@ from pathlib import Path
 import numpy as np
 
 from emmd_cli.errors import InputError
+from emmd_cli.text import header_names, read_text
+from emmd_cli.trajectory import AXES, QUATERNION, Trajectory, columns, kind_of
 
 OUTPUT_SUFFIXES = (".csv", ".npz")
-_AXES = ("x", "y", "z")
-_QUAT = ("qw", "qx", "qy", "qz")
 
 
 def check_output(path: str | None, suffixes=OUTPUT_SUFFIXES, what: str = "output") -> None:
@@ -72,23 +74,14 @@ def _csv_text(header: list[str], rows: np.ndarray, int_cols: int = 0) -> str:
     return buf.getvalue()
 
 
-def state_columns(width: int) -> list[str]:
-    """Column names of a state row: positions (2 or 3), a camera pose (position + wxyz quaternion, 7),
-    or a panda's 7 joint angles followed by its camera pose (14)."""
-    if width <= 3:
-        return list(_AXES[:width])
-    joints = [f"q{i}" for i in range(1, 8)] if width == 14 else []
-    return [*joints, *_AXES, *_QUAT]
-
-
-def trajectory_csv(paths: np.ndarray) -> str:
-    """CSV text of (A, T, w) paths (w = 2, 3 or 7)."""
-    A, T, w = paths.shape
+def trajectory_csv(traj: Trajectory) -> str:
+    """CSV text of a trajectory: ``t`` and the state columns (``agent`` first with several agents)."""
+    A, T, _ = traj.states.shape
     t = np.arange(T, dtype=float)
     if A == 1:
-        return _csv_text(["t", *state_columns(w)], np.column_stack([t, paths[0]]), int_cols=1)
-    rows = np.vstack([np.column_stack([np.full(T, a), t, paths[a]]) for a in range(A)])
-    return _csv_text(["agent", "t", *state_columns(w)], rows, int_cols=2)
+        return _csv_text(["t", *traj.columns], np.column_stack([t, traj.states[0]]), int_cols=1)
+    rows = np.vstack([np.column_stack([np.full(T, a), t, traj.states[a]]) for a in range(A)])
+    return _csv_text(["agent", "t", *traj.columns], rows, int_cols=2)
 
 
 def _emit(path: str, text: str | None = None, arrays: dict | None = None) -> None:
@@ -102,19 +95,18 @@ def _emit(path: str, text: str | None = None, arrays: dict | None = None) -> Non
 
 
 def write_plan(plan, path: str) -> None:
-    """Write a :class:`emmd_cli.planner.Plan` as CSV (or ``-``) or NPZ, chosen by extension."""
-    import json
-
+    """Write a :class:`emmd_cli.pipelines.types.Plan` as CSV (or ``-``) or NPZ, chosen by extension."""
+    traj = plan.trajectory
     if path != "-" and Path(path).suffix.lower() == ".npz":
-        traj = plan.paths[0] if plan.paths.shape[0] == 1 else plan.paths
-        extra = {"normals": plan.problem.normals} if plan.problem.normals is not None else {}
+        prob = plan.problem
+        extra = {"normals": prob.normals} if prob.normals is not None else {}
         _emit(path, arrays={
-            **extra, "trajectory": traj, "samples": plan.problem.targets, "weights": plan.problem.weights,
-            "bandwidth": np.float64(plan.problem.sigma), "metrics_json": np.array(json.dumps(plan.metrics)),
-            "config_json": np.array(json.dumps(plan.config)),
+            **extra, "kind": np.array(traj.kind), "trajectory": traj.states[0] if traj.agents == 1 else traj.states,
+            "samples": prob.targets, "weights": prob.weights, "bandwidth": np.float64(prob.sigma),
+            "metrics_json": np.array(json.dumps(plan.metrics)), "config_json": np.array(json.dumps(plan.config)),
         })
     else:
-        _emit(path, trajectory_csv(plan.paths))
+        _emit(path, trajectory_csv(traj))
 
 
 def write_samples(targets: np.ndarray, normals: np.ndarray | None, weights: np.ndarray, path: str) -> None:
@@ -126,57 +118,67 @@ def write_samples(targets: np.ndarray, normals: np.ndarray | None, weights: np.n
             arrays["normals"] = normals
         _emit(path, arrays=arrays)
         return
-    header = list(_AXES[:d]) + (["nx", "ny", "nz"] if normals is not None else []) + ["w"]
+    header = list(AXES[:d]) + (["nx", "ny", "nz"] if normals is not None else []) + ["w"]
     cols = [targets] + ([normals] if normals is not None else []) + [weights[:, None]]
     _emit(path, _csv_text(header, np.hstack(cols)))
 
 
-def read_trajectory(path: str) -> tuple[np.ndarray, float | None]:
-    """(A, T, w) states and the stored bandwidth (NPZ): w = 2 or 3 positions, or 7 for camera poses
-    (x, y, z, qw, qx, qy, qz; quaternions are normalized)."""
+_LEGACY_KINDS = {2: "point", 3: "point", 7: "drone", 14: "panda"}  # NPZ files without a 'kind'
+
+
+def read_trajectory(path: str) -> tuple[Trajectory, float | None]:
+    """The trajectory in a CSV (``-``: standard input) or NPZ file written by ``emmd plan``, and the
+    stored bandwidth (NPZ only). Quaternions are normalized."""
     p = Path(path)
-    if not p.is_file():
+    if path != "-" and not p.is_file():
         raise InputError(f"trajectory file not found: {path}")
-    if p.suffix.lower() == ".npz":
+    bw = None
+    if path != "-" and p.suffix.lower() == ".npz":
         try:
             z = np.load(path, allow_pickle=False)
-            traj = np.asarray(z["trajectory"], dtype=float)
+            states = np.asarray(z["trajectory"], dtype=float)
             bw = float(z["bandwidth"]) if "bandwidth" in z.files else None
+            kind = str(z["kind"]) if "kind" in z.files else None
         except Exception as err:  # numpy's many errors for a corrupt archive or header
             raise InputError(f"{path}: not a trajectory NPZ ({type(err).__name__}: {err})") from None
-        paths = traj[None] if traj.ndim == 2 else traj
+        states = states[None] if states.ndim == 2 else states
+        if states.ndim != 3 or states.shape[1] < 1:
+            raise InputError(f"{path}: 'trajectory' must be (steps, columns) or (agents, steps, columns)")
+        kind = kind or _LEGACY_KINDS.get(states.shape[2])
+        if kind is None:
+            raise InputError(f"{path}: {states.shape[2]} columns per step: not a point, drone or panda trajectory")
     else:
-        paths, bw = _read_trajectory_csv(path), None
-    if paths.ndim != 3 or paths.shape[2] not in (2, 3, 7) or paths.shape[1] < 1:
-        raise InputError(f"{path}: expected positions with 2 or 3 coordinates, or x,y,z,qw,qx,qy,qz poses")
-    if not np.all(np.isfinite(paths)):
+        kind, states = _read_trajectory_csv(path)
+    if not np.all(np.isfinite(states)):
         raise InputError(f"{path}: the trajectory has NaN or infinite values")
-    if paths.shape[2] == 7:
-        norm = np.linalg.norm(paths[..., 3:], axis=-1, keepdims=True)
-        if np.any(norm == 0):
-            raise InputError(f"{path}: some quaternions are zero")
-        paths = np.concatenate([paths[..., :3], paths[..., 3:] / norm], axis=-1)
-    return paths, bw
-
-
-def _read_trajectory_csv(path: str) -> np.ndarray:
     try:
-        with open(path, encoding="utf-8") as fh:
-            header = [h.strip().lower() for h in fh.readline().split(",")]
-            body = fh.read()
-        data = np.loadtxt(io.StringIO(body), delimiter=",", ndmin=2, dtype=float) if body.strip() else np.zeros((0, 0))
-    except (OSError, UnicodeDecodeError, ValueError) as err:
-        raise InputError(f"{path}: not a trajectory CSV ({err})") from None
+        return Trajectory(kind, states).normalized(), bw
+    except InputError as err:
+        raise InputError(f"{path}: {err}") from None
+
+
+def _read_trajectory_csv(path: str) -> tuple[str, np.ndarray]:
+    source = "stdin" if path == "-" else path
+    lines = [ln for ln in read_text(path).split("\n") if ln.strip()]
+    if not lines:
+        raise InputError(f"{source}: an empty trajectory CSV")
+    header = header_names(lines[0])
+    try:
+        data = np.loadtxt(io.StringIO("\n".join(lines[1:])), delimiter=",", ndmin=2, dtype=float) \
+            if len(lines) > 1 else np.zeros((0, 0))
+    except ValueError as err:
+        raise InputError(f"{source}: not a trajectory CSV ({err})") from None
     if "x" not in header or "y" not in header or data.size == 0 or data.shape[1] != len(header):
-        raise InputError(f"{path}: a trajectory CSV needs a header with x,y[,z] and at least one row")
-    names = [*_AXES, *_QUAT] if all(q in header for q in _QUAT) else list(_AXES)
-    if all(q in header for q in _QUAT) and "z" not in header:
-        raise InputError(f"{path}: camera poses need x,y,z")
-    xyz = data[:, [header.index(a) for a in names if a in header]]
+        raise InputError(f"{source}: a trajectory CSV needs a header with x,y[,z] and at least one row")
+    kind = kind_of(header)
+    if kind != "point" and not all(c in header for c in (*AXES, *QUATERNION)):
+        raise InputError(f"{source}: camera poses need x,y,z,qw,qx,qy,qz")
+    names = [c for c in columns(kind, 3 if "z" in header else 2)]
+    states = data[:, [header.index(c) for c in names]]
     if "agent" not in header:
-        return xyz[None]
+        return kind, states[None]
     agent = data[:, header.index("agent")].astype(int)
-    groups = [xyz[agent == a] for a in np.unique(agent)]
+    groups = [states[agent == a] for a in np.unique(agent)]
     if len({len(g) for g in groups}) != 1:
-        raise InputError(f"{path}: agents have different numbers of steps")
-    return np.stack(groups)
+        raise InputError(f"{source}: agents have different numbers of steps")
+    return kind, np.stack(groups)

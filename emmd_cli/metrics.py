@@ -14,10 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
-
-def path_length(paths: np.ndarray) -> float:
-    """Total length of (A, T, d) paths."""
-    return float(np.sum(np.linalg.norm(np.diff(paths, axis=1), axis=2)))
+from emmd_cli import polyline
+from emmd_cli.objective import EMMD
 
 
 def max_step(paths: np.ndarray) -> float:
@@ -51,8 +49,6 @@ def coverage(samples: np.ndarray, weights: np.ndarray, paths: np.ndarray, radius
 
 def mmd2(samples: np.ndarray, weights: np.ndarray, paths: np.ndarray, sigma: float) -> tuple[float, float]:
     """(MMD^2, E-MMD) of the time average of all agents' points."""
-    from emmd_cli.objective import EMMD
-
     obj = EMMD(samples, weights, sigma)
     X = paths.reshape(-1, paths.shape[2])
     e = obj.value(X)
@@ -68,7 +64,7 @@ def trajectory_metrics(samples, weights, paths, sigma: float, radius: float | No
         "emmd": float(e),
         "coverage": coverage(samples, weights, paths, radius),
         "coverage_radius": float(radius),
-        "length": path_length(paths),
+        "length": polyline.length(paths),
         "max_step": max_step(paths),
     }
 

@@ -5,6 +5,11 @@
 
 x are the N = agents * horizon trajectory points (one shared time average),
 w_j the samples with weights p_j (sum 1). sigma is the RBF bandwidth, a length.
+
+Every objective offers ``value_grad_poses(P, R) -> (E, dE/dP, dE/dD)``, the form the
+solver loop (:func:`emmd_cli.optimize.emmd_cost`) uses for every robot: P the positions,
+R the rotations (None for points), D body rotation increments (R -> R Exp(D); None
+for points), and ``mmd2_poses(P, R)``.
 """
 
 from __future__ import annotations
@@ -13,7 +18,10 @@ from functools import cached_property
 
 import numpy as np
 
-from kernels import rbf
+from emmd_cli.kernels import pose, rbf, se3
+from emmd_cli.kernels.common import as_points3, default_blocks, sample_blocks
+
+E3 = np.array([0.0, 0.0, 1.0])
 
 
 SKIP_MIN_EXTENT = 10.0  # block skipping pays off when the samples span >= 10 bandwidths
@@ -36,23 +44,30 @@ class EMMD:
 
     def __init__(self, samples: np.ndarray, weights: np.ndarray, sigma: float):
         self.dim = samples.shape[1]
-        W3 = rbf.as_points3(samples)
-        order, blo, bhi, bstart = rbf.sample_blocks(W3, block_size(W3, sigma))
+        W3 = as_points3(samples)
+        order, blo, bhi, bstart = sample_blocks(W3, block_size(W3, sigma))
         self.Wt = np.ascontiguousarray(W3[order].T)
         self.p = np.ascontiguousarray(np.asarray(weights, dtype=np.float64)[order])
         self._tree = (blo, bhi, bstart)
         self.sigma = float(sigma)
-        self._blocks = rbf.default_blocks()
+        self._blocks = default_blocks()
 
     def value_grad(self, X: np.ndarray) -> tuple[float, np.ndarray]:
         """E(x) and dE/dx for points X (N, dim)."""
         n = len(X)
-        X3 = rbf.as_points3(X)
+        X3 = as_points3(X)
         s, gs = rbf.self_sum_grad(np.ascontiguousarray(X3.T), self._blocks, self.sigma)
         c, gc = rbf.cross_sum_grad(X3, self.Wt, self.p, *self._tree, self.sigma)
         value = s / n**2 - 2.0 * c / n
         grad = gs / n**2 - 2.0 * gc / n
         return value, grad[:, : self.dim]
+
+    def value_grad_poses(self, P: np.ndarray, R=None) -> tuple[float, np.ndarray, None]:
+        e, g = self.value_grad(P)
+        return e, g, None
+
+    def mmd2_poses(self, P: np.ndarray, R=None) -> float:
+        return self.mmd2(P)
 
     def value(self, X: np.ndarray) -> float:
         """E(x) (the gradient is computed and dropped: one kernel to keep, little extra work)."""
@@ -78,18 +93,16 @@ class PoseEMMD:
     def __init__(self, positions: np.ndarray, directions: np.ndarray, weights: np.ndarray,
                  sigma_p: float, sigma_r: float):
         W3 = np.asarray(positions, dtype=np.float64)
-        order, blo, bhi, bstart = rbf.sample_blocks(W3, block_size(W3, sigma_p))
+        order, blo, bhi, bstart = sample_blocks(W3, block_size(W3, sigma_p))
         self.Wt = np.ascontiguousarray(W3[order].T)
         self.Vt = np.ascontiguousarray(np.asarray(directions, dtype=np.float64)[order].T)
         self.p = np.ascontiguousarray(np.asarray(weights, dtype=np.float64)[order])
         self._tree = (blo, bhi, bstart)
         self.sigma_p, self.sigma_r = float(sigma_p), float(sigma_r)
-        self._blocks = rbf.default_blocks()
+        self._blocks = default_blocks()
 
     def value_grad(self, P: np.ndarray, Z: np.ndarray):
         """E and its gradients with respect to positions and directions, each (N, 3)."""
-        from kernels import pose
-
         n = len(P)
         P = np.ascontiguousarray(P, dtype=np.float64)
         Z = np.ascontiguousarray(Z, dtype=np.float64)
@@ -98,10 +111,17 @@ class PoseEMMD:
         c, gpc, gzc = pose.cross_sum_grad(P, Z, self.Wt, self.Vt, self.p, *self._tree, self.sigma_p, self.sigma_r)
         return s / n**2 - 2.0 * c / n, gps / n**2 - 2.0 * gpc / n, gzs / n**2 - 2.0 * gzc / n
 
+    def value_grad_poses(self, P: np.ndarray, R: np.ndarray):
+        """E and its gradients in positions and body rotation increments; the view is z = R e3, so
+        dE/dD = e3 x (R^T dE/dz)."""
+        e, gP, gZ = self.value_grad(P, R[:, :, 2])
+        return e, gP, np.cross(E3, np.einsum("tji,tj->ti", R, gZ))
+
+    def mmd2_poses(self, P: np.ndarray, R: np.ndarray) -> float:
+        return self.mmd2(P, R[:, :, 2])
+
     @cached_property
     def constant(self) -> float:
-        from kernels import pose
-
         return float(pose.sample_sum(self.Wt, self.Vt, self.p, *self._tree, self.sigma_p, self.sigma_r))
 
     def mmd2(self, P: np.ndarray, Z: np.ndarray) -> float:
@@ -117,7 +137,7 @@ class SE3EMMD:
 
     def __init__(self, positions, rotations, weights, sigma_p: float, sigma_r: float, sigma_roll: float | None = None):
         W3 = np.ascontiguousarray(positions, dtype=np.float64)
-        order, blo, bhi, bstart = rbf.sample_blocks(W3, block_size(W3, sigma_p))
+        order, blo, bhi, bstart = sample_blocks(W3, block_size(W3, sigma_p))
         self.Wp = np.ascontiguousarray(W3[order])
         self.Wr9 = np.ascontiguousarray(np.asarray(rotations, dtype=np.float64)[order].reshape(-1, 9))
         self.p = np.ascontiguousarray(np.asarray(weights, dtype=np.float64)[order])
@@ -127,8 +147,6 @@ class SE3EMMD:
 
     def value_grad(self, P: np.ndarray, R: np.ndarray):
         """E and its gradients (N, 3) in positions and in body rotation increments (R -> R Exp(d))."""
-        from kernels import se3
-
         n = len(P)
         P = np.ascontiguousarray(P, dtype=np.float64)
         R9 = np.ascontiguousarray(np.asarray(R, dtype=np.float64).reshape(-1, 9))
@@ -137,12 +155,14 @@ class SE3EMMD:
         c, gpc, gdc = se3.cross_sum_grad(P, R9, self.Wp, self.Wr9, self.p, *self._tree, *args)
         return s / n**2 - 2.0 * c / n, gps / n**2 - 2.0 * gpc / n, gds / n**2 - 2.0 * gdc / n
 
+    value_grad_poses = value_grad
+
     @cached_property
     def constant(self) -> float:
-        from kernels import se3
-
         return float(se3.sample_sum(self.Wp, self.Wr9, self.p, *self._tree, self.sigma_p, self.sigma_r,
                                     self.inv_roll2))
 
     def mmd2(self, P: np.ndarray, R: np.ndarray) -> float:
         return self.value_grad(P, R)[0] + self.constant
+
+    mmd2_poses = mmd2

@@ -3,21 +3,21 @@
 After the augmented Lagrangian a trajectory may still break its bounds by a few per
 cent of a step. ``project`` returns the nearest trajectory that meets them,
 min |z - z*|^2 under the robot's constraints, with no kernel evaluations.
-``project_linearized`` does the same for camera robots with the clearance distance
-linearized (no k-d tree queries), checking each round against the exact distance.
+``project_linearized`` does the same with the robot's clearance distance linearized
+(``robot.freeze``: no k-d tree queries), checking each round against the exact distance.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from emmd_cli import solver
+
 PROJECTION_ITERATIONS = 1000  # budget of one projection (stops when feasible)
 
 
 def project(robot, z_star: np.ndarray, tol: float) -> np.ndarray:
     """Nearest trajectory that meets ``robot``'s constraints to ``tol / 2``, or z* if that is no better."""
-    from emmd_cli import solver
-
     def cost(z):
         dz = z - z_star
         return float(dz @ dz), 2.0 * dz
@@ -36,9 +36,9 @@ def project_linearized(robot, z: np.ndarray, tol: float, rounds: int, after=None
         before = robot.violation(z)
         if before <= 0.5 * tol:
             break
-        robot.freeze_clearance(z)
+        robot.freeze(z)
         candidate = project(robot, z, tol)
-        robot.freeze_clearance(None)
+        robot.freeze(None)
         if after is not None:
             candidate = after(candidate)
         if robot.violation(candidate) >= before:

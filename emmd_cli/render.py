@@ -12,6 +12,9 @@ import numpy as np
 
 from emmd_cli.errors import InputError
 from emmd_cli.io import atomic_write
+from emmd_cli.lie import matrix_from_quat
+from emmd_cli.metrics import DEFAULT_HALF_FOV
+from emmd_cli.trajectory import Trajectory
 
 PREVIEW_SUFFIXES = (".png", ".pdf", ".svg", ".jpg")
 _MAX_DRAWN = 4000
@@ -39,7 +42,7 @@ def _save(plt, fig, path: str, dpi: int) -> None:
 
 
 def _draw_mesh(ax, v: np.ndarray, f: np.ndarray, max_faces: int = 6000) -> None:
-    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # optional extra (matplotlib)
 
     faces = f[:: max(1, len(f) // max_faces)]
     ax.add_collection3d(Poly3DCollection(v[faces], facecolor=(0.75, 0.75, 0.78, 0.35), edgecolor="none"))
@@ -47,8 +50,6 @@ def _draw_mesh(ax, v: np.ndarray, f: np.ndarray, max_faces: int = 6000) -> None:
 
 def _draw_frusta(ax, positions: np.ndarray, quats: np.ndarray, size: float, half_fov: float, count: int = 25):
     """Camera frusta (pyramids along the body z axis) at about ``count`` poses."""
-    from emmd_cli.lie import matrix_from_quat
-
     r = size * np.tan(half_fov)
     corners = np.array([[r, r, size], [-r, r, size], [-r, -r, size], [r, -r, size]])
     for t in range(0, len(positions), max(1, len(positions) // count)):
@@ -59,20 +60,14 @@ def _draw_frusta(ax, positions: np.ndarray, quats: np.ndarray, size: float, half
             ax.plot(*np.stack([c[k], c[(k + 1) % 4]]).T, color="crimson", lw=0.6)
 
 
-def render_preview(samples: np.ndarray, weights: np.ndarray, paths: np.ndarray, path: str, title: str = "",
+def render_preview(samples: np.ndarray, weights: np.ndarray, traj: Trajectory, path: str, title: str = "",
                    mesh: tuple[np.ndarray, np.ndarray] | None = None, frustum_size: float | None = None) -> None:
-    """Draw samples (coloured by weight), the mesh surface if given, and (A, T, d) paths into an image file.
+    """Draw samples (coloured by weight), the mesh surface if given, and the trajectory into an image file.
 
-    Paths of width 7 are camera poses (x, y, z, qw, qx, qy, qz): frusta of depth
-    ``frustum_size`` are drawn along them.
+    Camera trajectories (drone, panda) get frusta of depth ``frustum_size`` along their poses.
     """
-    from emmd_cli.metrics import DEFAULT_HALF_FOV
-
     plt = _pyplot()
-    if paths.shape[-1] == 14:  # panda: joints first, then the camera pose
-        paths = paths[..., 7:]
-    quats = paths[..., 3:] if paths.shape[-1] == 7 else None
-    paths = paths[..., :3] if quats is not None else paths
+    paths, quats = traj.positions, traj.quaternions
     step = max(1, len(samples) // _MAX_DRAWN)
     S, w = samples[::step], weights[::step]
     d = samples.shape[1]

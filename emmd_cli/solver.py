@@ -56,6 +56,19 @@ class Multipliers:
     rho: float | None = None
 
 
+@dataclass(frozen=True)
+class Record:
+    """One outer iteration, for progress and the ``-v`` log: NCG iterations so far, the augmented
+    Lagrangian at the end of the inner solve, the violation, the penalty rho, and the step |dz| (max norm)."""
+
+    outer: int
+    iterations: int
+    cost: float
+    violation: float
+    rho: float
+    step: float
+
+
 @dataclass
 class Result:
     z: np.ndarray
@@ -84,8 +97,8 @@ def max_violation(problem: Problem, z: np.ndarray) -> float:
 
 
 def run(problem: Problem, z0: np.ndarray, options: Options | None = None,
-        start: Multipliers | None = None, callback: Callable[[int, float, float], None] | None = None) -> Result:
-    """Solve ``problem`` from ``z0``; ``callback(iterations, cost, violation)`` after each outer step."""
+        start: Multipliers | None = None, callback: Callable[[Record], None] | None = None) -> Result:
+    """Solve ``problem`` from ``z0``; ``callback(record)`` after each outer step."""
     opt = options or Options()
     t0 = time.perf_counter()
     z = np.array(z0, dtype=float)
@@ -116,6 +129,7 @@ def run(problem: Problem, z0: np.ndarray, options: Options | None = None,
     stalled = 0
     while iterations < opt.max_iter and outer < opt.max_outer:
         inner = minimize(lagrangian, z, min(opt.inner_iter, opt.max_iter - iterations), opt.gtol, opt.beta)
+        step = float(np.max(np.abs(inner.z - z), initial=0.0))
         z = inner.z if problem.recentre is None else problem.recentre(inner.z)
         iterations += inner.iterations
         evaluations += inner.evaluations
@@ -124,7 +138,7 @@ def run(problem: Problem, z0: np.ndarray, options: Options | None = None,
         g, _ = _block(problem.inequality, z)
         viol = max_violation(problem, z)
         if callback is not None:
-            callback(iterations, inner.f, viol)
+            callback(Record(outer, iterations, float(inner.f), viol, float(rho), step))
         lam = lam + rho * h
         mu = np.maximum(0.0, mu + rho * g)
         stationary = inner.reason in ("gradient", "no progress")

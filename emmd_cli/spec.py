@@ -24,12 +24,16 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Hashable
+from importlib import resources
 from pathlib import Path
 from typing import Annotated, Literal, Union
 
+import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from emmd_cli.errors import InputError
+from emmd_cli.text import read_text
 
 
 class _Strict(BaseModel):
@@ -205,21 +209,51 @@ def parse_spec(data: object, base_dir: str = ".", source: str = "spec") -> Spec:
         raise InputError(f"{source}: {_describe(err)}") from None
 
 
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, refusing a mapping that repeats a key (PyYAML keeps the last one)."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if isinstance(key, Hashable) and key in seen:
+                raise yaml.constructor.ConstructorError(None, None, f"duplicate key '{key}'", key_node.start_mark)
+            seen.add(key)
+        return super().construct_mapping(node, deep)
+
+
+def bundled_examples() -> dict[str, Path]:
+    """The example specs shipped with emmd, by file stem."""
+    try:
+        root = resources.files("emmd_cli.examples")
+        return {Path(e.name).stem: Path(str(e)) for e in root.iterdir() if e.name.endswith(".yaml")}
+    except (ModuleNotFoundError, FileNotFoundError):
+        return {}
+
+
+def resolve_spec(path: str) -> str:
+    """A spec path: an existing file, ``-``, or a bundled example (``panda_box``, ``examples/panda_box.yaml``)."""
+    if path == "-" or Path(path).exists():
+        return path
+    examples = bundled_examples()
+    stem = Path(path).stem if Path(path).suffix.lower() in (".yaml", ".yml") else Path(path).name
+    if stem in examples:
+        return str(examples[stem])
+    hint = f" (bundled examples: {', '.join(sorted(examples))})" if examples else ""
+    raise InputError(f"spec file not found: {path}{hint}")
+
+
 def load_spec(path: str | None) -> Spec:
-    """Read and validate a YAML spec file (None gives the empty spec)."""
+    """Read and validate a YAML spec file (``-``: standard input; None gives the empty spec)."""
     if path is None:
         return Spec()
-    import yaml
-
-    p = Path(path)
+    path = resolve_spec(path)
+    text = read_text(path)
     try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(f"spec file not found: {path}") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise InputError(f"cannot read spec file {path}: {err}") from None
-    try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as err:
-        raise InputError(f"{path}: invalid YAML: {str(err).splitlines()[0]}") from None
-    return parse_spec(data, base_dir=str(p.resolve().parent), source=str(path))
+        mark = getattr(err, "problem_mark", None)
+        where = f" (line {mark.line + 1})" if mark is not None else ""
+        raise InputError(f"{path}: invalid YAML: {str(err).splitlines()[0]}{where}") from None
+    base = Path.cwd() if path == "-" else Path(path).resolve().parent
+    return parse_spec(data, base_dir=str(base), source="stdin" if path == "-" else str(path))

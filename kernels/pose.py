@@ -6,7 +6,7 @@ p are positions (sigma_p a length), z unit viewing directions (the camera's body
 axis; sigma_r in radians: for small angles theta between views the second factor
 is exp(-theta^2 / (2 sigma_r^2))). Roll about the optical axis does not enter.
 
-Layout as in :mod:`kernels.rbf`: trajectory arrays row-wise (N, 3), samples
+Layout as in :mod:`emmd_cli.kernels.rbf`: trajectory arrays row-wise (N, 3), samples
 transposed (3, M) in skip-block order. Gradients are with respect to p and to z
 (as free 3-vectors; the robot model projects them onto rotations).
 """
@@ -16,12 +16,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from kernels.rbf import CUTOFF_HALF_R2, _box_half_r2, _rbf
-
-_JIT = dict(parallel=True, fastmath=True, cache=True, nogil=True)
+from emmd_cli.kernels.common import CUTOFF_HALF_R2, JIT, box_distance2, rbf_value
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def self_sum_grad(Pt, Zt, nblocks, sigma_p, sigma_r):
     """S = sum_a sum_b k(a, b) over ordered pairs (diagonal included), dS/dp and dS/dz, (N, 3) each."""
     n = Pt.shape[1]
@@ -46,7 +44,7 @@ def self_sum_grad(Pt, Zt, nblocks, sigma_p, sigma_r):
                 d1 = p1[a] - p1[b]
                 d2 = p2[a] - p2[b]
                 cosab = z0[a] * z0[b] + z1[a] * z1[b] + z2[a] * z2[b]
-                kv = _rbf((d0 * d0 + d1 * d1 + d2 * d2) * inv2s2 + (1.0 - cosab) * kr, 1.0)
+                kv = rbf_value((d0 * d0 + d1 * d1 + d2 * d2) * inv2s2 + (1.0 - cosab) * kr, 1.0)
                 acc += kv
                 kc = cp * kv
                 gp0 += kc * d0
@@ -79,7 +77,7 @@ def self_sum_grad(Pt, Zt, nblocks, sigma_p, sigma_r):
     return n + 2.0 * partial.sum(), gp, gz
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def cross_sum_grad(P, Z, Wt, Vt, p, blo, bhi, bstart, sigma_p, sigma_r):
     """C = sum_a sum_j p_j k(a, j), dC/dp_a and dC/dz_a; sample positions ``Wt`` and directions ``Vt`` (3, M)."""
     n = P.shape[0]
@@ -103,14 +101,14 @@ def cross_sum_grad(P, Z, Wt, Vt, p, blo, bhi, bstart, sigma_p, sigma_r):
         h1 = 0.0
         h2 = 0.0
         for b in range(nb):
-            if _box_half_r2(x0, x1, x2, blo, bhi, b) * inv2s2 > CUTOFF_HALF_R2:
+            if box_distance2(x0, x1, x2, blo, bhi, b) * inv2s2 > CUTOFF_HALF_R2:
                 continue
             for j in range(bstart[b], bstart[b + 1]):
                 d0 = x0 - w0[j]
                 d1 = x1 - w1[j]
                 d2 = x2 - w2[j]
                 cosaj = y0 * v0[j] + y1 * v1[j] + y2 * v2[j]
-                kv = p[j] * _rbf((d0 * d0 + d1 * d1 + d2 * d2) * inv2s2 + (1.0 - cosaj) * kr, 1.0)
+                kv = p[j] * rbf_value((d0 * d0 + d1 * d1 + d2 * d2) * inv2s2 + (1.0 - cosaj) * kr, 1.0)
                 acc += kv
                 g0 += kv * d0
                 g1 += kv * d1
@@ -128,7 +126,7 @@ def cross_sum_grad(P, Z, Wt, Vt, p, blo, bhi, bstart, sigma_p, sigma_r):
     return rows.sum(), gp, gz
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def sample_sum(Wt, Vt, p, blo, bhi, bstart, sigma_p, sigma_r):
     """Constant term sum_j sum_j' p_j p_j' k(j, j'), diagonal included; O(M) memory."""
     m = Wt.shape[1]
@@ -143,28 +141,13 @@ def sample_sum(Wt, Vt, p, blo, bhi, bstart, sigma_p, sigma_r):
         for b in range(nb):
             if bstart[b + 1] <= j + 1:
                 continue
-            if _box_half_r2(w0[j], w1[j], w2[j], blo, bhi, b) * inv2s2 > CUTOFF_HALF_R2:
+            if box_distance2(w0[j], w1[j], w2[j], blo, bhi, b) * inv2s2 > CUTOFF_HALF_R2:
                 continue
             for i in range(max(bstart[b], j + 1), bstart[b + 1]):
                 d0 = w0[j] - w0[i]
                 d1 = w1[j] - w1[i]
                 d2 = w2[j] - w2[i]
                 cosji = v0[j] * v0[i] + v1[j] * v1[i] + v2[j] * v2[i]
-                acc += p[i] * _rbf((d0 * d0 + d1 * d1 + d2 * d2) * inv2s2 + (1.0 - cosji) * kr, 1.0)
+                acc += p[i] * rbf_value((d0 * d0 + d1 * d1 + d2 * d2) * inv2s2 + (1.0 - cosji) * kr, 1.0)
         rows[j] = p[j] * (p[j] + 2.0 * acc)
     return rows.sum()
-
-
-def warm_up() -> None:
-    """Compile or load every pose kernel on tiny inputs."""
-    from kernels.rbf import sample_blocks
-
-    P = np.zeros((2, 3))
-    P[1, 0] = 1.0
-    Z = np.zeros((2, 3))
-    Z[:, 2] = 1.0
-    order, blo, bhi, bstart = sample_blocks(P)
-    w = np.full(2, 0.5)
-    self_sum_grad(np.ascontiguousarray(P.T), np.ascontiguousarray(Z.T), 2, 1.0, 1.0)
-    cross_sum_grad(P, Z, np.ascontiguousarray(P.T), np.ascontiguousarray(Z.T), w, blo, bhi, bstart, 1.0, 1.0)
-    sample_sum(np.ascontiguousarray(P.T), np.ascontiguousarray(Z.T), w, blo, bhi, bstart, 1.0, 1.0)

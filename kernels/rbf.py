@@ -18,15 +18,12 @@ the diagonal terms k(x, x) = 1).
 from __future__ import annotations
 
 import numpy as np
-from numba import get_num_threads, njit, prange
+from numba import njit, prange
 
-_JIT = dict(parallel=True, fastmath=True, cache=True, nogil=True)
-
-CUTOFF_HALF_R2 = 36.0  # skip sample blocks with r^2 / (2 sigma^2) > 36, where k < 2.3e-16
-CUTOFF_SIGMAS = float(np.sqrt(2.0 * CUTOFF_HALF_R2))  # 8.49 bandwidths
+from emmd_cli.kernels.common import CUTOFF_HALF_R2, JIT, box_distance2, rbf_value
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def self_sum_grad(Xt, nblocks, sigma):
     """S = sum_a sum_b k(x_a, x_b) over ordered pairs (diagonal included), and dS/dx.
 
@@ -52,7 +49,7 @@ def self_sum_grad(Xt, nblocks, sigma):
                 d0 = ya0 - x0[b]
                 d1 = ya1 - x1[b]
                 d2 = ya2 - x2[b]
-                kv = _rbf(d0 * d0 + d1 * d1 + d2 * d2, inv2s2)
+                kv = rbf_value(d0 * d0 + d1 * d1 + d2 * d2, inv2s2)
                 acc += kv
                 kc = c * kv
                 ga0 += kc * d0
@@ -73,7 +70,7 @@ def self_sum_grad(Xt, nblocks, sigma):
     return n + 2.0 * partial.sum(), grad
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def cross_sum_grad(X, Wt, p, blo, bhi, bstart, sigma):
     """C = sum_a sum_j p_j k(x_a, w_j) and dC/dx_a for every trajectory point.
 
@@ -98,13 +95,13 @@ def cross_sum_grad(X, Wt, p, blo, bhi, bstart, sigma):
         g1 = 0.0
         g2 = 0.0
         for b in range(nb):
-            if _box_half_r2(xa0, xa1, xa2, blo, bhi, b) * inv2s2 > CUTOFF_HALF_R2:
+            if box_distance2(xa0, xa1, xa2, blo, bhi, b) * inv2s2 > CUTOFF_HALF_R2:
                 continue
             for j in range(bstart[b], bstart[b + 1]):
                 d0 = xa0 - w0[j]
                 d1 = xa1 - w1[j]
                 d2 = xa2 - w2[j]
-                kv = p[j] * _rbf(d0 * d0 + d1 * d1 + d2 * d2, inv2s2)
+                kv = p[j] * rbf_value(d0 * d0 + d1 * d1 + d2 * d2, inv2s2)
                 acc += kv
                 g0 += kv * d0
                 g1 += kv * d1
@@ -116,7 +113,7 @@ def cross_sum_grad(X, Wt, p, blo, bhi, bstart, sigma):
     return rows.sum(), grad
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def sample_sum(Wt, p, blo, bhi, bstart, sigma):
     """Constant term sum_j sum_j' p_j p_j' k(w_j, w_j'), diagonal included.
 
@@ -134,88 +131,12 @@ def sample_sum(Wt, p, blo, bhi, bstart, sigma):
         for b in range(nb):
             if bstart[b + 1] <= j + 1:
                 continue
-            if _box_half_r2(y0, y1, y2, blo, bhi, b) * inv2s2 > CUTOFF_HALF_R2:
+            if box_distance2(y0, y1, y2, blo, bhi, b) * inv2s2 > CUTOFF_HALF_R2:
                 continue
             for i in range(max(bstart[b], j + 1), bstart[b + 1]):
                 d0 = y0 - w0[i]
                 d1 = y1 - w1[i]
                 d2 = y2 - w2[i]
-                acc += p[i] * _rbf(d0 * d0 + d1 * d1 + d2 * d2, inv2s2)
+                acc += p[i] * rbf_value(d0 * d0 + d1 * d1 + d2 * d2, inv2s2)
         rows[j] = p[j] * (p[j] + 2.0 * acc)
     return rows.sum()
-
-
-@njit(cache=True, inline="always")
-def _rbf(r2, inv2s2):
-    """exp(-r2 / (2 sigma^2)), exactly 0 beyond the cutoff.
-
-    The exponent is clamped before exp so no subnormal number is ever formed:
-    exp(-e) for e in [708, 745] is subnormal, and arithmetic on subnormals was
-    measured 30x slower here (a domain 38 bandwidths wide).
-    """
-    e = r2 * inv2s2
-    kv = np.exp(-min(e, CUTOFF_HALF_R2))
-    return kv if e < CUTOFF_HALF_R2 else 0.0
-
-
-@njit(cache=True, inline="always")
-def _box_half_r2(x0, x1, x2, blo, bhi, b):
-    """Squared distance from a point to the bounding box of block b (0 inside)."""
-    e0 = max(blo[0, b] - x0, 0.0, x0 - bhi[0, b])
-    e1 = max(blo[1, b] - x1, 0.0, x1 - bhi[1, b])
-    e2 = max(blo[2, b] - x2, 0.0, x2 - bhi[2, b])
-    return e0 * e0 + e1 * e1 + e2 * e2
-
-
-def sample_blocks(W3: np.ndarray, block: int = 16):
-    """Order samples (M, 3) into spatially compact blocks of at most ``block`` points.
-
-    Recursive median splits along the longest side (a k-d tree's leaves), so a
-    block's bounding box is small and far blocks can be skipped. Returns
-    (order, blo, bhi, bstart): sample permutation, block boxes (3, B) and starts (B + 1,).
-    """
-    leaves = []
-    stack = [np.arange(len(W3))]
-    while stack:
-        idx = stack.pop()
-        if len(idx) <= block:
-            leaves.append(idx)
-            continue
-        P = W3[idx]
-        axis = int(np.argmax(np.ptp(P, axis=0)))
-        half = len(idx) // 2
-        part = np.argpartition(P[:, axis], half)
-        stack += [idx[part[half:]], idx[part[:half]]]
-    order = np.concatenate(leaves)
-    sizes = np.array([len(leaf) for leaf in leaves])
-    bstart = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
-    blo = np.stack([W3[leaf].min(axis=0) for leaf in leaves], axis=1)
-    bhi = np.stack([W3[leaf].max(axis=0) for leaf in leaves], axis=1)
-    return order, np.ascontiguousarray(blo), np.ascontiguousarray(bhi), bstart
-
-
-def default_blocks() -> int:
-    """Number of round-robin row blocks for the triangular sums (four per thread)."""
-    return 4 * get_num_threads()
-
-
-def as_points3(X: np.ndarray) -> np.ndarray:
-    """(N, 2) or (N, 3) positions -> C-contiguous float64 (N, 3), padding z = 0."""
-    X = np.asarray(X, dtype=np.float64)
-    if X.shape[1] == 3:
-        return np.ascontiguousarray(X)
-    out = np.zeros((X.shape[0], 3))
-    out[:, : X.shape[1]] = X
-    return out
-
-
-def warm_up() -> None:
-    """Compile (or load from the cache) every kernel on tiny inputs, outside any timing."""
-    X = np.zeros((2, 3))
-    X[1, 0] = 1.0
-    order, blo, bhi, bstart = sample_blocks(X)
-    Wt = np.ascontiguousarray(X[order].T)
-    p = np.full(2, 0.5)
-    self_sum_grad(np.ascontiguousarray(X.T), 2, 1.0)
-    cross_sum_grad(X, Wt, p, blo, bhi, bstart, 1.0)
-    sample_sum(Wt, p, blo, bhi, bstart, 1.0)

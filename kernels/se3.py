@@ -18,9 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from kernels.rbf import CUTOFF_HALF_R2, _box_half_r2
-
-_JIT = dict(parallel=True, fastmath=True, cache=True, nogil=True)
+from emmd_cli.kernels.common import CUTOFF_HALF_R2, JIT, box_distance2
 _SMALL = 1e-4
 
 
@@ -134,7 +132,7 @@ def _pair(pa, Ra, pb, Rb, sp2, sr2, inv_roll2, out):
     return kv
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def self_sum_grad(P, R9, sigma_p, sigma_r, inv_roll2):
     """S = sum over ordered pairs (diagonal included); gradients (N, 3) in positions and body increments.
 
@@ -161,7 +159,7 @@ def self_sum_grad(P, R9, sigma_p, sigma_r, inv_roll2):
     return rows.sum(), gp, gd
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def cross_sum_grad(P, R9, Wp, Wr9, p, blo, bhi, bstart, sigma_p, sigma_r, inv_roll2):
     """C = sum_a sum_j p_j k(A_a, B_j); gradients (N, 3) in positions and body increments.
 
@@ -181,7 +179,7 @@ def cross_sum_grad(P, R9, Wp, Wr9, p, blo, bhi, bstart, sigma_p, sigma_r, inv_ro
         Ra = R9[a].reshape(3, 3)
         acc = 0.0
         for blk in range(nb):
-            if _box_half_r2(P[a, 0], P[a, 1], P[a, 2], blo, bhi, blk) * inv2s2 > CUTOFF_HALF_R2:
+            if box_distance2(P[a, 0], P[a, 1], P[a, 2], blo, bhi, blk) * inv2s2 > CUTOFF_HALF_R2:
                 continue
             for j in range(bstart[blk], bstart[blk + 1]):
                 kv = _pair(P[a], Ra, Wp[j], Wr9[j].reshape(3, 3), sp2, sr2, inv_roll2, out)
@@ -193,7 +191,7 @@ def cross_sum_grad(P, R9, Wp, Wr9, p, blo, bhi, bstart, sigma_p, sigma_r, inv_ro
     return rows.sum(), gp, gd
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def sample_sum(Wp, Wr9, p, blo, bhi, bstart, sigma_p, sigma_r, inv_roll2):
     """Constant term sum_j sum_j' p_j p_j' k(B_j, B_j'); pairs j' > j, far blocks skipped, O(M) memory."""
     m = Wp.shape[0]
@@ -208,23 +206,9 @@ def sample_sum(Wp, Wr9, p, blo, bhi, bstart, sigma_p, sigma_r, inv_roll2):
         for blk in range(nb):
             if bstart[blk + 1] <= j + 1:
                 continue
-            if _box_half_r2(Wp[j, 0], Wp[j, 1], Wp[j, 2], blo, bhi, blk) * inv2s2 > CUTOFF_HALF_R2:
+            if box_distance2(Wp[j, 0], Wp[j, 1], Wp[j, 2], blo, bhi, blk) * inv2s2 > CUTOFF_HALF_R2:
                 continue
             for i in range(max(bstart[blk], j + 1), bstart[blk + 1]):
                 acc += p[i] * _pair(Wp[j], Rj, Wp[i], Wr9[i].reshape(3, 3), sp2, sr2, inv_roll2, out)
         rows[j] = p[j] * (p[j] + 2.0 * acc)
     return rows.sum()
-
-
-def warm_up() -> None:
-    """Compile or load every SE(3) kernel on tiny inputs."""
-    from kernels.rbf import sample_blocks
-
-    P = np.zeros((2, 3))
-    P[1, 0] = 1.0
-    R9 = np.tile(np.eye(3).ravel(), (2, 1))
-    order, blo, bhi, bstart = sample_blocks(P)
-    w = np.full(2, 0.5)
-    self_sum_grad(P, R9, 1.0, 1.0, 0.0)
-    cross_sum_grad(P, R9, P, R9, w, blo, bhi, bstart, 1.0, 1.0, 0.0)
-    sample_sum(P, R9, w, blo, bhi, bstart, 1.0, 1.0, 0.0)

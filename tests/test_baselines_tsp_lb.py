@@ -5,6 +5,7 @@ import pytest
 import robust_laplacian
 import trimesh
 
+from emmd_cli import polyline
 from emmd_cli.baselines import NotApplicable, Task, get
 from emmd_cli.baselines import lb_spectral as lb
 from emmd_cli.baselines import tsp
@@ -61,7 +62,7 @@ def test_open_path_drops_the_longest_edge(cloud):
     path = tsp.open_path(P, order)
     Q = P[order]
     longest = np.max(np.linalg.norm(Q - np.roll(Q, -1, axis=0), axis=1))
-    assert tsp.polyline_length(path) == pytest.approx(tsp.closed_length(P, order) - longest, abs=1e-12)
+    assert polyline.length(path) == pytest.approx(tsp.closed_length(P, order) - longest, abs=1e-12)
 
 
 def test_resampled_path_is_equally_spaced_along_the_tour(cloud):
@@ -73,15 +74,15 @@ def test_resampled_path_is_equally_spaced_along_the_tour(cloud):
     gaps = np.diff(s)
     assert np.ptp(gaps) < 1e-6
     assert s[0] == pytest.approx(0.0, abs=1e-12)
-    assert s[-1] == pytest.approx(tsp.polyline_length(path), abs=1e-6)
+    assert s[-1] == pytest.approx(polyline.length(path), abs=1e-6)
 
 
 def test_truncated_tsp_path_has_the_requested_length(cloud):
     P, order = cloud
     path = tsp.open_path(P, order)
-    L = 0.37 * tsp.polyline_length(path)
+    L = 0.37 * polyline.length(path)
     X = tsp.tsp_path(P, 30, length=L, order=order)
-    assert tsp.polyline_length(X) == pytest.approx(L, abs=1e-6)    # its own length, steps as flown
+    assert polyline.length(X) == pytest.approx(L, abs=1e-6)    # its own length, steps as flown
     s = arc_positions(path, X)                                      # still equally spaced along the tour
     assert s[0] == pytest.approx(0.0, abs=1e-12) and s[-1] >= L - 1e-9
     assert np.ptp(np.diff(s)) < 1e-6

@@ -7,7 +7,8 @@ import trimesh
 
 from emmd_cli.domains.load import bundled_meshes, load_input
 from emmd_cli.errors import InputError
-from emmd_cli.planner import PlanRequest, build_samples
+from emmd_cli.planner import PlanRequest
+from emmd_cli.sampling import build_samples
 
 
 def _rng():

@@ -37,7 +37,7 @@ def test_drone_plan_keeps_every_bound(portal):
     path, mesh = portal["m"]
     res = _plan(path)
     m = res.metrics
-    traj = res.paths[0]
+    traj = res.trajectory.states[0]
     assert traj.shape == (30, 7)
     assert np.allclose(np.linalg.norm(traj[:, 3:], axis=1), 1.0, atol=1e-12)
     assert np.all(traj[:, 3] >= 0)
@@ -55,8 +55,8 @@ def test_drone_plan_keeps_every_bound(portal):
 def test_drone_plan_is_unit_free(portal):
     a = _plan(portal["m"][0])
     b = _plan(portal["mm"][0], scale=1024.0)
-    assert np.allclose(b.paths[0, :, :3] / 1024.0, a.paths[0, :, :3], atol=1e-9)
-    assert np.allclose(b.paths[0, :, 3:], a.paths[0, :, 3:], atol=1e-9)
+    assert np.allclose(b.trajectory.states[0, :, :3] / 1024.0, a.trajectory.states[0, :, :3], atol=1e-9)
+    assert np.allclose(b.trajectory.states[0, :, 3:], a.trajectory.states[0, :, 3:], atol=1e-9)
     assert b.metrics["seen_area_share"] == pytest.approx(a.metrics["seen_area_share"], abs=1e-9)
 
 
@@ -66,8 +66,8 @@ def test_start_pose_is_held(portal, tmp_path):
     q /= np.linalg.norm(q)
     spec.write_text(f"robot: {{start: [0, -4, 5, {q[0]}, {q[1]}, {q[2]}, {q[3]}]}}\n")
     res = _plan(portal["m"][0], spec=str(spec))
-    assert np.allclose(res.paths[0, 0, :3], [0, -4, 5])
-    assert np.allclose(res.paths[0, 0, 3:], q, atol=1e-12)
+    assert np.allclose(res.trajectory.states[0, 0, :3], [0, -4, 5])
+    assert np.allclose(res.trajectory.states[0, 0, 3:], q, atol=1e-12)
 
 
 def test_evaluate_scores_camera_poses(portal, tmp_path):

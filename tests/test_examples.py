@@ -20,5 +20,5 @@ def test_example_parses(path):
 def test_example_plans(name):
     path = next(p for p in EXAMPLES if p.name == name)
     res = plan(PlanRequest(spec=str(path), horizon=30, samples=300, max_iter=30))
-    assert res.paths.shape[1] == 30
+    assert res.trajectory.states.shape[1] == 30
     assert res.feasible

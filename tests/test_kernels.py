@@ -5,7 +5,8 @@ import pytest
 
 from emmd_cli.diagnostics import check_gradient
 from emmd_cli.objective import EMMD
-from kernels import rbf
+from emmd_cli.kernels import rbf
+from emmd_cli.kernels.common import default_blocks, sample_blocks
 
 
 def numpy_emmd(X, W, p, s):
@@ -70,7 +71,7 @@ def test_block_skipping_is_exact_for_far_samples(rng):
 
 def test_sample_blocks_partition(rng):
     W = rng.random((1001, 3))
-    order, blo, bhi, bstart = rbf.sample_blocks(W, 8)
+    order, blo, bhi, bstart = sample_blocks(W, 8)
     assert sorted(order.tolist()) == list(range(1001))
     assert bstart[0] == 0 and bstart[-1] == 1001
     for b in range(len(bstart) - 1):
@@ -80,7 +81,7 @@ def test_sample_blocks_partition(rng):
 
 
 def test_cache_dir_fallback(tmp_path, monkeypatch):
-    from kernels import cache_dir
+    from emmd_cli.kernels import cache_dir
 
     monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
     monkeypatch.setattr(cache_dir, "_writable", lambda p: str(p).startswith(str(tmp_path)))

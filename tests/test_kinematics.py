@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from kernels.kinematics import forward
+from emmd_cli.kernels.kinematics import forward
 
 REFERENCES = [
     (np.zeros(7), (0.088, 0.0, 0.926), np.diag([1.0, -1.0, -1.0])),

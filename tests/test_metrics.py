@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from emmd_cli import metrics
+from emmd_cli import metrics, polyline
 
 
 def brute_distance(S, paths):
@@ -29,7 +29,7 @@ def test_distance_and_coverage(rng):
 
 def test_length_and_max_step():
     P = np.array([[[0, 0], [3, 4], [3, 5]]], dtype=float)
-    assert metrics.path_length(P) == pytest.approx(6.0)
+    assert polyline.length(P) == pytest.approx(6.0)
     assert metrics.max_step(P) == pytest.approx(5.0)
 
 

@@ -17,7 +17,7 @@ EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "panda_box.yaml"
 
 def test_example_plan_keeps_limits():
     res = plan(PlanRequest(spec=str(EXAMPLE), robot="panda", horizon=40, samples=800, max_iter=80))
-    traj = res.paths[0]
+    traj = res.trajectory.states[0]
     assert traj.shape == (40, 14)
     Q = traj[:, :7]
     assert np.all(Q >= Q_MIN - 1e-9) and np.all(Q <= Q_MAX + 1e-9)

@@ -18,7 +18,7 @@ def test_box_plan_keeps_bounds_start_and_steps(tmp_path):
     spec = _spec(tmp_path, {"domain": {"box": {"lo": [0, 0], "hi": [2, 1]}},
                             "robot": {"start": [0.1, 0.1], "max_step": 0.08}})
     res = plan(PlanRequest(spec=spec, horizon=60, samples=500, max_iter=150))
-    P = res.paths[0]
+    P = res.trajectory.states[0]
     assert res.feasible
     assert np.linalg.norm(P[0] - [0.1, 0.1]) <= 1e-3 * 0.08
     assert np.max(np.linalg.norm(np.diff(P, axis=0), axis=1)) <= 0.08 * (1 + 1e-3)
@@ -33,9 +33,9 @@ def test_same_seed_same_plan_and_units_do_not_matter(tmp_path):
     a = plan(PlanRequest(input=str(tmp_path / "m.csv"), horizon=40, max_iter=80, seed=3))
     b = plan(PlanRequest(input=str(tmp_path / "m.csv"), horizon=40, max_iter=80, seed=3))
     c = plan(PlanRequest(input=str(tmp_path / "mm.csv"), horizon=40, max_iter=80, seed=3))
-    assert np.array_equal(a.paths, b.paths)
+    assert np.array_equal(a.trajectory.states, b.trajectory.states)
     assert c.problem.sigma == pytest.approx(1000 * a.problem.sigma, rel=1e-9)
-    assert np.allclose(c.paths / 1000.0, a.paths, atol=1e-6 * a.problem.sigma)
+    assert np.allclose(c.trajectory.states / 1000.0, a.trajectory.states, atol=1e-6 * a.problem.sigma)
     assert c.metrics["mmd2"] == pytest.approx(a.metrics["mmd2"], rel=1e-6)
 
 
@@ -50,5 +50,5 @@ def test_optimization_improves_on_the_initial_tour(tmp_path):
 def test_agents_share_one_time_average(tmp_path):
     spec = _spec(tmp_path, {"domain": {"box": {"lo": [0, 0], "hi": [1, 1]}}})
     res = plan(PlanRequest(spec=spec, horizon=30, samples=400, agents=3, max_iter=100))
-    assert res.paths.shape == (3, 30, 2)
+    assert res.trajectory.states.shape == (3, 30, 2)
     assert res.feasible

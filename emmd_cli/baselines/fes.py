@@ -16,10 +16,10 @@ neither over-smooths (large s) nor resolves the individual samples (small s). Am
 extent of ``task.samples`` we take the one with the smallest squared gradient norm.
 
 Solver (:func:`run`): exactly the set-up of the planner's point robot
-(:func:`emmd_cli.planner._solve_point`): internal coordinates (x - centre) / sigma,
+(:func:`emmd_cli.pipelines.point.setup`): internal coordinates (x - centre) / sigma,
 :class:`~emmd_cli.robots.point.PointRobot` step, box and start constraints with the
-planner's small smoothness term, the same initial tour, AL-NCG
-(:func:`emmd_cli.solver.run`) and the same final projection onto the constraints.
+planner's small smoothness term, the same initial tour, and the same solver loop
+(:func:`emmd_cli.optimize.optimize`: AL-NCG and the final projection onto the constraints).
 Only the objective differs. It is scaled by T^2 (2 pi s^2)^(d/2), which turns the
 kernel sum into unnormalized RBF sums exactly like the planner's N^2 x E-MMD, so the
 solver's tolerances mean the same thing.
@@ -31,8 +31,12 @@ import time
 
 import numpy as np
 
+from emmd_cli import defaults
 from emmd_cli.baselines import Gaussian, NotApplicable, Result, Task
 from emmd_cli.errors import InputError
+from emmd_cli.optimize import optimize
+from emmd_cli.pipelines import point
+from emmd_cli.pipelines.types import SolverSettings
 
 MAX_ITER = 200               # solver budget (NCG iterations over all outer iterations)
 TOL = 1e-3                   # feasibility tolerance, in units of the step bound (as the planner)
@@ -140,56 +144,34 @@ def choose_bandwidth(task: Task) -> float:
 
 def run(task: Task) -> Result:
     """Minimize the FES metric under the planner's point-robot constraints; see the module docstring."""
-    from emmd_cli import solver
-    from emmd_cli.initial import initial_paths
-    from emmd_cli.planner import DEFAULT_SMOOTHNESS
-    from emmd_cli.projection import project
-    from emmd_cli.robots.point import PointRobot
-
     comps = components(task)  # NotApplicable without a density
     t0 = time.perf_counter()
     s = choose_bandwidth(task)
     T, d = int(task.horizon), task.dim
-    W = np.asarray(task.samples, dtype=float)
-    centre = W.mean(axis=0)
-    scale = float(task.sigma)
-    internal = lambda x: None if x is None else (np.asarray(x, dtype=float) - centre) / scale  # noqa: E731
-    lo, hi = (internal(task.bounds[0]), internal(task.bounds[1])) if task.bounds is not None else (None, None)
-    start = None if task.start is None else internal(task.start).reshape(1, d)
-    robot = PointRobot(agents=1, horizon=T, dim=d, step=task.step / scale, start=start, lo=lo, hi=hi,
-                       smoothness=DEFAULT_SMOOTHNESS)
-    rng = np.random.default_rng(task.seed + 1)
-    X0 = initial_paths(internal(W), np.asarray(task.weights, dtype=float), 1, T, robot.step, rng, robot.start, None)
-    if lo is not None:
-        X0 = np.clip(X0, lo, hi)
+    ps = point.setup(task.samples, task.weights, task.sigma, task.step, T,
+                     start=None if task.start is None else np.asarray(task.start, dtype=float).reshape(1, d),
+                     bounds=task.bounds, seed=task.seed)
     factor = T * T * (2.0 * np.pi * s * s) ** (0.5 * d)   # -> unnormalized kernel sums, like N^2 x E-MMD
 
-    def domain(z):
-        return z.reshape(T, d) * scale + centre
-
     def cost(z):
-        e, ge = metric_value_grad(domain(z), comps, s)
-        r, gr = robot.running_cost(z)
-        return factor * e + r, factor * scale * ge.ravel() + gr
+        e, ge = metric_value_grad(ps.to_domain(z)[0], comps, s)
+        r, gr = ps.robot.running_cost(z)
+        return factor * e + r, factor * ps.scale * ge.ravel() + gr
 
-    problem = solver.Problem(cost=cost, equality=robot.equality, inequality=robot.inequality,
-                             violation=robot.violation)
-    z0 = X0.ravel()
-    res = solver.run(problem, z0, solver.Options(max_iter=MAX_ITER, tol=TOL))
-    z = res.z
-    if robot.violation(z) > 0.5 * TOL:
-        z = project(robot, z, TOL)
+    settings = SolverSettings(max_iter=MAX_ITER, tol=TOL, smoothness=defaults.SMOOTHNESS, beta=defaults.BETA,
+                              schedule=False, seed=task.seed)
+    out = optimize(ps.robot, lambda factor: cost, ps.z0, settings)
     seconds = time.perf_counter() - t0
-    viol = robot.violation(z)
-    paths = robot.states(z) * scale + centre
+    viol = ps.robot.violation(out.z)
+    paths = ps.to_domain(out.z)
     info = {
         "bandwidth_s": s,
         "metric": metric_value_grad(paths[0], comps, s)[0],
-        "initial_metric": metric_value_grad(domain(z0), comps, s)[0],
+        "initial_metric": metric_value_grad(ps.to_domain(ps.z0)[0], comps, s)[0],
         "max_violation": float(viol),
         "feasible": bool(viol <= TOL),
-        "iterations": res.iterations,
-        "evaluations": res.evaluations,
-        "stop_reason": res.stop_reason,
+        "iterations": out.iterations,
+        "evaluations": out.evaluations,
+        "stop_reason": out.stop_reason,
     }
     return Result(paths=paths, seconds=seconds, info=info)

@@ -47,8 +47,10 @@ import scipy.sparse as sp
 from scipy.ndimage import gaussian_filter
 from scipy.sparse.linalg import splu
 from scipy.spatial import cKDTree
+from trimesh.remesh import subdivide_to_size
 
 from emmd_cli.baselines import NotApplicable, Result, Task, unit_or_random
+from emmd_cli.proximity import closest_on_triangles
 
 GRID = 100          # cells per side of the 2-D grid
 BETA = 1.0          # screening coefficient (dimensionless)
@@ -199,30 +201,6 @@ def gradient_basis(V: np.ndarray, F: np.ndarray) -> np.ndarray:
 def face_gradients(V: np.ndarray, F: np.ndarray, u: np.ndarray) -> np.ndarray:
     """Per-face gradient (F, 3) of the piecewise-linear interpolant of vertex values u (n,)."""
     return np.einsum("fc,fck->fk", u[F], gradient_basis(V, F))
-
-
-def closest_on_triangles(p: np.ndarray, A: np.ndarray, B: np.ndarray, C: np.ndarray) -> np.ndarray:
-    """Closest point (F, 3) to p (3,) on each triangle (A, B, C) (Ericson, Real-Time Collision Detection 5.1.5)."""
-    ab, ac = B - A, C - A
-    ap, bp, cp = p - A, p - B, p - C
-    dot = lambda X, Y: np.einsum("fk,fk->f", X, Y)  # noqa: E731
-    d1, d2, d3, d4, d5, d6 = dot(ab, ap), dot(ac, ap), dot(ab, bp), dot(ac, bp), dot(ab, cp), dot(ac, cp)
-    va, vb, vc = d3 * d6 - d5 * d4, d5 * d2 - d1 * d6, d1 * d4 - d3 * d2
-    with np.errstate(divide="ignore", invalid="ignore"):
-        den = va + vb + vc
-        Q = A + ab * (vb / den)[:, None] + ac * (vc / den)[:, None]               # interior
-        bc_t = (d4 - d3) / ((d4 - d3) + (d5 - d6))
-        cases = [  # lowest priority first; later rows override
-            (va <= 0) & (d4 - d3 >= 0) & (d5 - d6 >= 0), B + (C - B) * bc_t[:, None],
-            (vb <= 0) & (d2 >= 0) & (d6 <= 0), A + ac * (d2 / (d2 - d6))[:, None],
-            (d6 >= 0) & (d5 <= d6), C,
-            (vc <= 0) & (d1 >= 0) & (d3 <= 0), A + ab * (d1 / (d1 - d3))[:, None],
-            (d3 >= 0) & (d4 <= d3), B,
-            (d1 <= 0) & (d2 <= 0), A,
-        ]
-    for mask, value in zip(cases[::2], cases[1::2]):
-        Q = np.where(mask[:, None], value, Q)
-    return Q
 
 
 class Surface:
@@ -402,7 +380,6 @@ def refine(V: np.ndarray, F: np.ndarray, sigma: float) -> tuple[np.ndarray, np.n
     The field and the footprints need vertices at the footprint's scale (CAD meshes have
     triangles spanning whole faces); the edge bound is raised to keep about MAX_FACES faces.
     """
-    from trimesh.remesh import subdivide_to_size
 
     _, areas = face_normals_areas(V, F)
     max_edge = max(sigma, np.sqrt(4 * areas.sum() / (np.sqrt(3) * MAX_FACES)))

@@ -58,11 +58,12 @@ import scipy.sparse.linalg
 import trimesh
 from scipy.spatial import cKDTree
 
-from emmd_cli import solver
+from emmd_cli import defaults
 from emmd_cli.baselines import NotApplicable, Result, Task
-from emmd_cli.initial import initial_paths
-from emmd_cli.projection import project  # the planners' final projection onto the constraints
-from emmd_cli.robots.point import PointRobot
+from emmd_cli.optimize import optimize
+from emmd_cli.pipelines import point
+from emmd_cli.pipelines.types import SolverSettings
+from emmd_cli.proximity import closest_on_triangles
 
 DEFAULT_K = 120          # eigenpairs (fewer if the mesh has fewer vertices)
 SURFACE_DIM = 2          # s = (SURFACE_DIM + 1) / 2 = 1.5 by default
@@ -71,7 +72,6 @@ FACE_CANDIDATES = 8      # ... and this many faces with the nearest centroids
 CHUNK = 4096             # points per chunk in the closest-face search
 NEIGHBOURS = 16          # vertices in the smooth interpolation (one more sets the taper)
 WIDTH_FACTOR = 0.5       # its Gaussian width h = WIDTH_FACTOR x median edge length
-SMOOTHNESS = 1e-3        # running cost weight, internal coordinates (the planner's default)
 SURFACE_WEIGHT = 1.0     # weight of ((distance - standoff) / sigma)^2 per path point
 MAX_ITER = 300           # NCG iterations of the AL solver
 TOL = 1e-3               # feasibility: steps <= step (1 + TOL)
@@ -196,9 +196,8 @@ def closest(basis: Basis, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nda
         parts = [closest(basis, X[i:i + CHUNK]) for i in range(0, len(X), CHUNK)]
         return tuple(np.concatenate(p) for p in zip(*parts))
     cand = _candidates(basis, X)
-    C = cand.shape[1]
-    tri = basis.vertices[basis.faces[cand.ravel()]]
-    pts = trimesh.triangles.closest_point(tri, np.repeat(X, C, axis=0)).reshape(len(X), C, 3)
+    tri = basis.vertices[basis.faces[cand]]                      # (N, C, 3 corners, 3)
+    pts = closest_on_triangles(X[:, None, :], tri[..., 0, :], tri[..., 1, :], tri[..., 2, :])
     best = np.argmin(np.sum((pts - X[:, None]) ** 2, axis=2), axis=1)
     rows = np.arange(len(X))
     face, p = cand[rows, best], pts[rows, best]
@@ -307,30 +306,17 @@ def _surface_term(X: np.ndarray, p: np.ndarray, standoff: float, scale: float) -
     return float(r @ r), (2.0 * r / scale)[:, None] * unit
 
 
-def _robot(task: Task, centre: np.ndarray, scale: float):
-    """PointRobot for one agent in internal coordinates (x - centre) / scale, as the planner sets it up."""
-    internal = lambda x: None if x is None else (np.asarray(x, dtype=float) - centre) / scale  # noqa: E731
-    lo, hi = (internal(task.bounds[0]), internal(task.bounds[1])) if task.bounds is not None else (None, None)
-    start = None if task.start is None else internal(task.start).reshape(1, -1)
-    return PointRobot(agents=1, horizon=task.horizon, dim=task.dim, step=task.step / scale, start=start,
-                      lo=lo, hi=hi, smoothness=SMOOTHNESS)
-
-
-def _frame(task: Task) -> tuple[np.ndarray, float]:
-    """Centre and length scale of the internal coordinates: the sample mean and task.sigma."""
-    return np.asarray(task.samples, dtype=float).mean(axis=0), float(task.sigma)
+def _setup(task: Task) -> point.PointSetup:
+    """The planner's point-robot set-up: internal frame, constraints and initial tour."""
+    return point.setup(task.samples, task.weights, task.sigma, task.step, task.horizon,
+                       start=None if task.start is None else np.asarray(task.start, dtype=float).reshape(1, -1),
+                       bounds=task.bounds, seed=task.seed)
 
 
 def initial_path(task: Task) -> np.ndarray:
-    """(1, T, 3) initial path in domain units, from :func:`emmd_cli.initial.initial_paths` as in the planner."""
-    centre, scale = _frame(task)
-    robot = _robot(task, centre, scale)
-    W = (np.asarray(task.samples, dtype=float) - centre) / scale
-    X0 = initial_paths(W, np.asarray(task.weights, dtype=float), 1, task.horizon, robot.step,
-                       np.random.default_rng(task.seed + 1), robot.start, None)
-    if robot.lo is not None:
-        X0 = np.clip(X0, robot.lo, robot.hi)
-    return X0 * scale + centre
+    """(1, T, 3) initial path in domain units: the planner's initial tour."""
+    ps = _setup(task)
+    return ps.to_domain(ps.z0)
 
 
 def _clip_steps(X: np.ndarray, step: float) -> np.ndarray:
@@ -349,9 +335,7 @@ def _clip_steps(X: np.ndarray, step: float) -> np.ndarray:
 
 
 def _feasible(robot, z: np.ndarray) -> np.ndarray:
-    """Remove leftover violation: the planner's projection, then greedy step clipping if any is left."""
-    if robot.violation(z) > 0.5 * TOL:
-        z = project(robot, z, TOL)
+    """Remove violation the planner's projection left: greedy step clipping."""
     if robot.violation(z) > 0.0:
         z = _clip_steps(robot.states(z), robot.step * (1.0 - 1e-12)).ravel()
     return z
@@ -376,9 +360,9 @@ def run(task: Task) -> Result:
     basis_seconds = time.perf_counter() - t0
     s = exponent(None)
     phi = target_coefficients(basis, task.samples, task.weights, smooth=True)
-    centre, scale = _frame(task)
-    robot = _robot(task, centre, scale)
-    X0 = initial_path(task)
+    ps = _setup(task)
+    robot, centre, scale = ps.robot, ps.centre, ps.scale
+    X0 = ps.to_domain(ps.z0)
     e0, _ = _smooth_metric_grad(basis, X0.reshape(-1, task.dim), phi, s)
     c = task.horizon / max(e0, 1e-300)
 
@@ -389,11 +373,11 @@ def run(task: Task) -> Result:
         r, gr = robot.running_cost(z)
         return c * e + SURFACE_WEIGHT * q + r, scale * (c * ge + SURFACE_WEIGHT * gq).ravel() + gr
 
-    problem = solver.Problem(cost=cost, equality=robot.equality, inequality=robot.inequality,
-                             violation=robot.violation)
-    res = solver.run(problem, ((X0 - centre) / scale).ravel(), solver.Options(max_iter=MAX_ITER, tol=TOL))
+    settings = SolverSettings(max_iter=MAX_ITER, tol=TOL, smoothness=defaults.SMOOTHNESS, beta=defaults.BETA,
+                              schedule=False, seed=task.seed)
+    res = optimize(robot, lambda factor: cost, ps.z0, settings)
     z = _feasible(robot, res.z)
-    paths = robot.states(z) * scale + centre
+    paths = ps.to_domain(z)
     seconds = time.perf_counter() - t0
     score = lambda P: spectral_metric(P, task.samples, task.weights, V, F, basis=basis)  # noqa: E731
     info = {"K": basis.K, "s": s, "metric": score(paths), "initial_metric": score(X0),

@@ -2,7 +2,7 @@
 
 The closed tour is cut at its longest edge, which gives an open path, and that path
 is resampled to ``task.horizon`` points at equal arc length
-(:func:`emmd_cli.initial.resample`). A TSP tour ignores the step bound on purpose.
+(:func:`emmd_cli.polyline.resample`). A TSP tour ignores the step bound on purpose.
 The resampled points are ``path_length / (T - 1)`` apart along the path, and their
 straight steps are at most that. ``run`` reports whether the largest step is more than
 ``task.step``. It does not clip the path.
@@ -21,8 +21,8 @@ import time
 import fast_tsp
 import numpy as np
 
+from emmd_cli import polyline
 from emmd_cli.baselines import Result, Task
-from emmd_cli.initial import resample
 
 MAX_SAMPLES = 2000     # more samples than this: a weighted subsample, deterministic in task.seed
 INT_SCALE = 60000      # the largest distance becomes this integer (fast_tsp's limit is 65535)
@@ -112,28 +112,6 @@ def open_path(points: np.ndarray, order: np.ndarray) -> np.ndarray:
     return np.roll(P, -(cut + 1), axis=0)
 
 
-def polyline_length(path: np.ndarray) -> float:
-    """Arc length of an open polyline, in domain units."""
-    return float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
-
-
-def truncate(path: np.ndarray, length: float) -> np.ndarray:
-    """The first ``length`` of arc length of the polyline ``path``.
-
-    The whole path if it is shorter than ``length``. Only the first point if ``length`` <= 0.
-    """
-    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
-    if length >= s[-1]:
-        return path.copy()
-    if length <= 0:
-        return path[:1].copy()
-    k = int(np.searchsorted(s, length, side="right"))  # s[k-1] <= length < s[k]
-    f = (length - s[k - 1]) / seg[k - 1]
-    end = path[k - 1] + f * (path[k] - path[k - 1])
-    return np.vstack([path[:k], end])
-
-
 def resample_to_length(path: np.ndarray, T: int, length: float) -> np.ndarray:
     """(T, d) points at equal arc length along a prefix of ``path``, whose own length is ``length``.
 
@@ -142,10 +120,10 @@ def resample_to_length(path: np.ndarray, T: int, length: float) -> np.ndarray:
     found by bisection, so that the length of the resampled polyline is ``length``. If
     even the whole path resamples to a shorter polyline, the whole path is used.
     """
-    short = lambda L: polyline_length(resample(truncate(path, L), T)) - length  # noqa: E731
-    lo, hi = max(length, 0.0), polyline_length(path)
+    short = lambda L: polyline.length(polyline.resample(polyline.truncate(path, L), T)) - length  # noqa: E731
+    lo, hi = max(length, 0.0), polyline.length(path)
     if lo >= hi or short(hi) <= 0:
-        return resample(path, T)
+        return polyline.resample(path, T)
     for _ in range(200):
         mid = 0.5 * (lo + hi)
         if short(mid) < 0:
@@ -154,7 +132,7 @@ def resample_to_length(path: np.ndarray, T: int, length: float) -> np.ndarray:
             hi = mid
         if hi - lo <= 1e-13 * max(1.0, hi):
             break
-    return resample(truncate(path, hi), T)
+    return polyline.resample(polyline.truncate(path, hi), T)
 
 
 def tsp_path(points: np.ndarray, T: int, length: float | None = None, order: np.ndarray | None = None,
@@ -174,7 +152,7 @@ def tsp_path(points: np.ndarray, T: int, length: float | None = None, order: np.
         points = points[subsample(w, MAX_SAMPLES, seed)]
         order = tour(points, seed, seconds)
     path = open_path(points, np.asarray(order))
-    return resample(path, T) if length is None else resample_to_length(path, T, length)
+    return polyline.resample(path, T) if length is None else resample_to_length(path, T, length)
 
 
 def _oriented(path: np.ndarray, start: np.ndarray | None) -> np.ndarray:
@@ -201,12 +179,12 @@ def run(task: Task) -> Result:
     P = np.asarray(task.samples, dtype=float)[idx]
     order = tour(P, task.seed)
     path = _oriented(open_path(P, order), task.start)
-    X = resample(path, task.horizon)
+    X = polyline.resample(path, task.horizon)
     seconds = time.perf_counter() - t0
     max_step = float(np.max(np.linalg.norm(np.diff(X, axis=0), axis=1), initial=0.0))
     info = {
         "tour_length": closed_length(P, order),
-        "path_length": polyline_length(path),
+        "path_length": polyline.length(path),
         "samples_used": int(len(P)),
         "max_step": max_step,
         "step_bound": float(task.step),

@@ -76,7 +76,8 @@ def mesh_domain(mesh, path: str, count: int, rng: np.random.Generator) -> Domain
 
 
 def load_domain(name: str | None, spec, count: int, rng: np.random.Generator) -> Domain:
-    """INPUT if given, else the spec's ``domain`` (box, mesh or points, paths relative to the spec)."""
+    """INPUT if given, else the spec's ``domain`` (box, mesh or points: paths relative to the spec, or
+    the name of a bundled mesh)."""
     if name is not None:
         return load_input(name, count, rng)
     d = spec.domain
@@ -84,4 +85,8 @@ def load_domain(name: str | None, spec, count: int, rng: np.random.Generator) ->
         raise InputError("no INPUT given and the spec has no 'domain'")
     if d.box is not None:
         return box_domain(d.box.lo, d.box.hi, count, rng)
-    return load_input(spec.resolve(d.mesh or d.points), count, rng)
+    name = d.mesh or d.points
+    path = spec.resolve(name)
+    if not Path(path).exists() and name.lower() in bundled_meshes():  # domain: {mesh: bunny}
+        path = name
+    return load_input(path, count, rng)

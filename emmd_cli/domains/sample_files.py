@@ -8,12 +8,13 @@ spec's ``field`` utility term can use. Every value must be finite.
 from __future__ import annotations
 
 import io
-import sys
 
 import numpy as np
 
 from emmd_cli.domains import Domain
+from emmd_cli.domains.mesh import vertex_fields
 from emmd_cli.errors import InputError
+from emmd_cli.text import read_text, unquote
 
 _COORDS = ("x", "y", "z")
 _NORMALS = ("nx", "ny", "nz")
@@ -78,18 +79,13 @@ def _from_columns(names: list[str], data: np.ndarray, source: str) -> Domain:
 
 
 def read_csv(path: str) -> Domain:
-    """CSV samples with a header line; ``-`` reads standard input."""
+    """CSV samples with a header line (names may be quoted; a UTF-8 byte-order mark and CRLF line ends
+    are fine); ``-`` reads standard input."""
     source = "stdin" if path == "-" else path
-    try:
-        text = sys.stdin.read() if path == "-" else open(path, encoding="utf-8").read()
-    except FileNotFoundError:
-        raise InputError(f"file not found: {path}") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise InputError(f"cannot read {source}: {err}") from None
-    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    lines = [ln for ln in read_text(path).split("\n") if ln.strip() and not ln.lstrip().startswith("#")]
     if not lines:
         raise InputError(f"{source}: empty sample file")
-    names = [n.strip() for n in lines[0].split(",")]
+    names = [unquote(n) for n in lines[0].split(",")]
     if len(lines) < 2:
         raise InputError(f"{source}: a header but no samples")
     try:
@@ -148,8 +144,6 @@ def _as_float(arr, path: str) -> np.ndarray:
 
 def cloud_domain(cloud, path: str) -> Domain:
     """A trimesh PointCloud (PLY without faces) with its vertex properties as fields."""
-    from emmd_cli.domains.mesh import vertex_fields
-
     xyz = np.asarray(cloud.vertices, dtype=float)
     if len(xyz) == 0:
         raise InputError(f"{path}: the point cloud has no points")

@@ -23,8 +23,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from emmd_cli import lie
+from emmd_cli.clearance import clearance_points
 
-E3 = np.array([0.0, 0.0, 1.0])
+from emmd_cli.robots import no_constraint
 
 
 def _vee_skew(W: np.ndarray) -> np.ndarray:
@@ -44,6 +45,7 @@ class DroneRobot:
     surface: object = None                    # emmd_cli.clearance.SurfaceDistance (internal units)
     smooth_p: float = 1e-3
     smooth_r: float = 1e-3
+    projection_rounds: int = 3
     _mask: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self):
@@ -77,22 +79,16 @@ class DroneRobot:
         self.Rbar = self.rotations(z)
         return self.pack(P, np.zeros_like(P))
 
-    def _chain(self, z, gP, gD):
+    def chain(self, z, gP, gD):
         """Gradient in z from gradients in positions and in body rotation increments d (R Exp(d))."""
         _, Phi = self.split(z)
         gPhi = np.einsum("tji,tj->ti", lie.right_jacobian(Phi), gD)
         return self.pack(gP, gPhi) * self._mask
 
-    def direction_gradient(self, R: np.ndarray, gZ: np.ndarray) -> np.ndarray:
-        """Body-increment gradient from a gradient with respect to the viewing direction z = R e3."""
-        return np.cross(E3, np.einsum("tji,tj->ti", R, gZ))
+    def finish(self, z: np.ndarray) -> np.ndarray:
+        return z
 
     # --- cost ------------------------------------------------------------------------------------
-    def objective_chain(self, z, gP, gZ):
-        """Gradient in z of a function of positions and viewing directions."""
-        _, R = self.poses(z)
-        return self._chain(z, gP, self.direction_gradient(R, gZ))
-
     def running_cost(self, z):
         P, R = self.poses(z)
         A = P[2:] - 2 * P[1:-1] + P[:-2]
@@ -106,21 +102,17 @@ class DroneRobot:
         gD[:-1] -= _vee_skew(W)
         gD[1:] -= _vee_skew(np.transpose(W, (0, 2, 1)))
         val = self.smooth_p * float(np.sum(A * A)) + self.smooth_r * float(np.sum(3.0 - tr))
-        return val, self._chain(z, self.smooth_p * gP, self.smooth_r * gD)
+        return val, self.chain(z, self.smooth_p * gP, self.smooth_r * gD)
 
     # --- constraints -----------------------------------------------------------------------------
     def equality(self, z):
-        return np.zeros(0), lambda v: np.zeros_like(z)
+        return no_constraint(z)
 
-    @staticmethod
-    def _clearance_points(P):
-        """Camera positions and step midpoints: a straight flight between waypoints may not cut a thin part."""
-        return np.vstack([P, 0.5 * (P[1:] + P[:-1])])
-
-    def freeze_clearance(self, z: np.ndarray | None) -> None:
+    def freeze(self, z: np.ndarray | None) -> None:
         """Linearize the clearance distance at ``z`` (None restores it): the final projection moves
         waypoints by a few per cent of a step, where the linear model is accurate and needs no queries."""
-        self.surface.freeze(None if z is None else self._clearance_points(self.split(z)[0]))
+        if self.surface is not None:
+            self.surface.freeze(None if z is None else clearance_points(self.split(z)[0]))
 
     def inequality(self, z):
         P, R = self.poses(z)
@@ -132,7 +124,7 @@ class DroneRobot:
         scale_r = 2.0 * (1.0 - cth)
         parts = [(np.sum(D * D, axis=1) - l2) / l2, (1.0 + 2.0 * cth - np.trace(W, axis1=1, axis2=2)) / scale_r]
         if self.clearance is not None:
-            d, dgrad = self.surface(self._clearance_points(P))
+            d, dgrad = self.surface(clearance_points(P))
             parts.append((self.clearance - d) / self.clearance)
 
         def vjp(v):
@@ -149,7 +141,7 @@ class DroneRobot:
                 gP -= gc[:T]
                 gP[:-1] -= 0.5 * gc[T:]
                 gP[1:] -= 0.5 * gc[T:]
-            return self._chain(z, gP, gD)
+            return self.chain(z, gP, gD)
 
         return np.concatenate(parts), vjp
 
@@ -161,7 +153,7 @@ class DroneRobot:
         ang = np.linalg.norm(lie.so3_log(W), axis=1)
         v.append(np.max(ang) / self.turn - 1.0)
         if self.clearance is not None:
-            d, _ = self.surface(self._clearance_points(P))
+            d, _ = self.surface(clearance_points(P))
             v.append(np.max(1.0 - d / self.clearance))
         if self.fixed_position is not None:
             v.append(np.linalg.norm(P[0] - self.fixed_position) / self.step)

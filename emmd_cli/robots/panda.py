@@ -8,6 +8,7 @@ objective in the solver's internal units ((x - centre) / scale). Constraints:
 - clearance:        (c - d(x)) / c <= 0 at every camera position and step midpoint
 A given start configuration is held fixed; an end configuration is an equality.
 Running cost: ``smoothness * sum |q_{t+1} - 2 q_t + q_{t-1}|^2`` (joint accelerations).
+After the final projection :meth:`PandaRobot.finish` enforces the joint and velocity limits exactly.
 """
 
 from __future__ import annotations
@@ -16,9 +17,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from kernels.kinematics import forward
+from emmd_cli.clearance import clearance_points
+from emmd_cli.kernels.kinematics import forward
+from emmd_cli.robots import no_constraint
 
-E3 = np.array([0.0, 0.0, 1.0])
 Q_MIN = np.array([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973])
 Q_MAX = np.array([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973])
 V_MAX = np.array([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61])      # rad/s
@@ -39,6 +41,7 @@ class PandaRobot:
     smoothness: float = 1e-3
     q_min: np.ndarray = field(default_factory=lambda: Q_MIN.copy())
     q_max: np.ndarray = field(default_factory=lambda: Q_MAX.copy())
+    projection_rounds: int = 1
 
     def __post_init__(self):
         self.vstep = V_MAX * self.dt
@@ -46,22 +49,38 @@ class PandaRobot:
         mask = np.ones((self.horizon, 7))
         mask[0] = 0.0
         self._mask = mask.ravel()
+        self._fk_key = None
 
     def joints(self, z):
         return z.reshape(self.horizon, 7)
 
-    def poses(self, z):
-        """Camera positions (internal units), rotations and Jacobians (J_v in internal units per radian)."""
-        P, R, J = forward(self.joints(z), self.tool)
-        J = J.copy()
-        J[:, :3] /= self.scale
-        return (P - self.centre) / self.scale, R, J
+    def _kinematics(self, z):
+        """Camera positions (internal units), rotations and Jacobians (J_v in internal units per radian),
+        cached for the last z (the cost and its chain rule ask for the same z)."""
+        key = z.tobytes()
+        if key != self._fk_key:
+            P, R, J = forward(self.joints(z), self.tool)
+            J = J.copy()
+            J[:, :3] /= self.scale
+            self._fk_key, self._fk = key, ((P - self.centre) / self.scale, R, J)
+        return self._fk
 
-    def chain(self, z, gP, gD, R, J):
-        """Joint gradient from gradients in camera positions and body rotation increments."""
-        gw = np.einsum("tij,tj->ti", R, gD)                   # world angular gradient
-        g = np.einsum("tki,tk->ti", J[:, :3], gP) + np.einsum("tki,tk->ti", J[:, 3:], gw)
+    def poses(self, z):
+        """Camera positions (T, 3) in internal units and rotations (T, 3, 3)."""
+        P, R, _ = self._kinematics(z)
+        return P, R
+
+    def chain(self, z, gP, gD):
+        """Joint gradient from gradients in camera positions and body rotation increments (None: none)."""
+        _, R, J = self._kinematics(z)
+        g = np.einsum("tki,tk->ti", J[:, :3], gP)
+        if gD is not None:
+            gw = np.einsum("tij,tj->ti", R, gD)                   # world angular gradient
+            g = g + np.einsum("tki,tk->ti", J[:, 3:], gw)
         return g.ravel() * self._mask
+
+    def recentre(self, z):
+        return z
 
     def running_cost(self, z):
         Q = self.joints(z)
@@ -74,7 +93,7 @@ class PandaRobot:
 
     def equality(self, z):
         if self.end is None:
-            return np.zeros(0), lambda v: np.zeros_like(z)
+            return no_constraint(z)
         Q = self.joints(z)
 
         def vjp(v):
@@ -84,9 +103,6 @@ class PandaRobot:
 
         return (Q[-1] - self.end) / self.range, vjp
 
-    def _clearance_points(self, P):
-        return np.vstack([P, 0.5 * (P[1:] + P[:-1])])
-
     def inequality(self, z):
         Q = self.joints(z)
         T = self.horizon
@@ -94,8 +110,7 @@ class PandaRobot:
         parts = [((Q - self.q_max) / self.range).ravel(), ((self.q_min - Q) / self.range).ravel(),
                  ((D - self.vstep) / self.vstep).ravel(), ((-D - self.vstep) / self.vstep).ravel()]
         if self.clearance is not None:
-            P, R, J = self.poses(z)
-            d, dgrad = self.surface(self._clearance_points(P))
+            d, dgrad = self.surface(clearance_points(self.poses(z)[0]))
             parts.append((self.clearance - d) / self.clearance)
         n = T * 7
         m = (T - 1) * 7
@@ -111,13 +126,14 @@ class PandaRobot:
                 gP = gc[:T].copy()
                 gP[:-1] += 0.5 * gc[T:]
                 gP[1:] += 0.5 * gc[T:]
-                out = out + self.chain(z, gP, np.zeros_like(gP), R, J)
+                out = out + self.chain(z, gP, None)
             return out
 
         return np.concatenate(parts), vjp
 
-    def freeze_clearance(self, z):
-        self.surface.freeze(None if z is None else self._clearance_points(self.poses(z)[0]))
+    def freeze(self, z):
+        if self.surface is not None:
+            self.surface.freeze(None if z is None else clearance_points(self.poses(z)[0]))
 
     def violation(self, z) -> float:
         Q = self.joints(z)
@@ -125,13 +141,13 @@ class PandaRobot:
         v = [np.max((Q - self.q_max) / self.range), np.max((self.q_min - Q) / self.range),
              np.max(np.abs(D) / self.vstep - 1.0)]
         if self.clearance is not None:
-            d, _ = self.surface(self._clearance_points(self.poses(z)[0]))
+            d, _ = self.surface(clearance_points(self.poses(z)[0]))
             v.append(np.max(1.0 - d / self.clearance))
         if self.end is not None:
             v.append(np.max(np.abs(Q[-1] - self.end) / self.range))
         return float(max(0.0, *v))
 
-    def enforce_limits(self, z):
+    def finish(self, z):
         """Exact joint and velocity limits: a forward pass that clips each step, then each angle.
 
         Clipping q_t into [q_min, q_max] cannot lengthen the step from q_{t-1}, which is

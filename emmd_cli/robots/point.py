@@ -8,7 +8,8 @@ quantity here is dimensionless. Constraints are scaled by the step bound l:
 - bounds: (lo - x) / l <= 0 and (x - hi) / l <= 0    (inequality, per coordinate)
 - start:  (x_0 - start) / l = 0, end: (x_{T-1} - end) / l = 0   (equalities)
 
-Running cost: ``smoothness * sum_t |x_{t+1} - x_t|^2``.
+Running cost: ``smoothness * sum_t |x_{t+1} - x_t|^2``. Implements :class:`emmd_cli.robots.Robot`
+(no rotations, nothing to re-centre, freeze or finish).
 """
 
 from __future__ import annotations
@@ -16,6 +17,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from emmd_cli.robots import no_constraint
 
 
 @dataclass(frozen=True)
@@ -31,6 +34,7 @@ class PointRobot:
     lo: np.ndarray | None = None     # (d,)
     hi: np.ndarray | None = None
     smoothness: float = 0.0
+    projection_rounds: int = 1
 
     @property
     def shape(self) -> tuple[int, int, int]:
@@ -38,6 +42,22 @@ class PointRobot:
 
     def states(self, z: np.ndarray) -> np.ndarray:
         return z.reshape(self.shape)
+
+    def poses(self, z: np.ndarray) -> tuple[np.ndarray, None]:
+        """All agents' points (A T, d) in one time average; no rotations."""
+        return z.reshape(-1, self.dim), None
+
+    def chain(self, z: np.ndarray, gP: np.ndarray, gD=None) -> np.ndarray:
+        return np.asarray(gP).ravel()
+
+    def recentre(self, z: np.ndarray) -> np.ndarray:
+        return z
+
+    def freeze(self, z) -> None:
+        return None
+
+    def finish(self, z: np.ndarray) -> np.ndarray:
+        return z
 
     def running_cost(self, z: np.ndarray) -> tuple[float, np.ndarray]:
         X = self.states(z)
@@ -57,7 +77,7 @@ class PointRobot:
             parts.append(((X[:, -1] - self.end) / self.step).ravel())
             ends.append(-1)
         if not parts:
-            return np.zeros(0), lambda v: np.zeros_like(z)
+            return no_constraint(z)
         size = self.agents * self.dim
 
         def vjp(v):

@@ -1,0 +1,25 @@
+"""Defaults that ``emmd plan`` derives when neither an option nor the spec gives a value.
+
+Lengths are in the units of the input; angles in radians; times in seconds. The
+README's "Defaults" table lists the same values; pipelines resolve them
+deterministically from the input (see :mod:`emmd_cli.pipelines.problem`).
+"""
+
+from __future__ import annotations
+
+SAMPLES = 2000                 # surface / box samples M (sample files use all their rows)
+HORIZON = 100                  # time steps T per agent
+MAX_ITER = 200                 # NCG iterations over all outer iterations (point robots)
+MAX_ITER_CAMERA = 150          # drone and panda: every iteration also queries the clearance k-d tree
+TOL = 1e-3                     # feasibility tolerance, relative to the bound broken most
+BETA = "polak-ribiere"         # conjugate-gradient beta rule (see emmd_cli.ncg.BETA_RULES)
+SMOOTHNESS = 1e-3              # running-cost weight
+STANDOFF_FRACTION = 0.1        # stand-off = 10 % of the mesh's largest extent (meshes and camera robots)
+STEP_FACTOR = 2.0              # step bound = 2 x bandwidth
+MAX_TURN = 0.5                 # drone: radians per step
+CLEARANCE_FRACTION = 0.5       # camera robots: clearance = half the stand-off
+ROTATION_BANDWIDTH = 0.5       # camera robots: sigma_r of the pose kernels, radians
+DT = 0.1                       # panda: seconds per step
+CAMERA_OFFSET = (0.0, 0.0, 0.05)  # panda: camera 5 cm beyond the flange, looking along its z axis
+COARSE_FACTOR = 2.0            # optional coarse-to-fine schedule (solver.schedule: true): 2 sigma ...
+COARSE_SHARE = 0.3             # ... for 30 % of the iteration budget

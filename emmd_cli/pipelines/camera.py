@@ -1,0 +1,124 @@
+"""The set-up shared by camera robots (drone, panda): targets, clearance surface, kernels, scores.
+
+Target poses: surface sample s with outward normal n and stand-off d gives the
+position s + d n and the viewing direction -n. The solver works in internal units
+((x - centre) / sigma_p, centre the targets' mean), so plans do not depend on the
+units of the mesh. Targets that sit closer than the clearance to the surface
+(concave corners, joints between bodies) get zero weight: no camera may go there.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from emmd_cli import defaults, lie
+from emmd_cli.clearance import SurfaceDistance
+from emmd_cli.errors import InputError
+from emmd_cli import polyline
+from emmd_cli.objective import SE3EMMD, PoseEMMD
+from emmd_cli.pipelines.types import CameraOptions, PlanProblem, PlanRequest
+from emmd_cli.proximity import point_mesh_distance
+from emmd_cli.sampling import positive
+
+KERNELS = ("pose", "se3")
+CLEARANCE_SAMPLES = 20_000  # dense surface samples (at least) for the clearance k-d tree
+
+
+def check_request(req: PlanRequest, agents: int) -> None:
+    """What a camera robot needs of the request before anything is loaded."""
+    if req.kernel not in KERNELS:
+        raise InputError(f"--kernel {req.kernel} is not available (available: {', '.join(KERNELS)})")
+    if agents != 1:
+        raise InputError(f"--robot {req.robot} plans one robot (--agents 1)")
+    if req.standoff is not None and req.standoff <= 0:
+        raise InputError(f"a camera robot needs a positive --standoff (cameras look at the surface from it), "
+                         f"got {req.standoff}")
+
+
+def options(problem: PlanProblem, spec, req: PlanRequest, start_rotation: np.ndarray | None = None) -> CameraOptions:
+    """Kernel, turn bound, clearance (default half the stand-off, below it) and rotation bandwidth."""
+    dom = problem.domain
+    if dom.dim != 3 or dom.normals is None:
+        raise InputError(f"--robot {req.robot} needs a 3-D surface with normals (a mesh, or samples with nx,ny,nz)")
+    if problem.standoff <= 0:
+        raise InputError(f"--robot {req.robot} needs a positive stand-off (sampling.standoff or --standoff)")
+    turn = positive("max-turn", req.max_turn) or spec.robot.max_turn or defaults.MAX_TURN
+    clearance = req.clearance if req.clearance is not None else spec.robot.clearance
+    if clearance is not None and (not np.isfinite(clearance) or clearance < 0):
+        raise InputError(f"clearance must be zero or positive, got {clearance}")
+    clearance = float(defaults.CLEARANCE_FRACTION * problem.standoff if clearance is None else clearance)
+    if clearance >= problem.standoff:
+        raise InputError(f"clearance {clearance:g} must be below the stand-off {problem.standoff:g} "
+                         "(targets sit at the stand-off)")
+    return CameraOptions(kernel=req.kernel, turn=float(turn), clearance=clearance,
+                         sigma_r=float(spec.rotation_bandwidth or defaults.ROTATION_BANDWIDTH),
+                         start_rotation=start_rotation)
+
+
+@dataclass(frozen=True)
+class CameraFrame:
+    """Camera robots in internal units ((x - centre) / scale, scale = sigma_p)."""
+
+    centre: np.ndarray
+    scale: float
+    targets: np.ndarray        # (M, 3) target positions
+    views: np.ndarray          # (M, 3) target viewing directions (-normals)
+    surface: SurfaceDistance   # over dense surface samples
+    clearance: float | None    # internal units, None when zero
+
+    def internal(self, X: np.ndarray) -> np.ndarray:
+        return (X - self.centre) / self.scale
+
+
+def frame(problem: PlanProblem) -> CameraFrame:
+    """The internal frame, the target views and the clearance surface (dense samples, seed + 2)."""
+    dom = problem.domain
+    if dom.draw is None:
+        dense, dense_normals = dom.surface, problem.normals
+    else:
+        pts, nrm, _ = dom.draw(max(CLEARANCE_SAMPLES, len(dom.surface)),
+                               np.random.default_rng(problem.solver.seed + 2))
+        dense, dense_normals = pts, (-nrm if problem.samples.flipped else nrm)
+    centre, scale = problem.targets.mean(axis=0), problem.sigma
+    c = problem.camera.clearance
+    return CameraFrame(centre=centre, scale=scale, targets=(problem.targets - centre) / scale,
+                       views=-problem.normals, surface=SurfaceDistance((dense - centre) / scale, dense_normals),
+                       clearance=c / scale if c > 0 else None)
+
+
+def usable_weights(problem: PlanProblem, fr: CameraFrame, allowed: np.ndarray | None = None,
+                   what: str = "target pose") -> np.ndarray:
+    """The weights with zeros for targets closer than the clearance to the surface (and not ``allowed``)."""
+    usable = np.ones(len(fr.targets), dtype=bool) if allowed is None else allowed.copy()
+    if fr.clearance is not None:
+        usable &= fr.surface.unsigned(fr.targets) >= fr.clearance
+    if not usable.any():
+        raise InputError(f"every {what} is closer than the clearance to the surface; lower --clearance")
+    weights = np.where(usable, problem.weights, 0.0)
+    return weights / weights.sum()
+
+
+def objective(targets: np.ndarray, views: np.ndarray, weights: np.ndarray, sigma_p: float, cam: CameraOptions):
+    """The pose kernel's or the SE(3) kernel's E-MMD against target poses looking along ``views``."""
+    if cam.kernel == "se3":
+        return SE3EMMD(targets, lie.camera_rotation_looking(views), weights, sigma_p, cam.sigma_r)
+    return PoseEMMD(targets, views, weights, sigma_p, cam.sigma_r)
+
+
+def scores(problem: PlanProblem, fr: CameraFrame, P: np.ndarray, R: np.ndarray) -> dict:
+    """Metrics of camera poses (positions P in domain units, rotations R) that every camera robot reports:
+    MMD^2 against every requested target (also those the clearance rules out), length, largest step,
+    exact clearance to the mesh's triangles (to the dense samples for point clouds)."""
+    cam = problem.camera
+    obj = objective(problem.targets, fr.views, problem.weights, problem.sigma, cam)
+    mmd2 = obj.mmd2_poses(P, R)
+    dom = problem.domain
+    clear = point_mesh_distance(P, *dom.mesh) if dom.mesh is not None else fr.surface.unsigned(fr.internal(P)) * fr.scale
+    return {
+        "mmd2": float(mmd2), "emmd": float(mmd2 - obj.constant), "length": polyline.length(P),
+        "max_step": float(np.max(np.linalg.norm(np.diff(P, axis=0), axis=1))),
+        "min_clearance": float(clear.min()), "clearance_bound": cam.clearance,
+        "rotation_bandwidth": cam.sigma_r, "kernel": cam.kernel,
+    }

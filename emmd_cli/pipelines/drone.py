@@ -1,0 +1,105 @@
+"""Drones: camera poses around a surface (see :mod:`emmd_cli.robots.drone` and :mod:`.camera`).
+
+The initial tour runs through spread targets with chords that avoid the structure;
+initial orientations look at the nearest target, turned by at most 0.9 x the turn
+bound per step. Lengths in the mesh's units, angles in radians.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from emmd_cli import lie
+from emmd_cli.errors import InputError
+from emmd_cli.initial import initial_paths
+from emmd_cli.kernels.warmup import warm_up
+from emmd_cli.metrics import DEFAULT_RANGE_FACTOR, camera_metrics
+from emmd_cli.optimize import emmd_cost, optimize
+from emmd_cli.pipelines import camera
+from emmd_cli.pipelines.point import per_agent
+from emmd_cli.pipelines.report import solver_metrics
+from emmd_cli.pipelines.types import Plan, PlanProblem
+from emmd_cli.robots.drone import DroneRobot
+from emmd_cli.trajectory import Trajectory
+
+CHORD_CHECKS = 8  # an initial chord is checked for clearance at every eighth of its length
+
+
+def build(problem: PlanProblem, spec, req) -> PlanProblem:
+    """Camera options and the start pose (x, y, z or x, y, z, qw, qx, qy, qz)."""
+    start_value, start_rotation = spec.robot.start, None
+    if start_value is not None and np.asarray(start_value, dtype=float).shape == (7,):
+        q = np.asarray(start_value[3:], dtype=float)
+        if np.linalg.norm(q) == 0:
+            raise InputError("robot.start: the quaternion qw,qx,qy,qz must be non-zero")
+        start_rotation, start_value = lie.matrix_from_quat(q), start_value[:3]
+    start = per_agent(start_value, 1, problem.domain.dim, "start")
+    if spec.robot.end is not None:
+        raise InputError("robot.end: a drone plan has no fixed end pose")
+    return replace(problem, start=start, camera=camera.options(problem, spec, req, start_rotation))
+
+
+def limit_turns(R: np.ndarray, turn: float) -> np.ndarray:
+    """Rotations turned toward the given ones by at most ``turn`` radians per step (geodesically)."""
+    out = R.copy()
+    for t in range(1, len(R)):
+        rel = lie.so3_log(out[t - 1].T @ R[t])
+        angle = np.linalg.norm(rel)
+        if angle > turn:
+            out[t] = out[t - 1] @ lie.so3_exp(rel * (turn / angle))
+    return out
+
+
+def _initial(problem: PlanProblem, fr: camera.CameraFrame, weights: np.ndarray, start_p):
+    """Initial positions (T, 3) and rotations (T, 3, 3), internal units."""
+    blocked = None
+    if fr.clearance is not None:
+        def blocked(A, B):  # chords that come closer than the clearance at any checked point
+            out = np.zeros(len(A), dtype=bool)
+            for f in np.arange(1, CHORD_CHECKS) / CHORD_CHECKS:
+                out |= fr.surface.unsigned(A + f * (B - A)) < fr.clearance
+            return out
+
+    rng = np.random.default_rng(problem.solver.seed + 1)
+    P0 = initial_paths(fr.targets, weights, 1, problem.horizon, problem.step / fr.scale, rng,
+                       None if start_p is None else start_p[None], blocked=blocked)[0]
+    usable = np.flatnonzero(weights > 0)
+    nearest = usable[cKDTree(fr.targets[usable]).query(P0)[1]]
+    R0 = lie.camera_rotation_looking(fr.views[nearest])
+    if problem.camera.start_rotation is not None:
+        R0[0] = problem.camera.start_rotation
+    return P0, limit_turns(R0, 0.9 * problem.camera.turn)
+
+
+def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
+    """AL-NCG over positions and rotation increments; seen share and exact clearance in the metrics."""
+    cam = problem.camera
+    warm_up("pose", "se3" if cam.kernel == "se3" else None)
+    T = problem.horizon
+    t0 = time.perf_counter()
+    fr = camera.frame(problem)
+    weights = camera.usable_weights(problem, fr)
+    start_p = None if problem.start is None else fr.internal(problem.start[0])
+    P0, R0 = _initial(problem, fr, weights, start_p)
+    robot = DroneRobot(horizon=T, step=problem.step / fr.scale, turn=cam.turn, Rbar=R0, fixed_position=start_p,
+                       fixed_rotation=cam.start_rotation is not None, clearance=fr.clearance, surface=fr.surface,
+                       smooth_p=problem.solver.smoothness, smooth_r=problem.solver.smoothness)
+    obj = camera.objective(fr.targets, fr.views, weights, 1.0, cam)
+    out = optimize(robot, lambda f: emmd_cost(robot, obj, T), robot.pack(P0, np.zeros_like(P0)), problem.solver,
+                   progress=progress, log=log)
+    seconds = time.perf_counter() - t0
+
+    P_int, R = robot.poses(out.z)
+    P = P_int * fr.scale + fr.centre
+    turns = np.linalg.norm(lie.so3_log(np.einsum("tji,tjk->tik", R[:-1], R[1:])), axis=1)
+    metrics = {**camera.scores(problem, fr, P, R), "max_turn": float(turns.max()), "max_turn_bound": cam.turn,
+               **solver_metrics(problem, out, robot.violation(out.z), seconds)}
+    seen = camera_metrics(problem.domain.surface, problem.normals, problem.weights, P, R[:, :, 2],
+                          DEFAULT_RANGE_FACTOR * problem.standoff)
+    metrics.update(seen, coverage=seen["seen_area_share"])
+    states = np.concatenate([P, lie.quat_from_matrix(R)], axis=1)[None]
+    return Plan(trajectory=Trajectory("drone", states), problem=problem, metrics=metrics, config=problem.config())

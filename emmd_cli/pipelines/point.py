@@ -1,0 +1,109 @@
+"""Point robots: A agents of T positions, g = identity (see :mod:`emmd_cli.robots.point`).
+
+The solver works in internal coordinates (x - centre) / sigma with the centre the
+samples' mean, so results do not depend on the units of the input. Stages: the
+optional coarse-to-fine schedule (spec ``solver.schedule: true``), 2 sigma for 30 %
+of the budget, then sigma.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from emmd_cli import defaults
+from emmd_cli.errors import InputError
+from emmd_cli.initial import initial_paths
+from emmd_cli.kernels.warmup import warm_up
+from emmd_cli.metrics import trajectory_metrics
+from emmd_cli.objective import EMMD
+from emmd_cli.optimize import Stage, emmd_cost, optimize
+from emmd_cli.pipelines.report import solver_metrics
+from emmd_cli.pipelines.types import Plan, PlanProblem
+from emmd_cli.robots.point import PointRobot
+from emmd_cli.trajectory import Trajectory
+
+
+def per_agent(value, agents: int, dim: int, what: str) -> np.ndarray | None:
+    """A position for every agent, (A, d): one row repeated, or one row per agent."""
+    if value is None:
+        return None
+    try:
+        arr = np.asarray(value, dtype=float)
+    except ValueError:
+        raise InputError(f"robot.{what}: rows of different lengths") from None
+    if arr.ndim == 1:
+        arr = np.repeat(arr[None], agents, axis=0)
+    if arr.shape != (agents, dim):
+        raise InputError(f"robot.{what}: expected {dim} coordinates (or {agents} rows of {dim}), got shape {arr.shape}")
+    return arr
+
+
+def build(problem: PlanProblem, spec, req) -> PlanProblem:
+    """Start and end positions per agent from the spec, checked against the bounds."""
+    dim = problem.domain.dim
+    start = per_agent(spec.robot.start, problem.agents, dim, "start")
+    end = per_agent(spec.robot.end, problem.agents, dim, "end")
+    if problem.bounds is not None:
+        lo, hi = problem.bounds
+        for what, pts in (("start", start), ("end", end)):
+            if pts is not None and (np.any(pts < lo - 1e-12) or np.any(pts > hi + 1e-12)):
+                raise InputError(f"robot.{what} lies outside the robot bounds")
+    return replace(problem, start=start, end=end)
+
+
+@dataclass(frozen=True)
+class PointSetup:
+    """A point robot in internal coordinates (x - centre) / scale, with its initial tour z0."""
+
+    robot: PointRobot
+    z0: np.ndarray
+    centre: np.ndarray
+    scale: float
+    internal_targets: np.ndarray
+
+    def to_domain(self, z: np.ndarray) -> np.ndarray:
+        """(A, T, d) positions in domain units."""
+        return self.robot.states(z) * self.scale + self.centre
+
+
+def setup(targets, weights, sigma: float, step: float, horizon: int, agents: int = 1, start=None, end=None,
+          bounds=None, smoothness: float = defaults.SMOOTHNESS, seed: int = 0) -> PointSetup:
+    """The planner's point-robot set-up, shared with the baselines that optimize another metric:
+    internal frame (centre = sample mean, scale = sigma), constraints, initial tour (seed + 1)."""
+    targets = np.asarray(targets, dtype=float)
+    centre, scale = targets.mean(axis=0), float(sigma)
+
+    def internal(x):
+        return None if x is None else (np.asarray(x, dtype=float) - centre) / scale
+
+    lo, hi = (internal(bounds[0]), internal(bounds[1])) if bounds is not None else (None, None)
+    robot = PointRobot(agents=agents, horizon=horizon, dim=targets.shape[1], step=step / scale,
+                       start=internal(start), end=internal(end), lo=lo, hi=hi, smoothness=smoothness)
+    W = internal(targets)
+    X0 = initial_paths(W, np.asarray(weights, dtype=float), agents, horizon, robot.step,
+                       np.random.default_rng(seed + 1), robot.start, robot.end)
+    if lo is not None:
+        X0 = np.clip(X0, lo, hi)
+    return PointSetup(robot=robot, z0=X0.ravel(), centre=centre, scale=scale, internal_targets=W)
+
+
+def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
+    """Initial tour, then AL-NCG on N^2 E-MMD + smoothness; metrics in domain units."""
+    warm_up("rbf")  # JIT load is start-up, not solving
+    t0 = time.perf_counter()
+    s = problem.solver
+    ps = setup(problem.targets, problem.weights, problem.sigma, problem.step, problem.horizon, problem.agents,
+               problem.start, problem.end, problem.bounds, s.smoothness, s.seed)
+    n = problem.agents * problem.horizon
+    stages = ((Stage(defaults.COARSE_FACTOR, defaults.COARSE_SHARE), Stage(1.0, 1.0 - defaults.COARSE_SHARE))
+              if s.schedule else (Stage(),))
+    out = optimize(ps.robot, lambda f: emmd_cost(ps.robot, EMMD(ps.internal_targets, problem.weights, f), n),
+                   ps.z0, s, stages, progress, log)
+    seconds = time.perf_counter() - t0
+    paths = ps.to_domain(out.z)
+    metrics = trajectory_metrics(problem.targets, problem.weights, paths, problem.sigma)
+    metrics.update(solver_metrics(problem, out, ps.robot.violation(out.z), seconds))
+    return Plan(trajectory=Trajectory("point", paths), problem=problem, metrics=metrics, config=problem.config())

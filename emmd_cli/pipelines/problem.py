@@ -1,0 +1,59 @@
+"""``build_problem(request) -> PlanProblem``: everything every robot needs, validated, then the
+robot's pipeline adds its own options (``PIPELINES[robot].build``).
+
+Defaults (:mod:`emmd_cli.defaults`) scale with the domain: bandwidth ``auto`` is
+:func:`emmd_cli.initial.auto_bandwidth`, the step bound 2 x bandwidth, the bounds
+those of a box domain unless the spec gives ``robot.bounds``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from emmd_cli import defaults
+from emmd_cli.errors import InputError
+from emmd_cli.initial import auto_bandwidth
+from emmd_cli.pipelines import PIPELINES
+from emmd_cli.pipelines.camera import check_request
+from emmd_cli.pipelines.types import PlanProblem, PlanRequest, SolverSettings
+from emmd_cli.sampling import CAMERA_ROBOTS, build_samples, positive
+from emmd_cli.spec import load_spec
+
+
+def build_problem(req: PlanRequest) -> PlanProblem:
+    """Load and validate everything; InputError for any bad input."""
+    spec = load_spec(req.spec)
+    horizon = positive("horizon", req.horizon, True) or spec.horizon or defaults.HORIZON
+    if horizon < 2:
+        raise InputError("horizon must be at least 2")
+    agents = positive("agents", req.agents, True) or spec.robot.agents or 1
+    seed = req.seed if req.seed is not None else (spec.sampling.seed or 0)
+    if req.robot not in PIPELINES:
+        raise InputError(f"robot '{req.robot}' is not available (available: {', '.join(PIPELINES)})")
+    camera = req.robot in CAMERA_ROBOTS
+    if camera:
+        check_request(req, agents)
+    rng = np.random.default_rng(seed)
+    samples = build_samples(req, spec, rng)
+    bw = req.bandwidth if req.bandwidth is not None else spec.bandwidth
+    if bw is None or bw == "auto":
+        sigma = auto_bandwidth(samples.targets, samples.weights, agents * horizon, rng)
+    else:
+        sigma = float(positive("bandwidth", float(bw)))
+    step = positive("max-step", req.max_step) or spec.robot.max_step or defaults.STEP_FACTOR * sigma
+    dim = samples.domain.dim
+    bounds = samples.domain.bounds
+    if spec.robot.bounds is not None:
+        lo, hi = np.asarray(spec.robot.bounds.lo, float), np.asarray(spec.robot.bounds.hi, float)
+        if lo.size != dim:
+            raise InputError(f"robot.bounds: expected {dim} coordinates, got {lo.size}")
+        bounds = (lo, hi)
+    settings = SolverSettings(
+        max_iter=(positive("max-iter", req.max_iter, True) or spec.solver.max_iter
+                  or (defaults.MAX_ITER_CAMERA if camera else defaults.MAX_ITER)),
+        tol=spec.solver.tol or defaults.TOL,
+        smoothness=spec.solver.smoothness if spec.solver.smoothness is not None else defaults.SMOOTHNESS,
+        beta=spec.solver.beta or defaults.BETA, schedule=bool(spec.solver.schedule), seed=seed)
+    problem = PlanProblem(robot=req.robot, samples=samples, sigma=float(sigma), step=float(step), horizon=horizon,
+                          agents=agents, solver=settings, bounds=bounds)
+    return PIPELINES[req.robot].build(problem, spec, req)

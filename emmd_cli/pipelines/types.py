@@ -1,0 +1,157 @@
+"""What flows through a pipeline: the request, the resolved problem with typed options, the plan.
+
+Units: lengths in the input's units, angles in radians, times in seconds;
+rotations are 3 x 3 matrices, quaternions ``qw,qx,qy,qz``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from emmd_cli.domains import Domain
+from emmd_cli.sampling import SampleSet
+from emmd_cli.trajectory import Trajectory
+
+
+@dataclass(frozen=True)
+class PlanRequest:
+    """What ``emmd plan`` asks for; None means "from the spec, else the default"."""
+
+    input: str | None = None
+    spec: str | None = None
+    horizon: int | None = None
+    samples: int | None = None
+    bandwidth: float | str | None = None
+    standoff: float | None = None
+    max_step: float | None = None
+    agents: int | None = None
+    seed: int | None = None
+    max_iter: int | None = None
+    robot: str = "point"
+    max_turn: float | None = None      # drone: radians per step
+    clearance: float | None = None     # camera robots: a length
+    flip_normals: bool | None = None
+    kernel: str = "pose"               # camera robots: pose (RBF x von Mises-Fisher) or se3 (log-map kernel)
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """AL-NCG settings: iteration budget, feasibility tolerance (relative to the bound broken most),
+    running-cost weight, beta rule, coarse-to-fine schedule (point robots), seed of the initial tour."""
+
+    max_iter: int
+    tol: float
+    smoothness: float
+    beta: str
+    schedule: bool
+    seed: int
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class CameraOptions:
+    """Camera robots (drone, panda): kernel ``pose`` or ``se3``; turn: max rotation per step (radians,
+    drone); clearance: min distance of the camera to the surface (a length); sigma_r: rotation
+    bandwidth (radians); start_rotation: (3, 3) fixed first rotation of a drone, or None."""
+
+    kernel: str
+    turn: float
+    clearance: float
+    sigma_r: float
+    start_rotation: np.ndarray | None = None
+
+    def as_dict(self) -> dict:
+        return {"kernel": self.kernel, "max_turn": self.turn, "clearance": self.clearance,
+                "rotation_bandwidth": self.sigma_r}
+
+
+@dataclass(frozen=True)
+class PandaOptions:
+    """The arm: dt (seconds per step), joint_start / joint_end (7,) radians (end may be None),
+    tool: 4 x 4 camera frame in the flange frame (metres)."""
+
+    dt: float
+    joint_start: np.ndarray
+    joint_end: np.ndarray | None
+    tool: np.ndarray
+
+    def as_dict(self) -> dict:
+        return {"dt": self.dt, "joint_start": self.joint_start.tolist(),
+                "joint_end": None if self.joint_end is None else self.joint_end.tolist(),
+                "tool": self.tool.tolist()}
+
+
+@dataclass(frozen=True)
+class PlanProblem:
+    """The resolved planning problem, in domain units.
+
+    sigma: position bandwidth (a length); step: the step bound; start / end: (A, d)
+    fixed first / last positions or None; bounds: (lo, hi) or None.
+    """
+
+    robot: str
+    samples: SampleSet
+    sigma: float
+    step: float
+    horizon: int
+    agents: int
+    solver: SolverSettings
+    start: np.ndarray | None = None
+    end: np.ndarray | None = None
+    bounds: tuple[np.ndarray, np.ndarray] | None = None
+    camera: CameraOptions | None = None
+    panda: PandaOptions | None = None
+
+    @property
+    def domain(self) -> Domain:
+        return self.samples.domain
+
+    @property
+    def targets(self) -> np.ndarray:
+        return self.samples.targets
+
+    @property
+    def weights(self) -> np.ndarray:
+        return self.samples.weights
+
+    @property
+    def normals(self) -> np.ndarray | None:
+        return self.samples.domain.normals
+
+    @property
+    def standoff(self) -> float:
+        return self.samples.standoff
+
+    def config(self) -> dict:
+        """Every resolved setting, JSON-ready (stored in NPZ outputs and printed by ``--json``)."""
+        out = {
+            "input": self.domain.source, "robot": self.robot, "horizon": self.horizon, "agents": self.agents,
+            "samples": int(len(self.targets)), "bandwidth": self.sigma, "max_step": self.step,
+            "standoff": self.standoff, "flip_normals": self.samples.flipped,
+            "start": None if self.start is None else self.start.tolist(),
+            "end": None if self.end is None else self.end.tolist(),
+            "bounds": None if self.bounds is None else [np.asarray(b).tolist() for b in self.bounds],
+            **self.solver.as_dict(),
+        }
+        for options in (self.camera, self.panda):
+            if options is not None:
+                out.update(options.as_dict())
+        return out
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A solved plan: the trajectory (domain units), the problem, metrics and the resolved config."""
+
+    trajectory: Trajectory
+    problem: PlanProblem
+    metrics: dict
+    config: dict
+
+    @property
+    def feasible(self) -> bool:
+        return bool(self.metrics["feasible"])

@@ -1,0 +1,99 @@
+"""The domain's samples as the planner uses them: loaded, placed, pushed out by the stand-off, weighted.
+
+``build_samples(request) -> SampleSet``: INPUT (or the spec's domain) is loaded,
+moved into the robot's base frame when the spec gives ``robot.object_pose``, its
+normals reversed on ``--flip-normals``, the samples pushed by the stand-off along
+their normals (the camera targets) and weighted by the utility terms (sum 1).
+Lengths are in the units of the input.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from emmd_cli import defaults
+from emmd_cli.domains import Domain
+from emmd_cli.domains.load import load_domain
+from emmd_cli.errors import InputError
+from emmd_cli.lie import matrix_from_quat
+from emmd_cli.spec import Spec, load_spec
+from emmd_cli.utility import importance_weights
+
+CAMERA_ROBOTS = ("drone", "panda")
+
+
+@dataclass(frozen=True)
+class SampleSet:
+    """The domain's samples after stand-off and utility.
+
+    targets: (M, d) sample positions pushed by ``standoff`` along the normals;
+    weights: (M,) summing to 1; flipped: the normals were reversed (--flip-normals).
+    """
+
+    domain: Domain
+    targets: np.ndarray
+    weights: np.ndarray
+    standoff: float
+    flipped: bool = False
+
+
+def positive(name: str, value, integer: bool = False):
+    """``value`` if it is None or a positive (whole, with ``integer``) number, else InputError."""
+    if value is None:
+        return None
+    if integer and (not isinstance(value, (int, np.integer)) or isinstance(value, bool)):
+        raise InputError(f"{name} must be a whole number, got {value!r}")
+    if not np.isfinite(value) or value <= 0:
+        raise InputError(f"{name} must be positive, got {value}")
+    return value
+
+
+def build_samples(req, spec: Spec | None = None, rng: np.random.Generator | None = None) -> SampleSet:
+    """Load INPUT (or the spec's domain), push samples along normals, weight them by utility."""
+    spec = spec if spec is not None else load_spec(req.spec)
+    count = positive("samples", req.samples, True) or spec.sampling.count or defaults.SAMPLES
+    if rng is None:
+        rng = np.random.default_rng(req.seed if req.seed is not None else (spec.sampling.seed or 0))
+    domain = load_domain(req.input, spec, count, rng)
+    if spec.robot.object_pose is not None:
+        domain = place(domain, spec.robot.object_pose)
+    standoff = req.standoff if req.standoff is not None else spec.sampling.standoff
+    if standoff is not None and (not np.isfinite(standoff) or standoff < 0):
+        raise InputError(f"standoff must be zero or positive, got {standoff}")
+    if standoff is None:
+        camera = domain.kind == "mesh" or req.robot in CAMERA_ROBOTS
+        standoff = defaults.STANDOFF_FRACTION * domain.extent if camera else 0.0
+    flip = req.flip_normals if req.flip_normals is not None else bool(spec.robot.flip_normals)
+    if flip and domain.normals is not None:
+        domain = replace(domain, normals=-domain.normals)
+    if standoff > 0 and domain.normals is None:
+        raise InputError("a stand-off needs normals: use a mesh or samples with nx,ny,nz")
+    targets = domain.surface + standoff * domain.normals if standoff > 0 else domain.surface.copy()
+    weights = importance_weights(spec.utility, domain.surface, domain.normals, domain.fields, domain.weights)
+    return SampleSet(domain=domain, targets=targets, weights=weights, standoff=float(standoff), flipped=flip)
+
+
+def place(domain: Domain, pose) -> Domain:
+    """The domain moved by a rigid pose (x, y, z, qw, qx, qy, qz): object frame -> robot base frame."""
+    pose = np.asarray(pose, dtype=float)
+    if np.linalg.norm(pose[3:]) == 0:
+        raise InputError("robot.object_pose: the quaternion qw,qx,qy,qz must be non-zero")
+    if domain.dim != 3:
+        raise InputError("robot.object_pose needs a 3-D domain")
+    Rm, t = matrix_from_quat(pose[3:]), pose[:3]
+
+    def move(X):
+        return X @ Rm.T + t
+
+    def turn(N):
+        return None if N is None else N @ Rm.T
+
+    draw = None
+    if domain.draw is not None:
+        def draw(n, rng, inner=domain.draw):
+            pts, nrm, fields = inner(n, rng)
+            return move(pts), turn(nrm), fields
+    mesh = None if domain.mesh is None else (move(domain.mesh[0]), domain.mesh[1])
+    return replace(domain, surface=move(domain.surface), normals=turn(domain.normals), draw=draw, mesh=mesh)

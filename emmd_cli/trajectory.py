@@ -1,0 +1,109 @@
+"""A typed trajectory: the robot kind and its states, one row per time step.
+
+Kinds and their state columns (the CSV header after ``t``, and ``agent`` first with
+several agents):
+
+- ``point``: ``x,y`` or ``x,y,z`` (positions);
+- ``drone``: ``x,y,z,qw,qx,qy,qz`` (camera position and unit quaternion, w first);
+- ``panda``: ``q1..q7,x,y,z,qw,qx,qy,qz`` (joint angles in radians, then the camera pose).
+
+The camera looks along the body z axis of its rotation. Lengths in domain units.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from emmd_cli.errors import InputError
+from emmd_cli.lie import matrix_from_quat
+
+AXES = ("x", "y", "z")
+QUATERNION = ("qw", "qx", "qy", "qz")
+JOINTS = tuple(f"q{i}" for i in range(1, 8))
+KINDS = ("point", "drone", "panda")
+
+
+def columns(kind: str, width: int) -> tuple[str, ...]:
+    """State column names of a kind (``width`` tells 2-D from 3-D points)."""
+    if kind == "point":
+        return AXES[:width]
+    if kind == "drone":
+        return (*AXES, *QUATERNION)
+    return (*JOINTS, *AXES, *QUATERNION)
+
+
+def kind_of(names) -> str:
+    """The kind whose columns ``names`` holds (joints -> panda, quaternions -> drone, else point)."""
+    names = set(names)
+    if set(JOINTS) <= names:
+        return "panda"
+    if set(QUATERNION) & names:
+        return "drone"
+    return "point"
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """``states`` (A, T, w): A agents of T steps; the columns are :func:`columns` of ``kind``."""
+
+    kind: str
+    states: np.ndarray
+
+    def __post_init__(self):
+        if self.kind not in KINDS:
+            raise InputError(f"unknown trajectory kind '{self.kind}' (known: {', '.join(KINDS)})")
+        expected = {"drone": 7, "panda": 14}.get(self.kind)
+        w = self.states.shape[-1] if self.states.ndim == 3 else -1
+        if self.states.ndim != 3 or (expected is not None and w != expected) or (expected is None and w not in (2, 3)):
+            raise InputError(f"a {self.kind} trajectory needs states of shape (agents, steps, "
+                             f"{expected or '2 or 3'}), got {self.states.shape}")
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        return columns(self.kind, self.states.shape[-1])
+
+    @property
+    def agents(self) -> int:
+        return int(self.states.shape[0])
+
+    @property
+    def horizon(self) -> int:
+        return int(self.states.shape[1])
+
+    @property
+    def is_camera(self) -> bool:
+        return self.kind != "point"
+
+    @property
+    def positions(self) -> np.ndarray:
+        """(A, T, d) positions: the points, or the camera positions."""
+        return self.states if self.kind == "point" else self.states[..., -7:-4]
+
+    @property
+    def quaternions(self) -> np.ndarray | None:
+        """(A, T, 4) camera quaternions ``qw,qx,qy,qz``, or None for points."""
+        return None if self.kind == "point" else self.states[..., -4:]
+
+    @property
+    def joints(self) -> np.ndarray | None:
+        """(A, T, 7) joint angles (radians) of a panda, else None."""
+        return self.states[..., :7] if self.kind == "panda" else None
+
+    def rotations(self) -> np.ndarray:
+        """(A, T, 3, 3) camera rotations (normalizing the quaternions)."""
+        q = self.quaternions
+        if q is None:
+            raise InputError("a point trajectory has no camera rotations")
+        return matrix_from_quat(q)
+
+    def normalized(self) -> "Trajectory":
+        """The same trajectory with unit quaternions; InputError for a zero quaternion."""
+        if self.kind == "point":
+            return self
+        q = self.quaternions
+        norm = np.linalg.norm(q, axis=-1, keepdims=True)
+        if np.any(norm == 0):
+            raise InputError("some quaternions are zero")
+        return Trajectory(self.kind, np.concatenate([self.states[..., :-4], q / norm], axis=-1))

@@ -1,0 +1,81 @@
+"""Helpers shared by the kernel modules: JIT options, the clamped exponential, the cut-off,
+sample blocks for skipping far pairs, and array layout.
+
+Pairs farther apart than ``CUTOFF_SIGMAS`` bandwidths count as exactly zero (their
+kernel value is below 2.3e-16, under float64 rounding of sums that hold the diagonal
+terms k(x, x) = 1).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import get_num_threads, njit
+
+JIT = dict(parallel=True, fastmath=True, cache=True, nogil=True)
+
+CUTOFF_HALF_R2 = 36.0  # skip sample blocks with r^2 / (2 sigma^2) > 36, where k < 2.3e-16
+CUTOFF_SIGMAS = float(np.sqrt(2.0 * CUTOFF_HALF_R2))  # 8.49 bandwidths
+
+
+@njit(cache=True, inline="always")
+def rbf_value(r2, inv2s2):
+    """exp(-r2 / (2 sigma^2)), exactly 0 beyond the cutoff.
+
+    The exponent is clamped before exp so no subnormal number is ever formed:
+    exp(-e) for e in [708, 745] is subnormal, and arithmetic on subnormals was
+    measured 30x slower here (a domain 38 bandwidths wide).
+    """
+    e = r2 * inv2s2
+    kv = np.exp(-min(e, CUTOFF_HALF_R2))
+    return kv if e < CUTOFF_HALF_R2 else 0.0
+
+
+@njit(cache=True, inline="always")
+def box_distance2(x0, x1, x2, blo, bhi, b):
+    """Squared distance from a point to the bounding box of block b (0 inside)."""
+    e0 = max(blo[0, b] - x0, 0.0, x0 - bhi[0, b])
+    e1 = max(blo[1, b] - x1, 0.0, x1 - bhi[1, b])
+    e2 = max(blo[2, b] - x2, 0.0, x2 - bhi[2, b])
+    return e0 * e0 + e1 * e1 + e2 * e2
+
+
+def sample_blocks(W3: np.ndarray, block: int = 16):
+    """Order samples (M, 3) into spatially compact blocks of at most ``block`` points.
+
+    Recursive median splits along the longest side (a k-d tree's leaves), so a
+    block's bounding box is small and far blocks can be skipped. Returns
+    (order, blo, bhi, bstart): sample permutation, block boxes (3, B) and starts (B + 1,).
+    """
+    leaves = []
+    stack = [np.arange(len(W3))]
+    while stack:
+        idx = stack.pop()
+        if len(idx) <= block:
+            leaves.append(idx)
+            continue
+        P = W3[idx]
+        axis = int(np.argmax(np.ptp(P, axis=0)))
+        half = len(idx) // 2
+        part = np.argpartition(P[:, axis], half)
+        stack += [idx[part[half:]], idx[part[:half]]]
+    order = np.concatenate(leaves)
+    sizes = np.array([len(leaf) for leaf in leaves])
+    bstart = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+    blo = np.stack([W3[leaf].min(axis=0) for leaf in leaves], axis=1)
+    bhi = np.stack([W3[leaf].max(axis=0) for leaf in leaves], axis=1)
+    return order, np.ascontiguousarray(blo), np.ascontiguousarray(bhi), bstart
+
+
+def default_blocks() -> int:
+    """Number of round-robin row blocks for the triangular sums (four per thread)."""
+    return 4 * get_num_threads()
+
+
+def as_points3(X: np.ndarray) -> np.ndarray:
+    """(N, 2) or (N, 3) positions -> C-contiguous float64 (N, 3), padding z = 0."""
+    X = np.asarray(X, dtype=np.float64)
+    if X.shape[1] == 3:
+        return np.ascontiguousarray(X)
+    out = np.zeros((X.shape[0], 3))
+    out[:, : X.shape[1]] = X
+    return out

@@ -1,0 +1,53 @@
+"""``warm_up(*names)``: compile (or load from Numba's cache) kernel families on tiny inputs, so that
+JIT start-up is not counted as solving. Names: ``rbf``, ``pose``, ``se3``, ``kinematics``; None
+entries are skipped."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from emmd_cli.kernels import kinematics, pose, rbf, se3
+from emmd_cli.kernels.common import sample_blocks
+
+
+def _rbf() -> None:
+    X = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    order, blo, bhi, bstart = sample_blocks(X)
+    Wt, p = np.ascontiguousarray(X[order].T), np.full(2, 0.5)
+    rbf.self_sum_grad(np.ascontiguousarray(X.T), 2, 1.0)
+    rbf.cross_sum_grad(X, Wt, p, blo, bhi, bstart, 1.0)
+    rbf.sample_sum(Wt, p, blo, bhi, bstart, 1.0)
+
+
+def _pose() -> None:
+    P = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    Z = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]])
+    _, blo, bhi, bstart = sample_blocks(P)
+    Pt, Zt, w = np.ascontiguousarray(P.T), np.ascontiguousarray(Z.T), np.full(2, 0.5)
+    pose.self_sum_grad(Pt, Zt, 2, 1.0, 1.0)
+    pose.cross_sum_grad(P, Z, Pt, Zt, w, blo, bhi, bstart, 1.0, 1.0)
+    pose.sample_sum(Pt, Zt, w, blo, bhi, bstart, 1.0, 1.0)
+
+
+def _se3() -> None:
+    P = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    R9 = np.tile(np.eye(3).ravel(), (2, 1))
+    _, blo, bhi, bstart = sample_blocks(P)
+    w = np.full(2, 0.5)
+    se3.self_sum_grad(P, R9, 1.0, 1.0, 0.0)
+    se3.cross_sum_grad(P, R9, P, R9, w, blo, bhi, bstart, 1.0, 1.0, 0.0)
+    se3.sample_sum(P, R9, w, blo, bhi, bstart, 1.0, 1.0, 0.0)
+
+
+def _kinematics() -> None:
+    kinematics.forward(np.zeros((1, 7)))
+
+
+FAMILIES = {"rbf": _rbf, "pose": _pose, "se3": _se3, "kinematics": _kinematics}
+
+
+def warm_up(*names: str | None) -> None:
+    """Compile or load the named kernel families (all of them without names)."""
+    for name in names or tuple(FAMILIES):
+        if name is not None:
+            FAMILIES[name]()
