@@ -3,8 +3,9 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+SMOKE  := $(abspath build/smoke)
 
-.PHONY: demo test bench paper clean
+.PHONY: demo test wheel-smoke bench paper clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -19,6 +20,14 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest
+
+# A wheel installed in a fresh venv outside the source tree: the installed package works on its own.
+wheel-smoke: $(STAMP)
+	rm -rf $(SMOKE) && mkdir -p $(SMOKE)
+	$(BIN)/python -m pip wheel -q --no-deps . -w $(SMOKE)/dist
+	$(PYTHON) -m venv $(SMOKE)/venv
+	$(SMOKE)/venv/bin/python -m pip install -q $(SMOKE)/dist/emmd-*.whl
+	cd $(SMOKE) && bash $(CURDIR)/tests/wheel_smoke.sh $(SMOKE)/venv/bin
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/kernel_throughput.py

@@ -5,4 +5,4 @@ is only the command-line front end. Heavy modules (Numba, trimesh) are imported
 lazily so ``emmd --help`` stays fast.
 """
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"

@@ -1,9 +1,10 @@
-"""Command line: ``emmd plan``, ``emmd sample``, ``emmd evaluate``.
+"""Command line: ``emmd plan``, ``sample``, ``evaluate``, ``compare``, ``info``.
 
 Only parsing, one library call and printing live here. Data goes to stdout,
 diagnostics to stderr. Exit codes: 0 success; 2 bad input or usage; 3 solved
 but infeasible beyond tolerance (output still written); 1 internal error.
-Heavy modules are imported inside the commands so ``emmd --help`` stays fast.
+Heavy modules are imported inside the commands so ``emmd --help`` stays fast
+(the one module of the package allowed to import late).
 """
 
 from __future__ import annotations
@@ -11,17 +12,48 @@ from __future__ import annotations
 import json
 import os
 import sys
+from enum import Enum
 from typing import Optional
 
 import typer
+from typer._click.exceptions import ClickException, UsageError  # typer vendors its click
+from typer.core import TyperGroup
 
+from emmd_cli import __version__
 from emmd_cli.errors import InputError
 
+class _Group(TyperGroup):
+    """Usage errors as one ``error: ...`` line and a ``try '... --help'`` hint (exit 2), like every other error."""
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
+        if not standalone_mode:
+            return super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        try:
+            rv = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        except UsageError as err:
+            if type(err).__name__ == "NoArgsIsHelpError":  # `emmd` alone prints the help
+                err.show()
+                sys.exit(err.exit_code)
+            _err(f"error: {err.format_message()}")
+            if err.ctx is not None:
+                _err(f"try '{err.ctx.command_path} --help'")
+            sys.exit(2)
+        except ClickException as err:
+            err.show()
+            sys.exit(err.exit_code)
+        except typer.Abort:
+            _err("interrupted")
+            sys.exit(130)
+        sys.exit(rv if isinstance(rv, int) else 0)
+
+
 app = typer.Typer(
+    cls=_Group,
     add_completion=False,
     no_args_is_help=True,
     pretty_exceptions_enable=False,
     rich_markup_mode=None,
+    context_settings={"help_option_names": ["-h", "--help"]},
     help="Ergodic coverage trajectories by kernel maximum mean discrepancy (E-MMD).\n\n"
     "INPUT is a mesh (STL, OBJ, PLY, OFF, GLB), a point cloud (PLY without faces), a sample file "
     "(CSV with header x,y[,z][,nx,ny,nz][,w], NPY, NPZ), the name of a bundled mesh (bunny, featuretype, "
@@ -30,17 +62,35 @@ app = typer.Typer(
 )
 
 EXIT_INFEASIBLE = 3
+EXTRAS = {"matplotlib": "plot", "mpl_toolkits": "plot", "fast_tsp": "baselines", "robust_laplacian": "baselines"}
+
+
+class RobotName(str, Enum):
+    point = "point"
+    drone = "drone"
+    panda = "panda"
+
+
+class KernelName(str, Enum):
+    pose = "pose"
+    se3 = "se3"
 
 
 def _err(msg: str) -> None:
     sys.stderr.write(msg.rstrip("\n") + "\n")
 
 
-def _guard(fn):
-    """Run a command body: InputError -> message + exit 2; anything unexpected -> exit 1."""
+def _guard(fn, debug: bool = False):
+    """Run a command body: InputError or a missing optional extra -> message + exit 2; anything
+    unexpected -> exit 1 (``--debug`` or EMMD_DEBUG=1: with its traceback)."""
+    debug = debug or bool(os.environ.get("EMMD_DEBUG"))
     try:
         return fn()
     except InputError as err:
+        if debug:
+            import traceback
+
+            traceback.print_exc()
         _err(f"error: {err}")
         raise typer.Exit(err.exit_code)
     except (typer.Exit, typer.Abort):
@@ -48,11 +98,46 @@ def _guard(fn):
     except KeyboardInterrupt:
         _err("interrupted")
         raise typer.Exit(130)
-    except Exception as err:  # pragma: no cover - a bug, reported without hiding it
-        if os.environ.get("EMMD_DEBUG"):
+    except ModuleNotFoundError as err:
+        root = (err.name or "").split(".")[0]
+        if root not in EXTRAS:
             raise
-        _err(f"internal error: {type(err).__name__}: {err} (set EMMD_DEBUG=1 for a traceback)")
+        _err(f"error: this needs the optional package '{root}': pip install 'emmd[{EXTRAS[root]}]'")
+        raise typer.Exit(2)
+    except Exception as err:  # pragma: no cover - a bug, reported without hiding it
+        if debug:
+            raise
+        _err(f"internal error: {type(err).__name__}: {err} (run with --debug for a traceback)")
         raise typer.Exit(1)
+
+
+def _version(value: bool) -> None:
+    if value:
+        print(f"emmd {__version__}")
+        raise typer.Exit(0)
+
+
+@app.callback()
+def main_options(
+    version: bool = typer.Option(False, "--version", callback=_version, is_eager=True, help="Print the version and exit."),
+):
+    """Ergodic coverage trajectories by kernel maximum mean discrepancy (E-MMD)."""
+
+
+def _first_run_note(quiet: bool) -> None:
+    """Say once, before the first solve after an install, that the kernels are being compiled."""
+    from emmd_cli.kernels.cache_dir import kernels_compiled
+
+    if not quiet and not kernels_compiled():
+        _err("compiling the numerical kernels (first run after install; cached for later runs) ...")
+
+
+def _solver_log(record) -> None:
+    _err(f"outer {record.outer:3d}  it {record.iterations:5d}  objective {record.cost:.6g}  "
+         f"violation {record.violation:.3g}  rho {record.rho:.3g}  step {record.step:.3g}")
+
+
+DEBUG_HELP = "On an error, print the traceback too."
 
 
 def _bandwidth(value: Optional[str]):
@@ -112,8 +197,8 @@ def plan(
     horizon: Optional[int] = typer.Option(None, "--horizon", "-T", help="Time steps T per agent [default: 100]."),
     samples: Optional[int] = typer.Option(None, "--samples", "-M", help="Surface/box samples M [default: 2000]."),
     bandwidth: Optional[str] = typer.Option(None, "--bandwidth", help="RBF bandwidth sigma (a length) or 'auto' [default: auto]."),
-    robot: str = typer.Option("point", "--robot", help="Robot model: point, drone (camera poses) or panda (arm with a wrist camera)."),
-    kernel: str = typer.Option("pose", "--kernel", help="Drone kernel: pose (RBF x von Mises-Fisher on the view, fast) or se3 (log-map kernel)."),
+    robot: RobotName = typer.Option(RobotName.point, "--robot", help="Robot model: point, drone (camera poses) or panda (arm with a wrist camera)."),
+    kernel: KernelName = typer.Option(KernelName.pose, "--kernel", help="Camera robots' kernel: pose (RBF x von Mises-Fisher on the view, fast) or se3 (log-map kernel)."),
     max_turn: Optional[float] = typer.Option(None, "--max-turn", help="Drone: max rotation per step, radians [default: 0.5]."),
     clearance: Optional[float] = typer.Option(None, "--clearance", help="Drone: min distance to the surface [default: stand-off / 2]."),
     flip_normals: bool = typer.Option(False, "--flip-normals", help="Reverse the mesh normals (if the outward guess is wrong)."),
@@ -126,6 +211,8 @@ def plan(
     json_out: bool = typer.Option(False, "--json", help="Print the metrics as one JSON object on stdout."),
     preview: Optional[str] = typer.Option(None, "--preview", help="Write a picture of domain and path (PNG/PDF/SVG)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar or summary on stderr."),
+    verbose: bool = typer.Option(False, "--verbose", "-v", help="Log every outer solver iteration on stderr (iterations, objective, violation, rho, step)."),
+    debug: bool = typer.Option(False, "--debug", help=DEBUG_HELP),
 ):
     """Plan an ergodic coverage trajectory and write it as CSV or NPZ."""
 
@@ -141,12 +228,13 @@ def plan(
         check_output(preview, PREVIEW_SUFFIXES, "preview")
         req = PlanRequest(input=input, spec=spec, horizon=horizon, samples=samples, bandwidth=_bandwidth(bandwidth),
                           standoff=standoff, max_step=max_step, agents=agents, seed=seed, max_iter=max_iter,
-                          robot=robot, kernel=kernel, max_turn=max_turn, clearance=clearance,
+                          robot=robot.value, kernel=kernel.value, max_turn=max_turn, clearance=clearance,
                           flip_normals=flip_normals or None)
         prob = build_problem(req)
-        bar = _Progress(not quiet, prob.solver.max_iter)
+        _first_run_note(quiet)
+        bar = _Progress(not quiet and not verbose, prob.solver.max_iter)
         try:
-            result = solve(prob, bar)
+            result = solve(prob, bar, _solver_log if verbose else None)
         finally:
             bar.close()
         if out is not None:
@@ -158,7 +246,8 @@ def plan(
                            mesh=prob.domain.mesh, frustum_size=0.5 * prob.standoff)
         m = result.metrics
         if json_out:
-            print(json.dumps(m, sort_keys=True))
+            print(json.dumps({**m, "version": __version__, "seed": prob.solver.seed, "config": result.config},
+                             sort_keys=True))
         if not quiet:
             _err(f"planned {m['agents']}x{m['horizon']} {prob.robot} steps on {prob.domain.source}: "
                  f"MMD^2 {m['mmd2']:.4g}, coverage {m['coverage']:.1%}, length {m['length']:.4g}, "
@@ -169,7 +258,7 @@ def plan(
                  "start/end/bounds against --max-step, --max-turn, --clearance and --horizon")
             raise typer.Exit(EXIT_INFEASIBLE)
 
-    _guard(body)
+    _guard(body, debug)
 
 
 @app.command()
@@ -180,6 +269,7 @@ def sample(
     standoff: Optional[float] = typer.Option(None, "--standoff", help="Push samples along normals by D."),
     seed: Optional[int] = typer.Option(None, "--seed", help="Random seed [default: 0]."),
     output: str = typer.Option("-", "--output", "-o", help="SAMPLES.csv, SAMPLES.npz or - (CSV on stdout)."),
+    debug: bool = typer.Option(False, "--debug", help=DEBUG_HELP),
 ):
     """Sample the domain (with stand-off and utility weights) and write x,y[,z][,nx,ny,nz],w."""
 
@@ -192,12 +282,12 @@ def sample(
         ss = build_samples(PlanRequest(input=input, spec=spec, samples=samples, standoff=standoff, seed=seed))
         write_samples(ss.targets, ss.domain.normals, ss.weights, output)
 
-    _guard(body)
+    _guard(body, debug)
 
 
 @app.command()
 def evaluate(
-    trajectory: str = typer.Argument(..., help="Trajectory CSV (t,x,y[,z]) or NPZ written by emmd plan."),
+    trajectory: str = typer.Argument(..., help="Trajectory CSV or NPZ written by emmd plan (any robot), or - (CSV on stdin)."),
     input: Optional[str] = typer.Argument(None, help=_INPUT_HELP + " Sampled as emmd plan would."),
     samples_file: Optional[str] = typer.Option(None, "--samples", help="Sample file to score against (CSV/NPY/NPZ)."),
     spec: Optional[str] = typer.Option(None, "--spec", help="YAML utility spec (with INPUT)."),
@@ -207,14 +297,19 @@ def evaluate(
     radius: Optional[float] = typer.Option(None, "--radius", help="Coverage radius R [default: sigma]."),
     seed: Optional[int] = typer.Option(None, "--seed", help="Random seed for sampling INPUT [default: 0]."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object."),
+    debug: bool = typer.Option(False, "--debug", help=DEBUG_HELP),
 ):
     """Score a trajectory: mmd2, emmd, coverage, length, max_step."""
 
     def body():
         from emmd_cli.evaluate import evaluate_trajectory
 
-        if (samples_file is None) == (input is None):
-            raise InputError("give exactly one of INPUT or --samples")
+        if samples_file is not None and input is not None:
+            raise InputError("give one of INPUT or --samples, not both")
+        if samples_file is None and input is None and spec is None:
+            raise InputError("give INPUT, --samples, or a --spec that names a domain")
+        if trajectory == "-" and "-" in (input, samples_file):
+            raise InputError("the trajectory and the samples cannot both come from stdin")
         for name, val in (("bandwidth", bandwidth), ("radius", radius)):
             if val is not None and not (0 < val < float("inf")):
                 raise InputError(f"--{name} must be positive, got {val}")
@@ -226,7 +321,7 @@ def evaluate(
             for k in sorted(m):
                 print(f"{k:16s} {m[k]:.6g}" if isinstance(m[k], float) else f"{k:16s} {m[k]}")
 
-    _guard(body)
+    _guard(body, debug)
 
 
 @app.command()
@@ -244,6 +339,7 @@ def compare(
     json_out: bool = typer.Option(False, "--json", help='Print {"methods": {name: {mmd2, coverage, length, spectral, seconds}}}.'),
     preview: Optional[str] = typer.Option(None, "--preview", help="Write a panel of every method's path (PNG/PDF/SVG)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress on stderr."),
+    debug: bool = typer.Option(False, "--debug", help=DEBUG_HELP),
 ):
     """Run the baselines and E-MMD on the same task and score them with the same metrics."""
 
@@ -275,7 +371,44 @@ def compare(
             spec_v = "-" if m["spectral"] is None else f"{m['spectral']:.4g}"
             print(f"{name:16s} {m['mmd2']:10.4g} {m['coverage']:9.3f} {m['length']:10.4g} {spec_v:>11s} {m['seconds']:8.2f}")
 
-    _guard(body)
+    _guard(body, debug)
+
+
+@app.command()
+def info(
+    input: Optional[str] = typer.Argument(None, help=_INPUT_HELP + " Optional when the spec names a domain."),
+    spec: Optional[str] = typer.Option(None, "--spec", help="YAML utility spec."),
+    robot: RobotName = typer.Option(RobotName.point, "--robot", help="The robot whose defaults to show."),
+    horizon: Optional[int] = typer.Option(None, "--horizon", "-T", help="Horizon the defaults are for [default: 100]."),
+    json_out: bool = typer.Option(False, "--json", help="Print one JSON object."),
+    debug: bool = typer.Option(False, "--debug", help=DEBUG_HELP),
+):
+    """Summarize an input: kind, extents, bodies, watertight, faces or points, and the defaults plan would pick."""
+
+    def body():
+        from emmd_cli.info import describe
+
+        d = describe(input, spec=spec, robot=robot.value, horizon=horizon)
+        if json_out:
+            print(json.dumps(d, sort_keys=True))
+            return
+        for key, value in d.items():
+            if isinstance(value, dict):
+                print(f"{key}:")
+                for k, v in value.items():
+                    print(f"  {k:18s} {_fmt(v)}")
+            else:
+                print(f"{key:20s} {_fmt(value)}")
+
+    _guard(body, debug)
+
+
+def _fmt(value) -> str:
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    if isinstance(value, list):
+        return "[" + ", ".join(_fmt(v) for v in value) + "]"
+    return str(value)
 
 
 def main() -> None:

@@ -40,3 +40,13 @@ def ensure_writable_cache() -> str | None:
             os.environ["NUMBA_CACHE_DIR"] = cand
             return cand
     return None
+
+
+def kernels_compiled() -> bool:
+    """True when Numba's cache (the in-tree one or ``NUMBA_CACHE_DIR``) already holds compiled RBF kernels,
+    i.e. this is not the first run after an install."""
+    here = Path(__file__).resolve().parent
+    root = os.environ.get("NUMBA_CACHE_DIR")
+    if root:
+        return any(Path(root).rglob("rbf.cross_sum_grad-*.nbi"))
+    return any((here / "__pycache__").glob("rbf.cross_sum_grad-*.nbi"))

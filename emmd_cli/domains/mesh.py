@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import trimesh
 
 from emmd_cli.errors import InputError
 
@@ -17,8 +18,6 @@ def read_geometry(path: str):
     OBJ materials and textures are skipped (they need Pillow and say nothing about
     the geometry). Raises InputError for unreadable or non-geometry files.
     """
-    import trimesh
-
     p = Path(path)
     suffix = p.suffix.lower()
     kwargs = {"skip_materials": True} if suffix == ".obj" else {}
@@ -55,8 +54,6 @@ def orient_outward(mesh):
     volume about the centroid is negative, which orients mostly-closed scans
     outward. ``--flip-normals`` overrides the result.
     """
-    import trimesh
-
     trimesh.repair.fix_normals(mesh, multibody=True)
     if not mesh.is_watertight:
         v = mesh.vertices - mesh.vertices.mean(axis=0)

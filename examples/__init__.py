@@ -1,0 +1,1 @@
+"""Commented example specs, installed with emmd so that ``--spec NAME`` finds them by name."""
