@@ -56,3 +56,13 @@ class Robot(Protocol):
 def no_constraint(z: np.ndarray) -> Block:
     """An empty constraint block."""
     return np.zeros(0), lambda v: np.zeros_like(z)
+
+
+def acceleration_cost(X: np.ndarray) -> tuple[float, np.ndarray]:
+    """sum_t |x_{t+1} - 2 x_t + x_{t-1}|^2 over a (T, k) sequence and its gradient (T, k)."""
+    A = X[2:] - 2 * X[1:-1] + X[:-2]
+    g = np.zeros_like(X)
+    g[2:] += 2 * A
+    g[1:-1] -= 4 * A
+    g[:-2] += 2 * A
+    return float(np.sum(A * A)), g

@@ -25,7 +25,7 @@ import numpy as np
 from emmd_cli import lie
 from emmd_cli.clearance import clearance_points
 
-from emmd_cli.robots import no_constraint
+from emmd_cli.robots import acceleration_cost, no_constraint
 
 
 def _vee_skew(W: np.ndarray) -> np.ndarray:
@@ -91,17 +91,13 @@ class DroneRobot:
     # --- cost ------------------------------------------------------------------------------------
     def running_cost(self, z):
         P, R = self.poses(z)
-        A = P[2:] - 2 * P[1:-1] + P[:-2]
-        gP = np.zeros_like(P)
-        gP[2:] += 2 * A
-        gP[1:-1] -= 4 * A
-        gP[:-2] += 2 * A
+        acc, gP = acceleration_cost(P)
         W = np.einsum("tji,tjk->tik", R[:-1], R[1:])  # R_t^T R_{t+1}
         tr = np.trace(W, axis1=1, axis2=2)
         gD = np.zeros_like(P)
         gD[:-1] -= _vee_skew(W)
         gD[1:] -= _vee_skew(np.transpose(W, (0, 2, 1)))
-        val = self.smooth_p * float(np.sum(A * A)) + self.smooth_r * float(np.sum(3.0 - tr))
+        val = self.smooth_p * acc + self.smooth_r * float(np.sum(3.0 - tr))
         return val, self.chain(z, self.smooth_p * gP, self.smooth_r * gD)
 
     # --- constraints -----------------------------------------------------------------------------

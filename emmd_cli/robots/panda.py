@@ -19,7 +19,7 @@ import numpy as np
 
 from emmd_cli.clearance import clearance_points
 from emmd_cli.kernels.kinematics import forward
-from emmd_cli.robots import no_constraint
+from emmd_cli.robots import acceleration_cost, no_constraint
 
 Q_MIN = np.array([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973])
 Q_MAX = np.array([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973])
@@ -83,13 +83,8 @@ class PandaRobot:
         return z
 
     def running_cost(self, z):
-        Q = self.joints(z)
-        A = Q[2:] - 2 * Q[1:-1] + Q[:-2]
-        g = np.zeros_like(Q)
-        g[2:] += 2 * A
-        g[1:-1] -= 4 * A
-        g[:-2] += 2 * A
-        return self.smoothness * float(np.sum(A * A)), self.smoothness * g.ravel() * self._mask
+        acc, g = acceleration_cost(self.joints(z))
+        return self.smoothness * acc, self.smoothness * g.ravel() * self._mask
 
     def equality(self, z):
         if self.end is None:
