@@ -5,6 +5,10 @@ Conventions: angles in radians; rotation vectors phi (axis * angle); quaternions
 vectors are (rho, phi): translation part first. Batched functions take (..., 3)
 arrays. Formulas switch to Taylor series below 1e-4 rad and go through unit
 quaternions, so exp/log stay accurate near 0 and near pi.
+
+The classes :class:`SO3` and :class:`SE3` are the plain reference implementation: the tests
+check the group axioms on them and the Numba SE(3) kernel (:mod:`emmd_cli.kernels.se3`)
+against them; the planner itself uses the batched array functions.
 """
 
 from __future__ import annotations
