@@ -19,8 +19,9 @@ import typer
 from typer._click.exceptions import ClickException, UsageError  # typer vendors its click
 from typer.core import TyperGroup
 
-from emmd_cli import __version__
+from emmd_cli import __version__, defaults
 from emmd_cli.errors import InputError
+
 
 class _Group(TyperGroup):
     """Usage errors as one ``error: ...`` line and a ``try '... --help'`` hint (exit 2), like every other error."""
@@ -65,15 +66,8 @@ EXIT_INFEASIBLE = 3
 EXTRAS = {"matplotlib": "plot", "mpl_toolkits": "plot", "fast_tsp": "baselines", "robust_laplacian": "baselines"}
 
 
-class RobotName(str, Enum):
-    point = "point"
-    drone = "drone"
-    panda = "panda"
-
-
-class KernelName(str, Enum):
-    pose = "pose"
-    se3 = "se3"
+RobotName = Enum("RobotName", {name: name for name in defaults.ROBOTS}, type=str)    # choices in --help
+KernelName = Enum("KernelName", {name: name for name in defaults.KERNELS}, type=str)
 
 
 def _err(msg: str) -> None:
@@ -197,8 +191,8 @@ def plan(
     horizon: Optional[int] = typer.Option(None, "--horizon", "-T", help="Time steps T per agent [default: 100]."),
     samples: Optional[int] = typer.Option(None, "--samples", "-M", help="Surface/box samples M [default: 2000]."),
     bandwidth: Optional[str] = typer.Option(None, "--bandwidth", help="RBF bandwidth sigma (a length) or 'auto' [default: auto]."),
-    robot: RobotName = typer.Option(RobotName.point, "--robot", help="Robot model: point, drone (camera poses) or panda (arm with a wrist camera)."),
-    kernel: KernelName = typer.Option(KernelName.pose, "--kernel", help="Camera robots' kernel: pose (RBF x von Mises-Fisher on the view, fast) or se3 (log-map kernel)."),
+    robot: RobotName = typer.Option(RobotName("point"), "--robot", help="Robot model: point, drone (camera poses) or panda (arm with a wrist camera)."),
+    kernel: KernelName = typer.Option(KernelName("pose"), "--kernel", help="Camera robots' kernel: pose (RBF x von Mises-Fisher on the view, fast) or se3 (log-map kernel)."),
     max_turn: Optional[float] = typer.Option(None, "--max-turn", help="Drone: max rotation per step, radians [default: 0.5]."),
     clearance: Optional[float] = typer.Option(None, "--clearance", help="Drone: min distance to the surface [default: stand-off / 2]."),
     flip_normals: bool = typer.Option(False, "--flip-normals", help="Reverse the mesh normals (if the outward guess is wrong)."),
@@ -378,7 +372,7 @@ def compare(
 def info(
     input: Optional[str] = typer.Argument(None, help=_INPUT_HELP + " Optional when the spec names a domain."),
     spec: Optional[str] = typer.Option(None, "--spec", help="YAML utility spec."),
-    robot: RobotName = typer.Option(RobotName.point, "--robot", help="The robot whose defaults to show."),
+    robot: RobotName = typer.Option(RobotName("point"), "--robot", help="The robot whose defaults to show."),
     horizon: Optional[int] = typer.Option(None, "--horizon", "-T", help="Horizon the defaults are for [default: 100]."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object."),
     debug: bool = typer.Option(False, "--debug", help=DEBUG_HELP),

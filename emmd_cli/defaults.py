@@ -7,6 +7,10 @@ deterministically from the input (see :mod:`emmd_cli.pipelines.problem`).
 
 from __future__ import annotations
 
+ROBOTS = ("point", "drone", "panda")   # --robot (emmd_cli.pipelines.PIPELINES has one pipeline each)
+CAMERA_ROBOTS = ("drone", "panda")
+KERNELS = ("pose", "se3")              # camera robots' --kernel
+
 SAMPLES = 2000                 # surface / box samples M (sample files use all their rows)
 HORIZON = 100                  # time steps T per agent
 MAX_ITER = 200                 # NCG iterations over all outer iterations (point robots)

@@ -14,7 +14,7 @@ from emmd_cli.errors import InputError
 from emmd_cli.initial import auto_bandwidth
 from emmd_cli.io import read_trajectory
 from emmd_cli.lie import so3_log
-from emmd_cli.metrics import DEFAULT_RANGE_FACTOR, camera_metrics, trajectory_metrics
+from emmd_cli.metrics import DEFAULT_RANGE_FACTOR, camera_metrics, max_step, trajectory_metrics
 from emmd_cli.objective import PoseEMMD
 from emmd_cli.pipelines.types import PlanRequest
 from emmd_cli.proximity import point_mesh_distance
@@ -70,7 +70,7 @@ def camera_evaluation(traj: Trajectory, ss: SampleSet, sigma: float | None) -> d
     turns = np.linalg.norm(so3_log(np.einsum("tji,tjk->tik", R[:-1], R[1:])), axis=1) if len(P) > 1 else [0.0]
     m.update({
         "mmd2": float(obj.mmd2_poses(P, R)), "coverage": m["seen_area_share"], "length": polyline.length(P),
-        "max_step": float(np.max(np.linalg.norm(np.diff(P, axis=0), axis=1))) if len(P) > 1 else 0.0,
+        "max_step": max_step(P[None]),
         "max_turn": float(np.max(turns)), "bandwidth": float(sigma),
         "rotation_bandwidth": defaults.ROTATION_BANDWIDTH, "standoff": ss.standoff, "samples": int(len(ss.targets)),
         "horizon": traj.horizon, "agents": 1, "robot": traj.kind,

@@ -21,7 +21,7 @@ import numpy as np
 
 from emmd_cli.errors import InputError
 from emmd_cli.text import header_names, read_text
-from emmd_cli.trajectory import AXES, QUATERNION, Trajectory, columns, kind_of
+from emmd_cli.trajectory import AXES, QUATERNION, Trajectory, columns, kind_of, kind_of_width
 
 OUTPUT_SUFFIXES = (".csv", ".npz")
 
@@ -123,9 +123,6 @@ def write_samples(targets: np.ndarray, normals: np.ndarray | None, weights: np.n
     _emit(path, _csv_text(header, np.hstack(cols)))
 
 
-_LEGACY_KINDS = {2: "point", 3: "point", 7: "drone", 14: "panda"}  # NPZ files without a 'kind'
-
-
 def read_trajectory(path: str) -> tuple[Trajectory, float | None]:
     """The trajectory in a CSV (``-``: standard input) or NPZ file written by ``emmd plan``, and the
     stored bandwidth (NPZ only). Quaternions are normalized."""
@@ -144,7 +141,7 @@ def read_trajectory(path: str) -> tuple[Trajectory, float | None]:
         states = states[None] if states.ndim == 2 else states
         if states.ndim != 3 or states.shape[1] < 1:
             raise InputError(f"{path}: 'trajectory' must be (steps, columns) or (agents, steps, columns)")
-        kind = kind or _LEGACY_KINDS.get(states.shape[2])
+        kind = kind or kind_of_width(states.shape[2])
         if kind is None:
             raise InputError(f"{path}: {states.shape[2]} columns per step: not a point, drone or panda trajectory")
     else:
@@ -159,7 +156,7 @@ def read_trajectory(path: str) -> tuple[Trajectory, float | None]:
 
 def _read_trajectory_csv(path: str) -> tuple[str, np.ndarray]:
     source = "stdin" if path == "-" else path
-    lines = [ln for ln in read_text(path).split("\n") if ln.strip()]
+    lines = [ln for ln in read_text(path).splitlines() if ln.strip()]
     if not lines:
         raise InputError(f"{source}: an empty trajectory CSV")
     header = header_names(lines[0])
@@ -173,8 +170,7 @@ def _read_trajectory_csv(path: str) -> tuple[str, np.ndarray]:
     kind = kind_of(header)
     if kind != "point" and not all(c in header for c in (*AXES, *QUATERNION)):
         raise InputError(f"{source}: camera poses need x,y,z,qw,qx,qy,qz")
-    names = [c for c in columns(kind, 3 if "z" in header else 2)]
-    states = data[:, [header.index(c) for c in names]]
+    states = data[:, [header.index(c) for c in columns(kind, 3 if "z" in header else 2)]]
     if "agent" not in header:
         return kind, states[None]
     agent = data[:, header.index("agent")].astype(int)

@@ -33,9 +33,11 @@ class Stage:
 
 @dataclass(frozen=True)
 class Outcome:
-    """The final iterate and what it took: NCG iterations, cost evaluations, the last stop reason."""
+    """The final iterate, its violation (``robot.violation``), and what it took: NCG iterations, cost
+    evaluations, the last stop reason."""
 
     z: np.ndarray
+    violation: float
     iterations: int
     evaluations: int
     stop_reason: str
@@ -87,4 +89,5 @@ def optimize(robot: Robot, cost_for: Callable[[float], Cost], z0: np.ndarray, se
         reason = res.stop_reason
     z = project_linearized(robot, z, settings.tol, robot.projection_rounds, after=robot.recentre)
     z = robot.finish(z)
-    return Outcome(z=z, iterations=iterations, evaluations=evaluations, stop_reason=reason)
+    return Outcome(z=z, violation=float(robot.violation(z)), iterations=iterations, evaluations=evaluations,
+                   stop_reason=reason)

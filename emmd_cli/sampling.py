@@ -16,13 +16,10 @@ import numpy as np
 from emmd_cli import defaults
 from emmd_cli.domains import Domain
 from emmd_cli.domains.load import load_domain
-from emmd_cli.errors import InputError
+from emmd_cli.errors import InputError, positive
 from emmd_cli.lie import matrix_from_quat
 from emmd_cli.spec import Spec, load_spec
 from emmd_cli.utility import importance_weights
-
-CAMERA_ROBOTS = ("drone", "panda")
-
 
 @dataclass(frozen=True)
 class SampleSet:
@@ -39,17 +36,6 @@ class SampleSet:
     flipped: bool = False
 
 
-def positive(name: str, value, integer: bool = False):
-    """``value`` if it is None or a positive (whole, with ``integer``) number, else InputError."""
-    if value is None:
-        return None
-    if integer and (not isinstance(value, (int, np.integer)) or isinstance(value, bool)):
-        raise InputError(f"{name} must be a whole number, got {value!r}")
-    if not np.isfinite(value) or value <= 0:
-        raise InputError(f"{name} must be positive, got {value}")
-    return value
-
-
 def build_samples(req, spec: Spec | None = None, rng: np.random.Generator | None = None) -> SampleSet:
     """Load INPUT (or the spec's domain), push samples along normals, weight them by utility."""
     spec = spec if spec is not None else load_spec(req.spec)
@@ -63,7 +49,7 @@ def build_samples(req, spec: Spec | None = None, rng: np.random.Generator | None
     if standoff is not None and (not np.isfinite(standoff) or standoff < 0):
         raise InputError(f"standoff must be zero or positive, got {standoff}")
     if standoff is None:
-        camera = domain.kind == "mesh" or req.robot in CAMERA_ROBOTS
+        camera = domain.kind == "mesh" or req.robot in defaults.CAMERA_ROBOTS
         standoff = defaults.STANDOFF_FRACTION * domain.extent if camera else 0.0
     flip = req.flip_normals if req.flip_normals is not None else bool(spec.robot.flip_normals)
     if flip and domain.normals is not None:

@@ -25,13 +25,13 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Hashable
-from importlib import resources
 from pathlib import Path
 from typing import Annotated, Literal, Union
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from emmd_cli import bundled
 from emmd_cli.errors import InputError
 from emmd_cli.text import read_text
 
@@ -224,11 +224,7 @@ class _UniqueKeyLoader(yaml.SafeLoader):
 
 def bundled_examples() -> dict[str, Path]:
     """The example specs shipped with emmd, by file stem."""
-    try:
-        root = resources.files("emmd_cli.examples")
-        return {Path(e.name).stem: Path(str(e)) for e in root.iterdir() if e.name.endswith(".yaml")}
-    except (ModuleNotFoundError, FileNotFoundError):
-        return {}
+    return bundled.files("emmd_cli.examples", (".yaml",))
 
 
 def resolve_spec(path: str) -> str:

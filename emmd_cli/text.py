@@ -10,10 +10,11 @@ from emmd_cli.errors import InputError
 
 
 def read_text(path: str) -> str:
-    """A text file (``-``: standard input) as UTF-8 with any byte-order mark dropped; line ends of any kind."""
+    """A text file (``-``: standard input) as UTF-8 with any byte-order mark dropped (split it with
+    ``splitlines``, which takes every kind of line end)."""
     try:
         data = sys.stdin.buffer.read() if path == "-" else Path(path).read_bytes()
-        return data.decode("utf-8-sig").replace("\r\n", "\n").replace("\r", "\n")
+        return data.decode("utf-8-sig")
     except FileNotFoundError:
         raise InputError(f"file not found: {path}") from None
     except (OSError, UnicodeDecodeError) as err:

@@ -22,7 +22,8 @@ from emmd_cli.lie import matrix_from_quat
 AXES = ("x", "y", "z")
 QUATERNION = ("qw", "qx", "qy", "qz")
 JOINTS = tuple(f"q{i}" for i in range(1, 8))
-KINDS = ("point", "drone", "panda")
+WIDTHS = {"point": (2, 3), "drone": (7,), "panda": (14,)}  # state columns per kind
+KINDS = tuple(WIDTHS)
 
 
 def columns(kind: str, width: int) -> tuple[str, ...]:
@@ -32,6 +33,11 @@ def columns(kind: str, width: int) -> tuple[str, ...]:
     if kind == "drone":
         return (*AXES, *QUATERNION)
     return (*JOINTS, *AXES, *QUATERNION)
+
+
+def kind_of_width(width: int) -> str | None:
+    """The kind whose states have ``width`` columns (NPZ files from before the ``kind`` entry), or None."""
+    return next((kind for kind, widths in WIDTHS.items() if width in widths), None)
 
 
 def kind_of(names) -> str:
@@ -54,11 +60,10 @@ class Trajectory:
     def __post_init__(self):
         if self.kind not in KINDS:
             raise InputError(f"unknown trajectory kind '{self.kind}' (known: {', '.join(KINDS)})")
-        expected = {"drone": 7, "panda": 14}.get(self.kind)
-        w = self.states.shape[-1] if self.states.ndim == 3 else -1
-        if self.states.ndim != 3 or (expected is not None and w != expected) or (expected is None and w not in (2, 3)):
+        widths = WIDTHS[self.kind]
+        if self.states.ndim != 3 or self.states.shape[-1] not in widths:
             raise InputError(f"a {self.kind} trajectory needs states of shape (agents, steps, "
-                             f"{expected or '2 or 3'}), got {self.states.shape}")
+                             f"{' or '.join(map(str, widths))}), got {self.states.shape}")
 
     @property
     def columns(self) -> tuple[str, ...]:

@@ -45,8 +45,5 @@ def ensure_writable_cache() -> str | None:
 def kernels_compiled() -> bool:
     """True when Numba's cache (the in-tree one or ``NUMBA_CACHE_DIR``) already holds compiled RBF kernels,
     i.e. this is not the first run after an install."""
-    here = Path(__file__).resolve().parent
-    root = os.environ.get("NUMBA_CACHE_DIR")
-    if root:
-        return any(Path(root).rglob("rbf.cross_sum_grad-*.nbi"))
-    return any((here / "__pycache__").glob("rbf.cross_sum_grad-*.nbi"))
+    root = os.environ.get("NUMBA_CACHE_DIR") or Path(__file__).resolve().parent / "__pycache__"
+    return any(Path(root).rglob("rbf.cross_sum_grad-*.nbi"))

@@ -162,14 +162,13 @@ def run(task: Task) -> Result:
                               schedule=False, seed=task.seed)
     out = optimize(ps.robot, lambda factor: cost, ps.z0, settings)
     seconds = time.perf_counter() - t0
-    viol = ps.robot.violation(out.z)
     paths = ps.to_domain(out.z)
     info = {
         "bandwidth_s": s,
         "metric": metric_value_grad(paths[0], comps, s)[0],
         "initial_metric": metric_value_grad(ps.to_domain(ps.z0)[0], comps, s)[0],
-        "max_violation": float(viol),
-        "feasible": bool(viol <= TOL),
+        "max_violation": out.violation,
+        "feasible": bool(out.violation <= TOL),
         "iterations": out.iterations,
         "evaluations": out.evaluations,
         "stop_reason": out.stop_reason,

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
+from emmd_cli import bundled
 from emmd_cli.domains import Domain
 from emmd_cli.domains.box import box_domain
 from emmd_cli.domains.mesh import (MESH_SUFFIXES, check_mesh, orient_outward, read_geometry, surface_sampler,
@@ -19,15 +19,7 @@ SAMPLE_SUFFIXES = {".csv", ".npy", ".npz"}
 
 def bundled_meshes() -> dict[str, Path]:
     """Bundled sample meshes by name (file stem, lower case)."""
-    out = {}
-    try:
-        root = resources.files("emmd_cli.sample_meshes")
-        for entry in root.iterdir():
-            if Path(entry.name).suffix.lower() in MESH_SUFFIXES:
-                out[Path(entry.name).stem.lower()] = Path(str(entry))
-    except (ModuleNotFoundError, FileNotFoundError):
-        pass
-    return out
+    return bundled.files("emmd_cli.sample_meshes", MESH_SUFFIXES)
 
 
 def resolve_input(name: str) -> str:

@@ -82,7 +82,7 @@ def read_csv(path: str) -> Domain:
     """CSV samples with a header line (names may be quoted; a UTF-8 byte-order mark and CRLF line ends
     are fine); ``-`` reads standard input."""
     source = "stdin" if path == "-" else path
-    lines = [ln for ln in read_text(path).split("\n") if ln.strip() and not ln.lstrip().startswith("#")]
+    lines = [ln for ln in read_text(path).splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
     if not lines:
         raise InputError(f"{source}: empty sample file")
     names = [unquote(n) for n in lines[0].split(",")]

@@ -15,21 +15,20 @@ import numpy as np
 
 from emmd_cli import defaults, lie
 from emmd_cli.clearance import SurfaceDistance
-from emmd_cli.errors import InputError
+from emmd_cli.errors import InputError, positive
 from emmd_cli import polyline
+from emmd_cli.metrics import max_step
 from emmd_cli.objective import SE3EMMD, PoseEMMD
 from emmd_cli.pipelines.types import CameraOptions, PlanProblem, PlanRequest
 from emmd_cli.proximity import point_mesh_distance
-from emmd_cli.sampling import positive
 
-KERNELS = ("pose", "se3")
 CLEARANCE_SAMPLES = 20_000  # dense surface samples (at least) for the clearance k-d tree
 
 
 def check_request(req: PlanRequest, agents: int) -> None:
     """What a camera robot needs of the request before anything is loaded."""
-    if req.kernel not in KERNELS:
-        raise InputError(f"--kernel {req.kernel} is not available (available: {', '.join(KERNELS)})")
+    if req.kernel not in defaults.KERNELS:
+        raise InputError(f"--kernel {req.kernel} is not available (available: {', '.join(defaults.KERNELS)})")
     if agents != 1:
         raise InputError(f"--robot {req.robot} plans one robot (--agents 1)")
     if req.standoff is not None and req.standoff <= 0:
@@ -118,7 +117,7 @@ def scores(problem: PlanProblem, fr: CameraFrame, P: np.ndarray, R: np.ndarray) 
     clear = point_mesh_distance(P, *dom.mesh) if dom.mesh is not None else fr.surface.unsigned(fr.internal(P)) * fr.scale
     return {
         "mmd2": float(mmd2), "emmd": float(mmd2 - obj.constant), "length": polyline.length(P),
-        "max_step": float(np.max(np.linalg.norm(np.diff(P, axis=0), axis=1))),
+        "max_step": max_step(P[None]),
         "min_clearance": float(clear.min()), "clearance_bound": cam.clearance,
         "rotation_bandwidth": cam.sigma_r, "kernel": cam.kernel,
     }

@@ -97,7 +97,7 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     P = P_int * fr.scale + fr.centre
     turns = np.linalg.norm(lie.so3_log(np.einsum("tji,tjk->tik", R[:-1], R[1:])), axis=1)
     metrics = {**camera.scores(problem, fr, P, R), "max_turn": float(turns.max()), "max_turn_bound": cam.turn,
-               **solver_metrics(problem, out, robot.violation(out.z), seconds)}
+               **solver_metrics(problem, out, seconds)}
     seen = camera_metrics(problem.domain.surface, problem.normals, problem.weights, P, R[:, :, 2],
                           DEFAULT_RANGE_FACTOR * problem.standoff)
     metrics.update(seen, coverage=seen["seen_area_share"])

@@ -89,7 +89,7 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
         "joint_limit_margin": float(min(np.min(Q - robot.q_min), np.min(robot.q_max - Q))),
         "max_velocity_ratio": float(np.max(np.abs(np.diff(Q, axis=0)) / robot.vstep)),
         "unreachable_targets": int((~reachable).sum()), "dt": arm.dt,
-        **solver_metrics(problem, out, robot.violation(out.z), seconds),
+        **solver_metrics(problem, out, seconds),
     }
     states = np.concatenate([Q, P, lie.quat_from_matrix(R)], axis=1)[None]
     return Plan(trajectory=Trajectory("panda", states), problem=problem, metrics=metrics, config=problem.config())

@@ -105,5 +105,5 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     seconds = time.perf_counter() - t0
     paths = ps.to_domain(out.z)
     metrics = trajectory_metrics(problem.targets, problem.weights, paths, problem.sigma)
-    metrics.update(solver_metrics(problem, out, ps.robot.violation(out.z), seconds))
+    metrics.update(solver_metrics(problem, out, seconds))
     return Plan(trajectory=Trajectory("point", paths), problem=problem, metrics=metrics, config=problem.config())

@@ -11,12 +11,12 @@ from __future__ import annotations
 import numpy as np
 
 from emmd_cli import defaults
-from emmd_cli.errors import InputError
+from emmd_cli.errors import InputError, positive
 from emmd_cli.initial import auto_bandwidth
 from emmd_cli.pipelines import PIPELINES
 from emmd_cli.pipelines.camera import check_request
 from emmd_cli.pipelines.types import PlanProblem, PlanRequest, SolverSettings
-from emmd_cli.sampling import CAMERA_ROBOTS, build_samples, positive
+from emmd_cli.sampling import build_samples
 from emmd_cli.spec import load_spec
 
 
@@ -30,7 +30,7 @@ def build_problem(req: PlanRequest) -> PlanProblem:
     seed = req.seed if req.seed is not None else (spec.sampling.seed or 0)
     if req.robot not in PIPELINES:
         raise InputError(f"robot '{req.robot}' is not available (available: {', '.join(PIPELINES)})")
-    camera = req.robot in CAMERA_ROBOTS
+    camera = req.robot in defaults.CAMERA_ROBOTS
     if camera:
         check_request(req, agents)
     rng = np.random.default_rng(seed)

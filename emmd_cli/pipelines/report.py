@@ -6,11 +6,11 @@ from emmd_cli.optimize import Outcome
 from emmd_cli.pipelines.types import PlanProblem
 
 
-def solver_metrics(problem: PlanProblem, outcome: Outcome, violation: float, seconds: float) -> dict:
+def solver_metrics(problem: PlanProblem, outcome: Outcome, seconds: float) -> dict:
     """Violation and verdict (feasible: violation <= tol), solver counts, and the resolved sizes."""
     return {
-        "max_violation": float(violation),
-        "feasible": bool(violation <= problem.solver.tol),
+        "max_violation": outcome.violation,
+        "feasible": bool(outcome.violation <= problem.solver.tol),
         "solve_seconds": float(seconds),
         "iterations": outcome.iterations,
         "evaluations": outcome.evaluations,
