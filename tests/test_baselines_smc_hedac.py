@@ -8,6 +8,7 @@ import trimesh
 
 from emmd_cli.baselines import NotApplicable, Task, get, hedac, smc
 from emmd_cli.domains.mesh import surface_sampler
+from emmd_cli.domains.repair import weld
 from emmd_cli.proximity import point_mesh_distance
 
 UNIT = (np.zeros(2), np.ones(2))
@@ -190,7 +191,7 @@ def test_closest_point_is_on_the_mesh_and_nearest(rng):
 def test_weld_turns_a_triangle_soup_back_into_the_mesh():
     V, F = sphere()
     soup_V, soup_F = V[F].reshape(-1, 3), np.arange(3 * len(F)).reshape(-1, 3)  # every face its own corners
-    W, G = hedac.weld(soup_V, soup_F)
+    W, G = weld(soup_V, soup_F)
     assert len(W) == len(V) and len(G) == len(F)
     np.testing.assert_array_equal(W[G], V[F])  # same triangles, same winding
 

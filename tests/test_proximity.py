@@ -8,7 +8,7 @@ from emmd_cli.proximity import point_mesh_distance
 def test_distance_to_a_box():
     box = trimesh.creation.box(extents=(2, 2, 2))
     P = np.array([[0, 0, 3.0], [3, 3, 0], [0.5, 0.2, 0.0], [2, 0, 0]])
-    d = point_mesh_distance(P, box.vertices, box.faces, chunk=50)
+    d = point_mesh_distance(P, box.vertices, box.faces)
     assert d == pytest.approx([2.0, np.sqrt(8.0), 0.5, 1.0])  # the third point is inside, 0.5 from a face
 
 

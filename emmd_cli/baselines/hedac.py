@@ -50,6 +50,7 @@ from scipy.spatial import cKDTree
 from trimesh.remesh import subdivide_to_size
 
 from emmd_cli.baselines import NotApplicable, Result, Task, unit_or_random
+from emmd_cli.domains.repair import weld
 from emmd_cli.proximity import closest_on_triangles
 
 GRID = 100          # cells per side of the 2-D grid
@@ -359,19 +360,6 @@ def surface_step(surface: "Surface", p: np.ndarray, face: int, q: np.ndarray, di
         r = rng.standard_normal(3)
         direction = unit_or_random(r - (r @ n) * n, rng)
     return p, face, q
-
-
-def weld(V: np.ndarray, F: np.ndarray, tol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
-    """Merge vertices closer than ``tol`` times the extent (STL triangle soups), drop collapsed faces.
-
-    The Laplacian, the vertex normals and the walk across edges need shared vertices.
-    """
-    extent = max(float(np.max(np.ptp(V, axis=0))), 1e-300)
-    key = np.round((V - V.min(axis=0)) / (tol * extent)).astype(np.int64)
-    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    F2 = inverse.reshape(-1)[F]
-    keep = (F2[:, 0] != F2[:, 1]) & (F2[:, 1] != F2[:, 2]) & (F2[:, 2] != F2[:, 0])
-    return V[first], F2[keep]
 
 
 def refine(V: np.ndarray, F: np.ndarray, sigma: float) -> tuple[np.ndarray, np.ndarray]:

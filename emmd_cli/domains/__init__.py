@@ -25,7 +25,8 @@ class Domain:
         fields: per-sample scalar fields by name (PLY properties, CSV columns).
         weights: (M,) given importance weights (sample files), or None.
         bounds: (lo, hi) of the domain for boxes, else None.
-        extent: the largest side of the samples' bounding box (the domain's length scale).
+        extent: the largest side of the bounding box of the mesh (its vertices used by faces), else of
+            the samples: the domain's length scale, the same for every seed.
         draw: ``draw(n, rng) -> (surface, normals, fields)`` fresh samples of the same distribution,
             or None where only the given samples exist.
         source: a human-readable name of the input.
@@ -39,7 +40,8 @@ class Domain:
     bounds: tuple[np.ndarray, np.ndarray] | None = None
     draw: Callable | None = None
     source: str = ""
-    mesh: tuple[np.ndarray, np.ndarray] | None = None  # (vertices, faces) of a mesh domain, for previews
+    mesh: tuple[np.ndarray, np.ndarray] | None = None  # (vertices, faces) of a mesh domain, repaired
+    repair: object = None  # emmd_cli.domains.repair.RepairReport of a mesh domain
 
     @property
     def dim(self) -> int:
@@ -47,5 +49,5 @@ class Domain:
 
     @property
     def extent(self) -> float:
-        span = self.surface.max(axis=0) - self.surface.min(axis=0)
-        return float(span.max())
+        pts = self.mesh[0] if self.mesh is not None else self.surface
+        return float(np.max(pts.max(axis=0) - pts.min(axis=0)))

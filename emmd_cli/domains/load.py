@@ -5,12 +5,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from emmd_cli import bundled
 from emmd_cli.domains import Domain
 from emmd_cli.domains.box import box_domain
-from emmd_cli.domains.mesh import (MESH_SUFFIXES, check_mesh, orient_outward, read_geometry, surface_sampler,
-                                   vertex_fields)
+from emmd_cli.domains.mesh import MESH_SUFFIXES, check_mesh, read_geometry, surface_sampler, vertex_fields
+from emmd_cli.domains.repair import repair
 from emmd_cli.domains.sample_files import cloud_domain, read_csv, read_npy, read_npz
 from emmd_cli.errors import InputError
 
@@ -58,13 +59,24 @@ def load_input(name: str, count: int, rng: np.random.Generator) -> Domain:
 
 
 def mesh_domain(mesh, path: str, count: int, rng: np.random.Generator) -> Domain:
+    """A mesh repaired (:mod:`emmd_cli.domains.repair`: welded, faces turned outward by the
+    inside/outside test) and sampled by area; per-vertex fields follow the welded vertices."""
     v, f = check_mesh(mesh, path)
-    mesh = orient_outward(type(mesh)(vertices=v, faces=f, process=False))
-    v, f = np.asarray(mesh.vertices, dtype=float), np.asarray(mesh.faces, dtype=np.int64)
-    draw = surface_sampler(v, f, vertex_fields(mesh, len(v)))
-    surface, normals, fields = draw(count, rng)
-    return Domain(kind="mesh", surface=surface, normals=normals, fields=fields, draw=draw, source=path,
-                  mesh=(v, f))
+    fields = vertex_fields(mesh, len(v))
+    v, f, report = repair(v, f)
+    if fields:  # the welded vertex i came from the first input vertex at its position
+        first = _first_sources(np.asarray(mesh.vertices, dtype=float), v)
+        fields = {name: vals[first] for name, vals in fields.items()}
+    check_mesh(type(mesh)(vertices=v, faces=f, process=False), path)
+    draw = surface_sampler(v, f, fields)
+    surface, normals, sampled = draw(count, rng)
+    return Domain(kind="mesh", surface=surface, normals=normals, fields=sampled, draw=draw, source=path,
+                  mesh=(v, f), repair=report)
+
+
+def _first_sources(original: np.ndarray, welded: np.ndarray) -> np.ndarray:
+    """Index of the input vertex nearest each welded vertex."""
+    return cKDTree(original).query(welded)[1]
 
 
 def load_domain(name: str | None, spec, count: int, rng: np.random.Generator) -> Domain:

@@ -45,25 +45,6 @@ def read_geometry(path: str):
     return geom
 
 
-def orient_outward(mesh):
-    """Consistent winding with outward normals, in place (see README "normals").
-
-    trimesh's ``fix_normals`` winds every connected body consistently and turns
-    watertight bodies outward (positive volume). Open bodies (scans, field
-    meshes) have no inside; for them the whole mesh is flipped when its signed
-    volume about the centroid is negative, which orients mostly-closed scans
-    outward. ``--flip-normals`` overrides the result.
-    """
-    trimesh.repair.fix_normals(mesh, multibody=True)
-    if not mesh.is_watertight:
-        v = mesh.vertices - mesh.vertices.mean(axis=0)
-        tri = v[mesh.faces]
-        signed = np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum() / 6.0
-        if signed < 0:
-            mesh.invert()
-    return mesh
-
-
 def vertex_fields(geom, count: int) -> dict[str, np.ndarray]:
     """Scalar per-vertex PLY properties (colour channels, quality, ...) other than positions and normals."""
     raw = (geom.metadata or {}).get("_ply_raw", {}).get("vertex", {}).get("data", {})
