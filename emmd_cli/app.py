@@ -118,6 +118,13 @@ def main_options(
     """Ergodic coverage trajectories by kernel maximum mean discrepancy (E-MMD)."""
 
 
+def _repair_note(domain, quiet: bool) -> None:
+    """What the mesh repair changed, once on stderr."""
+    report = getattr(domain, "repair", None)
+    if not quiet and report is not None and report.changed:
+        _err(f"note: {domain.source}: {report.summary()}")
+
+
 def _first_run_note(quiet: bool) -> None:
     """Say once, before the first solve after an install, that the kernels are being compiled."""
     from emmd_cli.kernels.cache_dir import kernels_compiled
@@ -225,6 +232,7 @@ def plan(
                           robot=robot.value, kernel=kernel.value, max_turn=max_turn, clearance=clearance,
                           flip_normals=flip_normals or None)
         prob = build_problem(req)
+        _repair_note(prob.domain, quiet)
         _first_run_note(quiet)
         bar = _Progress(not quiet and not verbose, prob.solver.max_iter)
         try:
@@ -247,8 +255,8 @@ def plan(
                  f"MMD^2 {m['mmd2']:.4g}, coverage {m['coverage']:.1%}, length {m['length']:.4g}, "
                  f"{'feasible' if m['feasible'] else 'INFEASIBLE'}, {m['solve_seconds']:.2f} s")
         if not result.feasible:
-            _err(f"error: the plan violates its constraints by {m['max_violation']:.3g} (relative to the bound "
-                 f"broken most; tolerance {prob.solver.tol:g}); they may be impossible together: check "
+            _err(f"error: the plan is infeasible after restoration: {m['verdict']} (amounts relative to the "
+                 f"bound, tolerance {prob.solver.tol:g}); the constraints may be impossible together: check "
                  "start/end/bounds against --max-step, --max-turn, --clearance and --horizon")
             raise typer.Exit(EXIT_INFEASIBLE)
 

@@ -17,7 +17,8 @@ from emmd_cli.lie import so3_log
 from emmd_cli.metrics import DEFAULT_RANGE_FACTOR, camera_metrics, max_step, trajectory_metrics
 from emmd_cli.objective import PoseEMMD
 from emmd_cli.pipelines.types import PlanRequest
-from emmd_cli.proximity import point_mesh_distance
+from emmd_cli.proximity import MeshQuery
+from emmd_cli.verdict import check_clearance
 from emmd_cli.robots.panda import Q_MAX, Q_MIN
 from emmd_cli.sampling import SampleSet, build_samples
 from emmd_cli.trajectory import Trajectory
@@ -75,6 +76,6 @@ def camera_evaluation(traj: Trajectory, ss: SampleSet, sigma: float | None) -> d
         "rotation_bandwidth": defaults.ROTATION_BANDWIDTH, "standoff": ss.standoff, "samples": int(len(ss.targets)),
         "horizon": traj.horizon, "agents": 1, "robot": traj.kind,
     })
-    if dom.mesh is not None:
-        m["min_clearance"] = float(point_mesh_distance(P, *dom.mesh).min())
+    if dom.mesh is not None:  # over waypoints and whole segments, negative for a camera inside the body
+        m["min_clearance"] = float(check_clearance(P, MeshQuery(*dom.mesh), 1.0)[1])
     return m

@@ -128,3 +128,40 @@ class MeshQuery:
 def point_mesh_distance(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """Distance (n,) from each point to the nearest triangle (its interior, edges or corners)."""
     return MeshQuery(vertices, faces).distance(points)
+
+
+class SampleQuery:
+    """The :class:`MeshQuery` interface for a surface known only by samples (point clouds): distances
+    to the nearest sample, nobody inside, segments checked at SEGMENT_CHECKS points each. Exact to
+    the samples, not to a surface between them."""
+
+    SEGMENT_CHECKS = 16
+
+    def __init__(self, points: np.ndarray):
+        self.tree = cKDTree(np.asarray(points, dtype=float))
+
+    def closest(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        X = np.reshape(np.asarray(X, dtype=float), (-1, 3))
+        d, i = self.tree.query(X)
+        return d, self.tree.data[i]
+
+    def distance(self, X: np.ndarray) -> np.ndarray:
+        return self.closest(X)[0]
+
+    def inside(self, X: np.ndarray) -> np.ndarray:
+        return np.zeros(len(np.reshape(X, (-1, 3))), dtype=bool)
+
+    def signed(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        X = np.reshape(np.asarray(X, dtype=float), (-1, 3))
+        d, C = self.closest(X)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return d, np.where(d[:, None] > 0, (X - C) / d[:, None], 0.0)
+
+    def segments(self, A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        u = np.linspace(0.0, 1.0, self.SEGMENT_CHECKS + 1)
+        X = A[:, None] + u[None, :, None] * (B - A)[:, None]
+        d, C = self.closest(X.reshape(-1, 3))
+        d, C = d.reshape(len(A), -1), C.reshape(len(A), -1, 3)
+        k = np.argmin(d, axis=1)
+        rows = np.arange(len(A))
+        return d[rows, k], u[k], C[rows, k]

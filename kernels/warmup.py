@@ -1,12 +1,12 @@
 """``warm_up(*names)``: compile (or load from Numba's cache) kernel families on tiny inputs, so that
-JIT start-up is not counted as solving. Names: ``rbf``, ``pose``, ``se3``, ``kinematics``; None
+JIT start-up is not counted as solving. Names: ``rbf``, ``pose``, ``se3``, ``kinematics``, ``segments``; None
 entries are skipped."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from emmd_cli.kernels import kinematics, pose, rbf, se3
+from emmd_cli.kernels import kinematics, pose, rbf, se3, segments
 from emmd_cli.kernels.common import sample_blocks
 
 
@@ -43,7 +43,14 @@ def _kinematics() -> None:
     kinematics.forward(np.zeros((1, 7)))
 
 
-FAMILIES = {"rbf": _rbf, "pose": _pose, "se3": _se3, "kinematics": _kinematics}
+def _segments() -> None:
+    V = np.eye(3)
+    A = np.zeros((1, 3))
+    segments.segments_to_triangles(A, A + 1.0, V, np.array([[0, 1, 2]], dtype=np.int64),
+                                   np.array([0, 1], dtype=np.int64), np.zeros(1, dtype=np.int64))
+
+
+FAMILIES = {"rbf": _rbf, "pose": _pose, "se3": _se3, "kinematics": _kinematics, "segments": _segments}
 
 
 def warm_up(*names: str | None) -> None:

@@ -26,6 +26,8 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from emmd_cli.errors import InputError
+
 WELD_TOL = 1e-9        # vertices closer than this x the extent are one vertex
 PROBE = 0.2            # probe distance in front of / behind a face, x its size sqrt(2 area)
 ORIENT_MARGIN = 0.1    # mean vote below which a patch keeps its winding (a clear face votes about 0.5)
@@ -45,7 +47,7 @@ class RepairReport:
 
     @property
     def changed(self) -> bool:
-        return bool(self.merged_vertices or self.dropped_faces or self.flipped_faces)
+        return bool(self.dropped_faces or self.flipped_faces)  # welding an STL is routine, not news
 
     def summary(self) -> str:
         parts = []
@@ -61,11 +63,17 @@ class RepairReport:
         return (("; ".join(parts) + "; ") if parts else "") + found
 
 
-def weld(V: np.ndarray, F: np.ndarray, tol: float = WELD_TOL) -> tuple[np.ndarray, np.ndarray]:
-    """Merge vertices closer than ``tol`` times the extent, drop collapsed faces (unused vertices go too)."""
+def _grid_keys(V: np.ndarray, tol: float = WELD_TOL) -> np.ndarray:
+    """Integer grid cell of each vertex, cells of ``tol`` x the extent."""
     extent = max(float(np.max(np.ptp(V, axis=0))), 1e-300)
-    key = np.round((V - V.min(axis=0)) / (tol * extent)).astype(np.int64)
-    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    return np.round((V - V.min(axis=0)) / (tol * extent)).astype(np.int64)
+
+
+def weld(V: np.ndarray, F: np.ndarray, tol: float = WELD_TOL) -> tuple[np.ndarray, np.ndarray]:
+    """Merge vertices that round to the same point of a grid of ``tol`` x the extent (so vertices
+    about that close; two straddling a cell boundary stay apart), drop collapsed faces and the
+    vertices no face uses."""
+    _, first, inverse = np.unique(_grid_keys(V, tol), axis=0, return_index=True, return_inverse=True)
     F2 = inverse.reshape(-1)[F]
     keep = (F2[:, 0] != F2[:, 1]) & (F2[:, 1] != F2[:, 2]) & (F2[:, 2] != F2[:, 0])
     F2 = F2[keep]
@@ -149,6 +157,11 @@ def repair(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray, Repair
     """The repaired mesh and what was done (see the module docstring)."""
     V0, F0 = np.asarray(V, dtype=float), np.asarray(F, dtype=np.int64)
     V1, F1 = weld(V0, F0)
+    if len(F1) == 0:
+        raise InputError("the mesh is degenerate: every face collapses when vertices closer than "
+                         f"{WELD_TOL:g} x the extent are merged")
+    used = np.unique(F0)
+    merged = int(len(used) - len(np.unique(_grid_keys(V0)[used], axis=0)))
     F1 = _unique_faces(F1)
     start = F1.copy()
     F1, patch = igl.bfs_orient(F1)  # consistent winding across manifold edges, one patch at a time
@@ -160,7 +173,7 @@ def repair(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray, Repair
     count, _ = _pieces(F1, len(V1))
     flipped = int(np.sum(np.any(F1 != start, axis=1)))
     edges, holes = _boundary(F1)
-    report = RepairReport(merged_vertices=int(len(np.unique(F0)) - len(V1)),
+    report = RepairReport(merged_vertices=merged,
                           dropped_faces=int(len(F0) - len(F1)), flipped_faces=flipped, faces=int(len(F1)),
                           pieces=count, boundary_edges=edges, holes=holes)
     return np.ascontiguousarray(V1), np.ascontiguousarray(F1), report

@@ -14,15 +14,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from emmd_cli import defaults, lie
-from emmd_cli.clearance import SurfaceDistance
+from emmd_cli.clearance import ExactSurface, SurfaceDistance
 from emmd_cli.errors import InputError, positive
 from emmd_cli import polyline
 from emmd_cli.metrics import max_step
 from emmd_cli.objective import SE3EMMD, PoseEMMD
 from emmd_cli.pipelines.types import CameraOptions, PlanProblem, PlanRequest
-from emmd_cli.proximity import point_mesh_distance
+from emmd_cli.proximity import MeshQuery, SampleQuery
+from emmd_cli.verdict import Verdict, check_clearance, check_finite, judge
 
 CLEARANCE_SAMPLES = 20_000  # dense surface samples (at least) for the clearance k-d tree
+DENSE_SEED = 2              # their seed: the same surface for every --seed
 
 
 def check_request(req: PlanRequest, agents: int) -> None:
@@ -66,33 +68,45 @@ class CameraFrame:
     views: np.ndarray          # (M, 3) target viewing directions (-normals)
     surface: SurfaceDistance   # over dense surface samples
     clearance: float | None    # internal units, None when zero
+    query: MeshQuery | SampleQuery  # exact geometry, domain units (the samples of a point cloud)
 
     def internal(self, X: np.ndarray) -> np.ndarray:
         return (X - self.centre) / self.scale
 
+    def exact(self) -> ExactSurface:
+        """The exact signed distance in internal units (for the restoration)."""
+        return ExactSurface(self.query, self.centre, self.scale)
+
+    def segment_u(self, P_internal: np.ndarray) -> np.ndarray:
+        """Each segment's parameter of its point nearest the surface."""
+        P = P_internal * self.scale + self.centre
+        return self.query.segments(P[:-1], P[1:])[1]
+
 
 def frame(problem: PlanProblem) -> CameraFrame:
-    """The internal frame, the target views and the clearance surface (dense samples, seed + 2)."""
+    """The internal frame, the target views, the clearance surface (dense samples, the same for every
+    seed) and the exact geometry."""
     dom = problem.domain
     if dom.draw is None:
         dense, dense_normals = dom.surface, problem.normals
     else:
-        pts, nrm, _ = dom.draw(max(CLEARANCE_SAMPLES, len(dom.surface)),
-                               np.random.default_rng(problem.solver.seed + 2))
+        pts, nrm, _ = dom.draw(max(CLEARANCE_SAMPLES, len(dom.surface)), np.random.default_rng(DENSE_SEED))
         dense, dense_normals = pts, (-nrm if problem.samples.flipped else nrm)
+    query = MeshQuery(*dom.mesh) if dom.mesh is not None else SampleQuery(dom.surface)
     centre, scale = problem.targets.mean(axis=0), problem.sigma
     c = problem.camera.clearance
     return CameraFrame(centre=centre, scale=scale, targets=(problem.targets - centre) / scale,
                        views=-problem.normals, surface=SurfaceDistance((dense - centre) / scale, dense_normals),
-                       clearance=c / scale if c > 0 else None)
+                       clearance=c / scale if c > 0 else None, query=query)
 
 
 def usable_weights(problem: PlanProblem, fr: CameraFrame, allowed: np.ndarray | None = None,
                    what: str = "target pose") -> np.ndarray:
-    """The weights with zeros for targets closer than the clearance to the surface (and not ``allowed``)."""
+    """The weights with zeros for targets closer than the clearance to the surface or inside a body
+    (exact: triangles and winding numbers), and for those not ``allowed``."""
     usable = np.ones(len(fr.targets), dtype=bool) if allowed is None else allowed.copy()
     if fr.clearance is not None:
-        usable &= fr.surface.unsigned(fr.targets) >= fr.clearance
+        usable &= fr.query.signed(problem.targets)[0] >= problem.camera.clearance * (1.0 + problem.solver.tol)
     if not usable.any():
         raise InputError(f"every {what} is closer than the clearance to the surface; lower --clearance")
     weights = np.where(usable, problem.weights, 0.0)
@@ -106,18 +120,25 @@ def objective(targets: np.ndarray, views: np.ndarray, weights: np.ndarray, sigma
     return PoseEMMD(targets, views, weights, sigma_p, cam.sigma_r)
 
 
+def verdict(problem: PlanProblem, fr: CameraFrame, P: np.ndarray, checks: list) -> Verdict:
+    """The exact verdict of camera positions P (domain units): the robot's own ``checks`` and the
+    clearance at every waypoint and along every segment."""
+    checks = [check_finite(P[None]), *checks]
+    low = None
+    if problem.camera.clearance > 0 and np.all(np.isfinite(P)):
+        records, low = check_clearance(P, fr.query, problem.camera.clearance)
+        checks.append(records)
+    return judge(checks, problem.solver.tol, low)
+
+
 def scores(problem: PlanProblem, fr: CameraFrame, P: np.ndarray, R: np.ndarray) -> dict:
     """Metrics of camera poses (positions P in domain units, rotations R) that every camera robot reports:
-    MMD^2 against every requested target (also those the clearance rules out), length, largest step,
-    exact clearance to the mesh's triangles (to the dense samples for point clouds)."""
+    MMD^2 against every requested target (also those the clearance rules out), length, largest step."""
     cam = problem.camera
     obj = objective(problem.targets, fr.views, problem.weights, problem.sigma, cam)
     mmd2 = obj.mmd2_poses(P, R)
-    dom = problem.domain
-    clear = point_mesh_distance(P, *dom.mesh) if dom.mesh is not None else fr.surface.unsigned(fr.internal(P)) * fr.scale
     return {
         "mmd2": float(mmd2), "emmd": float(mmd2 - obj.constant), "length": polyline.length(P),
-        "max_step": max_step(P[None]),
-        "min_clearance": float(clear.min()), "clearance_bound": cam.clearance,
+        "max_step": max_step(P[None]), "clearance_bound": cam.clearance,
         "rotation_bandwidth": cam.sigma_r, "kernel": cam.kernel,
     }

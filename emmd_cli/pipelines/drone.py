@@ -23,8 +23,10 @@ from emmd_cli.pipelines import camera
 from emmd_cli.pipelines.point import per_agent
 from emmd_cli.pipelines.report import solver_metrics
 from emmd_cli.pipelines.types import Plan, PlanProblem
+from emmd_cli.restoration import restore
 from emmd_cli.robots.drone import DroneRobot
 from emmd_cli.trajectory import Trajectory
+from emmd_cli.verdict import check_fixed, check_steps, check_turns
 
 CHORD_CHECKS = 8  # an initial chord is checked for clearance at every eighth of its length
 
@@ -78,7 +80,7 @@ def _initial(problem: PlanProblem, fr: camera.CameraFrame, weights: np.ndarray, 
 def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     """AL-NCG over positions and rotation increments; seen share and exact clearance in the metrics."""
     cam = problem.camera
-    warm_up("pose", "se3" if cam.kernel == "se3" else None)
+    warm_up("pose", "segments", "se3" if cam.kernel == "se3" else None)
     T = problem.horizon
     t0 = time.perf_counter()
     fr = camera.frame(problem)
@@ -91,13 +93,24 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     obj = camera.objective(fr.targets, fr.views, weights, 1.0, cam)
     out = optimize(robot, lambda f: emmd_cost(robot, obj, T), robot.pack(P0, np.zeros_like(P0)), problem.solver,
                    progress=progress, log=log)
+
+    def verdict_of(z):
+        P_int, R = robot.poses(z)
+        P = P_int * fr.scale + fr.centre
+        checks = [check_steps(P, problem.step), check_turns(R, cam.turn)]
+        if problem.start is not None:
+            checks.append(check_fixed("start", P[0], problem.start[0], problem.step, 0))
+        return camera.verdict(problem, fr, P, checks)
+
+    z, verdict, rounds = restore(robot, out.z, verdict_of, fr.exact(), lambda z: fr.segment_u(robot.poses(z)[0]),
+                                 problem.solver.tol)
     seconds = time.perf_counter() - t0
 
-    P_int, R = robot.poses(out.z)
+    P_int, R = robot.poses(z)
     P = P_int * fr.scale + fr.centre
     turns = np.linalg.norm(lie.so3_log(np.einsum("tji,tjk->tik", R[:-1], R[1:])), axis=1)
     metrics = {**camera.scores(problem, fr, P, R), "max_turn": float(turns.max()), "max_turn_bound": cam.turn,
-               **solver_metrics(problem, out, seconds)}
+               **solver_metrics(problem, out, seconds, verdict, rounds)}
     seen = camera_metrics(problem.domain.surface, problem.normals, problem.weights, P, R[:, :, 2],
                           DEFAULT_RANGE_FACTOR * problem.standoff)
     metrics.update(seen, coverage=seen["seen_area_share"])

@@ -22,8 +22,10 @@ from emmd_cli.optimize import Stage, emmd_cost, optimize
 from emmd_cli.pipelines import camera
 from emmd_cli.pipelines.report import solver_metrics
 from emmd_cli.pipelines.types import PandaOptions, Plan, PlanProblem
+from emmd_cli.restoration import restore
 from emmd_cli.robots.panda import Q_MAX, Q_MIN, READY, PandaRobot
 from emmd_cli.trajectory import Trajectory
+from emmd_cli.verdict import check_finite, check_fixed, check_joints
 
 REACH = 1.1  # metres from the shoulder (0, 0, 0.333): beyond this no camera pose is reachable
 SHOULDER = np.array([0.0, 0.0, 0.333])
@@ -57,7 +59,7 @@ def build(problem: PlanProblem, spec, req) -> PlanProblem:
 def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     """Wide-kernel stage, then the requested bandwidth; exact joint limits; seen share of the faces of interest."""
     cam, arm = problem.camera, problem.panda
-    warm_up("pose", "kinematics", "se3" if cam.kernel == "se3" else None)
+    warm_up("pose", "kinematics", "segments", "se3" if cam.kernel == "se3" else None)
     T = problem.horizon
     t0 = time.perf_counter()
     fr = camera.frame(problem)
@@ -75,10 +77,21 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     stages = (Stage(wide, WIDE_SHARE), Stage(1.0, 1.0 - WIDE_SHARE)) if wide > 1.0 else (Stage(),)
     out = optimize(robot, lambda f: emmd_cost(robot, camera.objective(fr.targets, fr.views, weights, f, cam), T),
                    z0, problem.solver, stages, progress, log)
+
+    def verdict_of(z):
+        Q = robot.joints(z)
+        checks = [check_finite(Q[None]), check_joints(Q, robot.q_min, robot.q_max, robot.vstep),
+                  check_fixed("start", Q[0], arm.joint_start, float(np.min(robot.vstep)), 0)]
+        if arm.joint_end is not None:
+            checks.append(check_fixed("end", Q[-1], arm.joint_end, float(np.min(robot.vstep)), T - 1))
+        return camera.verdict(problem, fr, robot.poses(z)[0] * fr.scale + fr.centre, checks)
+
+    z, verdict, rounds = restore(robot, out.z, verdict_of, fr.exact(), lambda z: fr.segment_u(robot.poses(z)[0]),
+                                 problem.solver.tol)
     seconds = time.perf_counter() - t0
 
-    Q = robot.joints(out.z)
-    P_int, R = robot.poses(out.z)
+    Q = robot.joints(z)
+    P_int, R = robot.poses(z)
     P = P_int * fr.scale + fr.centre
     seen = camera_seen(problem.domain.surface, problem.normals, P, R[:, :, 2], DEFAULT_RANGE_FACTOR * problem.standoff)
     interest = problem.weights > problem.weights.min() * (1 + 1e-9)
@@ -89,7 +102,7 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
         "joint_limit_margin": float(min(np.min(Q - robot.q_min), np.min(robot.q_max - Q))),
         "max_velocity_ratio": float(np.max(np.abs(np.diff(Q, axis=0)) / robot.vstep)),
         "unreachable_targets": int((~reachable).sum()), "dt": arm.dt,
-        **solver_metrics(problem, out, seconds),
+        **solver_metrics(problem, out, seconds, verdict, rounds),
     }
     states = np.concatenate([Q, P, lie.quat_from_matrix(R)], axis=1)[None]
     return Plan(trajectory=Trajectory("panda", states), problem=problem, metrics=metrics, config=problem.config())

@@ -22,8 +22,10 @@ from emmd_cli.objective import EMMD
 from emmd_cli.optimize import Stage, emmd_cost, optimize
 from emmd_cli.pipelines.report import solver_metrics
 from emmd_cli.pipelines.types import Plan, PlanProblem
+from emmd_cli.restoration import restore
 from emmd_cli.robots.point import PointRobot
 from emmd_cli.trajectory import Trajectory
+from emmd_cli.verdict import Verdict, check_box, check_finite, check_fixed, check_steps, judge
 
 
 def per_agent(value, agents: int, dim: int, what: str) -> np.ndarray | None:
@@ -90,6 +92,19 @@ def setup(targets, weights, sigma: float, step: float, horizon: int, agents: int
     return PointSetup(robot=robot, z0=X0.ravel(), centre=centre, scale=scale, internal_targets=W)
 
 
+def point_verdict(problem: PlanProblem, paths: np.ndarray) -> Verdict:
+    """The exact verdict of paths (A, T, d) in domain units: steps, bounds, start and end."""
+    checks = [check_finite(paths)]
+    for a, P in enumerate(paths):
+        checks.append(check_steps(P, problem.step, a))
+        if problem.bounds is not None:
+            checks.append(check_box(P, *problem.bounds, a))
+        for name, fixed, t in (("start", problem.start, 0), ("end", problem.end, len(P) - 1)):
+            if fixed is not None:
+                checks.append(check_fixed(name, P[t], fixed[a], problem.step, t, a))
+    return judge(checks, problem.solver.tol)
+
+
 def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     """Initial tour, then AL-NCG on N^2 E-MMD + smoothness; metrics in domain units."""
     warm_up("rbf")  # JIT load is start-up, not solving
@@ -102,8 +117,9 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
               if s.schedule else (Stage(),))
     out = optimize(ps.robot, lambda f: emmd_cost(ps.robot, EMMD(ps.internal_targets, problem.weights, f), n),
                    ps.z0, s, stages, progress, log)
+    z, verdict, rounds = restore(ps.robot, out.z, lambda z: point_verdict(problem, ps.to_domain(z)), tol=s.tol)
     seconds = time.perf_counter() - t0
-    paths = ps.to_domain(out.z)
+    paths = ps.to_domain(z)
     metrics = trajectory_metrics(problem.targets, problem.weights, paths, problem.sigma)
-    metrics.update(solver_metrics(problem, out, seconds))
+    metrics.update(solver_metrics(problem, out, seconds, verdict, rounds))
     return Plan(trajectory=Trajectory("point", paths), problem=problem, metrics=metrics, config=problem.config())

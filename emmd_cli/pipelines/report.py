@@ -4,13 +4,23 @@ from __future__ import annotations
 
 from emmd_cli.optimize import Outcome
 from emmd_cli.pipelines.types import PlanProblem
+from emmd_cli.verdict import Verdict
+
+SHOWN_VIOLATIONS = 10  # violations listed in the metrics (all are counted)
 
 
-def solver_metrics(problem: PlanProblem, outcome: Outcome, seconds: float) -> dict:
-    """Violation and verdict (feasible: violation <= tol), solver counts, and the resolved sizes."""
+def solver_metrics(problem: PlanProblem, outcome: Outcome, seconds: float, verdict: Verdict,
+                   restoration_rounds: int = 0) -> dict:
+    """The exact verdict (feasible, the largest violation relative to its bound, the violations),
+    solver counts, and the resolved sizes."""
     return {
-        "max_violation": outcome.violation,
-        "feasible": bool(outcome.violation <= problem.solver.tol),
+        "max_violation": verdict.worst,
+        "feasible": verdict.feasible,
+        "violations": [v.as_dict() for v in verdict.violations[:SHOWN_VIOLATIONS]],
+        "violation_count": len(verdict.violations),
+        "verdict": "feasible" if verdict.feasible else verdict.message(),
+        "min_clearance": verdict.min_clearance,
+        "restoration_rounds": restoration_rounds,
         "solve_seconds": float(seconds),
         "iterations": outcome.iterations,
         "evaluations": outcome.evaluations,

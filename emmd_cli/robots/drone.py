@@ -10,8 +10,9 @@ Constraints (inequalities, scaled to be dimensionless):
 - step:      (|p_{t+1} - p_t|^2 - l^2) / l^2 <= 0
 - turn:      (1 + 2 cos(turn) - <R_t, R_{t+1}>_F) / (2 (1 - cos(turn))) <= 0, i.e. the
              rotation angle between consecutive poses is at most ``turn`` radians
-- clearance: (c - d(x)) / c <= 0 at every position and every step midpoint, d the smooth signed
-             distance of :mod:`emmd_cli.clearance`
+- clearance: (c - d(x)) / c <= 0 at every position and one point per step (the midpoint, or
+             ``segment_u``), d the smooth signed distance of :mod:`emmd_cli.clearance` (the exact
+             one during the restoration)
 A given start pose is held fixed (its variables never move). Running cost:
 ``smooth_p * sum |p_{t+1} - 2 p_t + p_{t-1}|^2 + smooth_r * sum (3 - <R_t, R_{t+1}>_F)``.
 """
@@ -23,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from emmd_cli import lie
-from emmd_cli.clearance import clearance_points
+from emmd_cli.clearance import clearance_points, waypoint_gradient
 
 from emmd_cli.robots import acceleration_cost, no_constraint
 
@@ -42,7 +43,8 @@ class DroneRobot:
     fixed_position: np.ndarray | None = None  # start position, held fixed
     fixed_rotation: bool = False              # hold Rbar[0] (the start rotation) fixed
     clearance: float | None = None
-    surface: object = None                    # emmd_cli.clearance.SurfaceDistance (internal units)
+    surface: object = None                    # emmd_cli.clearance.SurfaceDistance or ExactSurface (internal units)
+    segment_u: np.ndarray | None = None       # where on each segment clearance is taken (None: midpoints)
     smooth_p: float = 1e-3
     smooth_r: float = 1e-3
     projection_rounds: int = 3
@@ -108,7 +110,7 @@ class DroneRobot:
         """Linearize the clearance distance at ``z`` (None restores it): the final projection moves
         waypoints by a few per cent of a step, where the linear model is accurate and needs no queries."""
         if self.surface is not None:
-            self.surface.freeze(None if z is None else clearance_points(self.split(z)[0]))
+            self.surface.freeze(None if z is None else clearance_points(self.split(z)[0], self.segment_u))
 
     def inequality(self, z):
         P, R = self.poses(z)
@@ -120,7 +122,7 @@ class DroneRobot:
         scale_r = 2.0 * (1.0 - cth)
         parts = [(np.sum(D * D, axis=1) - l2) / l2, (1.0 + 2.0 * cth - np.trace(W, axis1=1, axis2=2)) / scale_r]
         if self.clearance is not None:
-            d, dgrad = self.surface(clearance_points(P))
+            d, dgrad = self.surface(clearance_points(P, self.segment_u))
             parts.append((self.clearance - d) / self.clearance)
 
         def vjp(v):
@@ -133,10 +135,7 @@ class DroneRobot:
             gD[:-1] -= _vee_skew(W) * (vr / scale_r)[:, None]
             gD[1:] -= _vee_skew(np.transpose(W, (0, 2, 1))) * (vr / scale_r)[:, None]
             if self.clearance is not None:
-                gc = dgrad * (v[2 * (T - 1):] / self.clearance)[:, None]
-                gP -= gc[:T]
-                gP[:-1] -= 0.5 * gc[T:]
-                gP[1:] -= 0.5 * gc[T:]
+                gP -= waypoint_gradient(dgrad * (v[2 * (T - 1):] / self.clearance)[:, None], T, self.segment_u)
             return self.chain(z, gP, gD)
 
         return np.concatenate(parts), vjp
@@ -149,7 +148,7 @@ class DroneRobot:
         ang = np.linalg.norm(lie.so3_log(W), axis=1)
         v.append(np.max(ang) / self.turn - 1.0)
         if self.clearance is not None:
-            d, _ = self.surface(clearance_points(P))
+            d, _ = self.surface(clearance_points(P, self.segment_u))
             v.append(np.max(1.0 - d / self.clearance))
         if self.fixed_position is not None:
             v.append(np.linalg.norm(P[0] - self.fixed_position) / self.step)

@@ -5,7 +5,7 @@ times a fixed tool transform (see :mod:`kernels.kinematics`); positions enter th
 objective in the solver's internal units ((x - centre) / scale). Constraints:
 - joint limits:     (q - q_max) / range <= 0, (q_min - q) / range <= 0
 - joint velocities: (+-(q_{t+1} - q_t) - v_max dt) / (v_max dt) <= 0 (linear)
-- clearance:        (c - d(x)) / c <= 0 at every camera position and step midpoint
+- clearance:        (c - d(x)) / c <= 0 at every camera position and one point per step (see the drone)
 A given start configuration is held fixed; an end configuration is an equality.
 Running cost: ``smoothness * sum |q_{t+1} - 2 q_t + q_{t-1}|^2`` (joint accelerations).
 After the final projection :meth:`PandaRobot.finish` enforces the joint and velocity limits exactly.
@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from emmd_cli.clearance import clearance_points
+from emmd_cli.clearance import clearance_points, waypoint_gradient
 from emmd_cli.kernels.kinematics import forward
 from emmd_cli.robots import acceleration_cost, no_constraint
 
@@ -37,7 +37,8 @@ class PandaRobot:
     start: np.ndarray = field(default_factory=lambda: READY.copy())
     end: np.ndarray | None = None
     clearance: float | None = None     # internal units
-    surface: object = None             # emmd_cli.clearance.SurfaceDistance (internal units)
+    surface: object = None             # emmd_cli.clearance.SurfaceDistance or ExactSurface (internal units)
+    segment_u: np.ndarray | None = None  # where on each segment clearance is taken (None: midpoints)
     smoothness: float = 1e-3
     q_min: np.ndarray = field(default_factory=lambda: Q_MIN.copy())
     q_max: np.ndarray = field(default_factory=lambda: Q_MAX.copy())
@@ -105,7 +106,7 @@ class PandaRobot:
         parts = [((Q - self.q_max) / self.range).ravel(), ((self.q_min - Q) / self.range).ravel(),
                  ((D - self.vstep) / self.vstep).ravel(), ((-D - self.vstep) / self.vstep).ravel()]
         if self.clearance is not None:
-            d, dgrad = self.surface(clearance_points(self.poses(z)[0]))
+            d, dgrad = self.surface(clearance_points(self.poses(z)[0], self.segment_u))
             parts.append((self.clearance - d) / self.clearance)
         n = T * 7
         m = (T - 1) * 7
@@ -118,17 +119,14 @@ class PandaRobot:
             out = g.ravel() * self._mask
             if self.clearance is not None:
                 gc = -dgrad * (v[2 * n + 2 * m:] / self.clearance)[:, None]
-                gP = gc[:T].copy()
-                gP[:-1] += 0.5 * gc[T:]
-                gP[1:] += 0.5 * gc[T:]
-                out = out + self.chain(z, gP, None)
+                out = out + self.chain(z, waypoint_gradient(gc, T, self.segment_u), None)
             return out
 
         return np.concatenate(parts), vjp
 
     def freeze(self, z):
         if self.surface is not None:
-            self.surface.freeze(None if z is None else clearance_points(self.poses(z)[0]))
+            self.surface.freeze(None if z is None else clearance_points(self.poses(z)[0], self.segment_u))
 
     def violation(self, z) -> float:
         Q = self.joints(z)
@@ -136,7 +134,7 @@ class PandaRobot:
         v = [np.max((Q - self.q_max) / self.range), np.max((self.q_min - Q) / self.range),
              np.max(np.abs(D) / self.vstep - 1.0)]
         if self.clearance is not None:
-            d, _ = self.surface(clearance_points(self.poses(z)[0]))
+            d, _ = self.surface(clearance_points(self.poses(z)[0], self.segment_u))
             v.append(np.max(1.0 - d / self.clearance))
         if self.end is not None:
             v.append(np.max(np.abs(Q[-1] - self.end) / self.range))
