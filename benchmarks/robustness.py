@@ -248,7 +248,8 @@ def drone_summary(runs: list[dict]) -> dict:
 # ---------------------------------------------------------------------------------------------- B. mixture
 
 def mixture_target(n: int, seed: int) -> tuple[np.ndarray, dict]:
-    """n samples of the YAML's Gaussian mixture restricted to its box (rejection)."""
+    """n samples of the density the YAML's utility defines (sum of peak-weighted Gaussians) restricted to its
+    box, by rejection."""
     import yaml
 
     spec = yaml.safe_load(MIX_SPEC.read_text())
@@ -257,6 +258,7 @@ def mixture_target(n: int, seed: int) -> tuple[np.ndarray, dict]:
     mu = np.array([c["center"] for c in comps], float)
     sig = np.array([c["sigma"] for c in comps], float)
     w = np.array([c.get("weight", 1.0) for c in comps], float)
+    w = w * sig ** mu.shape[1]  # emmd's utility terms are weight x exp(-r^2 / 2 s^2) (peak = weight): mass ~ w s^d
     w = w / w.sum()
     rng = np.random.default_rng(seed)
     kept, have = [], 0

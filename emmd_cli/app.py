@@ -134,7 +134,7 @@ def _first_run_note(quiet: bool) -> None:
 
 
 def _solver_log(record) -> None:
-    _err(f"outer {record.outer:3d}  it {record.iterations:5d}  objective {record.cost:.6g}  "
+    _err(f"restart {record.attempt}  outer {record.outer:3d}  it {record.iterations:5d}  objective {record.cost:.6g}  "
          f"violation {record.violation:.3g}  rho {record.rho:.3g}  step {record.step:.3g}")
 
 
@@ -207,7 +207,9 @@ def plan(
     max_step: Optional[float] = typer.Option(None, "--max-step", help="Step bound L: |x[t+1]-x[t]| <= L [default: 2 sigma]."),
     agents: Optional[int] = typer.Option(None, "--agents", help="Number of robots sharing one time average [default: 1]."),
     seed: Optional[int] = typer.Option(None, "--seed", help="Random seed (sampling, initialization) [default: 0]."),
-    max_iter: Optional[int] = typer.Option(None, "--max-iter", help="Total conjugate-gradient iterations [default: 200]."),
+    max_iter: Optional[int] = typer.Option(None, "--max-iter", help="Cap on conjugate-gradient iterations per restart (the solver stops earlier when converged) [default: 1000; 600 for drone and panda]."),
+    restarts: Optional[int] = typer.Option(None, "--restarts", help="Initial tours to solve from, each screened for 50 iterations, the best solved to the end [default: 2 up to T x agents x M = 2e7, else 1]."),
+    workers: Optional[int] = typer.Option(None, "--workers", help="Threads screening the restarts side by side [default: 1; more were slower on 2 cores]."),
     output: Optional[str] = typer.Option(None, "--output", "-o", help="OUT.csv, OUT.npz or - (CSV on stdout) [default: - unless --json]."),
     json_out: bool = typer.Option(False, "--json", help="Print the metrics as one JSON object on stdout."),
     preview: Optional[str] = typer.Option(None, "--preview", help="Write a picture of domain and path (PNG/PDF/SVG)."),
@@ -230,7 +232,7 @@ def plan(
         req = PlanRequest(input=input, spec=spec, horizon=horizon, samples=samples, bandwidth=_bandwidth(bandwidth),
                           standoff=standoff, max_step=max_step, agents=agents, seed=seed, max_iter=max_iter,
                           robot=robot.value, kernel=kernel.value, max_turn=max_turn, clearance=clearance,
-                          flip_normals=flip_normals or None)
+                          flip_normals=flip_normals or None, restarts=restarts, workers=workers)
         prob = build_problem(req)
         _repair_note(prob.domain, quiet)
         _first_run_note(quiet)

@@ -21,6 +21,8 @@ u_t (the midpoint by default; the restoration uses each segment's point nearest 
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -87,6 +89,12 @@ class SurfaceDistance(_Linearizable):
         self.spacing = float(np.median(self.tree.query(probe, k=2)[0][:, 1]))
         self.tau = 0.5 * self.spacing
         self._key = None
+
+    def copy(self) -> "SurfaceDistance":
+        """The same surface (tree shared) with its own cache and linearization: one per concurrent solve."""
+        twin = copy.copy(self)
+        twin._key, twin._lin = None, None
+        return twin
 
     def unsigned(self, X: np.ndarray) -> np.ndarray:
         """Distance to the nearest sample (no smoothing, no sign)."""

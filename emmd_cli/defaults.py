@@ -7,16 +7,20 @@ deterministically from the input (see :mod:`emmd_cli.pipelines.problem`).
 
 from __future__ import annotations
 
+import os
+
 ROBOTS = ("point", "drone", "panda")   # --robot (emmd_cli.pipelines.PIPELINES has one pipeline each)
 CAMERA_ROBOTS = ("drone", "panda")
 KERNELS = ("pose", "se3")              # camera robots' --kernel
 
 SAMPLES = 2000                 # surface / box samples M (sample files use all their rows)
 HORIZON = 100                  # time steps T per agent
-MAX_ITER = 200                 # NCG iterations over all outer iterations (point robots)
-MAX_ITER_CAMERA = 150          # drone and panda: every iteration also queries the clearance k-d tree
+MAX_ITER = 1000                # cap on NCG iterations (point robots); solves stop when converged (RTOL)
+MAX_ITER_CAMERA = 600          # drone and panda cap
 TOL = 1e-3                     # feasibility tolerance, relative to the bound broken most
 BETA = "polak-ribiere"         # conjugate-gradient beta rule (see emmd_cli.ncg.BETA_RULES)
+WORKERS = 1                    # threads solving the restarts side by side (2 were slower here: see README)
+RTOL = float(os.environ.get("EMMD_RTOL", "1e-4"))  # converged: objective down < RTOL relative over 10 iterations
 SMOOTHNESS = 1e-3              # running-cost weight
 STANDOFF_FRACTION = 0.1        # stand-off = 10 % of the mesh's largest extent (meshes and camera robots)
 STEP_FACTOR = 2.0              # step bound = 2 x bandwidth

@@ -87,11 +87,14 @@ class _Memo:
 
 
 def minimize(fun_grad, z0: np.ndarray, max_iter: int, gtol: float = 1e-6,
-             beta: str = "polak-ribiere", ftol: float = 1e-12) -> InnerResult:
+             beta: str = "polak-ribiere", ftol: float = 1e-12, rtol: float = 0.0,
+             window: int = 10) -> InnerResult:
     """Minimize a smooth function given as ``fun_grad(z) -> (f, grad)``.
 
     Stops when the largest gradient entry is <= ``gtol`` ("gradient"), when an
-    iteration lowers f by less than ``ftol * max(1, |f|)`` ("no progress"), when
+    iteration lowers f by less than ``ftol * max(1, |f|)`` ("no progress"), when the
+    last ``window`` iterations together lowered it by less than ``rtol * max(1, |f|)``
+    ("converged"), when
     the line search fails twice in a row ("line search failed") or after
     ``max_iter`` iterations ("iterations").
     """
@@ -103,6 +106,7 @@ def minimize(fun_grad, z0: np.ndarray, max_iter: int, gtol: float = 1e-6,
     f_old = None
     reason = "iterations"
     it = 0
+    history = [f]
     while it < max_iter:
         if np.max(np.abs(g)) <= gtol:
             reason = "gradient"
@@ -125,6 +129,11 @@ def minimize(fun_grad, z0: np.ndarray, max_iter: int, gtol: float = 1e-6,
         if f - f_new <= ftol * max(1.0, abs(f)):
             f, g = f_new, g_new
             reason = "no progress"
+            break
+        history.append(f_new)
+        if rtol > 0 and len(history) > window and history[-window - 1] - f_new <= rtol * max(1.0, abs(f_new)):
+            f, g = f_new, g_new
+            reason = "converged"
             break
         d = -g_new + rule(g_new, g, d) * d
         f_old, f, g = f, f_new, g_new

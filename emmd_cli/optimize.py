@@ -59,11 +59,12 @@ def emmd_cost(robot: Robot, objective, n: int) -> Cost:
 
 def optimize(robot: Robot, cost_for: Callable[[float], Cost], z0: np.ndarray, settings,
              stages: tuple[Stage, ...] = (Stage(),), progress: Callable[[int, int], None] | None = None,
-             log: Callable[[solver.Record], None] | None = None) -> Outcome:
+             log: Callable[[solver.Record], None] | None = None, project: bool = True) -> Outcome:
     """Minimize ``cost_for(factor)`` stage by stage under the robot's constraints, then project.
 
-    settings: :class:`emmd_cli.pipelines.types.SolverSettings` (max_iter, tol, beta);
-    progress(done, total) counts NCG iterations over all stages; log receives every outer step.
+    settings: :class:`emmd_cli.pipelines.types.SolverSettings` (max_iter, tol, beta, rtol);
+    progress(done, total) counts NCG iterations over all stages; log receives every outer step;
+    ``project=False`` skips the final projection and exact pass (a restart's screening).
     """
     z, multipliers = np.asarray(z0, dtype=float), None
     iterations = evaluations = 0
@@ -72,7 +73,7 @@ def optimize(robot: Robot, cost_for: Callable[[float], Cost], z0: np.ndarray, se
         problem = solver.Problem(cost=cost_for(stage.factor), equality=robot.equality, inequality=robot.inequality,
                                  violation=robot.violation, recentre=robot.recentre)
         options = solver.Options(max_iter=max(1, int(round(stage.share * settings.max_iter))), tol=settings.tol,
-                                 beta=settings.beta)
+                                 beta=settings.beta, rtol=settings.rtol)
         done = iterations
 
         def callback(record, done=done):
@@ -87,7 +88,7 @@ def optimize(robot: Robot, cost_for: Callable[[float], Cost], z0: np.ndarray, se
         iterations += res.iterations
         evaluations += res.evaluations
         reason = res.stop_reason
-    z = project_linearized(robot, z, settings.tol, robot.projection_rounds, after=robot.recentre)
-    z = robot.finish(z)
+    if project:
+        z = robot.finish(project_linearized(robot, z, settings.tol, robot.projection_rounds, after=robot.recentre))
     return Outcome(z=z, violation=float(robot.violation(z)), iterations=iterations, evaluations=evaluations,
                    stop_reason=reason)

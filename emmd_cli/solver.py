@@ -40,6 +40,8 @@ class Options:
     max_iter: int = 400        # total NCG iterations over all outer iterations
     tol: float = 1e-3          # feasibility: problem.violation(z) <= tol
     gtol: float = 1e-5         # stationarity: largest entry of grad L
+    rtol: float = 0.0          # convergence: relative decrease of L over ``window`` NCG iterations (0: off)
+    window: int = 10
     inner_iter: int = 60       # NCG iterations per outer iteration at most
     rho0: float = 10.0
     gamma: float = 10.0
@@ -59,7 +61,8 @@ class Multipliers:
 @dataclass(frozen=True)
 class Record:
     """One outer iteration, for progress and the ``-v`` log: NCG iterations so far, the augmented
-    Lagrangian at the end of the inner solve, the violation, the penalty rho, and the step |dz| (max norm)."""
+    Lagrangian at the end of the inner solve, the violation, the penalty rho, the step |dz| (max norm),
+    and which restart (:mod:`emmd_cli.restarts`) it belongs to."""
 
     outer: int
     iterations: int
@@ -67,6 +70,7 @@ class Record:
     violation: float
     rho: float
     step: float
+    attempt: int = 0
 
 
 @dataclass
@@ -128,7 +132,8 @@ def run(problem: Problem, z0: np.ndarray, options: Options | None = None,
     reason = "iterations"
     stalled = 0
     while iterations < opt.max_iter and outer < opt.max_outer:
-        inner = minimize(lagrangian, z, min(opt.inner_iter, opt.max_iter - iterations), opt.gtol, opt.beta)
+        inner = minimize(lagrangian, z, min(opt.inner_iter, opt.max_iter - iterations), opt.gtol, opt.beta,
+                         rtol=opt.rtol, window=opt.window)
         step = float(np.max(np.abs(inner.z - z), initial=0.0))
         z = inner.z if problem.recentre is None else problem.recentre(inner.z)
         iterations += inner.iterations
@@ -141,7 +146,7 @@ def run(problem: Problem, z0: np.ndarray, options: Options | None = None,
             callback(Record(outer, iterations, float(inner.f), viol, float(rho), step))
         lam = lam + rho * h
         mu = np.maximum(0.0, mu + rho * g)
-        stationary = inner.reason in ("gradient", "no progress")
+        stationary = inner.reason in ("gradient", "no progress", "converged")
         if viol <= opt.tol and stationary:
             reason = "converged"
             break

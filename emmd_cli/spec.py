@@ -160,6 +160,9 @@ class SolverSpec(_Strict):
     smoothness: float | None = Field(None, ge=0)
     beta: Literal["polak-ribiere", "fletcher-reeves", "hestenes-stiefel", "dai-yuan", "hager-zhang"] | None = None
     schedule: bool | None = None
+    restarts: int | None = Field(None, gt=0, le=64)
+    rtol: float | None = Field(None, ge=0, lt=1)
+    workers: int | None = Field(None, gt=0, le=256)
 
 
 class Spec(_Strict):

@@ -79,3 +79,4 @@ def as_points3(X: np.ndarray) -> np.ndarray:
     out = np.zeros((X.shape[0], 3))
     out[:, : X.shape[1]] = X
     return out
+

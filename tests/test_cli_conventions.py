@@ -57,8 +57,8 @@ def test_spec_from_stdin(tmp_path):
 
 def test_verbose_solver_log():
     r = ok(run("plan", "bunny", *FAST, "-v", "-o", "-"))
-    lines = [ln for ln in r.stderr.splitlines() if ln.startswith("outer")]
-    assert lines and all(k in lines[0] for k in ("it", "objective", "violation", "rho", "step"))
+    lines = [ln for ln in r.stderr.splitlines() if ln.startswith("restart")]
+    assert lines and all(k in lines[0] for k in ("outer", "it", "objective", "violation", "rho", "step"))
     assert "outer" not in r.stdout
 
 

@@ -1,15 +1,21 @@
-"""Axis-aligned boxes in 2-D or 3-D, sampled uniformly."""
+"""Axis-aligned boxes in 2-D or 3-D, sampled uniformly by a scrambled Halton sequence.
+
+Quasi-random points fill the box far more evenly than independent draws, so the
+weighted samples of a peaked utility (a few narrow Gaussians in a large box) describe
+it with much less noise, and plans from different seeds (different scramblings) agree.
+"""
 
 from __future__ import annotations
 
 import numpy as np
+from scipy.stats import qmc
 
 from emmd_cli.domains import Domain
 from emmd_cli.errors import InputError
 
 
 def box_domain(lo, hi, count: int, rng: np.random.Generator) -> Domain:
-    """A box [lo, hi] (2 or 3 coordinates) with ``count`` uniform samples."""
+    """A box [lo, hi] (2 or 3 coordinates) with ``count`` quasi-random uniform samples."""
     lo = np.asarray(lo, dtype=float)
     hi = np.asarray(hi, dtype=float)
     if lo.shape != hi.shape or lo.ndim != 1 or lo.size not in (2, 3):
@@ -18,7 +24,8 @@ def box_domain(lo, hi, count: int, rng: np.random.Generator) -> Domain:
         raise InputError("a box needs finite lo < hi on every axis")
 
     def draw(n, rng):
-        return lo + (hi - lo) * rng.random((n, lo.size)), None, {}
+        unit = qmc.Halton(d=lo.size, scramble=True, seed=rng).random(n)
+        return lo + (hi - lo) * unit, None, {}
 
     surface, _, _ = draw(count, rng)
     return Domain(kind="box", surface=surface, bounds=(lo, hi), draw=draw,

@@ -93,6 +93,7 @@ def frame(problem: PlanProblem) -> CameraFrame:
         pts, nrm, _ = dom.draw(max(CLEARANCE_SAMPLES, len(dom.surface)), np.random.default_rng(DENSE_SEED))
         dense, dense_normals = pts, (-nrm if problem.samples.flipped else nrm)
     query = MeshQuery(*dom.mesh) if dom.mesh is not None else SampleQuery(dom.surface)
+    query.closest(problem.targets[:1])  # build the trees now, before restarts share them
     centre, scale = problem.targets.mean(axis=0), problem.sigma
     c = problem.camera.clearance
     return CameraFrame(centre=centre, scale=scale, targets=(problem.targets - centre) / scale,

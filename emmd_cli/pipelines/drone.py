@@ -13,7 +13,7 @@ from dataclasses import replace
 import numpy as np
 from scipy.spatial import cKDTree
 
-from emmd_cli import lie
+from emmd_cli import lie, restarts
 from emmd_cli.errors import InputError
 from emmd_cli.initial import initial_paths
 from emmd_cli.kernels.warmup import warm_up
@@ -56,8 +56,8 @@ def limit_turns(R: np.ndarray, turn: float) -> np.ndarray:
     return out
 
 
-def _initial(problem: PlanProblem, fr: camera.CameraFrame, weights: np.ndarray, start_p):
-    """Initial positions (T, 3) and rotations (T, 3, 3), internal units."""
+def _initial(problem: PlanProblem, fr: camera.CameraFrame, weights: np.ndarray, start_p, seed: int):
+    """Initial positions (T, 3) and rotations (T, 3, 3), internal units, from tour seed ``seed``."""
     blocked = None
     if fr.clearance is not None:
         def blocked(A, B):  # chords that come closer than the clearance at any checked point
@@ -66,7 +66,7 @@ def _initial(problem: PlanProblem, fr: camera.CameraFrame, weights: np.ndarray, 
                 out |= fr.surface.unsigned(A + f * (B - A)) < fr.clearance
             return out
 
-    rng = np.random.default_rng(problem.solver.seed + 1)
+    rng = np.random.default_rng(seed + 1)
     P0 = initial_paths(fr.targets, weights, 1, problem.horizon, problem.step / fr.scale, rng,
                        None if start_p is None else start_p[None], blocked=blocked)[0]
     usable = np.flatnonzero(weights > 0)
@@ -86,13 +86,18 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     fr = camera.frame(problem)
     weights = camera.usable_weights(problem, fr)
     start_p = None if problem.start is None else fr.internal(problem.start[0])
-    P0, R0 = _initial(problem, fr, weights, start_p)
-    robot = DroneRobot(horizon=T, step=problem.step / fr.scale, turn=cam.turn, Rbar=R0, fixed_position=start_p,
-                       fixed_rotation=cam.start_rotation is not None, clearance=fr.clearance, surface=fr.surface,
-                       smooth_p=problem.solver.smoothness, smooth_r=problem.solver.smoothness)
-    obj = camera.objective(fr.targets, fr.views, weights, 1.0, cam)
-    out = optimize(robot, lambda f: emmd_cost(robot, obj, T), robot.pack(P0, np.zeros_like(P0)), problem.solver,
-                   progress=progress, log=log)
+
+    def prepare(seed):
+        P0, R0 = _initial(problem, fr, weights, start_p, seed)
+        robot = DroneRobot(horizon=T, step=problem.step / fr.scale, turn=cam.turn, Rbar=R0, fixed_position=start_p,
+                           fixed_rotation=cam.start_rotation is not None, clearance=fr.clearance,
+                           surface=fr.surface.copy(), smooth_p=problem.solver.smoothness,
+                           smooth_r=problem.solver.smoothness)
+        obj = camera.objective(fr.targets, fr.views, weights, 1.0, cam)
+        return restarts.Start(robot, lambda f: emmd_cost(robot, obj, T), robot.pack(P0, np.zeros_like(P0)))
+
+    res = restarts.run(prepare, problem.solver, progress=progress, log=log)
+    robot = res.start.robot
 
     def verdict_of(z):
         P_int, R = robot.poses(z)
@@ -102,15 +107,15 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
             checks.append(check_fixed("start", P[0], problem.start[0], problem.step, 0))
         return camera.verdict(problem, fr, P, checks)
 
-    z, verdict, rounds = restore(robot, out.z, verdict_of, fr.exact(), lambda z: fr.segment_u(robot.poses(z)[0]),
-                                 problem.solver.tol)
+    z, verdict, rounds = restore(robot, res.outcome.z, verdict_of, fr.exact(),
+                                 lambda z: fr.segment_u(robot.poses(z)[0]), problem.solver.tol)
     seconds = time.perf_counter() - t0
 
     P_int, R = robot.poses(z)
     P = P_int * fr.scale + fr.centre
     turns = np.linalg.norm(lie.so3_log(np.einsum("tji,tjk->tik", R[:-1], R[1:])), axis=1)
     metrics = {**camera.scores(problem, fr, P, R), "max_turn": float(turns.max()), "max_turn_bound": cam.turn,
-               **solver_metrics(problem, out, seconds, verdict, rounds)}
+               **solver_metrics(problem, res, verdict, rounds, seconds)}
     seen = camera_metrics(problem.domain.surface, problem.normals, problem.weights, P, R[:, :, 2],
                           DEFAULT_RANGE_FACTOR * problem.standoff)
     metrics.update(seen, coverage=seen["seen_area_share"])

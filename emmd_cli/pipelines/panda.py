@@ -4,7 +4,8 @@ Targets as for drones (:mod:`.camera`); the kernel's gradient reaches the joints
 through the geometric Jacobian (:mod:`emmd_cli.robots.panda`). Lengths in metres in
 the robot's base frame (the object is placed by ``robot.object_pose``). The arm
 starts many bandwidths from the object, so a first stage with a wide kernel pulls
-it in.
+it in. The arm starts from its given configuration, so there is no initial tour to vary:
+``--restarts`` does not apply (one solve).
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from emmd_cli import defaults, lie
+from emmd_cli import defaults, lie, restarts
 from emmd_cli.errors import InputError
 from emmd_cli.kernels.warmup import warm_up
 from emmd_cli.metrics import DEFAULT_RANGE_FACTOR, camera_seen
@@ -89,6 +90,7 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     z, verdict, rounds = restore(robot, out.z, verdict_of, fr.exact(), lambda z: fr.segment_u(robot.poses(z)[0]),
                                  problem.solver.tol)
     seconds = time.perf_counter() - t0
+    kept = restarts.Result(restarts.Start(robot, None, z0), out, 0, [], [out.violation])  # one start: the arm's
 
     Q = robot.joints(z)
     P_int, R = robot.poses(z)
@@ -102,7 +104,7 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
         "joint_limit_margin": float(min(np.min(Q - robot.q_min), np.min(robot.q_max - Q))),
         "max_velocity_ratio": float(np.max(np.abs(np.diff(Q, axis=0)) / robot.vstep)),
         "unreachable_targets": int((~reachable).sum()), "dt": arm.dt,
-        **solver_metrics(problem, out, seconds, verdict, rounds),
+        **solver_metrics(problem, kept, verdict, rounds, seconds),
     }
     states = np.concatenate([Q, P, lie.quat_from_matrix(R)], axis=1)[None]
     return Plan(trajectory=Trajectory("panda", states), problem=problem, metrics=metrics, config=problem.config())

@@ -13,7 +13,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from emmd_cli import defaults
+from emmd_cli import defaults, restarts
 from emmd_cli.errors import InputError
 from emmd_cli.initial import initial_paths
 from emmd_cli.kernels.warmup import warm_up
@@ -110,16 +110,24 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     warm_up("rbf")  # JIT load is start-up, not solving
     t0 = time.perf_counter()
     s = problem.solver
-    ps = setup(problem.targets, problem.weights, problem.sigma, problem.step, problem.horizon, problem.agents,
-               problem.start, problem.end, problem.bounds, s.smoothness, s.seed)
     n = problem.agents * problem.horizon
     stages = ((Stage(defaults.COARSE_FACTOR, defaults.COARSE_SHARE), Stage(1.0, 1.0 - defaults.COARSE_SHARE))
               if s.schedule else (Stage(),))
-    out = optimize(ps.robot, lambda f: emmd_cost(ps.robot, EMMD(ps.internal_targets, problem.weights, f), n),
-                   ps.z0, s, stages, progress, log)
-    z, verdict, rounds = restore(ps.robot, out.z, lambda z: point_verdict(problem, ps.to_domain(z)), tol=s.tol)
+
+    def prepare(seed):
+        ps = setup(problem.targets, problem.weights, problem.sigma, problem.step, problem.horizon, problem.agents,
+                   problem.start, problem.end, problem.bounds, s.smoothness, seed)
+
+        def cost_for(f):
+            return emmd_cost(ps.robot, EMMD(ps.internal_targets, problem.weights, f), n)
+
+        return restarts.Start(ps.robot, cost_for, ps.z0, ps)
+
+    res = restarts.run(prepare, s, stages, progress, log)
+    ps = res.start.context
+    z, verdict, rounds = restore(ps.robot, res.outcome.z, lambda z: point_verdict(problem, ps.to_domain(z)), tol=s.tol)
     seconds = time.perf_counter() - t0
     paths = ps.to_domain(z)
     metrics = trajectory_metrics(problem.targets, problem.weights, paths, problem.sigma)
-    metrics.update(solver_metrics(problem, out, seconds, verdict, rounds))
+    metrics.update(solver_metrics(problem, res, verdict, rounds, seconds))
     return Plan(trajectory=Trajectory("point", paths), problem=problem, metrics=metrics, config=problem.config())

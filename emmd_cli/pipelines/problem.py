@@ -16,6 +16,7 @@ from emmd_cli.initial import auto_bandwidth
 from emmd_cli.pipelines import PIPELINES
 from emmd_cli.pipelines.camera import check_request
 from emmd_cli.pipelines.types import PlanProblem, PlanRequest, SolverSettings
+from emmd_cli.restarts import default_restarts
 from emmd_cli.sampling import build_samples
 from emmd_cli.spec import load_spec
 
@@ -53,7 +54,11 @@ def build_problem(req: PlanRequest) -> PlanProblem:
                   or (defaults.MAX_ITER_CAMERA if camera else defaults.MAX_ITER)),
         tol=spec.solver.tol or defaults.TOL,
         smoothness=spec.solver.smoothness if spec.solver.smoothness is not None else defaults.SMOOTHNESS,
-        beta=spec.solver.beta or defaults.BETA, schedule=bool(spec.solver.schedule), seed=seed)
+        beta=spec.solver.beta or defaults.BETA, schedule=bool(spec.solver.schedule), seed=seed,
+        restarts=(positive("restarts", req.restarts, True) or spec.solver.restarts
+                  or default_restarts(horizon * agents * len(samples.targets))),
+        workers=positive("workers", req.workers, True) or spec.solver.workers or defaults.WORKERS,
+        rtol=spec.solver.rtol if spec.solver.rtol is not None else defaults.RTOL)
     problem = PlanProblem(robot=req.robot, samples=samples, sigma=float(sigma), step=float(step), horizon=horizon,
                           agents=agents, solver=settings, bounds=bounds)
     return PIPELINES[req.robot].build(problem, spec, req)

@@ -2,17 +2,19 @@
 
 from __future__ import annotations
 
-from emmd_cli.optimize import Outcome
 from emmd_cli.pipelines.types import PlanProblem
+from emmd_cli.restarts import Result
 from emmd_cli.verdict import Verdict
 
 SHOWN_VIOLATIONS = 10  # violations listed in the metrics (all are counted)
 
 
-def solver_metrics(problem: PlanProblem, outcome: Outcome, seconds: float, verdict: Verdict,
-                   restoration_rounds: int = 0) -> dict:
-    """The exact verdict (feasible, the largest violation relative to its bound, the violations),
-    solver counts, and the resolved sizes."""
+def solver_metrics(problem: PlanProblem, res: Result, verdict: Verdict, restoration_rounds: int,
+                   seconds: float) -> dict:
+    """The exact verdict of the plan (feasible, the largest violation relative to its bound, the
+    violations), the restarts (each start's objective and violation after screening), solver counts,
+    and the resolved sizes."""
+    outcome = res.outcome
     return {
         "max_violation": verdict.worst,
         "feasible": verdict.feasible,
@@ -21,6 +23,10 @@ def solver_metrics(problem: PlanProblem, outcome: Outcome, seconds: float, verdi
         "verdict": "feasible" if verdict.feasible else verdict.message(),
         "min_clearance": verdict.min_clearance,
         "restoration_rounds": restoration_rounds,
+        "restarts": max(1, len(res.screen_objectives)),
+        "restart_kept": res.kept,
+        "restart_objectives": res.screen_objectives,
+        "restart_violations": res.screen_violations,
         "solve_seconds": float(seconds),
         "iterations": outcome.iterations,
         "evaluations": outcome.evaluations,

@@ -34,12 +34,16 @@ class PlanRequest:
     clearance: float | None = None     # camera robots: a length
     flip_normals: bool | None = None
     kernel: str = "pose"               # camera robots: pose (RBF x von Mises-Fisher) or se3 (log-map kernel)
+    restarts: int | None = None        # initial tours solved, the best kept (default by problem size)
+    workers: int | None = None         # threads that solve them (default: the machine's cores)
 
 
 @dataclass(frozen=True)
 class SolverSettings:
-    """AL-NCG settings: iteration budget, feasibility tolerance (relative to the bound broken most),
-    running-cost weight, beta rule, coarse-to-fine schedule (point robots), seed of the initial tour."""
+    """AL-NCG settings: iteration cap, feasibility tolerance (relative to the bound broken most),
+    running-cost weight, beta rule, coarse-to-fine schedule (point robots), seed of the initial tour,
+    initial tours solved (:mod:`emmd_cli.restarts`) and the threads that solve them, convergence
+    (relative decrease of the objective over 10 iterations below rtol, and feasible: stop)."""
 
     max_iter: int
     tol: float
@@ -47,6 +51,9 @@ class SolverSettings:
     beta: str
     schedule: bool
     seed: int
+    restarts: int = 1
+    workers: int = 1
+    rtol: float = 0.0
 
     def as_dict(self) -> dict:
         return asdict(self)

@@ -1,0 +1,109 @@
+"""Several initial tours, the best one solved to the end (``--restarts K``).
+
+The E-MMD objective has many local minima, and which one a single run finds depends on
+its initial tour. ``run(prepare, settings, stages)`` builds K starts (tour seeds
+:func:`tour_seeds`: the first is the plan's own seed, so K = 1 is the single run),
+solves each for ``SCREEN_ITERATIONS`` iterations (side by
+side on ``settings.workers`` threads: the Numba kernels release the GIL and the OpenMP
+threading layer is safe for concurrent calls; each kernel keeps all its threads, so the
+sums, and the plan, do not depend on the number of workers), and continues the one with
+the lowest objective among the least violated for the rest of the budget. Every step is
+deterministic, so the choice is too. Default K by problem size: :func:`default_restarts`.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, replace
+from typing import Callable
+
+import numpy as np
+
+from emmd_cli.optimize import Outcome, Stage, optimize
+
+SEED_STRIDE = 1_000_003  # tour seeds seed + k * stride never collide with the next plan seeds
+SCREEN_ITERATIONS = 50   # each start's iterations before the best is chosen (at most a quarter of the cap)
+WORK_LARGE = 2e7         # horizon x agents x samples above which the default is one start
+
+
+@dataclass
+class Start:
+    """One initial tour, ready to solve: the robot (its own, with its own caches), the cost for a
+    bandwidth factor, the initial variables, and whatever the pipeline needs to report it."""
+
+    robot: object
+    cost_for: Callable
+    z0: np.ndarray
+    context: object = None
+
+
+@dataclass(frozen=True)
+class Result:
+    """The start kept, its outcome over screening and continuation, and every start's screening
+    objective and violation."""
+
+    start: Start
+    outcome: Outcome
+    kept: int
+    screen_objectives: list[float]
+    screen_violations: list[float]
+
+
+def tour_seeds(seed: int, k: int) -> list[int]:
+    return [seed + i * SEED_STRIDE for i in range(k)]
+
+
+def default_restarts(work: float) -> int:
+    """2 initial tours up to T x A x M = 2e7, then 1 (see README "Restarts" for the measurements)."""
+    return 2 if work <= WORK_LARGE else 1
+
+
+def run(prepare: Callable[[int], Start], settings, stages: tuple[Stage, ...] = (Stage(),),
+        progress=None, log=None) -> Result:
+    """Screen ``settings.restarts`` starts, continue the best; progress counts iterations over all."""
+    k = max(1, int(settings.restarts))
+    starts = [prepare(seed) for seed in tour_seeds(settings.seed, k)]
+    if k == 1:
+        out = optimize(starts[0].robot, starts[0].cost_for, starts[0].z0, settings, stages, progress, log)
+        return Result(starts[0], out, 0, [float(starts[0].cost_for(1.0)(out.z)[0])], [out.violation])
+    screen = max(1, min(SCREEN_ITERATIONS, math.ceil(0.25 * settings.max_iter)))
+    rest = max(1, settings.max_iter - screen)
+    total = k * screen + rest
+    done = [0] * (k + 1)
+    lock = threading.Lock()
+
+    def tracked(i):
+        def report(iterations, _):
+            with lock:
+                done[i] = iterations
+                if progress is not None:
+                    progress(sum(done), total)
+        return report
+
+    def logged(i):
+        return None if log is None else (lambda record: log(replace(record, attempt=i)))
+
+    workers = max(1, min(int(settings.workers), k))
+
+    def one(i):
+        s = starts[i]
+        return optimize(s.robot, s.cost_for, s.z0, replace(settings, max_iter=screen), stages, tracked(i), logged(i),
+                        project=False)
+
+    if workers == 1:
+        screened = [one(i) for i in range(k)]
+    else:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            screened = list(pool.map(one, range(k)))
+    objectives = [float(s.cost_for(1.0)(o.z)[0]) for s, o in zip(starts, screened)]
+    violations = [o.violation for o in screened]
+    least = min(violations)
+    kept = min((i for i in range(k) if violations[i] <= max(least, settings.tol)), key=lambda i: (objectives[i], i))
+    s, first = starts[kept], screened[kept]
+    final = optimize(s.robot, s.cost_for, first.z, replace(settings, max_iter=rest), (stages[-1],), tracked(k),
+                     logged(kept))
+    out = replace(final, iterations=first.iterations + final.iterations,
+                  evaluations=first.evaluations + final.evaluations)
+    return Result(s, out, kept, objectives, violations)
