@@ -84,7 +84,9 @@ class SurfaceDistance(_Linearizable):
     def __init__(self, points: np.ndarray, normals: np.ndarray):
         self.points = np.ascontiguousarray(points, dtype=float)
         self.normals = np.ascontiguousarray(normals, dtype=float)
-        self.tree = cKDTree(self.points, leafsize=64)  # measured 1.8x faster queries than the default 16
+        # leaves of 64 on sliding-midpoint splits: 3x faster queries than the default tree, measured on
+        # the turbine (benchmarks/robustness.py)
+        self.tree = cKDTree(self.points, leafsize=64, balanced_tree=False, compact_nodes=False)
         probe = self.points[:: max(1, len(self.points) // 2000)]
         self.spacing = float(np.median(self.tree.query(probe, k=2)[0][:, 1]))
         self.tau = 0.5 * self.spacing
@@ -99,6 +101,10 @@ class SurfaceDistance(_Linearizable):
     def unsigned(self, X: np.ndarray) -> np.ndarray:
         """Distance to the nearest sample (no smoothing, no sign)."""
         return self.tree.query(X)[0]
+
+    def near(self, X: np.ndarray, r: float) -> np.ndarray:
+        """Whether a sample lies within r of each point (a bounded search: much faster than distances)."""
+        return np.isfinite(self.tree.query(X, distance_upper_bound=r)[0])
 
     def __call__(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if self._lin is not None:

@@ -61,6 +61,23 @@ def build_samples(req, spec: Spec | None = None, rng: np.random.Generator | None
     return SampleSet(domain=domain, targets=targets, weights=weights, standoff=float(standoff), flipped=flip)
 
 
+REFERENCE_SEED = 0  # the reference samples behind seed-free defaults
+
+
+def reference(ss: SampleSet, spec: Spec, count: int) -> tuple[np.ndarray, np.ndarray]:
+    """Targets and weights of ``count`` samples drawn with the fixed REFERENCE_SEED (the given
+    samples where the domain draws no fresh ones): defaults derived from them, such as the
+    automatic bandwidth, are the same for every ``--seed``."""
+    dom = ss.domain
+    if dom.draw is None:
+        return ss.targets, ss.weights
+    pts, nrm, fields = dom.draw(count, np.random.default_rng(REFERENCE_SEED))
+    if nrm is not None and ss.flipped:
+        nrm = -nrm
+    targets = pts + ss.standoff * nrm if ss.standoff > 0 else pts
+    return targets, importance_weights(spec.utility, pts, nrm, fields, None)
+
+
 def place(domain: Domain, pose) -> Domain:
     """The domain moved by a rigid pose (x, y, z, qw, qx, qy, qz): object frame -> robot base frame."""
     pose = np.asarray(pose, dtype=float)

@@ -63,7 +63,7 @@ def _initial(problem: PlanProblem, fr: camera.CameraFrame, weights: np.ndarray, 
         def blocked(A, B):  # chords that come closer than the clearance at any checked point
             out = np.zeros(len(A), dtype=bool)
             for f in np.arange(1, CHORD_CHECKS) / CHORD_CHECKS:
-                out |= fr.surface.unsigned(A + f * (B - A)) < fr.clearance
+                out |= fr.surface.near(A + f * (B - A), fr.clearance)
             return out
 
     rng = np.random.default_rng(seed + 1)

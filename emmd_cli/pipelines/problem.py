@@ -1,9 +1,11 @@
 """``build_problem(request) -> PlanProblem``: everything every robot needs, validated, then the
 robot's pipeline adds its own options (``PIPELINES[robot].build``).
 
-Defaults (:mod:`emmd_cli.defaults`) scale with the domain: bandwidth ``auto`` is
-:func:`emmd_cli.initial.auto_bandwidth`, the step bound 2 x bandwidth, the bounds
-those of a box domain unless the spec gives ``robot.bounds``.
+Defaults (:mod:`emmd_cli.defaults`) scale with the domain and never with the seed:
+bandwidth ``auto`` is :func:`emmd_cli.initial.auto_bandwidth` of reference samples
+(:func:`emmd_cli.sampling.reference`), the step bound 2 x bandwidth, the stand-off a
+share of the mesh's extent, the bounds those of a box domain unless the spec gives
+``robot.bounds``.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from emmd_cli.pipelines import PIPELINES
 from emmd_cli.pipelines.camera import check_request
 from emmd_cli.pipelines.types import PlanProblem, PlanRequest, SolverSettings
 from emmd_cli.restarts import default_restarts
-from emmd_cli.sampling import build_samples
+from emmd_cli.sampling import REFERENCE_SEED, build_samples, reference
 from emmd_cli.spec import load_spec
 
 
@@ -37,8 +39,9 @@ def build_problem(req: PlanRequest) -> PlanProblem:
     rng = np.random.default_rng(seed)
     samples = build_samples(req, spec, rng)
     bw = req.bandwidth if req.bandwidth is not None else spec.bandwidth
-    if bw is None or bw == "auto":
-        sigma = auto_bandwidth(samples.targets, samples.weights, agents * horizon, rng)
+    if bw is None or bw == "auto":  # from reference samples: the same for every seed
+        ref_targets, ref_weights = reference(samples, spec, len(samples.targets))
+        sigma = auto_bandwidth(ref_targets, ref_weights, agents * horizon, np.random.default_rng(REFERENCE_SEED))
     else:
         sigma = float(positive("bandwidth", float(bw)))
     step = positive("max-step", req.max_step) or spec.robot.max_step or defaults.STEP_FACTOR * sigma
