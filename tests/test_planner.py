@@ -30,13 +30,15 @@ def test_same_seed_same_plan_and_units_do_not_matter(tmp_path):
     pts = rng.normal(size=(400, 2))
     for name, scale in (("m.csv", 1.0), ("mm.csv", 1000.0)):
         np.savetxt(tmp_path / name, pts * scale, delimiter=",", header="x,y", comments="")
-    a = plan(PlanRequest(input=str(tmp_path / "m.csv"), horizon=40, max_iter=80, seed=3))
-    b = plan(PlanRequest(input=str(tmp_path / "m.csv"), horizon=40, max_iter=80, seed=3))
-    c = plan(PlanRequest(input=str(tmp_path / "mm.csv"), horizon=40, max_iter=80, seed=3))
+    a = plan(PlanRequest(input=str(tmp_path / "m.csv"), horizon=40, max_iter=80, seed=3, restarts=1))
+    b = plan(PlanRequest(input=str(tmp_path / "m.csv"), horizon=40, max_iter=80, seed=3, restarts=1))
+    c = plan(PlanRequest(input=str(tmp_path / "mm.csv"), horizon=40, max_iter=80, seed=3, restarts=1))
     assert np.array_equal(a.trajectory.states, b.trajectory.states)
     assert c.problem.sigma == pytest.approx(1000 * a.problem.sigma, rel=1e-9)
-    assert np.allclose(c.trajectory.states / 1000.0, a.trajectory.states, atol=1e-6 * a.problem.sigma)
-    assert c.metrics["mmd2"] == pytest.approx(a.metrics["mmd2"], rel=1e-6)
+    # the same plan up to rounding: x1000 is not exact in binary, and 80 iterations of a non-convex
+    # solve amplify the last bits (to about 1e-4 sigma here, against steps of 2 sigma)
+    assert np.allclose(c.trajectory.states / 1000.0, a.trajectory.states, atol=1e-3 * a.problem.sigma)
+    assert c.metrics["mmd2"] == pytest.approx(a.metrics["mmd2"], rel=1e-3)
 
 
 def test_optimization_improves_on_the_initial_tour(tmp_path):

@@ -114,6 +114,19 @@ def usable_weights(problem: PlanProblem, fr: CameraFrame, allowed: np.ndarray | 
     return weights / weights.sum()
 
 
+def check_start(problem: PlanProblem, fr: CameraFrame, position: np.ndarray, what: str) -> None:
+    """A fixed start camera position must be outside every body and at least the clearance from the
+    surface: otherwise no plan can be feasible (InputError, exit 2, before any solving)."""
+    c = problem.camera.clearance
+    d = float(fr.query.signed(np.reshape(position, (1, 3)))[0][0])
+    if d < 0:
+        raise InputError(f"{what} {np.round(position, 6).tolist()} is inside the body ({-d:.4g} from its surface); "
+                         "no plan from it can be feasible")
+    if d < c:
+        raise InputError(f"{what} {np.round(position, 6).tolist()} is {d:.4g} from the surface, closer than the "
+                         f"clearance {c:.4g}; lower --clearance or move the start")
+
+
 def objective(targets: np.ndarray, views: np.ndarray, weights: np.ndarray, sigma_p: float, cam: CameraOptions):
     """The pose kernel's or the SE(3) kernel's E-MMD against target poses looking along ``views``."""
     if cam.kernel == "se3":

@@ -85,6 +85,8 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     t0 = time.perf_counter()
     fr = camera.frame(problem)
     weights = camera.usable_weights(problem, fr)
+    if problem.start is not None:
+        camera.check_start(problem, fr, problem.start[0], "robot.start")
     start_p = None if problem.start is None else fr.internal(problem.start[0])
 
     def prepare(seed):

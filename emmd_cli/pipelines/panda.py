@@ -73,6 +73,7 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
                        end=arm.joint_end, clearance=fr.clearance, surface=fr.surface,
                        smoothness=problem.solver.smoothness)
     z0 = np.tile(arm.joint_start, T)
+    camera.check_start(problem, fr, robot.poses(z0)[0][0] * fr.scale + fr.centre, "the camera at the start pose")
     start_distance = float(np.linalg.norm(robot.poses(z0)[0][0] - fr.targets[weights > 0].mean(axis=0)))
     wide = max(1.0, start_distance / 3.0)
     stages = (Stage(wide, WIDE_SHARE), Stage(1.0, 1.0 - WIDE_SHARE)) if wide > 1.0 else (Stage(),)

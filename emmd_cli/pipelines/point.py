@@ -53,6 +53,14 @@ def build(problem: PlanProblem, spec, req) -> PlanProblem:
         for what, pts in (("start", start), ("end", end)):
             if pts is not None and (np.any(pts < lo - 1e-12) or np.any(pts > hi + 1e-12)):
                 raise InputError(f"robot.{what} lies outside the robot bounds")
+    if start is not None and end is not None:
+        reach = (problem.horizon - 1) * problem.step
+        gap = np.linalg.norm(end - start, axis=1)
+        if np.any(gap > reach * (1 + problem.solver.tol)):
+            a = int(np.argmax(gap))
+            raise InputError(f"robot.end is {gap[a]:.4g} from robot.start{f' (agent {a})' if len(gap) > 1 else ''}, "
+                             f"more than the horizon can reach: {problem.horizon - 1} steps of at most "
+                             f"{problem.step:.4g} = {reach:.4g}; raise --horizon or --max-step")
     return replace(problem, start=start, end=end)
 
 
