@@ -7,7 +7,9 @@ solves each for ``SCREEN_ITERATIONS`` iterations (side by
 side on ``settings.workers`` threads: the Numba kernels release the GIL and the OpenMP
 threading layer is safe for concurrent calls; each kernel keeps all its threads, so the
 sums, and the plan, do not depend on the number of workers), and continues the one with
-the lowest objective among the least violated for the rest of the budget. Every step is
+the lowest objective for the rest of the budget (among those violating no bound by more
+than ``SCREEN_VIOLATION``, which the continuation and the restoration remove; the least
+violated if none). Every step is
 deterministic, so the choice is too. Default K by problem size: :func:`default_restarts`.
 """
 
@@ -25,6 +27,7 @@ from emmd_cli.optimize import Outcome, Stage, optimize
 
 SEED_STRIDE = 1_000_003  # tour seeds seed + k * stride never collide with the next plan seeds
 SCREEN_ITERATIONS = 50   # each start's iterations before the best is chosen (at most a quarter of the cap)
+SCREEN_VIOLATION = 0.5   # after screening, violations up to half a bound are left to the continuation
 WORK_LARGE = 2e7         # horizon x agents x samples above which the default is one start
 
 
@@ -100,7 +103,7 @@ def run(prepare: Callable[[int], Start], settings, stages: tuple[Stage, ...] = (
     objectives = [float(s.cost_for(1.0)(o.z)[0]) for s, o in zip(starts, screened)]
     violations = [o.violation for o in screened]
     least = min(violations)
-    kept = min((i for i in range(k) if violations[i] <= max(least, settings.tol)), key=lambda i: (objectives[i], i))
+    kept = min((i for i in range(k) if violations[i] <= max(least, SCREEN_VIOLATION)), key=lambda i: (objectives[i], i))
     s, first = starts[kept], screened[kept]
     final = optimize(s.robot, s.cost_for, first.z, replace(settings, max_iter=rest), (stages[-1],), tracked(k),
                      logged(kept))
