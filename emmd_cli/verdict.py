@@ -138,7 +138,15 @@ def check_clearance(P: np.ndarray, query, clearance: float) -> tuple[list[Violat
     a waypoint inside, by its depth)."""
     d_way = query.distance(P)
     inside = query.inside(P)
-    d_seg = query.segments(P[:-1], P[1:])[0] if len(P) > 1 else np.zeros(0)
+    # the distance along a segment is 1-Lipschitz, so no point of segment t comes nearer than
+    # (d_t + d_t+1 - length) / 2: only segments whose bound lies below the clearance or the nearest
+    # waypoint can break the clearance or hold the minimum, and only they are computed exactly
+    length = np.linalg.norm(np.diff(P, axis=0), axis=1)
+    bound = 0.5 * (d_way[:-1] + d_way[1:] - length)
+    d_seg = np.minimum(d_way[:-1], d_way[1:])
+    need = np.flatnonzero(bound < max(clearance, float(d_way.min())))
+    if need.size:
+        d_seg[need] = query.segments(P[need], P[need + 1])[0]
     out = [Violation("inside", int(t), float(1.0 + d_way[t] / clearance), float(d_way[t]), clearance, where="waypoint")
            for t in np.flatnonzero(inside)]
     out += _records("clearance", 1.0 - d_way / clearance, d_way, clearance, where="waypoint")

@@ -239,31 +239,51 @@ def test_plan_output_file_permissions_follow_umask(tmp_path):
 # ---------------------------------------------------------------------------------------- infeasible
 
 
-def test_plan_infeasible_exit_3_output_written(tmp_path):
+def test_an_end_the_horizon_cannot_reach_is_exit_2_and_nothing_is_written(tmp_path):
     spec = box_spec(tmp_path, "robot: {start: [0.05, 0.05], end: [0.95, 0.95], max_step: 0.01}\n")
+    out = tmp_path / "inf.csv"
+    r = ok(run("plan", "--spec", spec, "--horizon", "10", "--samples", "200", "-o", out), code=2)
+    assert "more than the horizon can reach" in r.stderr and not out.exists()
+
+
+@pytest.fixture
+def unrestorable(monkeypatch):
+    """A point plan whose restoration leaves a step violation (the CLI's exit-3 path: the restoration
+    repairs every reachable point set-up, so the verdict is forced here)."""
+    from emmd_cli.pipelines import point
+    from emmd_cli.verdict import Violation, judge
+
+    def restore(robot, z, verdict_of, *args, **kwargs):
+        return z, judge([[Violation("step", 4, 0.25, 0.0125, 0.01)]], 1e-3), 6
+
+    monkeypatch.setattr(point, "restore", restore)
+
+
+def test_plan_infeasible_exit_3_output_written(tmp_path, unrestorable):
+    spec = box_spec(tmp_path)
     out = tmp_path / "inf.csv"
     r = run("plan", "--spec", spec, "--horizon", "10", "--samples", "200", "--max-iter", "20", "-q",
             "-o", out, "--json")
     ok(r, code=3)
     m = json.loads(r.stdout)
-    assert m["feasible"] is False
-    assert m["max_violation"] > 0
-    assert "error:" in r.stderr
+    assert m["feasible"] is False and m["max_violation"] == pytest.approx(0.25)
+    assert m["violations"][0]["constraint"] == "step" and m["violations"][0]["step"] == 4
+    assert "error:" in r.stderr and "step 0.0125 > 0.01 at segment 4-5" in r.stderr
     header, data = read_csv(out)
     assert header == ["t", "x", "y"]
     assert data.shape == (10, 3)
 
 
-def test_plan_infeasible_stdout(tmp_path):
-    spec = box_spec(tmp_path, "robot: {start: [0.05, 0.05], end: [0.95, 0.95], max_step: 0.01}\n")
+def test_plan_infeasible_stdout(tmp_path, unrestorable):
+    spec = box_spec(tmp_path)
     r = run("plan", "--spec", spec, "--horizon", "10", "--samples", "200", "--max-iter", "20", "-q", "-o", "-")
     ok(r, code=3)
     header, data = read_csv(r.stdout, text=True)
     assert header == ["t", "x", "y"] and data.shape == (10, 3)
 
 
-def test_plan_infeasible_npz(tmp_path):
-    spec = box_spec(tmp_path, "robot: {start: [0.05, 0.05], end: [0.95, 0.95], max_step: 0.01}\n")
+def test_plan_infeasible_npz(tmp_path, unrestorable):
+    spec = box_spec(tmp_path)
     out = tmp_path / "inf.npz"
     ok(run("plan", "--spec", spec, "--horizon", "10", "--samples", "200", "--max-iter", "20", "-q", "-o", out),
        code=3)
