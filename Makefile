@@ -37,6 +37,8 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/ablation_schedule.py
 	$(BIN)/python benchmarks/turbine.py
 	$(BIN)/python benchmarks/panda.py
+	$(BIN)/python benchmarks/robustness.py
+	$(BIN)/python benchmarks/geometry_scale.py
 
 paper: $(STAMP)
 	$(BIN)/python benchmarks/paper.py
