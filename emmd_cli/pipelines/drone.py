@@ -18,7 +18,7 @@ from emmd_cli.errors import InputError
 from emmd_cli.initial import initial_paths
 from emmd_cli.kernels.warmup import warm_up
 from emmd_cli.metrics import DEFAULT_RANGE_FACTOR, camera_metrics
-from emmd_cli.optimize import emmd_cost, optimize
+from emmd_cli.optimize import emmd_cost
 from emmd_cli.pipelines import camera
 from emmd_cli.pipelines.point import per_agent
 from emmd_cli.pipelines.report import solver_metrics

@@ -19,7 +19,7 @@ from emmd_cli.initial import initial_paths
 from emmd_cli.kernels.warmup import warm_up
 from emmd_cli.metrics import trajectory_metrics
 from emmd_cli.objective import EMMD
-from emmd_cli.optimize import Stage, emmd_cost, optimize
+from emmd_cli.optimize import Stage, emmd_cost
 from emmd_cli.pipelines.report import solver_metrics
 from emmd_cli.pipelines.types import Plan, PlanProblem
 from emmd_cli.restoration import restore
