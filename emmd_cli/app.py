@@ -9,8 +9,10 @@ Heavy modules are imported inside the commands so ``emmd --help`` stays fast
 
 from __future__ import annotations
 
-import json
+import errno
+import io
 import os
+import warnings
 import sys
 from enum import Enum
 from typing import Optional
@@ -21,6 +23,7 @@ from typer.core import TyperGroup
 
 from emmd_cli import __version__, defaults
 from emmd_cli.errors import InputError
+from emmd_cli.text import strict_json
 
 
 class _Group(TyperGroup):
@@ -43,7 +46,7 @@ class _Group(TyperGroup):
             err.show()
             sys.exit(err.exit_code)
         except typer.Abort:
-            _err("interrupted")
+            _err("error: interrupted")
             sys.exit(130)
         sys.exit(rv if isinstance(rv, int) else 0)
 
@@ -79,7 +82,10 @@ def _guard(fn, debug: bool = False):
     unexpected -> exit 1 (``--debug`` or EMMD_DEBUG=1: with its traceback)."""
     debug = debug or bool(os.environ.get("EMMD_DEBUG"))
     try:
-        return fn()
+        with warnings.catch_warnings():
+            if not debug:  # NumPy's overflow and cast warnings are not messages; --debug shows them
+                warnings.simplefilter("ignore")
+            return fn()
     except InputError as err:
         if debug:
             import traceback
@@ -90,8 +96,11 @@ def _guard(fn, debug: bool = False):
     except (typer.Exit, typer.Abort):
         raise
     except KeyboardInterrupt:
-        _err("interrupted")
+        _err("error: interrupted")
         raise typer.Exit(130)
+    except OSError as err:  # a write that failed after the checks (disk full, folder removed, closed stdout)
+        _err(f"error: cannot write {err.filename or 'the output'}: {err.strerror or err}")
+        raise typer.Exit(2)
     except ModuleNotFoundError as err:
         root = (err.name or "").split(".")[0]
         if root not in EXTRAS:
@@ -195,8 +204,8 @@ _INPUT_HELP = "Mesh, point cloud, sample file, bundled mesh name, or - (CSV on s
 def plan(
     input: Optional[str] = typer.Argument(None, help=_INPUT_HELP + " Optional when the spec names a domain."),
     spec: Optional[str] = typer.Option(None, "--spec", help="YAML utility spec (see README)."),
-    horizon: Optional[int] = typer.Option(None, "--horizon", "-T", help="Time steps T per agent [default: 100]."),
-    samples: Optional[int] = typer.Option(None, "--samples", "-M", help="Surface/box samples M [default: 2000]."),
+    horizon: Optional[int] = typer.Option(None, "--horizon", "-T", min=2, help="Time steps T per agent [default: 100]."),
+    samples: Optional[int] = typer.Option(None, "--samples", "-M", min=1, help="Surface/box samples M [default: 2000]."),
     bandwidth: Optional[str] = typer.Option(None, "--bandwidth", help="RBF bandwidth sigma (a length) or 'auto' [default: auto]."),
     robot: RobotName = typer.Option(RobotName("point"), "--robot", help="Robot model: point, drone (camera poses) or panda (arm with a wrist camera)."),
     kernel: KernelName = typer.Option(KernelName("pose"), "--kernel", help="Camera robots' kernel: pose (RBF x von Mises-Fisher on the view, fast) or se3 (log-map kernel)."),
@@ -205,11 +214,11 @@ def plan(
     flip_normals: bool = typer.Option(False, "--flip-normals", help="Reverse the mesh normals (if the outward guess is wrong)."),
     standoff: Optional[float] = typer.Option(None, "--standoff", help="Push samples along normals by D [default: 10% of the mesh extent; 0 otherwise]."),
     max_step: Optional[float] = typer.Option(None, "--max-step", help="Step bound L: |x[t+1]-x[t]| <= L [default: 2 sigma]."),
-    agents: Optional[int] = typer.Option(None, "--agents", help="Number of robots sharing one time average [default: 1]."),
-    seed: Optional[int] = typer.Option(None, "--seed", help="Random seed (sampling, initialization) [default: 0]."),
-    max_iter: Optional[int] = typer.Option(None, "--max-iter", help="Cap on conjugate-gradient iterations per restart (the solver stops earlier when converged) [default: 1000; 600 for drone and panda]."),
-    restarts: Optional[int] = typer.Option(None, "--restarts", help="Initial tours to solve from, each screened for 50 iterations, the best solved to the end [default: 2 up to T x agents x M = 2e7, else 1]."),
-    workers: Optional[int] = typer.Option(None, "--workers", help="Threads screening the restarts side by side [default: 1; more were slower on 2 cores]."),
+    agents: Optional[int] = typer.Option(None, "--agents", min=1, help="Number of robots sharing one time average [default: 1]."),
+    seed: Optional[int] = typer.Option(None, "--seed", min=0, max=2**63 - 1, help="Random seed (sampling, initialization) [default: 0]."),
+    max_iter: Optional[int] = typer.Option(None, "--max-iter", min=1, help="Cap on conjugate-gradient iterations per restart (the solver stops earlier when converged) [default: 1000; 600 for drone and panda]."),
+    restarts: Optional[int] = typer.Option(None, "--restarts", min=1, max=64, help="Initial tours to solve from, each screened for 50 iterations, the best solved to the end [default: 2 up to T x agents x M = 2e7, else 1]."),
+    workers: Optional[int] = typer.Option(None, "--workers", min=1, max=256, help="Threads screening the restarts side by side [default: 1; more were slower on 2 cores]."),
     output: Optional[str] = typer.Option(None, "--output", "-o", help="OUT.csv, OUT.npz or - (CSV on stdout) [default: - unless --json]."),
     json_out: bool = typer.Option(False, "--json", help="Print the metrics as one JSON object on stdout."),
     preview: Optional[str] = typer.Option(None, "--preview", help="Write a picture of domain and path (PNG/PDF/SVG)."),
@@ -241,16 +250,16 @@ def plan(
             result = solve(prob, bar, _solver_log if verbose else None)
         finally:
             bar.close()
-        if out is not None:
-            write_plan(result, out)
-        if preview:
+        if preview:  # before the main output: a preview that cannot be written leaves that untouched
             m = result.metrics
             render_preview(prob.targets, prob.weights, result.trajectory, preview,
                            f"{prob.domain.source}: T={m['horizon']}, MMD^2={m['mmd2']:.4g}, coverage={m['coverage']:.0%}",
                            mesh=prob.domain.mesh, frustum_size=0.5 * prob.standoff)
+        if out is not None:
+            write_plan(result, out)
         m = result.metrics
         if json_out:
-            print(json.dumps({**m, "version": __version__, "seed": prob.solver.seed, "config": result.config},
+            print(strict_json({**m, "version": __version__, "seed": prob.solver.seed, "config": result.config},
                              sort_keys=True))
         if not quiet:
             _err(f"planned {m['agents']}x{m['horizon']} {prob.robot} steps on {prob.domain.source}: "
@@ -269,9 +278,9 @@ def plan(
 def sample(
     input: Optional[str] = typer.Argument(None, help=_INPUT_HELP),
     spec: Optional[str] = typer.Option(None, "--spec", help="YAML utility spec."),
-    samples: Optional[int] = typer.Option(None, "--samples", "-M", help="Number of samples M [default: 2000]."),
+    samples: Optional[int] = typer.Option(None, "--samples", "-M", min=1, help="Number of samples M [default: 2000]."),
     standoff: Optional[float] = typer.Option(None, "--standoff", help="Push samples along normals by D."),
-    seed: Optional[int] = typer.Option(None, "--seed", help="Random seed [default: 0]."),
+    seed: Optional[int] = typer.Option(None, "--seed", min=0, max=2**63 - 1, help="Random seed [default: 0]."),
     output: str = typer.Option("-", "--output", "-o", help="SAMPLES.csv, SAMPLES.npz or - (CSV on stdout)."),
     debug: bool = typer.Option(False, "--debug", help=DEBUG_HELP),
 ):
@@ -299,7 +308,7 @@ def evaluate(
     standoff: Optional[float] = typer.Option(None, "--standoff", help="Stand-off for INPUT samples."),
     bandwidth: Optional[float] = typer.Option(None, "--bandwidth", help="Bandwidth sigma [default: the NPZ's, else auto]."),
     radius: Optional[float] = typer.Option(None, "--radius", help="Coverage radius R [default: sigma]."),
-    seed: Optional[int] = typer.Option(None, "--seed", help="Random seed for sampling INPUT [default: 0]."),
+    seed: Optional[int] = typer.Option(None, "--seed", min=0, max=2**63 - 1, help="Random seed for sampling INPUT [default: 0]."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object."),
     debug: bool = typer.Option(False, "--debug", help=DEBUG_HELP),
 ):
@@ -320,7 +329,7 @@ def evaluate(
         m = evaluate_trajectory(trajectory, input=input, samples_file=samples_file, spec=spec, count=count,
                                 standoff=standoff, bandwidth=bandwidth, radius=radius, seed=seed)
         if json_out:
-            print(json.dumps(m, sort_keys=True))
+            print(strict_json(m, sort_keys=True))
         else:
             for k in sorted(m):
                 print(f"{k:16s} {m[k]:.6g}" if isinstance(m[k], float) else f"{k:16s} {m[k]}")
@@ -334,12 +343,12 @@ def compare(
     methods: str = typer.Option("emmd,fes,smc,hedac,tsp,lb-spectral", "--methods",
                                 help="Comma-separated: emmd, fes, smc, hedac, tsp, lb-spectral (inapplicable ones are skipped)."),
     spec: Optional[str] = typer.Option(None, "--spec", help="YAML utility spec."),
-    horizon: Optional[int] = typer.Option(None, "--horizon", "-T", help="Time steps T [default: 100]."),
-    samples: Optional[int] = typer.Option(None, "--samples", "-M", help="Samples M [default: 2000]."),
+    horizon: Optional[int] = typer.Option(None, "--horizon", "-T", min=2, help="Time steps T [default: 100]."),
+    samples: Optional[int] = typer.Option(None, "--samples", "-M", min=1, help="Samples M [default: 2000]."),
     bandwidth: Optional[str] = typer.Option(None, "--bandwidth", help="Bandwidth sigma or 'auto'."),
     standoff: Optional[float] = typer.Option(None, "--standoff", help="Push samples along normals by D."),
     max_step: Optional[float] = typer.Option(None, "--max-step", help="Step bound L [default: 2 sigma]."),
-    seed: Optional[int] = typer.Option(None, "--seed", help="Random seed [default: 0]."),
+    seed: Optional[int] = typer.Option(None, "--seed", min=0, max=2**63 - 1, help="Random seed [default: 0]."),
     json_out: bool = typer.Option(False, "--json", help='Print {"methods": {name: {mmd2, coverage, length, spectral, seconds}}}.'),
     preview: Optional[str] = typer.Option(None, "--preview", help="Write a panel of every method's path (PNG/PDF/SVG)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress on stderr."),
@@ -365,7 +374,7 @@ def compare(
         if preview:
             render_panels(prob.targets, prob.weights, paths, preview, mesh=prob.domain.mesh)
         if json_out:
-            print(json.dumps(result, sort_keys=True, default=float))
+            print(strict_json(result, sort_keys=True, default=float))
             return
         print(f"{'method':16s} {'mmd2':>10s} {'coverage':>9s} {'length':>10s} {'spectral':>11s} {'seconds':>8s}")
         for name, m in result["methods"].items():
@@ -383,7 +392,7 @@ def info(
     input: Optional[str] = typer.Argument(None, help=_INPUT_HELP + " Optional when the spec names a domain."),
     spec: Optional[str] = typer.Option(None, "--spec", help="YAML utility spec."),
     robot: RobotName = typer.Option(RobotName("point"), "--robot", help="The robot whose defaults to show."),
-    horizon: Optional[int] = typer.Option(None, "--horizon", "-T", help="Horizon the defaults are for [default: 100]."),
+    horizon: Optional[int] = typer.Option(None, "--horizon", "-T", min=2, help="Horizon the defaults are for [default: 100]."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object."),
     debug: bool = typer.Option(False, "--debug", help=DEBUG_HELP),
 ):
@@ -394,7 +403,7 @@ def info(
 
         d = describe(input, spec=spec, robot=robot.value, horizon=horizon)
         if json_out:
-            print(json.dumps(d, sort_keys=True))
+            print(strict_json(d, sort_keys=True))
             return
         for key, value in d.items():
             if isinstance(value, dict):
@@ -415,11 +424,37 @@ def _fmt(value) -> str:
     return str(value)
 
 
+class _Closed(io.RawIOBase):
+    """Stands in for a standard stream the caller closed (``>&-``, ``<&-``): using it is an OSError,
+    which the command reports as a clear message and exit 2."""
+
+    def __init__(self, name: str):
+        super().__init__()
+        self.name = name
+
+    def _fail(self, *args):
+        raise OSError(errno.EBADF, f"standard {self.name} is closed")
+
+    write = read = readline = readinto = _fail
+
+    def flush(self) -> None:  # nothing was written: nothing to flush at exit
+        pass
+
+    @property
+    def buffer(self):
+        return self
+
+    def isatty(self) -> bool:
+        return False
+
+
 def main() -> None:
     import signal
 
     if hasattr(signal, "SIGPIPE"):  # `emmd ... | head` ends quietly, like any Unix filter
         signal.signal(signal.SIGPIPE, signal.SIG_DFL)
+    sys.stdin = sys.stdin if sys.stdin is not None else _Closed("input")
+    sys.stdout = sys.stdout if sys.stdout is not None else _Closed("output")
     app()
 
 

@@ -8,7 +8,7 @@
   straight through an object, which would trap the solver.
 - :func:`auto_bandwidth`: sigma = 0.6 x the median nearest-neighbour distance of
   N = agents x horizon spread points (the spacing N points would have if they
-  tiled the domain by its weights).
+  tiled the domain by its weights); repeated points count once.
 """
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ def spread_points(points: np.ndarray, weights: np.ndarray, count: int, rng: np.r
 def auto_bandwidth(points: np.ndarray, weights: np.ndarray, n_points: int, rng: np.random.Generator) -> float:
     """The documented rule: 0.6 x median nearest-neighbour spacing of n spread points."""
     idx = spread_points(points, weights, n_points, rng)
-    P = points[idx]
+    P = np.unique(points[idx], axis=0)  # repeated samples (few distinct points) would give a spacing of 0
     if len(P) < 2:
         return float(np.ptp(points, axis=0).max() or 1.0)
     d2 = np.sum((P[:, None] - P[None]) ** 2, axis=2)
@@ -118,5 +118,11 @@ def initial_paths(points, weights, agents: int, horizon: int, step: float, rng,
             seg = np.vstack([start[a], seg])
         if end is not None:
             seg = np.vstack([seg, end[a]])
-        paths.append(polyline.resample(seg, horizon))
+        path = polyline.resample(seg, horizon)
+        longest = float(np.max(np.linalg.norm(np.diff(path, axis=0), axis=1), initial=0.0))
+        if longest > 0.9 * step and start is None and end is None:
+            # even two points are too far apart for the budget: shrink the path about its middle
+            centre = path.mean(axis=0)
+            path = centre + (path - centre) * (0.9 * step / longest)
+        paths.append(path)
     return np.stack(paths)

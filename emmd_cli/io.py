@@ -11,7 +11,6 @@ Samples CSV: ``x,y[,z][,nx,ny,nz],w``. ``-`` means standard output (CSV).
 from __future__ import annotations
 
 import io
-import json
 import os
 import sys
 import tempfile
@@ -19,8 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
+from emmd_cli import signals
 from emmd_cli.errors import InputError
-from emmd_cli.text import header_names, read_text
+from emmd_cli.text import header_names, read_text, strict_json
 from emmd_cli.trajectory import AXES, QUATERNION, Trajectory, columns, kind_of, kind_of_width
 
 OUTPUT_SUFFIXES = (".csv", ".npz")
@@ -40,6 +40,12 @@ def check_output(path: str | None, suffixes=OUTPUT_SUFFIXES, what: str = "output
         raise InputError(f"{what} {path}: is a folder")
     if not os.access(parent, os.W_OK) or (p.exists() and not os.access(p, os.W_OK)):
         raise InputError(f"{what} {path}: not writable")
+    try:  # a real probe: access() says yes to root on /proc and other special folders
+        fd, probe = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".probe", dir=parent)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as err:
+        raise InputError(f"{what} {path}: cannot create a file in {parent} ({err.strerror or err})") from None
 
 
 def _umask() -> int:
@@ -51,7 +57,11 @@ def _umask() -> int:
 def atomic_write(path: str, write) -> None:
     """Call ``write(file_object)`` on a temporary file beside ``path``, then rename it into place."""
     p = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent if str(p.parent) else ".")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent if str(p.parent) else ".")
+    except OSError as err:
+        raise InputError(f"cannot write {path}: {err.strerror or err}") from None
+    signals.track(tmp)
     try:
         with os.fdopen(fd, "wb") as fh:
             write(fh)
@@ -59,10 +69,12 @@ def atomic_write(path: str, write) -> None:
         os.replace(tmp, p)
     except OSError as err:
         Path(tmp).unlink(missing_ok=True)
-        raise InputError(f"cannot write {path}: {err}") from None
+        raise InputError(f"cannot write {path}: {err.strerror or err}") from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+    finally:
+        signals.untrack(tmp)
 
 
 def _csv_text(header: list[str], rows: np.ndarray, int_cols: int = 0) -> str:
@@ -103,7 +115,7 @@ def write_plan(plan, path: str) -> None:
         _emit(path, arrays={
             **extra, "kind": np.array(traj.kind), "trajectory": traj.states[0] if traj.agents == 1 else traj.states,
             "samples": prob.targets, "weights": prob.weights, "bandwidth": np.float64(prob.sigma),
-            "metrics_json": np.array(json.dumps(plan.metrics)), "config_json": np.array(json.dumps(plan.config)),
+            "metrics_json": np.array(strict_json(plan.metrics)), "config_json": np.array(strict_json(plan.config)),
         })
     else:
         _emit(path, trajectory_csv(traj))
@@ -138,6 +150,8 @@ def read_trajectory(path: str) -> tuple[Trajectory, float | None]:
             kind = str(z["kind"]) if "kind" in z.files else None
         except Exception as err:  # numpy's many errors for a corrupt archive or header
             raise InputError(f"{path}: not a trajectory NPZ ({type(err).__name__}: {err})") from None
+        if bw is not None and not (np.isfinite(bw) and bw > 0):
+            raise InputError(f"{path}: the stored bandwidth is {bw:g}, not a positive length; pass --bandwidth")
         states = states[None] if states.ndim == 2 else states
         if states.ndim != 3 or states.shape[1] < 1:
             raise InputError(f"{path}: 'trajectory' must be (steps, columns) or (agents, steps, columns)")

@@ -21,6 +21,10 @@ from emmd_cli.lie import matrix_from_quat
 from emmd_cli.spec import Spec, load_spec
 from emmd_cli.utility import importance_weights
 
+REFERENCE_SEED = 0  # the reference samples behind seed-free defaults
+MAX_STANDOFF = 1e3  # times the extent
+
+
 @dataclass(frozen=True)
 class SampleSet:
     """The domain's samples after stand-off and utility.
@@ -51,6 +55,9 @@ def build_samples(req, spec: Spec | None = None, rng: np.random.Generator | None
     if standoff is None:
         camera = domain.kind == "mesh" or req.robot in defaults.CAMERA_ROBOTS
         standoff = defaults.STANDOFF_FRACTION * domain.extent if camera else 0.0
+    if standoff > MAX_STANDOFF * domain.extent:
+        raise InputError(f"standoff {standoff:g} is more than {MAX_STANDOFF:g} times the domain's extent "
+                         f"{domain.extent:.3g}: no camera would see anything")
     flip = req.flip_normals if req.flip_normals is not None else bool(spec.robot.flip_normals)
     if flip and domain.normals is not None:
         domain = replace(domain, normals=-domain.normals)
@@ -59,9 +66,6 @@ def build_samples(req, spec: Spec | None = None, rng: np.random.Generator | None
     targets = domain.surface + standoff * domain.normals if standoff > 0 else domain.surface.copy()
     weights = importance_weights(spec.utility, domain.surface, domain.normals, domain.fields, domain.weights)
     return SampleSet(domain=domain, targets=targets, weights=weights, standoff=float(standoff), flipped=flip)
-
-
-REFERENCE_SEED = 0  # the reference samples behind seed-free defaults
 
 
 def reference(ss: SampleSet, spec: Spec, count: int) -> tuple[np.ndarray, np.ndarray]:

@@ -127,8 +127,8 @@ Term = Annotated[Union[Uniform, Gaussian, Cone, Region, Exclude, FieldTerm], Fie
 
 
 class SamplingSpec(_Strict):
-    count: int | None = Field(None, gt=0)
-    seed: int | None = None
+    count: int | None = Field(None, gt=0, strict=True)
+    seed: int | None = Field(None, ge=0, strict=True)
     standoff: float | None = Field(None, ge=0)
 
 
@@ -151,18 +151,18 @@ class RobotSpec(_Strict):
     object_pose: Annotated[list[float], Field(min_length=7, max_length=7)] | None = None  # x,y,z,qw,qx,qy,qz
     camera_offset: Annotated[list[float], Field(min_length=3, max_length=3)] | None = None  # flange frame, metres
     bounds: BoxSpec | None = None
-    agents: int | None = Field(None, gt=0)
+    agents: int | None = Field(None, gt=0, strict=True)
 
 
 class SolverSpec(_Strict):
-    max_iter: int | None = Field(None, gt=0)
+    max_iter: int | None = Field(None, gt=0, strict=True)
     tol: float | None = Field(None, gt=0)
     smoothness: float | None = Field(None, ge=0)
     beta: Literal["polak-ribiere", "fletcher-reeves", "hestenes-stiefel", "dai-yuan", "hager-zhang"] | None = None
     schedule: bool | None = None
-    restarts: int | None = Field(None, gt=0, le=64)
+    restarts: int | None = Field(None, gt=0, le=64, strict=True)
     rtol: float | None = Field(None, ge=0, lt=1)
-    workers: int | None = Field(None, gt=0, le=256)
+    workers: int | None = Field(None, gt=0, le=256, strict=True)
 
 
 class Spec(_Strict):
@@ -173,7 +173,7 @@ class Spec(_Strict):
     solver: SolverSpec = SolverSpec()
     bandwidth: Literal["auto"] | Annotated[float, Field(gt=0)] | None = None
     rotation_bandwidth: float | None = Field(None, gt=0)  # radians, drone pose kernel
-    horizon: int | None = Field(None, gt=0)
+    horizon: int | None = Field(None, gt=0, strict=True)
     base_dir: str = "."  # folder that relative paths refer to (set by load_spec)
 
     def resolve(self, path: str) -> str:

@@ -3,6 +3,9 @@
 
 from __future__ import annotations
 
+import json
+import math
+
 import sys
 from pathlib import Path
 
@@ -29,3 +32,20 @@ def unquote(name: str) -> str:
 def header_names(line: str) -> list[str]:
     """CSV header names, unquoted, lower case."""
     return [unquote(h).lower() for h in line.split(",")]
+
+
+def strict_json(obj, **kwargs) -> str:
+    """JSON text with every non-finite number written as null (strict JSON has no NaN or Infinity);
+    NumPy scalars become Python numbers."""
+    def clean(x):
+        if isinstance(x, dict):
+            return {str(k): clean(v) for k, v in x.items()}
+        if isinstance(x, (list, tuple)):
+            return [clean(v) for v in x]
+        if hasattr(x, "item") and not isinstance(x, (str, bytes)):  # NumPy scalar
+            x = x.item()
+        if isinstance(x, float) and not math.isfinite(x):
+            return None
+        return x
+
+    return json.dumps(clean(obj), allow_nan=False, **kwargs)

@@ -1,10 +1,11 @@
-"""Choose a writable Numba cache directory before Numba is imported.
+"""Choose a writable Numba cache directory outside the package before Numba is imported.
 
-Numba caches compiled kernels next to their source (``__pycache__``). When the
-package is installed read-only (system site-packages, a CI image) that fails,
-so we point ``NUMBA_CACHE_DIR`` at the first writable candidate:
-``$EMMD_CACHE_DIR``, ``$XDG_CACHE_HOME/emmd/numba`` (``~/.cache/emmd/numba``),
-then the system temporary directory. An explicit ``NUMBA_CACHE_DIR`` wins.
+Numba caches compiled kernels next to their source (``__pycache__``) by default, which
+writes into the installed package (and fails where it is read-only: system
+site-packages, a CI image). We point ``NUMBA_CACHE_DIR`` at the first writable
+candidate: ``$EMMD_CACHE_DIR``, ``$XDG_CACHE_HOME/emmd/numba`` (``~/.cache/emmd/numba``),
+then the system temporary directory. An explicit ``NUMBA_CACHE_DIR`` wins. Nothing is
+ever written inside the package at run time.
 """
 
 from __future__ import annotations
@@ -26,12 +27,9 @@ def _writable(path: Path) -> bool:
 
 
 def ensure_writable_cache() -> str | None:
-    """Set ``NUMBA_CACHE_DIR`` if the in-tree cache is not writable; return the directory used."""
+    """Set ``NUMBA_CACHE_DIR`` (unless given) to a writable folder outside the package; return it."""
     if os.environ.get("NUMBA_CACHE_DIR"):
         return os.environ["NUMBA_CACHE_DIR"]
-    here = Path(__file__).resolve().parent
-    if _writable(here / "__pycache__"):
-        return None  # Numba's default in-tree cache works
     xdg = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     candidates = [os.environ.get("EMMD_CACHE_DIR"), str(Path(xdg) / "emmd" / "numba"),
                   str(Path(tempfile.gettempdir()) / f"emmd-numba-{os.getuid()}")]
@@ -43,7 +41,7 @@ def ensure_writable_cache() -> str | None:
 
 
 def kernels_compiled() -> bool:
-    """True when Numba's cache (the in-tree one or ``NUMBA_CACHE_DIR``) already holds compiled RBF kernels,
-    i.e. this is not the first run after an install."""
-    root = os.environ.get("NUMBA_CACHE_DIR") or Path(__file__).resolve().parent / "__pycache__"
-    return any(Path(root).rglob("rbf.cross_sum_grad-*.nbi"))
+    """True when Numba's cache already holds compiled RBF kernels, i.e. this is not the first run after an
+    install (True too when no cache folder could be set up: nothing to announce then)."""
+    root = os.environ.get("NUMBA_CACHE_DIR")
+    return root is None or any(Path(root).rglob("rbf.cross_sum_grad-*.nbi"))

@@ -253,10 +253,13 @@ def unrestorable(monkeypatch):
     from emmd_cli.pipelines import point
     from emmd_cli.verdict import Violation, judge
 
+    broken = judge([[Violation("step", 4, 0.25, 0.0125, 0.01)]], 1e-3)
+
     def restore(robot, z, verdict_of, *args, **kwargs):
-        return z, judge([[Violation("step", 4, 0.25, 0.0125, 0.01)]], 1e-3), 6
+        return z, broken, 6
 
     monkeypatch.setattr(point, "restore", restore)
+    monkeypatch.setattr(point, "point_verdict", lambda problem, paths: broken)
 
 
 def test_plan_infeasible_exit_3_output_written(tmp_path, unrestorable):

@@ -45,7 +45,9 @@ def samples_domain(xyz, normals, weights, fields, source: str) -> Domain:
             raise InputError(f"{source}: some normals are zero vectors")
         normals = normals / norm
     if weights is not None:
-        weights = np.asarray(weights, dtype=float).reshape(-1)
+        weights = np.asarray(weights, dtype=float)
+        if weights.ndim != 1:
+            raise InputError(f"{source}: weights must be one value per sample, got shape {weights.shape}")
         _finite_or_fail(weights, "weights", source)
         if len(weights) != len(xyz):
             raise InputError(f"{source}: {len(weights)} weights for {len(xyz)} samples")
@@ -121,6 +123,8 @@ def read_npz(path: str) -> Domain:
         if key in z.files:
             try:
                 arrays[key] = _as_float(z[key], path)
+            except InputError:
+                raise
             except Exception as err:  # corrupt member: zip, header or pickled-object errors
                 raise InputError(f"{path}: cannot read array '{key}' ({type(err).__name__}: {err})") from None
     return samples_domain(arrays["samples"], arrays.get("normals"), arrays.get("weights"), {}, path)
@@ -136,6 +140,10 @@ def _load_numpy(path: str):
 
 
 def _as_float(arr, path: str) -> np.ndarray:
+    kind = np.asarray(arr).dtype.kind
+    if kind in "bc":
+        raise InputError(f"{path}: the array holds {'booleans' if kind == 'b' else 'complex numbers'}, "
+                         "not real coordinates")
     try:
         return np.asarray(arr, dtype=float)
     except (TypeError, ValueError):

@@ -46,6 +46,8 @@ def options(problem: PlanProblem, spec, req: PlanRequest, start_rotation: np.nda
     if problem.standoff <= 0:
         raise InputError(f"--robot {req.robot} needs a positive stand-off (sampling.standoff or --standoff)")
     turn = positive("max-turn", req.max_turn) or spec.robot.max_turn or defaults.MAX_TURN
+    if turn > np.pi:
+        raise InputError(f"--max-turn {turn:g} is more than pi radians: a turn per step is an angle in (0, pi]")
     clearance = req.clearance if req.clearance is not None else spec.robot.clearance
     if clearance is not None and (not np.isfinite(clearance) or clearance < 0):
         raise InputError(f"clearance must be zero or positive, got {clearance}")

@@ -34,7 +34,12 @@ CHORD_CHECKS = 8  # an initial chord is checked for clearance at every eighth of
 def build(problem: PlanProblem, spec, req) -> PlanProblem:
     """Camera options and the start pose (x, y, z or x, y, z, qw, qx, qy, qz)."""
     start_value, start_rotation = spec.robot.start, None
-    if start_value is not None and np.asarray(start_value, dtype=float).shape == (7,):
+    try:
+        shape = None if start_value is None else np.asarray(start_value, dtype=float).shape
+    except ValueError:
+        raise InputError("robot.start: a drone starts at x, y, z or x, y, z, qw, qx, qy, qz, not rows of "
+                         "different lengths") from None
+    if shape == (7,):
         q = np.asarray(start_value[3:], dtype=float)
         if np.linalg.norm(q) == 0:
             raise InputError("robot.start: the quaternion qw,qx,qy,qz must be non-zero")

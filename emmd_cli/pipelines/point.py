@@ -19,7 +19,7 @@ from emmd_cli.initial import initial_paths
 from emmd_cli.kernels.warmup import warm_up
 from emmd_cli.metrics import trajectory_metrics
 from emmd_cli.objective import EMMD
-from emmd_cli.optimize import Stage, emmd_cost
+from emmd_cli.optimize import Outcome, Stage, emmd_cost
 from emmd_cli.pipelines.report import solver_metrics
 from emmd_cli.pipelines.types import Plan, PlanProblem
 from emmd_cli.restoration import restore
@@ -100,6 +100,45 @@ def setup(targets, weights, sigma: float, step: float, horizon: int, agents: int
     return PointSetup(robot=robot, z0=X0.ravel(), centre=centre, scale=scale, internal_targets=W)
 
 
+STILL = 0.1            # a whole path shorter than this x sigma is planned as standing still
+DENSITY_CANDIDATES = 2000  # samples tried as the place to stand
+
+
+def standing_still(problem: PlanProblem) -> np.ndarray:
+    """Paths (A, T, d) for a step bound so small that the whole path stays within STILL x sigma: each agent
+    stands at its start (moving in equal steps to its end, which the set-up check found reachable), or
+    else at the sample of highest kernel density (the point whose T copies have the lowest MMD^2)."""
+    A, T, d = problem.agents, problem.horizon, problem.domain.dim
+    W, p = problem.targets, problem.weights
+    cand = W[np.linspace(0, len(W) - 1, min(len(W), DENSITY_CANDIDATES)).astype(int)]
+    density = np.zeros(len(cand))
+    for i in range(0, len(W), 500):
+        r2 = np.sum((cand[:, None, :] - W[None, i:i + 500]) ** 2, axis=2)
+        density += np.exp(-0.5 * r2 / problem.sigma**2) @ p[i:i + 500]
+    best = cand[int(np.argmax(density))]
+    if problem.bounds is not None:
+        best = np.clip(best, *problem.bounds)
+    paths = np.empty((A, T, d))
+    for a in range(A):
+        first = problem.start[a] if problem.start is not None else (problem.end[a] if problem.end is not None else best)
+        last = problem.end[a] if problem.end is not None else first
+        paths[a] = first + np.linspace(0.0, 1.0, T)[:, None] * (last - first)
+    return paths
+
+
+def contracted(problem: PlanProblem, paths: np.ndarray) -> np.ndarray:
+    """The last resort for steps the solver left too long (tiny step bounds make its constraints badly
+    scaled): each path shrunk about its start (its mean without one) until its longest step meets the
+    bound, then clipped to the bounds (a projection onto a box never lengthens a step)."""
+    out = paths.copy()
+    for a, P in enumerate(paths):
+        longest = float(np.max(np.linalg.norm(np.diff(P, axis=0), axis=1), initial=0.0))
+        if longest > problem.step:
+            anchor = problem.start[a] if problem.start is not None else P.mean(axis=0)
+            out[a] = anchor + (P - anchor) * (problem.step / longest)
+    return np.clip(out, *problem.bounds) if problem.bounds is not None else out
+
+
 def point_verdict(problem: PlanProblem, paths: np.ndarray) -> Verdict:
     """The exact verdict of paths (A, T, d) in domain units: steps, bounds, start and end."""
     checks = [check_finite(paths)]
@@ -131,11 +170,20 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
 
         return restarts.Start(ps.robot, cost_for, ps.z0, ps)
 
-    res = restarts.run(prepare, s, stages, progress, log)
-    ps = res.start.context
-    z, verdict, rounds = restore(ps.robot, res.outcome.z, lambda z: point_verdict(problem, ps.to_domain(z)), tol=s.tol)
+    if (problem.horizon - 1) * problem.step < STILL * problem.sigma:
+        paths = standing_still(problem)
+        res = restarts.Result(None, Outcome(paths.ravel(), 0.0, 0, 0, "standing still"), 0, [], [])
+        verdict, rounds = point_verdict(problem, paths), 0
+    else:
+        res = restarts.run(prepare, s, stages, progress, log)
+        ps = res.start.context
+        z, verdict, rounds = restore(ps.robot, res.outcome.z, lambda z: point_verdict(problem, ps.to_domain(z)),
+                                     tol=s.tol)
+        paths = ps.to_domain(z)
+        if not verdict.feasible and problem.end is None:
+            paths = contracted(problem, paths)
+            verdict = point_verdict(problem, paths)
     seconds = time.perf_counter() - t0
-    paths = ps.to_domain(z)
     metrics = trajectory_metrics(problem.targets, problem.weights, paths, problem.sigma)
     metrics.update(solver_metrics(problem, res, verdict, rounds, seconds))
     return Plan(trajectory=Trajectory("point", paths), problem=problem, metrics=metrics, config=problem.config())

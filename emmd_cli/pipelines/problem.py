@@ -10,6 +10,8 @@ share of the mesh's extent, the bounds those of a box domain unless the spec giv
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from emmd_cli import defaults
@@ -21,6 +23,41 @@ from emmd_cli.pipelines.types import PlanProblem, PlanRequest, SolverSettings
 from emmd_cli.restarts import default_restarts
 from emmd_cli.sampling import REFERENCE_SEED, build_samples, reference
 from emmd_cli.spec import load_spec
+
+
+EXTENTS = (1e-100, 1e100)    # domain extents (and coordinate magnitudes) emmd plans on
+BANDWIDTH_RANGE = (1e-9, 1e6)  # a bandwidth relative to the extent
+STEP_CAP = 1e6                 # step bounds above this x the extent are this
+BYTES_PER_STATE = 8 * 400      # working memory per state coordinate (solver vectors, line searches, restarts)
+BYTES_PER_SAMPLE = 8 * 60      # and per sample coordinate (copies, blocks, dense clearance samples)
+
+
+def check_scale(samples) -> float:
+    """The domain's extent, or InputError where coordinates are too small or large to plan on."""
+    pts = samples.domain.mesh[0] if samples.domain.mesh is not None else samples.targets
+    extent = samples.domain.extent
+    size = float(np.max(np.abs(pts)))
+    if not (np.isfinite(extent) and np.isfinite(size)):
+        raise InputError("the coordinates overflow (over 1e308 after the stand-off): rescale the input")
+    if extent <= 0:
+        raise InputError("all samples are at the same point: there is nothing to cover")
+    if extent < EXTENTS[0] or max(extent, size) > EXTENTS[1]:
+        raise InputError(f"the domain spans {extent:.3g} with coordinates up to {size:.3g}; emmd plans extents "
+                         f"and coordinates between {EXTENTS[0]:g} and {EXTENTS[1]:g}: rescale the input")
+    return extent
+
+
+def check_memory(horizon: int, agents: int, samples: int, dim: int) -> None:
+    """Refuse a problem whose working memory would exceed the memory available now."""
+    need = BYTES_PER_STATE * horizon * agents * dim + BYTES_PER_SAMPLE * samples * dim
+    try:
+        available = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):  # not on Linux: trust the request
+        return
+    if need > available:
+        raise InputError(f"the problem needs about {need / 2**30:.3g} GiB of memory ({agents} x {horizon} steps, "
+                         f"{samples} samples) and {available / 2**30:.3g} GiB is available: lower --horizon, "
+                         "--agents or --samples")
 
 
 def build_problem(req: PlanRequest) -> PlanProblem:
@@ -36,15 +73,25 @@ def build_problem(req: PlanRequest) -> PlanProblem:
     camera = req.robot in defaults.CAMERA_ROBOTS
     if camera:
         check_request(req, agents)
+    check_memory(horizon, agents, req.samples or spec.sampling.count or defaults.SAMPLES, 3)
     rng = np.random.default_rng(seed)
     samples = build_samples(req, spec, rng)
+    extent = check_scale(samples)
+    check_memory(horizon, agents, len(samples.targets), samples.domain.dim)
     bw = req.bandwidth if req.bandwidth is not None else spec.bandwidth
     if bw is None or bw == "auto":  # from reference samples: the same for every seed
         ref_targets, ref_weights = reference(samples, spec, len(samples.targets))
         sigma = auto_bandwidth(ref_targets, ref_weights, agents * horizon, np.random.default_rng(REFERENCE_SEED))
+        if not (np.isfinite(sigma) and sigma > BANDWIDTH_RANGE[0] * extent):
+            raise InputError(f"the automatic bandwidth is {sigma:.3g}: the samples have (almost) no spread "
+                             f"for {agents * horizon} points; give --bandwidth")
     else:
         sigma = float(positive("bandwidth", float(bw)))
+        if not BANDWIDTH_RANGE[0] * extent <= sigma <= BANDWIDTH_RANGE[1] * extent:
+            raise InputError(f"bandwidth {sigma:g} is out of range for a domain of extent {extent:.3g} "
+                             f"(from {BANDWIDTH_RANGE[0]:g} to {BANDWIDTH_RANGE[1]:g} times the extent)")
     step = positive("max-step", req.max_step) or spec.robot.max_step or defaults.STEP_FACTOR * sigma
+    step = min(step, STEP_CAP * extent)  # a longer step bound binds nothing (and would overflow when squared)
     dim = samples.domain.dim
     bounds = samples.domain.bounds
     if spec.robot.bounds is not None:
