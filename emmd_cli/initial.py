@@ -121,8 +121,8 @@ def initial_paths(points, weights, agents: int, horizon: int, step: float, rng,
         path = polyline.resample(seg, horizon)
         longest = float(np.max(np.linalg.norm(np.diff(path, axis=0), axis=1), initial=0.0))
         if longest > 0.9 * step and start is None and end is None:
-            # even two points are too far apart for the budget: shrink the path about its middle
-            centre = path.mean(axis=0)
-            path = centre + (path - centre) * (0.9 * step / longest)
+            # even two points are too far apart for the budget: shrink the path towards its first point
+            # (a sample or target, so a camera stays outside the body it circles)
+            path = path[0] + (path - path[0]) * (0.9 * step / longest)
         paths.append(path)
     return np.stack(paths)

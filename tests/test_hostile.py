@@ -256,10 +256,11 @@ def test_hostile_floats_property(cube, option, value):
 # ----------------------------------------------------------------------------------- 3 tiny steps
 
 
-@pytest.mark.parametrize("step", ["1e-6", "1e-100"])
-def test_tiny_max_step_is_solved(tmp_path, step):
+@pytest.mark.parametrize("robot,step", [("point", "1e-6"), ("point", "1e-100"), ("point", "2e-4"),
+                                        ("drone", "1e-9")])
+def test_tiny_max_step_is_solved(tmp_path, robot, step):
     out = tmp_path / "out.csv"
-    r = ok(run("plan", "bunny", *TINY, "--max-step", step, "--json", "-o", out))
+    r = ok(run("plan", "bunny", *TINY, "--robot", robot, "--max-step", step, "--json", "-o", out))
     m = strict_json(r.stdout)
     assert m["feasible"] is True, m
     finite_csv(out)
