@@ -1,7 +1,8 @@
 """``emmd info INPUT``: what an input holds and the defaults ``emmd plan`` would pick for it.
 
 Kind, source, dimension, extents (domain units), points or vertices/faces, for meshes the
-number of connected bodies and whether each is watertight, whether normals are known,
+number of connected bodies and whether each is watertight, what the repair on load did
+(:mod:`emmd_cli.domains.repair`), whether normals are known,
 and the resolved defaults: samples, stand-off, bandwidth (``auto``), step bound, iteration
 budget, clearance and turn bound for camera robots.
 """
@@ -39,13 +40,19 @@ def describe(input: str | None, spec: str | None = None, robot: str = "point", h
            "normals": dom.normals is not None}
     if dom.mesh is not None:
         out["mesh"] = mesh_summary(*dom.mesh)
+        if dom.repair is not None:
+            r = dom.repair
+            out["repair"] = {"summary": r.summary(), "merged_vertices": r.merged_vertices,
+                             "dropped_faces": r.dropped_faces, "flipped_faces": r.flipped_faces,
+                             "pieces": r.pieces, "boundary_edges": r.boundary_edges, "holes": r.holes}
     else:
         out["points"] = int(len(dom.surface))
     if dom.fields:
         out["fields"] = sorted(dom.fields)
     defaults = {"robot": robot, "horizon": problem.horizon, "samples": int(len(problem.targets)),
                 "standoff": problem.standoff, "bandwidth": problem.sigma, "max_step": problem.step,
-                "max_iter": problem.solver.max_iter, "seed": problem.solver.seed}
+                "max_iter": problem.solver.max_iter, "restarts": problem.solver.restarts,
+                "seed": problem.solver.seed}
     if problem.camera is not None:
         defaults.update(clearance=problem.camera.clearance, max_turn=problem.camera.turn)
     out["plan_defaults"] = defaults

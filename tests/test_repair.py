@@ -172,7 +172,7 @@ def test_turbine_report(turbine):
     assert abs(rep.flipped_faces - survived_flipped) <= 3
     assert rep.pieces == info["n_bodies"] == 6
     assert rep.boundary_edges == 0 and rep.holes == 0
-    assert "closed" in rep.summary()
+    assert "no open edges" in rep.summary()
     assert rep.changed
 
 

@@ -41,7 +41,7 @@ class RepairReport:
     dropped_faces: int       # collapsed or repeated
     flipped_faces: int       # turned over to face outward
     faces: int               # after repair
-    pieces: int              # connected by shared vertices
+    pieces: int              # connected by shared edges
     boundary_edges: int      # edges of one face only (open meshes)
     holes: int               # closed loops of boundary edges
 
@@ -59,7 +59,7 @@ class RepairReport:
             parts.append(f"flipped {self.flipped_faces} of {self.faces} faces to face outward")
         found = f"{self.pieces} piece{'s' if self.pieces != 1 else ''}"
         found += f", {self.holes} hole{'s' if self.holes != 1 else ''} ({self.boundary_edges} open edges)" \
-            if self.boundary_edges else ", closed"
+            if self.boundary_edges else ", no open edges"
         return (("; ".join(parts) + "; ") if parts else "") + found
 
 
@@ -129,14 +129,19 @@ def _outward_votes(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return area * (np.abs(w_back) - np.abs(w_front)), area
 
 
-def _pieces(F: np.ndarray, n_vertices: int) -> tuple[int, np.ndarray]:
-    """Connected pieces (faces joined by shared vertices): count and label per face."""
+def _pieces(F: np.ndarray) -> int:
+    """Connected pieces: faces joined by edges that exactly two faces share (as trimesh counts bodies:
+    bodies that touch along an edge of three or more faces stay apart)."""
     k = len(F)
-    rows = np.repeat(np.arange(k), 3)
-    graph = coo_matrix((np.ones(3 * k), (rows, k + F.ravel())), shape=(k + n_vertices, k + n_vertices))
-    count, labels = connected_components(graph, directed=False)
-    used = np.unique(labels[:k])
-    return len(used), np.searchsorted(used, labels[:k])
+    edges = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
+    _, edge_id, counts = np.unique(edges, axis=0, return_inverse=True, return_counts=True)
+    edge_id = edge_id.ravel()
+    manifold = counts[edge_id] == 2
+    rows = np.tile(np.arange(k), 3)[manifold]
+    n_edges = len(counts)
+    graph = coo_matrix((np.ones(len(rows)), (rows, k + edge_id[manifold])), shape=(k + n_edges, k + n_edges))
+    _, labels = connected_components(graph, directed=False)
+    return len(np.unique(labels[:k]))
 
 
 def _boundary(F: np.ndarray) -> tuple[int, int]:
@@ -170,7 +175,7 @@ def repair(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray, Repair
     total = np.bincount(patch, weights=vote, minlength=patches)
     inward = total < -ORIENT_MARGIN * np.bincount(patch, weights=area, minlength=patches)
     F1 = np.where(inward[patch][:, None], F1[:, ::-1], F1)
-    count, _ = _pieces(F1, len(V1))
+    count = _pieces(F1)
     flipped = int(np.sum(np.any(F1 != start, axis=1)))
     edges, holes = _boundary(F1)
     report = RepairReport(merged_vertices=merged,
