@@ -43,6 +43,7 @@ class Violation:
             else f"segment {self.step}-{self.step + 1}"
         who = f"agent {self.agent}, " if self.agent else ""
         what = {"clearance": f"clearance {self.value:.4g} < {self.bound:.4g}",
+                "bounds": f"{self.value:.4g} outside the bounds",
                 "inside": f"inside the body ({self.value:.4g} deep)",
                 "finite": "non-finite value"}.get(self.constraint, f"{self.constraint} {self.value:.4g} > {self.bound:.4g}")
         return f"{what} at {who}{at} (by {self.amount:.3g})"
@@ -110,10 +111,12 @@ def check_turns(R: np.ndarray, bound: float) -> list[Violation]:
 
 
 def check_box(P: np.ndarray, lo: np.ndarray, hi: np.ndarray, agent: int = 0) -> list[Violation]:
-    """lo <= x[t] <= hi, the excess relative to the box side."""
+    """lo <= x[t] <= hi: the distance outside the box (value) relative to the box side (amount)."""
     span = np.maximum(np.asarray(hi, float) - np.asarray(lo, float), 1e-300)
-    excess = np.max(np.maximum(lo - P, P - hi) / span, axis=1)
-    return _records("bounds", excess, excess * float(np.max(span)), 0.0, agent)
+    outside = np.maximum(lo - P, P - hi)
+    axis = np.argmax(outside / span, axis=1)
+    rows = np.arange(len(P))
+    return _records("bounds", (outside / span)[rows, axis], outside[rows, axis], 0.0, agent)
 
 
 def check_fixed(name: str, x: np.ndarray, target: np.ndarray, scale: float, step: int, agent: int = 0):
