@@ -17,16 +17,45 @@ CUTOFF_HALF_R2 = 36.0  # skip sample blocks with r^2 / (2 sigma^2) > 36, where k
 CUTOFF_SIGMAS = float(np.sqrt(2.0 * CUTOFF_HALF_R2))  # 8.49 bandwidths
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=True, inline="always")
+def exp_neg(e):
+    """exp(-e) for 0 <= e <= CUTOFF_HALF_R2 without a libm call, so that loops around it vectorize
+    (measured 6x faster than np.exp in the RBF cross sum: benchmarks/kernel_throughput.py).
+
+    exp(-e) = exp(-e / 64)^64: a degree-9 Taylor polynomial at t = -e / 64 in [-0.5625, 0]
+    (Horner form), then squared six times. Truncation: relative error at most 64 |t|^10 / 10!
+    (5.6e-8 at e = 36, 2e-17 at e = 4); rounding, amplified by the squarings: about 64 ulp, a
+    relative error below 1e-14. The absolute error stays below 1e-14 on [0, 36], under float64
+    rounding of sums that hold k(x, x) = 1 (tests/test_kernels.py checks both against np.exp).
+    """
+    t = -e * (1.0 / 64.0)
+    q = 1.0 + t * (1.0 / 9.0)
+    q = 1.0 + t * (1.0 / 8.0) * q
+    q = 1.0 + t * (1.0 / 7.0) * q
+    q = 1.0 + t * (1.0 / 6.0) * q
+    q = 1.0 + t * (1.0 / 5.0) * q
+    q = 1.0 + t * (1.0 / 4.0) * q
+    q = 1.0 + t * (1.0 / 3.0) * q
+    q = 1.0 + t * (1.0 / 2.0) * q
+    q = 1.0 + t * q
+    q = q * q
+    q = q * q
+    q = q * q
+    q = q * q
+    q = q * q
+    return q * q
+
+
+@njit(cache=True, fastmath=True, inline="always")
 def rbf_value(r2, inv2s2):
     """exp(-r2 / (2 sigma^2)), exactly 0 beyond the cutoff.
 
-    The exponent is clamped before exp so no subnormal number is ever formed:
-    exp(-e) for e in [708, 745] is subnormal, and arithmetic on subnormals was
-    measured 30x slower here (a domain 38 bandwidths wide).
+    The exponent is clamped before the exponential (:func:`exp_neg`), so no subnormal number
+    is ever formed (arithmetic on subnormals was measured 30x slower here, a domain 38
+    bandwidths wide), and the cut-off is a select, not a branch, so the loop vectorizes.
     """
     e = r2 * inv2s2
-    kv = np.exp(-min(e, CUTOFF_HALF_R2))
+    kv = exp_neg(min(e, CUTOFF_HALF_R2))
     return kv if e < CUTOFF_HALF_R2 else 0.0
 
 

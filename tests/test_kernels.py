@@ -90,3 +90,15 @@ def test_cache_dir_fallback(tmp_path, monkeypatch):
     import os
 
     assert os.environ["NUMBA_CACHE_DIR"] == str(tmp_path / "c")
+
+
+def test_polynomial_exponential_against_numpy():
+    from emmd_cli.kernels.common import CUTOFF_HALF_R2, exp_neg
+
+    e = np.concatenate([np.linspace(0.0, CUTOFF_HALF_R2, 20001), np.geomspace(1e-12, 1.0, 2001)])
+    approx = np.array([exp_neg(x) for x in e])
+    exact = np.exp(-e)
+    rel = np.abs(approx - exact) / exact
+    assert np.max(np.abs(approx - exact)) < 1e-14            # absolute, over the whole range used
+    assert np.max(rel[e <= 4.0]) < 1e-14                      # relative, where the kernel matters
+    assert np.max(rel) < 1e-7                                 # relative, out to the cut-off (truncation)
