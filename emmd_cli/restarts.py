@@ -3,14 +3,16 @@
 The E-MMD objective has many local minima, and which one a single run finds depends on
 its initial tour. ``run(prepare, settings, stages)`` builds K starts (tour seeds
 :func:`tour_seeds`: the first is the plan's own seed, so K = 1 is the single run),
-solves each for ``SCREEN_ITERATIONS`` iterations (side by
-side on ``settings.workers`` threads: the Numba kernels release the GIL and the OpenMP
-threading layer is safe for concurrent calls; each kernel keeps all its threads, so the
-sums, and the plan, do not depend on the number of workers), and continues the one with
-the lowest objective for the rest of the budget (among those violating no bound by more
-than ``SCREEN_VIOLATION``, which the continuation and the restoration remove; the least
-violated if none). Every step is
-deterministic, so the choice is too. Default K by problem size: :func:`default_restarts`.
+solves each for ``SCREEN_ITERATIONS`` iterations, and continues the one with the lowest
+objective for the rest of the budget (among those violating no bound by more than
+``SCREEN_VIOLATION``, which the continuation and the restoration remove; the least
+violated if none). Every step is deterministic, so the choice is too. Default K by
+problem size: :func:`default_restarts`.
+
+With ``settings.workers`` > 1 the starts are screened side by side on threads: the Numba
+kernels release the GIL, and Numba's OpenMP threading layer (the one installed here) is
+safe for concurrent calls. Each kernel keeps all its threads, so the sums, and the plan,
+do not depend on the number of workers.
 """
 
 from __future__ import annotations
