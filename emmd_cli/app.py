@@ -14,6 +14,7 @@ import io
 import os
 import warnings
 import sys
+import time
 from enum import Enum
 from typing import Optional
 
@@ -66,6 +67,7 @@ app = typer.Typer(
 )
 
 EXIT_INFEASIBLE = 3
+_STARTED = time.perf_counter()  # the CLI's start, for the wall-clock split of `emmd plan -v` and --json
 EXTRAS = {"matplotlib": "plot", "mpl_toolkits": "plot", "fast_tsp": "baselines", "robust_laplacian": "baselines"}
 
 
@@ -242,7 +244,9 @@ def plan(
                           standoff=standoff, max_step=max_step, agents=agents, seed=seed, max_iter=max_iter,
                           robot=robot.value, kernel=kernel.value, max_turn=max_turn, clearance=clearance,
                           flip_normals=flip_normals or None, restarts=restarts, workers=workers)
+        t0 = time.perf_counter()
         prob = build_problem(req)
+        t_load = time.perf_counter()
         _repair_note(prob.domain, quiet)
         _first_run_note(quiet)
         bar = _Progress(not quiet and not verbose, prob.solver.max_iter)
@@ -250,6 +254,7 @@ def plan(
             result = solve(prob, bar, _solver_log if verbose else None)
         finally:
             bar.close()
+        t_solve = time.perf_counter()
         if preview:  # before the main output: a preview that cannot be written leaves that untouched
             m = result.metrics
             render_preview(prob.targets, prob.weights, result.trajectory, preview,
@@ -258,9 +263,15 @@ def plan(
         if out is not None:
             write_plan(result, out)
         m = result.metrics
+        t_write = time.perf_counter()
+        wall = {"startup": t0 - _STARTED, "load": t_load - t0, "solve": m["solve_seconds"],
+                "metrics": t_solve - t_load - m["solve_seconds"],  # JIT loading and scoring too
+                "write": t_write - t_solve, "total": t_write - _STARTED}
+        if verbose:
+            _err("wall seconds: " + ", ".join(f"{k} {v:.3f}" for k, v in wall.items()))
         if json_out:
-            print(strict_json({**m, "version": __version__, "seed": prob.solver.seed, "config": result.config},
-                             sort_keys=True))
+            print(strict_json({**m, "version": __version__, "seed": prob.solver.seed, "config": result.config,
+                               "wall_seconds": wall}, sort_keys=True))
         if not quiet:
             _err(f"planned {m['agents']}x{m['horizon']} {prob.robot} steps on {prob.domain.source}: "
                  f"MMD^2 {m['mmd2']:.4g}, coverage {m['coverage']:.1%}, length {m['length']:.4g}, "
