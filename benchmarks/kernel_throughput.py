@@ -2,18 +2,22 @@
 
 Cross term T x M with a bandwidth large enough that no block is skipped (raw
 throughput), the symmetric self term (ordered pairs per second), and the same
-cross term in NumPy broadcasting as a baseline measured in the same run.
-Medians of several runs.
+cross term in NumPy broadcasting as a baseline measured in the same run. The
+practical limit, also in the same run: a tight Numba loop over the same pairs
+(samples as three flat arrays, no blocks, the same polynomial exponential), written
+here and nowhere else. Medians of several runs.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from numba import njit, prange
+
 from _common import emit, timed
 
 from emmd_cli.kernels import rbf
-from emmd_cli.kernels.common import default_blocks, sample_blocks
+from emmd_cli.kernels.common import CUTOFF_HALF_R2, default_blocks, exp_neg, sample_blocks
 from emmd_cli.kernels.warmup import warm_up
 
 
@@ -21,6 +25,29 @@ def numpy_cross(X, W, p, s):
     d = X[:, None, :] - W[None]
     k = p * np.exp(-np.sum(d * d, axis=2) / (2 * s * s))
     return k.sum(), -(k[:, :, None] * d).sum(axis=1) / (s * s)
+
+
+@njit(parallel=True, fastmath=True, cache=True)
+def tight_cross(X, w0, w1, w2, p, inv2s2):
+    """The cross term value and gradient with nothing but the arithmetic: the loop the kernels aim at."""
+    n, m = X.shape[0], w0.shape[0]
+    out = np.zeros(n)
+    g = np.zeros((n, 3))
+    for a in prange(n):
+        x0, x1, x2 = X[a, 0], X[a, 1], X[a, 2]
+        acc = g0 = g1 = g2 = 0.0
+        for j in range(m):
+            d0, d1, d2 = x0 - w0[j], x1 - w1[j], x2 - w2[j]
+            e = (d0 * d0 + d1 * d1 + d2 * d2) * inv2s2
+            kv = p[j] * exp_neg(min(e, CUTOFF_HALF_R2))
+            kv = kv if e < CUTOFF_HALF_R2 else 0.0
+            acc += kv
+            g0 += kv * d0
+            g1 += kv * d1
+            g2 += kv * d2
+        out[a] = acc
+        g[a, 0], g[a, 1], g[a, 2] = g0, g1, g2
+    return out.sum(), g
 
 
 def main(repeats: int = 7) -> None:
@@ -37,6 +64,10 @@ def main(repeats: int = 7) -> None:
     cross = lambda: rbf.cross_sum_grad(X, Wt, pp, blo, bhi, bstart, sigma)  # noqa: E731
     cross()
     t_cross, all_cross, _ = timed(cross, repeats)
+    flat = [np.ascontiguousarray(W[:, k]) for k in range(3)]
+    tight = lambda: tight_cross(X, *flat, p, 0.5 / sigma**2)  # noqa: E731
+    assert abs(tight()[0] - cross()[0]) <= 1e-9 * abs(cross()[0])  # the same sum
+    t_tight, all_tight, _ = timed(tight, repeats)
     Xt = np.ascontiguousarray(rng.random((3, 3000)))
     selfs = lambda: rbf.self_sum_grad(Xt, default_blocks(), sigma)  # noqa: E731
     selfs()
@@ -56,10 +87,12 @@ def main(repeats: int = 7) -> None:
         "self_value_grad_ordered_pairs_per_s_e9": 3000 * 3000 / t_self / 1e9,
         "numpy_cross_value_grad_gevals_per_s": Tn * Mn / t_np / 1e9,
         "speedup_vs_numpy": (T * M / t_cross) / (Tn * Mn / t_np),
+        "tight_loop_gevals_per_s": T * M / t_tight / 1e9,
+        "share_of_tight_loop": t_tight / t_cross,
         "objective_call_ms_T200_M1000_span1.4_sigma0.0707": t_obj * 1e3,
         "sizes": {"cross": [T, M], "self": 3000, "numpy": [Tn, Mn]},
         "repeats": repeats,
-        "seconds": {"cross": all_cross, "self": all_self, "numpy": all_np},
+        "seconds": {"cross": all_cross, "self": all_self, "numpy": all_np, "tight": all_tight},
     })
 
 

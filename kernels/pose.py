@@ -103,19 +103,22 @@ def cross_sum_grad(P, Z, Wt, Vt, p, blo, bhi, bstart, sigma_p, sigma_r):
         for b in range(nb):
             if box_distance2(x0, x1, x2, blo, bhi, b) * inv2s2 > CUTOFF_HALF_R2:
                 continue
-            for j in range(bstart[b], bstart[b + 1]):
-                d0 = x0 - w0[j]
-                d1 = x1 - w1[j]
-                d2 = x2 - w2[j]
-                cosaj = y0 * v0[j] + y1 * v1[j] + y2 * v2[j]
-                kv = p[j] * rbf_value((d0 * d0 + d1 * d1 + d2 * d2) * inv2s2 + (1.0 - cosaj) * kr, 1.0)
+            lo, hi = bstart[b], bstart[b + 1]  # slices: non-negative indices, no wraparound test: it vectorizes
+            u0, u1, u2, q = w0[lo:hi], w1[lo:hi], w2[lo:hi], p[lo:hi]
+            e0, e1, e2 = v0[lo:hi], v1[lo:hi], v2[lo:hi]
+            for j in range(hi - lo):
+                d0 = x0 - u0[j]
+                d1 = x1 - u1[j]
+                d2 = x2 - u2[j]
+                cosaj = y0 * e0[j] + y1 * e1[j] + y2 * e2[j]
+                kv = q[j] * rbf_value((d0 * d0 + d1 * d1 + d2 * d2) * inv2s2 + (1.0 - cosaj) * kr, 1.0)
                 acc += kv
                 g0 += kv * d0
                 g1 += kv * d1
                 g2 += kv * d2
-                h0 += kv * v0[j]
-                h1 += kv * v1[j]
-                h2 += kv * v2[j]
+                h0 += kv * e0[j]
+                h1 += kv * e1[j]
+                h2 += kv * e2[j]
         rows[a] = acc
         gp[a, 0] = -inv_s2 * g0
         gp[a, 1] = -inv_s2 * g1
@@ -143,11 +146,14 @@ def sample_sum(Wt, Vt, p, blo, bhi, bstart, sigma_p, sigma_r):
                 continue
             if box_distance2(w0[j], w1[j], w2[j], blo, bhi, b) * inv2s2 > CUTOFF_HALF_R2:
                 continue
-            for i in range(max(bstart[b], j + 1), bstart[b + 1]):
-                d0 = w0[j] - w0[i]
-                d1 = w1[j] - w1[i]
-                d2 = w2[j] - w2[i]
-                cosji = v0[j] * v0[i] + v1[j] * v1[i] + v2[j] * v2[i]
-                acc += p[i] * rbf_value((d0 * d0 + d1 * d1 + d2 * d2) * inv2s2 + (1.0 - cosji) * kr, 1.0)
+            lo, hi = max(bstart[b], j + 1), bstart[b + 1]
+            u0, u1, u2, q = w0[lo:hi], w1[lo:hi], w2[lo:hi], p[lo:hi]  # see cross_sum_grad
+            e0, e1, e2 = v0[lo:hi], v1[lo:hi], v2[lo:hi]
+            for i in range(hi - lo):
+                d0 = w0[j] - u0[i]
+                d1 = w1[j] - u1[i]
+                d2 = w2[j] - u2[i]
+                cosji = v0[j] * e0[i] + v1[j] * e1[i] + v2[j] * e2[i]
+                acc += q[i] * rbf_value((d0 * d0 + d1 * d1 + d2 * d2) * inv2s2 + (1.0 - cosji) * kr, 1.0)
         rows[j] = p[j] * (p[j] + 2.0 * acc)
     return rows.sum()

@@ -97,11 +97,13 @@ def cross_sum_grad(X, Wt, p, blo, bhi, bstart, sigma):
         for b in range(nb):
             if box_distance2(xa0, xa1, xa2, blo, bhi, b) * inv2s2 > CUTOFF_HALF_R2:
                 continue
-            for j in range(bstart[b], bstart[b + 1]):
-                d0 = xa0 - w0[j]
-                d1 = xa1 - w1[j]
-                d2 = xa2 - w2[j]
-                kv = p[j] * rbf_value(d0 * d0 + d1 * d1 + d2 * d2, inv2s2)
+            lo, hi = bstart[b], bstart[b + 1]  # slices: indices from 0, which Numba knows are not negative,
+            u0, u1, u2, q = w0[lo:hi], w1[lo:hi], w2[lo:hi], p[lo:hi]  # so no wraparound test: it vectorizes
+            for j in range(hi - lo):
+                d0 = xa0 - u0[j]
+                d1 = xa1 - u1[j]
+                d2 = xa2 - u2[j]
+                kv = q[j] * rbf_value(d0 * d0 + d1 * d1 + d2 * d2, inv2s2)
                 acc += kv
                 g0 += kv * d0
                 g1 += kv * d1
@@ -133,10 +135,12 @@ def sample_sum(Wt, p, blo, bhi, bstart, sigma):
                 continue
             if box_distance2(y0, y1, y2, blo, bhi, b) * inv2s2 > CUTOFF_HALF_R2:
                 continue
-            for i in range(max(bstart[b], j + 1), bstart[b + 1]):
-                d0 = y0 - w0[i]
-                d1 = y1 - w1[i]
-                d2 = y2 - w2[i]
-                acc += p[i] * rbf_value(d0 * d0 + d1 * d1 + d2 * d2, inv2s2)
+            lo, hi = max(bstart[b], j + 1), bstart[b + 1]
+            u0, u1, u2, q = w0[lo:hi], w1[lo:hi], w2[lo:hi], p[lo:hi]  # see cross_sum_grad
+            for i in range(hi - lo):
+                d0 = y0 - u0[i]
+                d1 = y1 - u1[i]
+                d2 = y2 - u2[i]
+                acc += q[i] * rbf_value(d0 * d0 + d1 * d1 + d2 * d2, inv2s2)
         rows[j] = p[j] * (p[j] + 2.0 * acc)
     return rows.sum()
