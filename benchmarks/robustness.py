@@ -221,10 +221,8 @@ def drone_run(mesh: str, inp: str, geom, seed: int, tmp: Path) -> dict:
     return rec
 
 
-def drone_summary(runs: list[dict]) -> dict:
-    seen = [r["seen_area_share"] for r in runs]
-    solve = [r["solve_seconds"] for r in runs]
-    lo, hi = vmin(seen), vmax(seen)
+def verdict_summary(runs: list[dict]) -> dict:
+    """Seeds, exit codes, the independent verdicts and whether the planner's agree with them."""
     return {
         "seeds": [r["seed"] for r in runs],
         "all_exit_0": all(r["exit_code"] == 0 for r in runs),
@@ -232,6 +230,15 @@ def drone_summary(runs: list[dict]) -> dict:
         "planner_and_checker_agree": all(r["planner_feasible"] is not None and r["independent_feasible"] is not None
                                          and bool(r["planner_feasible"]) == bool(r["independent_feasible"])
                                          for r in runs),
+    }
+
+
+def drone_summary(runs: list[dict]) -> dict:
+    seen = [r["seen_area_share"] for r in runs]
+    solve = [r["solve_seconds"] for r in runs]
+    lo, hi = vmin(seen), vmax(seen)
+    return {
+        **verdict_summary(runs),
         "seen_area_share": {"min": lo, "median": median(seen), "max": hi,
                             "worst_over_best": ratio(lo, hi) if lo is not None else None},
         "solve_seconds": {"median": median(solve), "max": vmax(solve)},
@@ -371,12 +378,7 @@ def panda_run(seed: int, tmp: Path, box) -> dict:
 
 def panda_summary(runs: list[dict]) -> dict:
     return {
-        "seeds": [r["seed"] for r in runs],
-        "all_exit_0": all(r["exit_code"] == 0 for r in runs),
-        "all_independent_feasible": all(r["independent_feasible"] is True for r in runs),
-        "planner_and_checker_agree": all(r["planner_feasible"] is not None and r["independent_feasible"] is not None
-                                         and bool(r["planner_feasible"]) == bool(r["independent_feasible"])
-                                         for r in runs),
+        **verdict_summary(runs),
         "independent_min_clearance": vmin(r.get("independent_min_clearance") for r in runs),
         "clearance_bound": distinct(r["clearance_bound"] for r in runs),
         "max_velocity_ratio": vmax(r.get("max_velocity_ratio") for r in runs),

@@ -131,9 +131,8 @@ def main_options(
 
 def _repair_note(domain, quiet: bool) -> None:
     """What the mesh repair changed, once on stderr."""
-    report = getattr(domain, "repair", None)
-    if not quiet and report is not None and report.changed:
-        _err(f"note: {domain.source}: {report.summary()}")
+    if not quiet and domain.repair is not None and domain.repair.changed:
+        _err(f"note: {domain.source}: {domain.repair.summary()}")
 
 
 def _first_run_note(quiet: bool) -> None:

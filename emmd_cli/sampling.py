@@ -63,8 +63,8 @@ def build_samples(req, spec: Spec | None = None, rng: np.random.Generator | None
         domain = replace(domain, normals=-domain.normals)
     if standoff > 0 and domain.normals is None:
         raise InputError("a stand-off needs normals: use a mesh or samples with nx,ny,nz")
-    targets = domain.surface + standoff * domain.normals if standoff > 0 else domain.surface.copy()
-    weights = importance_weights(spec.utility, domain.surface, domain.normals, domain.fields, domain.weights)
+    targets, weights = _targets_and_weights(domain.surface, domain.normals, domain.fields, domain.weights,
+                                            standoff, spec)
     return SampleSet(domain=domain, targets=targets, weights=weights, standoff=float(standoff), flipped=flip)
 
 
@@ -78,8 +78,13 @@ def reference(ss: SampleSet, spec: Spec, count: int) -> tuple[np.ndarray, np.nda
     pts, nrm, fields = dom.draw(count, np.random.default_rng(REFERENCE_SEED))
     if nrm is not None and ss.flipped:
         nrm = -nrm
-    targets = pts + ss.standoff * nrm if ss.standoff > 0 else pts
-    return targets, importance_weights(spec.utility, pts, nrm, fields, None)
+    return _targets_and_weights(pts, nrm, fields, None, ss.standoff, spec)
+
+
+def _targets_and_weights(points, normals, fields, given, standoff: float, spec: Spec):
+    """Samples pushed by the stand-off along their normals, and their utility weights (sum 1)."""
+    targets = points + standoff * normals if standoff > 0 else points.copy()
+    return targets, importance_weights(spec.utility, points, normals, fields, given)
 
 
 def place(domain: Domain, pose) -> Domain:

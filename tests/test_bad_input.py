@@ -7,13 +7,12 @@ file does not exist and that no other file (e.g. a stray ``.out.csv.*.tmp``) app
 from __future__ import annotations
 
 import os
-import warnings
 
 import numpy as np
 import pytest
-from typer.testing import CliRunner
 
-from emmd_cli.app import app
+from cli_run import run_recording_warnings
+
 
 FAST = ["--horizon", "10", "--samples", "200", "--max-iter", "20", "--quiet"]
 BOX = "domain: {box: {lo: [0, 0], hi: [1, 1]}}\n"
@@ -44,18 +43,11 @@ FIELD_2D = "x,y,quality\n" + "".join(f"{x:.4f},{y:.4f},{q:.3f}\n"
                                      for x, y, q in np.random.default_rng(1).random((30, 3)))
 
 
-# Python's default warning filters hide these from users; anything else is printed on stderr.
-_HIDDEN_BY_DEFAULT = (DeprecationWarning, PendingDeprecationWarning, ImportWarning, ResourceWarning)
 
 
 def run(*args, input=None):
-    """Invoke the CLI in-process; warnings a user would see on stderr are recorded in ``result.shown_warnings``."""
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("default")
-        result = CliRunner().invoke(app, [str(a) for a in args], input=input)
-    result.shown_warnings = [f"{w.category.__name__}: {w.message}" for w in caught
-                             if not issubclass(w.category, _HIDDEN_BY_DEFAULT)]
-    return result
+    """Invoke the CLI in-process; Python warnings a user would see are kept in ``result.shown_warnings``."""
+    return run_recording_warnings(*args, input=input, action="default")
 
 
 def listing(folder):

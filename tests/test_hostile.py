@@ -20,16 +20,15 @@ import subprocess
 import sys
 import tempfile
 import time
-import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
-from typer.testing import CliRunner
 
-from emmd_cli.app import app
+from cli_run import run_recording_warnings
+
 
 TINY_OPTS = {"--horizon": "10", "--samples": "200", "--max-iter": "5"}
 TINY = [*(a for kv in TINY_OPTS.items() for a in kv), "-q"]
@@ -37,7 +36,6 @@ NO_T = TINY[2:]  # TINY without --horizon (the spec sets it)
 BOX = "domain: {box: {lo: [0, 0], hi: [1, 1]}}\n"
 ORIGINAL = b"t,x,y\n0,0.25,0.75\n1,0.5,0.5\n"  # what an existing output file holds before a failing run
 EMMD = str(Path(sys.executable).with_name("emmd"))
-_HIDDEN_BY_DEFAULT = (DeprecationWarning, PendingDeprecationWarning, ImportWarning, ResourceWarning)
 posix_only = pytest.mark.skipif(os.name != "posix", reason="POSIX signals")
 
 
@@ -46,12 +44,7 @@ posix_only = pytest.mark.skipif(os.name != "posix", reason="POSIX signals")
 
 def run(*args, input=None):
     """Invoke the CLI in-process; Python warnings a user would see are kept in ``result.shown_warnings``."""
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        r = CliRunner().invoke(app, [str(a) for a in args], input=input)
-    r.shown_warnings = [f"{w.category.__name__}: {w.message}" for w in caught
-                        if not issubclass(w.category, _HIDDEN_BY_DEFAULT)]
-    return r
+    return run_recording_warnings(*args, input=input, action="always")
 
 
 def info(r):
