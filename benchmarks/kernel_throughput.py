@@ -1,7 +1,7 @@
 """Kernel throughput: billions of RBF kernel evaluations per second, value plus gradient, 3-D.
 
 Cross term T x M with a bandwidth large enough that no block is skipped (raw
-throughput), the symmetric self term (ordered pairs per second), and the same
+throughput), the self term (ordered pairs per second, all in one cell), and the same
 cross term in NumPy broadcasting as a baseline measured in the same run. The
 practical limit, also in the same run: a tight Numba loop over the same pairs
 (samples as three flat arrays, no blocks, the same polynomial exponential), written
@@ -16,8 +16,8 @@ from numba import njit, prange
 
 from _common import emit, timed
 
-from emmd_cli.kernels import rbf
-from emmd_cli.kernels.common import CUTOFF_HALF_R2, default_blocks, exp_neg, sample_blocks
+from emmd_cli.kernels import cells, rbf
+from emmd_cli.kernels.common import CUTOFF_HALF_R2, CUTOFF_SIGMAS, exp_neg, sample_blocks
 from emmd_cli.kernels.warmup import warm_up
 
 
@@ -68,8 +68,10 @@ def main(repeats: int = 7) -> None:
     tight = lambda: tight_cross(X, *flat, p, 0.5 / sigma**2)  # noqa: E731
     assert abs(tight()[0] - cross()[0]) <= 1e-9 * abs(cross()[0])  # the same sum
     t_tight, all_tight, _ = timed(tight, repeats)
-    Xt = np.ascontiguousarray(rng.random((3, 3000)))
-    selfs = lambda: rbf.self_sum_grad(Xt, default_blocks(), sigma)  # noqa: E731
+    Xs = rng.random((3000, 3))
+    g = cells.grid(Xs, CUTOFF_SIGMAS * sigma)  # one cell: every ordered pair is evaluated
+    Xt = np.ascontiguousarray(Xs[g.order].T)
+    selfs = lambda: rbf.self_sum_grad(Xt, g.cell, g.starts, g.dims, sigma)  # noqa: E731
     selfs()
     t_self, all_self, _ = timed(selfs, repeats)
     Tn, Mn = 200, 5000  # NumPy baseline on a smaller problem (memory T*M*3)

@@ -220,6 +220,7 @@ def plan(
     max_iter: Optional[int] = typer.Option(None, "--max-iter", min=1, help="Cap on conjugate-gradient iterations per restart (the solver stops earlier when converged) [default: 1000; 600 for drone and panda]."),
     restarts: Optional[int] = typer.Option(None, "--restarts", min=1, max=64, help="Initial tours to solve from, each screened for 50 iterations, the best solved to the end [default: 2 up to T x agents x M = 2e7, else 1]."),
     workers: Optional[int] = typer.Option(None, "--workers", min=1, max=256, help="Threads screening the restarts side by side [default: 1; more were slower on 2 cores]."),
+    compress: bool = typer.Option(True, "--compress/--no-compress", help="Point robots with 50,000 samples or more: plan on one weighted centroid per grid cell (side sigma/4, sigma/8 or sigma/16: the coarsest whose bound on the MMD error is at most 0.01; bound and exact objective change in --json 'compression')."),
     output: Optional[str] = typer.Option(None, "--output", "-o", help="OUT.csv, OUT.npz or - (CSV on stdout) [default: - unless --json]."),
     json_out: bool = typer.Option(False, "--json", help="Print the metrics as one JSON object on stdout."),
     preview: Optional[str] = typer.Option(None, "--preview", help="Write a picture of domain and path (PNG/PDF/SVG)."),
@@ -242,7 +243,7 @@ def plan(
         req = PlanRequest(input=input, spec=spec, horizon=horizon, samples=samples, bandwidth=_bandwidth(bandwidth),
                           standoff=standoff, max_step=max_step, agents=agents, seed=seed, max_iter=max_iter,
                           robot=robot.value, kernel=kernel.value, max_turn=max_turn, clearance=clearance,
-                          flip_normals=flip_normals or None, restarts=restarts, workers=workers)
+                          flip_normals=flip_normals or None, restarts=restarts, workers=workers, compress=compress)
         t0 = time.perf_counter()
         prob = build_problem(req)
         t_load = time.perf_counter()
@@ -263,7 +264,7 @@ def plan(
             write_plan(result, out)
         m = result.metrics
         t_write = time.perf_counter()
-        wall = {"startup": t0 - _STARTED, "load": t_load - t0, "solve": m["solve_seconds"],
+        wall = {"startup": t0 - _STARTED, **prob.seconds, "solve": m["solve_seconds"],
                 "metrics": t_solve - t_load - m["solve_seconds"],  # JIT loading and scoring too
                 "write": t_write - t_solve, "total": t_write - _STARTED}
         if verbose:

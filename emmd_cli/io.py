@@ -21,7 +21,7 @@ import numpy as np
 from emmd_cli import signals
 from emmd_cli.errors import InputError
 from emmd_cli.text import header_names, read_text, strict_json
-from emmd_cli.trajectory import AXES, QUATERNION, Trajectory, columns, kind_of, kind_of_width
+from emmd_cli.trajectory import AXES, QUATERNION, Trajectory, axes, columns, kind_of, kind_of_width
 
 OUTPUT_SUFFIXES = (".csv", ".npz")
 
@@ -130,7 +130,7 @@ def write_samples(targets: np.ndarray, normals: np.ndarray | None, weights: np.n
             arrays["normals"] = normals
         _emit(path, arrays=arrays)
         return
-    header = list(AXES[:d]) + (["nx", "ny", "nz"] if normals is not None else []) + ["w"]
+    header = list(axes(d)) + (["nx", "ny", "nz"] if normals is not None else []) + ["w"]
     cols = [targets] + ([normals] if normals is not None else []) + [weights[:, None]]
     _emit(path, _csv_text(header, np.hstack(cols)))
 
@@ -179,12 +179,16 @@ def _read_trajectory_csv(path: str) -> tuple[str, np.ndarray]:
             if len(lines) > 1 else np.zeros((0, 0))
     except ValueError as err:
         raise InputError(f"{source}: not a trajectory CSV ({err})") from None
-    if "x" not in header or "y" not in header or data.size == 0 or data.shape[1] != len(header):
-        raise InputError(f"{source}: a trajectory CSV needs a header with x,y[,z] and at least one row")
+    nd = sum(1 for c in header if c[:1] == "x" and c[1:].isdigit())
+    if not ({"x", "y"} <= set(header) or nd >= 4) or data.size == 0 or data.shape[1] != len(header):
+        raise InputError(f"{source}: a trajectory CSV needs a header with x,y[,z] (or x1..xd) and at least one row")
     kind = kind_of(header)
     if kind != "point" and not all(c in header for c in (*AXES, *QUATERNION)):
         raise InputError(f"{source}: camera poses need x,y,z,qw,qx,qy,qz")
-    states = data[:, [header.index(c) for c in columns(kind, 3 if "z" in header else 2)]]
+    width = 3 if "z" in header else (2 if "x" in header else nd)
+    if not set(columns(kind, width)) <= set(header):
+        raise InputError(f"{source}: a {width}-dimensional point trajectory needs columns {','.join(axes(width))}")
+    states = data[:, [header.index(c) for c in columns(kind, width)]]
     if "agent" not in header:
         return kind, states[None]
     agent = data[:, header.index("agent")].astype(int)

@@ -18,8 +18,8 @@ from functools import cached_property
 
 import numpy as np
 
-from emmd_cli.kernels import pose, rbf, se3
-from emmd_cli.kernels.common import as_points3, default_blocks, sample_blocks
+from emmd_cli.kernels import cells, pose, rbf, se3
+from emmd_cli.kernels.common import CUTOFF_SIGMAS, as_points3, default_blocks, sample_blocks
 
 E3 = np.array([0.0, 0.0, 1.0])
 
@@ -40,27 +40,42 @@ def block_size(W3: np.ndarray, sigma: float) -> int:
 
 
 class EMMD:
-    """E-MMD against fixed weighted samples with an RBF kernel of bandwidth ``sigma``."""
+    """E-MMD against fixed weighted samples with an RBF kernel of bandwidth ``sigma``.
 
-    def __init__(self, samples: np.ndarray, weights: np.ndarray, sigma: float):
+    Dimensions 2 and 3 use the 3-D kernels (2-D padded with z = 0) and a cell grid over the
+    trajectory for its self term; any other dimension the generic kernel :func:`rbf.cross_rows_nd`.
+    ``block``: samples per skip block (default :func:`block_size`).
+    """
+
+    def __init__(self, samples: np.ndarray, weights: np.ndarray, sigma: float, block: int | None = None):
         self.dim = samples.shape[1]
-        W3 = as_points3(samples)
-        order, blo, bhi, bstart = sample_blocks(W3, block_size(W3, sigma))
-        self.Wt = np.ascontiguousarray(W3[order].T)
+        self.sigma = float(sigma)
+        self._flat = self.dim <= 3
+        W = as_points3(samples) if self._flat else np.ascontiguousarray(samples, dtype=np.float64)
+        if block is None:
+            block = block_size(W, sigma) if self._flat else len(W)
+        order, blo, bhi, bstart = sample_blocks(W, block)
+        self.Wt = np.ascontiguousarray(W[order].T)
         self.p = np.ascontiguousarray(np.asarray(weights, dtype=np.float64)[order])
         self._tree = (blo, bhi, bstart)
-        self.sigma = float(sigma)
-        self._blocks = default_blocks()
 
     def value_grad(self, X: np.ndarray) -> tuple[float, np.ndarray]:
         """E(x) and dE/dx for points X (N, dim)."""
         n = len(X)
+        if not self._flat:
+            X = np.ascontiguousarray(X, dtype=np.float64)
+            ones = np.ones(n)
+            rs, gs = rbf.cross_rows_nd(X, np.ascontiguousarray(X.T), ones, X.min(axis=0)[:, None],
+                                       X.max(axis=0)[:, None], np.array([0, n]), self.sigma)
+            rc, gc = rbf.cross_rows_nd(X, self.Wt, self.p, *self._tree, self.sigma)
+            return rs.sum() / n**2 - 2.0 * rc.sum() / n, 2.0 * gs / n**2 - 2.0 * gc / n
         X3 = as_points3(X)
-        s, gs = rbf.self_sum_grad(np.ascontiguousarray(X3.T), self._blocks, self.sigma)
+        g = cells.grid(X3, CUTOFF_SIGMAS * self.sigma)
+        s, gs_sorted = rbf.self_sum_grad(np.ascontiguousarray(X3[g.order].T), g.cell, g.starts, g.dims, self.sigma)
         c, gc = rbf.cross_sum_grad(X3, self.Wt, self.p, *self._tree, self.sigma)
-        value = s / n**2 - 2.0 * c / n
-        grad = gs / n**2 - 2.0 * gc / n
-        return value, grad[:, : self.dim]
+        grad = -2.0 * gc / n
+        grad[g.order] += gs_sorted / n**2
+        return s / n**2 - 2.0 * c / n, grad[:, : self.dim]
 
     def value_grad_poses(self, P: np.ndarray, R=None) -> tuple[float, np.ndarray, None]:
         e, g = self.value_grad(P)
@@ -76,6 +91,9 @@ class EMMD:
     @cached_property
     def constant(self) -> float:
         """sum_j sum_j' p_j p_j' k(w_j, w_j') (computed once, O(M) memory)."""
+        if not self._flat:
+            rows, _ = rbf.cross_rows_nd(np.ascontiguousarray(self.Wt.T), self.Wt, self.p, *self._tree, self.sigma)
+            return float(self.p @ rows)
         return float(rbf.sample_sum(self.Wt, self.p, *self._tree, self.sigma))
 
     def mmd2(self, X: np.ndarray) -> float:

@@ -41,11 +41,14 @@ class _Strict(BaseModel):
 
 
 Vector = Annotated[list[float], Field(min_length=2, max_length=3)]
+BoxCorner = Annotated[list[float], Field(min_length=2, max_length=100)]
 
 
 class BoxSpec(_Strict):
-    lo: Vector
-    hi: Vector
+    """An axis-aligned box [lo, hi] of 2 to 100 dimensions."""
+
+    lo: BoxCorner
+    hi: BoxCorner
 
     @model_validator(mode="after")
     def _check(self):

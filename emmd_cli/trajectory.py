@@ -3,7 +3,7 @@
 Kinds and their state columns (the CSV header after ``t``, and ``agent`` first with
 several agents):
 
-- ``point``: ``x,y`` or ``x,y,z`` (positions);
+- ``point``: ``x,y`` or ``x,y,z`` (positions), or ``x1..xd`` in a box of d = 4 to 100 dimensions;
 - ``drone``: ``x,y,z,qw,qx,qy,qz`` (camera position and unit quaternion, w first);
 - ``panda``: ``q1..q7,x,y,z,qw,qx,qy,qz`` (joint angles in radians, then the camera pose).
 
@@ -20,16 +20,22 @@ from emmd_cli.errors import InputError
 from emmd_cli.lie import matrix_from_quat
 
 AXES = ("x", "y", "z")
+MAX_DIM = 100  # boxes of up to 100 dimensions
 QUATERNION = ("qw", "qx", "qy", "qz")
 JOINTS = tuple(f"q{i}" for i in range(1, 8))
-WIDTHS = {"point": (2, 3), "drone": (7,), "panda": (14,)}  # state columns per kind
+WIDTHS = {"point": tuple(range(2, MAX_DIM + 1)), "drone": (7,), "panda": (14,)}  # state columns per kind
 KINDS = tuple(WIDTHS)
 
 
+def axes(d: int) -> tuple[str, ...]:
+    """Coordinate names of d-dimensional positions: x,y[,z], or x1..xd beyond three."""
+    return AXES[:d] if d <= 3 else tuple(f"x{i}" for i in range(1, d + 1))
+
+
 def columns(kind: str, width: int) -> tuple[str, ...]:
-    """State column names of a kind (``width`` tells 2-D from 3-D points)."""
+    """State column names of a kind (``width`` tells the points' dimension)."""
     if kind == "point":
-        return AXES[:width]
+        return axes(width)
     if kind == "drone":
         return (*AXES, *QUATERNION)
     return (*JOINTS, *AXES, *QUATERNION)

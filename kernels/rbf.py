@@ -3,7 +3,8 @@
 k(a, b) = exp(-|a - b|^2 / (2 sigma^2)); sigma is a length (never squared).
 
 Conventions (float64 throughout):
-- positions are 3-vectors; 2-D domains pad with z = 0 (the kernel is unchanged);
+- positions are 3-vectors; 2-D domains pad with z = 0 (the kernel is unchanged); any other
+  dimension d (4 to 100, boxes) goes through :func:`cross_rows_nd`;
 - trajectory points ``X`` are (N, 3), row per point;
 - samples are given *transposed*, ``Wt`` (3, M), so the inner loops stream
   contiguous coordinate arrays (measured 1.6x faster than rows on this machine);
@@ -24,50 +25,50 @@ from emmd_cli.kernels.common import CUTOFF_HALF_R2, JIT, box_distance2, rbf_valu
 
 
 @njit(**JIT)
-def self_sum_grad(Xt, nblocks, sigma):
+def self_sum_grad(Xs, cell, starts, dims, sigma):
     """S = sum_a sum_b k(x_a, x_b) over ordered pairs (diagonal included), and dS/dx.
 
-    Uses the symmetry k(a, b) = k(b, a): only the N(N-1)/2 pairs b > a are
-    evaluated. Rows go round-robin to ``nblocks`` tasks, each with a private
-    gradient buffer, so threads never write the same memory.
-    ``Xt`` is (3, N); returns (S, grad) with grad of shape (N, 3).
+    Points ``Xs`` (3, N) sorted by the cells of a :func:`emmd_cli.kernels.cells.grid` whose side is at
+    least the cut-off radius (``cell`` (3, N), ``starts``, ``dims`` from it): pairs in cells that are not
+    neighbours are farther apart than CUTOFF_SIGMAS = 8.49 bandwidths, where k < exp(-36) = 2.3e-16,
+    and are dropped; so S differs from the exact sum by less than 2.3e-16 N^2, and S >= N.
+    Each row a sums over all b, so dS/dx_a = 2 sum_b dk(x_a, x_b)/dx_a needs no scatter to other rows
+    (twice the pairs of a triangular loop, but a loop that vectorizes). Returns (S, grad (N, 3)) in
+    sorted order.
     """
-    n = Xt.shape[1]
-    x0, x1, x2 = Xt[0], Xt[1], Xt[2]
+    n = Xs.shape[1]
+    x0, x1, x2 = Xs[0], Xs[1], Xs[2]
     inv2s2 = 0.5 / (sigma * sigma)
-    c = 2.0 / (sigma * sigma)  # (a, b) and (b, a) both count
-    partial = np.zeros(nblocks)
-    gbuf = np.zeros((nblocks, 3, n))
-    for blk in prange(nblocks):
-        acc = 0.0
-        for a in range(blk, n, nblocks):
-            ya0, ya1, ya2 = x0[a], x1[a], x2[a]
-            ga0 = 0.0
-            ga1 = 0.0
-            ga2 = 0.0
-            for b in range(a + 1, n):
-                d0 = ya0 - x0[b]
-                d1 = ya1 - x1[b]
-                d2 = ya2 - x2[b]
-                kv = rbf_value(d0 * d0 + d1 * d1 + d2 * d2, inv2s2)
-                acc += kv
-                kc = c * kv
-                ga0 += kc * d0
-                ga1 += kc * d1
-                ga2 += kc * d2
-                gbuf[blk, 0, b] += kc * d0
-                gbuf[blk, 1, b] += kc * d1
-                gbuf[blk, 2, b] += kc * d2
-            gbuf[blk, 0, a] -= ga0
-            gbuf[blk, 1, a] -= ga1
-            gbuf[blk, 2, a] -= ga2
-        partial[blk] = acc
+    c = 2.0 / (sigma * sigma)
+    nx, ny, nz = dims[0], dims[1], dims[2]
+    rows = np.zeros(n)
     grad = np.zeros((n, 3))
-    for blk in range(nblocks):
-        for k in range(3):
-            for a in range(n):
-                grad[a, k] += gbuf[blk, k, a]
-    return n + 2.0 * partial.sum(), grad
+    for a in prange(n):
+        ya0, ya1, ya2 = x0[a], x1[a], x2[a]
+        ia, ja, ka = cell[0, a], cell[1, a], cell[2, a]
+        acc = 0.0
+        g0 = 0.0
+        g1 = 0.0
+        g2 = 0.0
+        for kk in range(max(ka - 1, 0), min(ka + 2, nz)):
+            for jj in range(max(ja - 1, 0), min(ja + 2, ny)):
+                base = (kk * ny + jj) * nx
+                lo, hi = starts[base + max(ia - 1, 0)], starts[base + min(ia + 2, nx)]
+                u0, u1, u2 = x0[lo:hi], x1[lo:hi], x2[lo:hi]  # slices: see cross_sum_grad
+                for j in range(hi - lo):
+                    d0 = ya0 - u0[j]
+                    d1 = ya1 - u1[j]
+                    d2 = ya2 - u2[j]
+                    kv = rbf_value(d0 * d0 + d1 * d1 + d2 * d2, inv2s2)
+                    acc += kv
+                    g0 += kv * d0
+                    g1 += kv * d1
+                    g2 += kv * d2
+        rows[a] = acc
+        grad[a, 0] = -c * g0
+        grad[a, 1] = -c * g1
+        grad[a, 2] = -c * g2
+    return rows.sum(), grad
 
 
 @njit(**JIT)
@@ -144,3 +145,57 @@ def sample_sum(Wt, p, blo, bhi, bstart, sigma):
                 acc += q[i] * rbf_value(d0 * d0 + d1 * d1 + d2 * d2, inv2s2)
         rows[j] = p[j] * (p[j] + 2.0 * acc)
     return rows.sum()
+
+
+CHUNK = 512  # samples per pass of the generic-dimension loops (three (CHUNK,) buffers stay in L1)
+
+
+@njit(**JIT)
+def cross_rows_nd(X, Wt, p, blo, bhi, bstart, sigma):
+    """Any dimension d: rows_a = sum_j p_j k(x_a, w_j) and d rows_a / d x_a, for X (N, d), samples
+    ``Wt`` (d, M) in block order with block boxes ``blo``/``bhi`` (d, B) (blocks beyond the cut-off
+    skipped, as in :func:`cross_sum_grad`). The loops over samples run per coordinate over chunks
+    (squared distances, then kernel values, then each gradient coordinate), so each vectorizes for
+    any d; about 0.7x the speed of the 3-D kernel at d = 3. Returns (rows (N,), grad (N, d)).
+    """
+    n, d = X.shape
+    nb = blo.shape[1]
+    inv2s2 = 0.5 / (sigma * sigma)
+    inv_s2 = 1.0 / (sigma * sigma)
+    rows = np.zeros(n)
+    grad = np.zeros((n, d))
+    for a in prange(n):
+        r2 = np.empty(CHUNK)
+        kv = np.empty(CHUNK)
+        acc = 0.0
+        for b in range(nb):
+            e = 0.0
+            for k in range(d):
+                t = max(blo[k, b] - X[a, k], 0.0, X[a, k] - bhi[k, b])
+                e += t * t
+            if e * inv2s2 > CUTOFF_HALF_R2:
+                continue
+            for s0 in range(bstart[b], bstart[b + 1], CHUNK):
+                m = min(s0 + CHUNK, bstart[b + 1]) - s0
+                for j in range(m):
+                    r2[j] = 0.0
+                for k in range(d):
+                    xk = X[a, k]
+                    wk = Wt[k, s0:s0 + m]
+                    for j in range(m):
+                        t = xk - wk[j]
+                        r2[j] += t * t
+                q = p[s0:s0 + m]
+                for j in range(m):
+                    v = q[j] * rbf_value(r2[j], inv2s2)
+                    kv[j] = v
+                    acc += v
+                for k in range(d):
+                    xk = X[a, k]
+                    wk = Wt[k, s0:s0 + m]
+                    s = 0.0
+                    for j in range(m):
+                        s += kv[j] * (xk - wk[j])
+                    grad[a, k] -= inv_s2 * s
+        rows[a] = acc
+    return rows, grad

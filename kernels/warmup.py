@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from emmd_cli.kernels import kinematics, pose, rbf, se3, segments
+from emmd_cli.kernels import cells, kinematics, pose, rbf, se3, segments
 from emmd_cli.kernels.common import sample_blocks
 
 
@@ -14,7 +14,9 @@ def _rbf() -> None:
     X = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
     order, blo, bhi, bstart = sample_blocks(X)
     Wt, p = np.ascontiguousarray(X[order].T), np.full(2, 0.5)
-    rbf.self_sum_grad(np.ascontiguousarray(X.T), 2, 1.0)
+    g = cells.grid(X, 9.0)
+    rbf.self_sum_grad(np.ascontiguousarray(X[g.order].T), g.cell, g.starts, g.dims, 1.0)
+    rbf.cross_rows_nd(X, Wt, p, blo, bhi, bstart, 1.0)
     rbf.cross_sum_grad(X, Wt, p, blo, bhi, bstart, 1.0)
     rbf.sample_sum(Wt, p, blo, bhi, bstart, 1.0)
 

@@ -5,8 +5,8 @@ import pytest
 
 from emmd_cli.diagnostics import check_gradient
 from emmd_cli.objective import EMMD
-from emmd_cli.kernels import rbf
-from emmd_cli.kernels.common import default_blocks, sample_blocks
+from emmd_cli.kernels import cells, rbf
+from emmd_cli.kernels.common import CUTOFF_SIGMAS, sample_blocks
 
 
 def numpy_emmd(X, W, p, s):
@@ -48,14 +48,63 @@ def test_emmd_gradient_finite_differences(rng, dim):
     assert check_gradient(fg, X.ravel(), rng) < 1e-6
 
 
-def test_self_sum_gradient_matches_numpy(rng):
-    X = rng.normal(size=(40, 3))
-    s = 0.6
-    val, grad = rbf.self_sum_grad(np.ascontiguousarray(X.T), 5, s)
+def numpy_self(X, s):
     K = np.exp(-((X[:, None] - X[None]) ** 2).sum(-1) / (2 * s * s))
-    g_ref = (-2 * K[:, :, None] * (X[:, None] - X[None]) / s**2).sum(1)
-    assert val == pytest.approx(K.sum(), rel=1e-13)
+    return K.sum(), (-2 * K[:, :, None] * (X[:, None] - X[None]) / s**2).sum(1)
+
+
+@pytest.mark.parametrize("spread", [1.0, 60.0])
+def test_self_sum_gradient_matches_numpy(rng, spread):
+    """The cell-list self term equals the exact sum: in one cell (spread 1) and on a grid of many
+    cells (points 60 bandwidths apart at most, pairs beyond 8.49 sigma dropped)."""
+    s = 0.6
+    X = rng.random((300, 3)) * spread * s
+    g = cells.grid(X, CUTOFF_SIGMAS * s)
+    assert (int(np.prod(g.dims)) > 1) == (spread > 10)
+    val, gs = rbf.self_sum_grad(np.ascontiguousarray(X[g.order].T), g.cell, g.starts, g.dims, s)
+    grad = np.empty_like(gs)
+    grad[g.order] = gs
+    v_ref, g_ref = numpy_self(X, s)
+    assert val == pytest.approx(v_ref, rel=1e-13)
     assert np.allclose(grad, g_ref, atol=1e-12)
+
+
+def test_cell_grid_partition(rng):
+    X = rng.random((500, 3)) * [5.0, 1.0, 0.01]
+    g = cells.grid(X, 0.3)
+    assert sorted(g.order.tolist()) == list(range(500))
+    assert g.starts[-1] == 500 and len(g.starts) == np.prod(g.dims) + 1
+    key = g.cell[0] + g.dims[0] * (g.cell[1] + g.dims[1] * g.cell[2])
+    assert np.all(np.diff(key) >= 0)
+    lo = X.min(axis=0)
+    assert np.all(np.floor((X[g.order] - lo) / g.h).astype(int).T.clip(max=(g.dims - 1)[:, None]) == g.cell)
+    tiny = cells.grid(rng.random((10, 3)) * 100, 1e-6)  # would be 1e24 cells: h grows instead
+    assert np.prod(tiny.dims) <= cells.CELLS_PER_POINT * 10
+
+
+@pytest.mark.parametrize("dim", [1, 4, 7, 30])
+def test_emmd_any_dimension_matches_numpy(rng, dim):
+    X = rng.normal(size=(19, dim))
+    W = rng.normal(size=(1100, dim))  # more than one chunk of the generic loop
+    p = rng.random(1100)
+    p /= p.sum()
+    sigma = 0.4 * np.sqrt(dim)
+    obj = EMMD(W, p, sigma)
+    e_ref, c_ref = numpy_emmd(X, W, p, sigma)
+    val, grad = obj.value_grad(X)
+    assert val == pytest.approx(e_ref, rel=1e-12, abs=1e-14)
+    assert obj.constant == pytest.approx(c_ref, rel=1e-12)
+    K = np.exp(-((X[:, None] - X[None]) ** 2).sum(-1) / (2 * sigma**2))
+    C = np.exp(-((X[:, None] - W[None]) ** 2).sum(-1) / (2 * sigma**2)) * p
+    g_ref = (-2 * (K[:, :, None] * (X[:, None] - X[None])).sum(1) / len(X) ** 2
+             + 2 * (C[:, :, None] * (X[:, None] - W[None])).sum(1) / len(X)) / sigma**2
+    assert np.allclose(grad, g_ref, rtol=1e-10, atol=1e-14)
+    if dim == 4:
+        def fg(z):
+            v, gz = obj.value_grad(z.reshape(X.shape))
+            return v, gz.ravel()
+
+        assert check_gradient(fg, X.ravel(), rng) < 1e-6
 
 
 def test_block_skipping_is_exact_for_far_samples(rng):

@@ -1,4 +1,4 @@
-"""Axis-aligned boxes in 2-D or 3-D, sampled uniformly by a scrambled Halton sequence.
+"""Axis-aligned boxes of 2 to 100 dimensions, sampled uniformly by a scrambled Halton sequence.
 
 Quasi-random points fill the box far more evenly than independent draws, so the
 weighted samples of a peaked utility (a few narrow Gaussians in a large box) describe
@@ -12,14 +12,15 @@ from scipy.stats import qmc
 
 from emmd_cli.domains import Domain
 from emmd_cli.errors import InputError
+from emmd_cli.trajectory import MAX_DIM
 
 
 def box_domain(lo, hi, count: int, rng: np.random.Generator) -> Domain:
-    """A box [lo, hi] (2 or 3 coordinates) with ``count`` quasi-random uniform samples."""
+    """A box [lo, hi] (2 to MAX_DIM coordinates) with ``count`` quasi-random uniform samples."""
     lo = np.asarray(lo, dtype=float)
     hi = np.asarray(hi, dtype=float)
-    if lo.shape != hi.shape or lo.ndim != 1 or lo.size not in (2, 3):
-        raise InputError("a box needs lo and hi with 2 or 3 coordinates each")
+    if lo.shape != hi.shape or lo.ndim != 1 or not 2 <= lo.size <= MAX_DIM:
+        raise InputError(f"a box needs lo and hi with 2 to {MAX_DIM} coordinates each")
     if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi > lo)):
         raise InputError("a box needs finite lo < hi on every axis")
 

@@ -109,7 +109,7 @@ def standing_still(problem: PlanProblem) -> np.ndarray:
     stands at its start (moving in equal steps to its end, which the set-up check found reachable), or
     else at the sample of highest kernel density (the point whose T copies have the lowest MMD^2)."""
     A, T, d = problem.agents, problem.horizon, problem.domain.dim
-    W, p = problem.targets, problem.weights
+    W, p = problem.kernel_samples
     cand = W[np.linspace(0, len(W) - 1, min(len(W), DENSITY_CANDIDATES)).astype(int)]
     density = np.zeros(len(cand))
     for i in range(0, len(W), 500):
@@ -161,12 +161,14 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     stages = ((Stage(defaults.COARSE_FACTOR, defaults.COARSE_SHARE), Stage(1.0, 1.0 - defaults.COARSE_SHARE))
               if s.schedule else (Stage(),))
 
+    targets, weights = problem.kernel_samples
+
     def prepare(seed):
-        ps = setup(problem.targets, problem.weights, problem.sigma, problem.step, problem.horizon, problem.agents,
+        ps = setup(targets, weights, problem.sigma, problem.step, problem.horizon, problem.agents,
                    problem.start, problem.end, problem.bounds, s.smoothness, seed)
 
         def cost_for(f):
-            return emmd_cost(ps.robot, EMMD(ps.internal_targets, problem.weights, f), n)
+            return emmd_cost(ps.robot, EMMD(ps.internal_targets, weights, f), n)
 
         return restarts.Start(ps.robot, cost_for, ps.z0, ps)
 
@@ -184,6 +186,7 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
             paths = contracted(problem, paths)
             verdict = point_verdict(problem, paths)
     seconds = time.perf_counter() - t0
-    metrics = trajectory_metrics(problem.targets, problem.weights, paths, problem.sigma)
+    metrics = trajectory_metrics(problem.targets, problem.weights, paths, problem.sigma,
+                                 compressed=problem.compressed)
     metrics.update(solver_metrics(problem, res, verdict, rounds, seconds))
     return Plan(trajectory=Trajectory("point", paths), problem=problem, metrics=metrics, config=problem.config())

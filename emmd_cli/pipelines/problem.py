@@ -5,16 +5,20 @@ Defaults (:mod:`emmd_cli.defaults`) scale with the domain and never with the see
 bandwidth ``auto`` is :func:`emmd_cli.initial.auto_bandwidth` of reference samples
 (:func:`emmd_cli.sampling.reference`), the step bound 2 x bandwidth, the stand-off a
 share of the mesh's extent, the bounds those of a box domain unless the spec gives
-``robot.bounds``.
+``robot.bounds``. Point robots with many samples plan on their compressed summary
+(:func:`emmd_cli.compress.compress`) unless the request says ``compress=False``.
 """
 
 from __future__ import annotations
 
 import os
+import time
+from dataclasses import replace
 
 import numpy as np
 
 from emmd_cli import defaults
+from emmd_cli.compress import compress
 from emmd_cli.errors import InputError, positive
 from emmd_cli.initial import auto_bandwidth
 from emmd_cli.pipelines import PIPELINES
@@ -74,9 +78,11 @@ def build_problem(req: PlanRequest) -> PlanProblem:
     if camera:
         check_request(req, agents)
     check_memory(horizon, agents, req.samples or spec.sampling.count or defaults.SAMPLES, 3)
+    t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
     samples = build_samples(req, spec, rng)
     extent = check_scale(samples)
+    t_load = time.perf_counter()
     check_memory(horizon, agents, len(samples.targets), samples.domain.dim)
     bw = req.bandwidth if req.bandwidth is not None else spec.bandwidth
     if bw is None or bw == "auto":  # from reference samples: the same for every seed
@@ -99,6 +105,8 @@ def build_problem(req: PlanRequest) -> PlanProblem:
         if lo.size != dim:
             raise InputError(f"robot.bounds: expected {dim} coordinates, got {lo.size}")
         bounds = (lo, hi)
+    compressed = compress(samples.targets, samples.weights, sigma) if req.compress and req.robot == "point" else None
+    kernel_count = len(samples.targets) if compressed is None else len(compressed.points)
     settings = SolverSettings(
         max_iter=(positive("max-iter", req.max_iter, True) or spec.solver.max_iter
                   or (defaults.MAX_ITER_CAMERA if camera else defaults.MAX_ITER)),
@@ -106,9 +114,10 @@ def build_problem(req: PlanRequest) -> PlanProblem:
         smoothness=spec.solver.smoothness if spec.solver.smoothness is not None else defaults.SMOOTHNESS,
         beta=spec.solver.beta or defaults.BETA, schedule=bool(spec.solver.schedule), seed=seed,
         restarts=(positive("restarts", req.restarts, True) or spec.solver.restarts
-                  or default_restarts(horizon * agents * len(samples.targets))),
+                  or default_restarts(horizon * agents * kernel_count)),
         workers=positive("workers", req.workers, True) or spec.solver.workers or defaults.WORKERS,
         rtol=spec.solver.rtol if spec.solver.rtol is not None else defaults.RTOL)
     problem = PlanProblem(robot=req.robot, samples=samples, sigma=float(sigma), step=float(step), horizon=horizon,
-                          agents=agents, solver=settings, bounds=bounds)
-    return PIPELINES[req.robot].build(problem, spec, req)
+                          agents=agents, solver=settings, bounds=bounds, compressed=compressed)
+    problem = PIPELINES[req.robot].build(problem, spec, req)
+    return replace(problem, seconds={"load": t_load - t0, "prepare": time.perf_counter() - t_load})

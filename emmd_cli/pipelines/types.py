@@ -10,6 +10,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from emmd_cli.compress import Compressed
 from emmd_cli.domains import Domain
 from emmd_cli.sampling import SampleSet
 from emmd_cli.trajectory import Trajectory
@@ -36,6 +37,7 @@ class PlanRequest:
     kernel: str = "pose"               # camera robots: pose (RBF x von Mises-Fisher) or se3 (log-map kernel)
     restarts: int | None = None        # initial tours solved, the best kept (default by problem size)
     workers: int | None = None         # threads that solve them (default: the machine's cores)
+    compress: bool = True              # point robots: a weighted grid summary of many samples (emmd_cli.compress)
 
 
 @dataclass(frozen=True)
@@ -97,7 +99,9 @@ class PlanProblem:
     """The resolved planning problem, in domain units.
 
     sigma: position bandwidth (a length); step: the step bound; start / end: (A, d)
-    fixed first / last positions or None; bounds: (lo, hi) or None.
+    fixed first / last positions or None; bounds: (lo, hi) or None; compressed: the weighted
+    summary of the samples the objective uses instead of them (point robots), or None;
+    seconds: wall-clock seconds of loading the samples and of preparing the rest.
     """
 
     robot: str
@@ -112,6 +116,8 @@ class PlanProblem:
     bounds: tuple[np.ndarray, np.ndarray] | None = None
     camera: CameraOptions | None = None
     panda: PandaOptions | None = None
+    compressed: Compressed | None = None
+    seconds: dict | None = None
 
     @property
     def domain(self) -> Domain:
@@ -124,6 +130,12 @@ class PlanProblem:
     @property
     def weights(self) -> np.ndarray:
         return self.samples.weights
+
+    @property
+    def kernel_samples(self) -> tuple[np.ndarray, np.ndarray]:
+        """The samples and weights of the objective: the compressed ones if any."""
+        c = self.compressed
+        return (self.targets, self.weights) if c is None else (c.points, c.weights)
 
     @property
     def normals(self) -> np.ndarray | None:
