@@ -1,6 +1,7 @@
 """``emmd evaluate``: metrics of a trajectory file against samples (a file, or INPUT sampled as plan does).
 
-Point trajectories get :func:`emmd_cli.metrics.trajectory_metrics`; camera trajectories
+Point trajectories get :func:`emmd_cli.metrics.trajectory_metrics` (against the samples compressed
+as ``emmd plan`` compresses them, 50,000 or more: MMD^2 with its reported bound); camera trajectories
 (drone, panda) the camera scores of :func:`camera_evaluation`, and a panda's joints
 their limit margin.
 """
@@ -10,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from emmd_cli import defaults, polyline
+from emmd_cli.compress import compress
 from emmd_cli.errors import InputError
 from emmd_cli.initial import auto_bandwidth
 from emmd_cli.io import read_trajectory
@@ -49,7 +51,8 @@ def evaluate_trajectory(trajectory: str, input: str | None = None, samples_file:
         raise InputError(f"the trajectory is {paths.shape[2]}-D but the samples are {ss.targets.shape[1]}-D")
     if sigma is None:
         sigma = auto_bandwidth(ss.targets, ss.weights, paths.shape[0] * paths.shape[1], np.random.default_rng(0))
-    m = trajectory_metrics(ss.targets, ss.weights, paths, sigma, radius)
+    m = trajectory_metrics(ss.targets, ss.weights, paths, sigma, radius,
+                           compressed=compress(ss.targets, ss.weights, sigma))  # as plan does: no O(M^2) sums
     m.update({"bandwidth": float(sigma), "samples": int(len(ss.targets)),
               "horizon": traj.horizon, "agents": traj.agents, "robot": traj.kind})
     return m

@@ -14,7 +14,7 @@ from emmd_cli.errors import InputError
 from emmd_cli.io import atomic_write
 from emmd_cli.lie import matrix_from_quat
 from emmd_cli.metrics import DEFAULT_HALF_FOV
-from emmd_cli.trajectory import Trajectory
+from emmd_cli.trajectory import Trajectory, axes
 
 PREVIEW_SUFFIXES = (".png", ".pdf", ".svg", ".jpg")
 _MAX_DRAWN = 4000
@@ -64,7 +64,8 @@ def render_preview(samples: np.ndarray, weights: np.ndarray, traj: Trajectory, p
                    mesh: tuple[np.ndarray, np.ndarray] | None = None, frustum_size: float | None = None) -> None:
     """Draw samples (coloured by weight), the mesh surface if given, and the trajectory into an image file.
 
-    Camera trajectories (drone, panda) get frusta of depth ``frustum_size`` along their poses.
+    Camera trajectories (drone, panda) get frusta of depth ``frustum_size`` along their poses; boxes of
+    more than three dimensions are drawn in their first two coordinates.
     """
     plt = _pyplot()
     paths, quats = traj.positions, traj.quaternions
@@ -72,15 +73,17 @@ def render_preview(samples: np.ndarray, weights: np.ndarray, traj: Trajectory, p
     S, w = samples[::step], weights[::step]
     d = samples.shape[1]
     colours = plt.get_cmap("tab10")
-    if d == 2:
+    if d != 3:  # 2-D, or the first two coordinates of a box of more than three dimensions
         fig, ax = plt.subplots(figsize=(6.5, 6))
         sc = ax.scatter(S[:, 0], S[:, 1], c=w, s=6, cmap="viridis", alpha=0.6, linewidths=0)
         for a, P in enumerate(paths):
             ax.plot(P[:, 0], P[:, 1], "-", color=colours(a % 10), lw=1.4)
             ax.plot(P[0, 0], P[0, 1], "o", color=colours(a % 10), ms=6)
         ax.set_aspect("equal")
-        ax.set_xlabel("x")
-        ax.set_ylabel("y")
+        ax.set_xlabel(axes(d)[0])
+        ax.set_ylabel(axes(d)[1])
+        if d > 3:
+            title = f"{title} (first two of {d} coordinates)"
         fig.colorbar(sc, ax=ax, shrink=0.8, label="sample weight")
     else:
         fig = plt.figure(figsize=(12, 6))

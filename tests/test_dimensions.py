@@ -1,0 +1,39 @@
+"""Boxes of more than three dimensions end to end: spec, plan, CSV/NPZ columns x1..xd, evaluate, preview."""
+
+import json
+
+import numpy as np
+import pytest
+
+from cli_run import run_recording_warnings
+
+
+@pytest.mark.parametrize("dim", [5, 12])
+def test_plan_and_evaluate_in_d_dimensions(tmp_path, dim):
+    spec = tmp_path / "box.yaml"
+    spec.write_text(f"domain:\n  box: {{lo: {[0] * dim}, hi: {[1] * dim}}}\n")
+    out = tmp_path / "p.csv"
+    res = run_recording_warnings("plan", "--spec", spec, "--horizon", "40", "--samples", "500", "--max-iter", "40",
+                                 "-o", out, "--json", "--preview", tmp_path / "p.png")
+    assert res.exit_code == 0, res.stderr
+    m = json.loads(res.stdout)
+    assert m["feasible"] and np.isfinite(m["mmd2"]) and m["mmd2"] >= 0
+    header = out.read_text().splitlines()[0].split(",")
+    assert header == ["t", *(f"x{i}" for i in range(1, dim + 1))]
+    P = np.loadtxt(out, delimiter=",", skiprows=1)[:, 1:]
+    slack = 1e-3 * m["max_step_bound"]  # the verdict's tolerance: 10^-3 of the step bound
+    assert P.shape == (40, dim) and np.all((P >= -slack) & (P <= 1 + slack))  # inside the box bounds
+    assert np.max(np.linalg.norm(np.diff(P, axis=0), axis=1)) <= m["max_step_bound"] * (1 + 1e-3)
+    assert (tmp_path / "p.png").stat().st_size > 1000
+    ev = run_recording_warnings("evaluate", out, "--spec", spec, "--count", "500", "--bandwidth", m["bandwidth"],
+                                "--json")
+    assert ev.exit_code == 0, ev.stderr
+    assert json.loads(ev.stdout)["mmd2"] == pytest.approx(m["mmd2"], rel=1e-9)
+
+
+def test_box_dimension_limits(tmp_path):
+    for dim in (1, 101):
+        spec = tmp_path / f"b{dim}.yaml"
+        spec.write_text(f"domain:\n  box: {{lo: {[0] * dim}, hi: {[1] * dim}}}\n")
+        res = run_recording_warnings("plan", "--spec", spec, "--horizon", "5", "-o", tmp_path / "x.csv")
+        assert res.exit_code == 2 and "error:" in res.stderr and "Traceback" not in res.stderr
