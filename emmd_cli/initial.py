@@ -9,36 +9,65 @@
 - :func:`auto_bandwidth`: sigma = 0.6 x the median nearest-neighbour distance of
   N = agents x horizon spread points (the spacing N points would have if they
   tiled the domain by its weights); repeated points count once.
+
+Scale: memory is O(points) (but for the chord matrix of ``blocked`` tours, meant for few
+points). Farthest-point sampling and the nearest-neighbour tour skip k-d blocks of points
+that cannot matter (exact); the bandwidth uses a k-d tree; 2-opt computes distances on the
+fly and, above ``FULL_TWO_OPT_POINTS`` points, tries only reversals towards each point's
+``TWO_OPT_NEIGHBOURS`` nearest neighbours. Squared distances add their terms in NumPy's
+order (:func:`tours.sum_sq`), so up to that size the results are those of plain dense NumPy
+code (tests/test_scale_outside.py keeps it), ties included.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from emmd_cli import polyline
+from emmd_cli.kernels import tours
 
 AUTO_BANDWIDTH_FACTOR = 0.6
+BLOCK = 32  # points per k-d block (farthest-point sampling, nearest-neighbour tour)
 
 
 def spread_points(points: np.ndarray, weights: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
-    """Indices of up to ``count`` points: weighted candidates in farthest-point order."""
+    """Indices of up to ``count`` points: weighted candidates in farthest-point order.
+
+    The first is the candidate farthest from their mean; each next one is the candidate
+    with the largest squared distance to those chosen (the lowest index among ties).
+    """
     m = len(points)
     ncand = min(m, max(4 * count, 64))
     cdf = np.cumsum(weights)
     cdf /= cdf[-1]
     u = (rng.random() + np.arange(ncand)) / ncand
     cand = np.unique(np.minimum(np.searchsorted(cdf, u, side="right"), m - 1))
-    P = points[cand]
+    P = np.ascontiguousarray(points[cand], dtype=np.float64)
     count = min(count, len(cand))
-    order = np.empty(count, dtype=np.int64)
     first = int(np.argmax(np.sum((P - P.mean(axis=0)) ** 2, axis=1)))  # an extreme point
-    order[0] = first
-    dist = np.sum((P - P[first]) ** 2, axis=1)
-    for i in range(1, count):
-        nxt = int(np.argmax(dist))
-        order[i] = nxt
-        dist = np.minimum(dist, np.sum((P - P[nxt]) ** 2, axis=1))
-    return cand[order]
+    perm, starts = _kd_blocks(P, BLOCK)
+    return cand[tours.farthest_point_order(P, perm, starts, first, count)]
+
+
+def _kd_blocks(P: np.ndarray, leaf: int) -> tuple[np.ndarray, np.ndarray]:
+    """Indices of the points P (n, d) in compact blocks of at most ``leaf`` (k-d leaves: median splits
+    along the widest side), increasing within a block: (perm (n,), block starts (B + 1,)); block b
+    holds perm[starts[b]:starts[b + 1]], and consecutive blocks are near each other."""
+    leaves = []
+    stack = [np.arange(len(P))]
+    while stack:
+        idx = stack.pop()
+        if len(idx) <= leaf:
+            leaves.append(np.sort(idx))
+            continue
+        Q = P[idx]
+        axis = int(np.argmax(np.ptp(Q, axis=0)))
+        half = len(idx) // 2
+        part = np.argpartition(Q[:, axis], half)
+        stack += [idx[part[half:]], idx[part[:half]]]
+    starts = np.concatenate([[0], np.cumsum([len(leaf_rows) for leaf_rows in leaves])]).astype(np.int64)
+    return np.concatenate(leaves).astype(np.int64), starts
 
 
 def auto_bandwidth(points: np.ndarray, weights: np.ndarray, n_points: int, rng: np.random.Generator) -> float:
@@ -47,53 +76,45 @@ def auto_bandwidth(points: np.ndarray, weights: np.ndarray, n_points: int, rng: 
     P = np.unique(points[idx], axis=0)  # repeated samples (few distinct points) would give a spacing of 0
     if len(P) < 2:
         return float(np.ptp(points, axis=0).max() or 1.0)
-    d2 = np.sum((P[:, None] - P[None]) ** 2, axis=2)
-    np.fill_diagonal(d2, np.inf)
-    return AUTO_BANDWIDTH_FACTOR * float(np.median(np.sqrt(d2.min(axis=1))))
+    _, nearest = cKDTree(P).query(P, k=2)  # column 0: the point itself
+    spacing = np.sqrt(np.sum((P - P[nearest[:, 1]]) ** 2, axis=1))  # NumPy's sum order in any dimension
+    return AUTO_BANDWIDTH_FACTOR * float(np.median(spacing))
 
 
 BLOCKED_FACTOR = 100.0  # a chord through an obstacle counts as a hundred times its length
+TWO_OPT_PASSES = 50
+FULL_TWO_OPT_POINTS = 2000  # up to this many points, 2-opt tries every reversal (O(n^2) per pass)
+TWO_OPT_NEIGHBOURS = 10     # beyond, only reversals that join a point to one of its nearest neighbours
 
 
 def _tour(P: np.ndarray, first: int, blocked=None) -> np.ndarray:
-    """Open path through all of P from ``first``: nearest neighbour, then 2-opt.
+    """Open path through all of P (n, d) from ``first``: nearest neighbour, then 2-opt; indices (n,).
 
     ``blocked(A, B) -> bool array`` marks chords A-B that pass too close to an
-    obstacle; they count ``BLOCKED_FACTOR`` times their length.
+    obstacle; they count ``BLOCKED_FACTOR`` times their length (an n x n distance
+    matrix: meant for small n). Otherwise distances are Euclidean, computed on the fly.
     """
+    P = np.ascontiguousarray(P, dtype=np.float64)
+    D = np.empty((0, 0)) if blocked is None else _blocked_distances(P, blocked)
+    perm, starts = _kd_blocks(P, BLOCK)
+    order = tours.nearest_neighbour_tour(P, D, first, perm, starts)
+    if blocked is not None or len(P) <= FULL_TWO_OPT_POINTS:
+        tours.two_opt(P, D, order, TWO_OPT_PASSES)
+    else:
+        _, near = cKDTree(P).query(P, k=TWO_OPT_NEIGHBOURS + 1)  # column 0: mostly the point itself
+        tours.two_opt_near(P, D, order, near.astype(np.int64), TWO_OPT_PASSES)
+    return order
+
+
+def _blocked_distances(P: np.ndarray, blocked) -> np.ndarray:
+    """(n, n) Euclidean distances, chords through an obstacle times ``BLOCKED_FACTOR``."""
     n = len(P)
     D = np.sqrt(np.sum((P[:, None] - P[None]) ** 2, axis=2))
-    if blocked is not None:
-        i, j = np.triu_indices(n, 1)
-        bad = blocked(P[i], P[j])
-        D[i[bad], j[bad]] *= BLOCKED_FACTOR
-        D[j[bad], i[bad]] *= BLOCKED_FACTOR
-    order = [first]
-    left = np.ones(n, dtype=bool)
-    left[first] = False
-    for _ in range(n - 1):
-        d = np.where(left, D[order[-1]], np.inf)
-        nxt = int(np.argmin(d))
-        order.append(nxt)
-        left[nxt] = False
-    order = np.array(order)
-    for _ in range(50):  # 2-opt passes on an open path (reverse order[i:j+1])
-        improved = False
-        for i in range(1, n - 1):
-            a, b = order[i - 1], order[i]
-            js = np.arange(i + 1, n)
-            c = order[js]
-            dnext = np.where(js + 1 < n, D[c, order[np.minimum(js + 1, n - 1)]], 0.0)
-            nnext = np.where(js + 1 < n, D[b, order[np.minimum(js + 1, n - 1)]], 0.0)
-            gain = D[a, b] + dnext - D[a, c] - nnext
-            k = int(np.argmax(gain))
-            if gain[k] > 1e-12:
-                j = js[k]
-                order[i:j + 1] = order[i:j + 1][::-1]
-                improved = True
-        if not improved:
-            break
-    return order
+    i, j = np.triu_indices(n, 1)
+    bad = blocked(P[i], P[j])
+    D[i[bad], j[bad]] *= BLOCKED_FACTOR
+    D[j[bad], i[bad]] *= BLOCKED_FACTOR
+    return D
 
 
 def initial_paths(points, weights, agents: int, horizon: int, step: float, rng,

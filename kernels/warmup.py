@@ -1,12 +1,12 @@
 """``warm_up(*names)``: compile (or load from Numba's cache) kernel families on tiny inputs, so that
-JIT start-up is not counted as solving. Names: ``rbf``, ``pose``, ``se3``, ``kinematics``, ``segments``; None
+JIT start-up is not counted as solving. Names: ``rbf``, ``tours``, ``pose``, ``se3``, ``kinematics``, ``segments``; None
 entries are skipped."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from emmd_cli.kernels import cells, kinematics, pose, rbf, se3, segments
+from emmd_cli.kernels import cells, kinematics, pose, rbf, se3, segments, tours
 from emmd_cli.kernels.common import sample_blocks
 
 
@@ -52,7 +52,16 @@ def _segments() -> None:
                                    np.array([0, 1], dtype=np.int64), np.zeros(1, dtype=np.int64))
 
 
-FAMILIES = {"rbf": _rbf, "pose": _pose, "se3": _se3, "kinematics": _kinematics, "segments": _segments}
+def _tours() -> None:
+    P = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    perm, starts, D = np.arange(3), np.array([0, 3]), np.empty((0, 0))
+    tours.farthest_point_order(P, perm, starts, 0, 3)
+    order = tours.nearest_neighbour_tour(P, D, 0, perm, starts)
+    tours.two_opt(P, D, order, 1)
+    tours.two_opt_near(P, D, order, np.array([[0, 1], [1, 0], [2, 0]]), 1)
+
+
+FAMILIES = {"rbf": _rbf, "tours": _tours, "pose": _pose, "se3": _se3, "kinematics": _kinematics, "segments": _segments}
 
 
 def warm_up(*names: str | None) -> None:

@@ -154,7 +154,7 @@ def point_verdict(problem: PlanProblem, paths: np.ndarray) -> Verdict:
 
 def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     """Initial tour, then AL-NCG on N^2 E-MMD + smoothness; metrics in domain units."""
-    warm_up("rbf")  # JIT load is start-up, not solving
+    warm_up("rbf", "tours")  # JIT load is start-up, not solving
     t0 = time.perf_counter()
     s = problem.solver
     n = problem.agents * problem.horizon
