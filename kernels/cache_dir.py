@@ -4,13 +4,15 @@ Numba caches compiled kernels next to their source (``__pycache__``) by default,
 writes into the installed package (and fails where it is read-only: system
 site-packages, a CI image). We point ``NUMBA_CACHE_DIR`` at the first writable
 candidate: ``$EMMD_CACHE_DIR``, ``$XDG_CACHE_HOME/emmd/numba`` (``~/.cache/emmd/numba``),
-then the system temporary directory. An explicit ``NUMBA_CACHE_DIR`` wins. Nothing is
-ever written inside the package at run time.
+then the system temporary directory (and Numba's config too, when a script imported Numba
+first). An explicit ``NUMBA_CACHE_DIR`` wins. Nothing is ever written inside the package at
+run time.
 """
 
 from __future__ import annotations
 
 import os
+import sys
 import tempfile
 from pathlib import Path
 
@@ -36,6 +38,9 @@ def ensure_writable_cache() -> str | None:
     for cand in candidates:
         if cand and _writable(Path(cand)):
             os.environ["NUMBA_CACHE_DIR"] = cand
+            numba = sys.modules.get("numba")
+            if numba is not None:  # imported first (by a script): its config read the environment already
+                numba.config.CACHE_DIR = cand
             return cand
     return None
 

@@ -9,7 +9,7 @@ terms k(x, x) = 1).
 from __future__ import annotations
 
 import numpy as np
-from numba import get_num_threads, njit
+from numba import njit
 
 JIT = dict(parallel=True, fastmath=True, cache=True, nogil=True)
 
@@ -60,6 +60,17 @@ def rbf_value(r2, inv2s2):
 
 
 @njit(cache=True, inline="always")
+def ordered_sum(a):
+    """sum(a) in index order. Inside a ``parallel=True`` kernel, ``a.sum()`` becomes a parallel
+    reduction whose rounding depends on the thread count; this loop does not, so a plan is the same
+    bit for bit on any number of threads (emmd batch's workers, a Dask worker)."""
+    s = 0.0
+    for i in range(a.shape[0]):
+        s += a[i]
+    return s
+
+
+@njit(cache=True, inline="always")
 def box_distance2(x0, x1, x2, blo, bhi, b):
     """Squared distance from a point to the bounding box of block b (0 inside)."""
     e0 = max(blo[0, b] - x0, 0.0, x0 - bhi[0, b])
@@ -95,9 +106,12 @@ def sample_blocks(W3: np.ndarray, block: int = 16):
     return order, np.ascontiguousarray(blo), np.ascontiguousarray(bhi), bstart
 
 
+ROW_BLOCKS = 8  # round-robin row blocks of the triangular sums: fixed, so sums do not depend on the threads
+
+
 def default_blocks() -> int:
-    """Number of round-robin row blocks for the triangular sums (four per thread)."""
-    return 4 * get_num_threads()
+    """Number of round-robin row blocks for the triangular sums (ROW_BLOCKS, whatever the thread count)."""
+    return ROW_BLOCKS
 
 
 def as_points3(X: np.ndarray) -> np.ndarray:

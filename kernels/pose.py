@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from emmd_cli.kernels.common import CUTOFF_HALF_R2, JIT, box_distance2, rbf_value
+from emmd_cli.kernels.common import CUTOFF_HALF_R2, JIT, box_distance2, ordered_sum, rbf_value
 
 
 @njit(**JIT)
@@ -74,7 +74,7 @@ def self_sum_grad(Pt, Zt, nblocks, sigma_p, sigma_r):
             for a in range(n):
                 gp[a, k] += gbuf[blk, k, a]
                 gz[a, k] += gbuf[blk, 3 + k, a]
-    return n + 2.0 * partial.sum(), gp, gz
+    return n + 2.0 * ordered_sum(partial), gp, gz
 
 
 @njit(**JIT)
@@ -126,7 +126,7 @@ def cross_sum_grad(P, Z, Wt, Vt, p, blo, bhi, bstart, sigma_p, sigma_r):
         gz[a, 0] = kr * h0
         gz[a, 1] = kr * h1
         gz[a, 2] = kr * h2
-    return rows.sum(), gp, gz
+    return ordered_sum(rows), gp, gz
 
 
 @njit(**JIT)
@@ -156,4 +156,4 @@ def sample_sum(Wt, Vt, p, blo, bhi, bstart, sigma_p, sigma_r):
                 cosji = v0[j] * e0[i] + v1[j] * e1[i] + v2[j] * e2[i]
                 acc += q[i] * rbf_value((d0 * d0 + d1 * d1 + d2 * d2) * inv2s2 + (1.0 - cosji) * kr, 1.0)
         rows[j] = p[j] * (p[j] + 2.0 * acc)
-    return rows.sum()
+    return ordered_sum(rows)

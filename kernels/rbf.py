@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from emmd_cli.kernels.common import CUTOFF_HALF_R2, JIT, box_distance2, rbf_value
+from emmd_cli.kernels.common import CUTOFF_HALF_R2, JIT, box_distance2, ordered_sum, rbf_value
 
 
 @njit(**JIT)
@@ -68,7 +68,7 @@ def self_sum_grad(Xs, cell, starts, dims, sigma):
         grad[a, 0] = -c * g0
         grad[a, 1] = -c * g1
         grad[a, 2] = -c * g2
-    return rows.sum(), grad
+    return ordered_sum(rows), grad
 
 
 @njit(**JIT)
@@ -113,7 +113,7 @@ def cross_sum_grad(X, Wt, p, blo, bhi, bstart, sigma):
         grad[a, 0] = -inv_s2 * g0
         grad[a, 1] = -inv_s2 * g1
         grad[a, 2] = -inv_s2 * g2
-    return rows.sum(), grad
+    return ordered_sum(rows), grad
 
 
 @njit(**JIT)
@@ -144,7 +144,7 @@ def sample_sum(Wt, p, blo, bhi, bstart, sigma):
                 d2 = y2 - u2[i]
                 acc += q[i] * rbf_value(d0 * d0 + d1 * d1 + d2 * d2, inv2s2)
         rows[j] = p[j] * (p[j] + 2.0 * acc)
-    return rows.sum()
+    return ordered_sum(rows)
 
 
 CHUNK = 512  # samples per pass of the generic-dimension loops (three (CHUNK,) buffers stay in L1)

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from emmd_cli.kernels.common import CUTOFF_HALF_R2, JIT, box_distance2
+from emmd_cli.kernels.common import CUTOFF_HALF_R2, JIT, box_distance2, ordered_sum
 _SMALL = 1e-4
 
 
@@ -156,7 +156,7 @@ def self_sum_grad(P, R9, sigma_p, sigma_r, inv_roll2):
                 gp[a, i] += 2.0 * out[i]
                 gd[a, i] += 2.0 * out[3 + i]
         rows[a] = acc
-    return rows.sum(), gp, gd
+    return ordered_sum(rows), gp, gd
 
 
 @njit(**JIT)
@@ -188,7 +188,7 @@ def cross_sum_grad(P, R9, Wp, Wr9, p, blo, bhi, bstart, sigma_p, sigma_r, inv_ro
                     gp[a, i] += p[j] * out[i]
                     gd[a, i] += p[j] * out[3 + i]
         rows[a] = acc
-    return rows.sum(), gp, gd
+    return ordered_sum(rows), gp, gd
 
 
 @njit(**JIT)
@@ -211,4 +211,4 @@ def sample_sum(Wp, Wr9, p, blo, bhi, bstart, sigma_p, sigma_r, inv_roll2):
             for i in range(max(bstart[blk], j + 1), bstart[blk + 1]):
                 acc += p[i] * _pair(Wp[j], Rj, Wp[i], Wr9[i].reshape(3, 3), sp2, sr2, inv_roll2, out)
         rows[j] = p[j] * (p[j] + 2.0 * acc)
-    return rows.sum()
+    return ordered_sum(rows)
