@@ -1,4 +1,4 @@
-"""Command line: ``emmd plan``, ``sample``, ``evaluate``, ``compare``, ``info``.
+"""Command line: ``emmd plan``, ``sample``, ``evaluate``, ``compare``, ``info``, ``batch``.
 
 Only parsing, one library call and printing live here. Data goes to stdout,
 diagnostics to stderr. Exit codes: 0 success; 2 bad input or usage; 3 solved
@@ -425,6 +425,94 @@ def info(
                 print(f"{key:20s} {_fmt(value)}")
 
     _guard(body, debug)
+
+
+@app.command()
+def batch(
+    jobs_file: str = typer.Argument(..., metavar="JOBS.yaml", help="Jobs: 'jobs:' (input + emmd plan's long option names), optional 'defaults:' and 'sweep:' (option: [values], a Cartesian product)."),
+    out_dir: str = typer.Option(..., "--out-dir", "-d", help="Folder for one NAME.npz (+ NAME.job.json) per job, summary.csv and summary.json."),
+    workers: int = typer.Option(1, "--workers", "-j", min=1, max=256, help="Local worker processes, each with cores/N kernel threads [default: 1, in this process]."),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Send the jobs to a running Dask scheduler, tcp://HOST:PORT (needs emmd[dask]); inputs travel as bytes."),
+    resume: bool = typer.Option(False, "--resume", help="Skip jobs whose NPZ and record already exist with the same options."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar or summary line on stderr."),
+    debug: bool = typer.Option(False, "--debug", help=DEBUG_HELP),
+):
+    """Run many plans from JOBS.yaml on local processes or a Dask cluster; exit 1 if any job failed."""
+    def body():
+        from pathlib import Path
+
+        from emmd_cli import batch as runner
+        from emmd_cli.jobs import load_jobs
+        from emmd_cli.text import read_text
+
+        plan_cmd = typer.main.get_command(app).commands["plan"]
+        jobs = load_jobs(read_text(jobs_file), plan_cmd, Path(jobs_file).resolve().parent
+                         if jobs_file != "-" else Path.cwd())
+        folder = Path(out_dir)
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise InputError(f"cannot create --out-dir {out_dir}: {err.strerror or err}") from None
+        by_name = {j.name: j for j in jobs}
+        results = {}
+        todo = []
+        for j in jobs:
+            earlier = runner.previous(j, folder) if resume else None
+            if earlier is not None:
+                results[j.name] = earlier
+            else:
+                todo.append(j)
+        payloads = [runner._payload(j) for j in todo]
+        bar = _JobBar(not quiet, len(jobs), len(results))
+
+        def done(outcome):
+            runner.save(by_name[outcome.job], outcome, folder)
+            results[outcome.job] = outcome
+            bar.advance(outcome)
+
+        try:
+            if scheduler:
+                runner.run_dask(payloads, scheduler, done)
+            else:
+                runner.run_local(payloads, workers, done)
+        finally:
+            bar.close()
+            rows = [(j, results[j.name]) for j in jobs if j.name in results]
+            runner.write_summary(rows, folder)
+        counts = {s: sum(1 for _, o in rows if o.status == s) for s in runner.STATUSES}
+        if not quiet:
+            _err(f"{len(jobs)} jobs: " + ", ".join(f"{n} {s}" for s, n in counts.items() if n)
+                 + f"; summary in {folder / 'summary.csv'}")
+        for _, o in rows:
+            if o.status in ("failed", "infeasible") and not quiet:
+                _err(f"error: job {o.job} {o.status}: {o.error}")
+        if counts["failed"] or counts["infeasible"]:
+            raise typer.Exit(1)
+
+    _guard(body, debug)
+
+
+class _JobBar:
+    """A progress bar counting finished jobs, on stderr when it is a terminal."""
+
+    def __init__(self, enabled: bool, total: int, done: int):
+        self.bar = None
+        if enabled and sys.stderr.isatty():
+            from rich.console import Console
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+            self.bar = Progress(TextColumn("jobs"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                                console=Console(stderr=True), transient=True)
+            self.task = self.bar.add_task("batch", total=total, completed=done)
+            self.bar.start()
+
+    def advance(self, outcome) -> None:
+        if self.bar is not None:
+            self.bar.advance(self.task)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.stop()
 
 
 def _fmt(value) -> str:

@@ -106,19 +106,26 @@ def _emit(path: str, text: str | None = None, arrays: dict | None = None) -> Non
         atomic_write(path, lambda fh: fh.write(text.encode()))
 
 
+def plan_npz(plan) -> bytes:
+    """A :class:`emmd_cli.pipelines.types.Plan` as NPZ bytes: ``kind``, ``trajectory``, ``samples``, ``weights``,
+    ``normals`` (meshes), ``bandwidth``, ``metrics_json``, ``config_json``."""
+    traj, prob = plan.trajectory, plan.problem
+    extra = {"normals": prob.normals} if prob.normals is not None else {}
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **extra, kind=np.array(traj.kind),
+                        trajectory=traj.states[0] if traj.agents == 1 else traj.states,
+                        samples=prob.targets, weights=prob.weights, bandwidth=np.float64(prob.sigma),
+                        metrics_json=np.array(strict_json(plan.metrics)), config_json=np.array(strict_json(plan.config)))
+    return buf.getvalue()
+
+
 def write_plan(plan, path: str) -> None:
     """Write a :class:`emmd_cli.pipelines.types.Plan` as CSV (or ``-``) or NPZ, chosen by extension."""
-    traj = plan.trajectory
     if path != "-" and Path(path).suffix.lower() == ".npz":
-        prob = plan.problem
-        extra = {"normals": prob.normals} if prob.normals is not None else {}
-        _emit(path, arrays={
-            **extra, "kind": np.array(traj.kind), "trajectory": traj.states[0] if traj.agents == 1 else traj.states,
-            "samples": prob.targets, "weights": prob.weights, "bandwidth": np.float64(prob.sigma),
-            "metrics_json": np.array(strict_json(plan.metrics)), "config_json": np.array(strict_json(plan.config)),
-        })
+        data = plan_npz(plan)
+        atomic_write(path, lambda fh: fh.write(data))
     else:
-        _emit(path, trajectory_csv(traj))
+        _emit(path, trajectory_csv(plan.trajectory))
 
 
 def write_samples(targets: np.ndarray, normals: np.ndarray | None, weights: np.ndarray, path: str) -> None:

@@ -215,7 +215,7 @@ def parse_spec(data: object, base_dir: str = ".", source: str = "spec") -> Spec:
         raise InputError(f"{source}: {_describe(err)}") from None
 
 
-class _UniqueKeyLoader(yaml.SafeLoader):
+class UniqueKeyLoader(yaml.SafeLoader):
     """PyYAML's safe loader, refusing a mapping that repeats a key (PyYAML keeps the last one)."""
 
     def construct_mapping(self, node, deep=False):
@@ -252,7 +252,7 @@ def load_spec(path: str | None) -> Spec:
     path = resolve_spec(path)
     text = read_text(path)
     try:
-        data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
+        data = yaml.load(text, Loader=UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
         where = f" (line {mark.line + 1})" if mark is not None else ""
