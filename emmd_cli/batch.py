@@ -18,6 +18,7 @@ import csv
 import io
 import json
 import os
+import signal
 import tempfile
 import time
 import warnings
@@ -25,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
+from emmd_cli import signals
 from emmd_cli.errors import InputError
 from emmd_cli.jobs import Job
 from emmd_cli.text import strict_json
@@ -115,10 +117,21 @@ def run_local(payloads: list[dict], workers: int, done: Callable[[Outcome], None
     from loky import get_reusable_executor
 
     threads = max(1, (os.cpu_count() or 1) // workers)
+    os.environ.setdefault("PYTHONWARNINGS", "ignore")  # the pool's helper processes print no warnings either
     pool = get_reusable_executor(max_workers=workers, timeout=30)
+    signals.at_stop(lambda: _kill(pool))
     futures = [pool.submit(run_job, p, threads) for p in payloads]
     for f in as_completed(futures):
         done(f.result())
+
+
+def _kill(pool) -> None:
+    """End the pool's workers at once (Ctrl-C): they would otherwise finish their jobs first."""
+    for pid in list(getattr(pool, "_processes", {})):
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except OSError:
+            pass
 
 
 def run_dask(payloads: list[dict], scheduler: str, done: Callable[[Outcome], None]) -> None:

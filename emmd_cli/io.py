@@ -20,7 +20,7 @@ import numpy as np
 
 from emmd_cli import signals
 from emmd_cli.errors import InputError
-from emmd_cli.text import header_names, read_text, strict_json
+from emmd_cli.text import decode_text, header_names, read_bytes, read_text, strict_json
 from emmd_cli.trajectory import AXES, QUATERNION, Trajectory, axes, columns, kind_of, kind_of_width
 
 OUTPUT_SUFFIXES = (".csv", ".npz")
@@ -119,11 +119,17 @@ def plan_npz(plan) -> bytes:
     return buf.getvalue()
 
 
-def write_plan(plan, path: str) -> None:
-    """Write a :class:`emmd_cli.pipelines.types.Plan` as CSV (or ``-``) or NPZ, chosen by extension."""
-    if path != "-" and Path(path).suffix.lower() == ".npz":
+def write_plan(plan, path: str, fmt: str | None = None) -> None:
+    """Write a :class:`emmd_cli.pipelines.types.Plan` as CSV or NPZ: ``fmt`` if given, else by extension
+    (``-``: standard output, CSV unless ``fmt`` is ``npz``)."""
+    fmt = fmt or ("npz" if path != "-" and Path(path).suffix.lower() == ".npz" else "csv")
+    if fmt == "npz":
         data = plan_npz(plan)
-        atomic_write(path, lambda fh: fh.write(data))
+        if path == "-":
+            sys.stdout.buffer.write(data)
+            sys.stdout.flush()
+        else:
+            atomic_write(path, lambda fh: fh.write(data))
     else:
         _emit(path, trajectory_csv(plan.trajectory))
 
@@ -142,16 +148,22 @@ def write_samples(targets: np.ndarray, normals: np.ndarray | None, weights: np.n
     _emit(path, _csv_text(header, np.hstack(cols)))
 
 
+NPZ_MAGIC = b"PK\x03\x04"  # an NPZ is a zip archive
+
+
 def read_trajectory(path: str) -> tuple[Trajectory, float | None]:
-    """The trajectory in a CSV (``-``: standard input) or NPZ file written by ``emmd plan``, and the
-    stored bandwidth (NPZ only). Quaternions are normalized."""
+    """The trajectory in a CSV or NPZ file written by ``emmd plan`` (``-``: standard input, either
+    format, told apart by the zip signature), and the stored bandwidth (NPZ only). Quaternions are
+    normalized."""
     p = Path(path)
     if path != "-" and not p.is_file():
         raise InputError(f"trajectory file not found: {path}")
     bw = None
-    if path != "-" and p.suffix.lower() == ".npz":
+    data = read_bytes(path) if path == "-" else None
+    if (data is not None and data.startswith(NPZ_MAGIC)) or (data is None and p.suffix.lower() == ".npz"):
+        source = io.BytesIO(data) if data is not None else path
         try:
-            z = np.load(path, allow_pickle=False)
+            z = np.load(source, allow_pickle=False)
             states = np.asarray(z["trajectory"], dtype=float)
             bw = float(z["bandwidth"]) if "bandwidth" in z.files else None
             kind = str(z["kind"]) if "kind" in z.files else None
@@ -166,7 +178,7 @@ def read_trajectory(path: str) -> tuple[Trajectory, float | None]:
         if kind is None:
             raise InputError(f"{path}: {states.shape[2]} columns per step: not a point, drone or panda trajectory")
     else:
-        kind, states = _read_trajectory_csv(path)
+        kind, states = _read_trajectory_csv(path, None if data is None else decode_text(data, path))
     if not np.all(np.isfinite(states)):
         raise InputError(f"{path}: the trajectory has NaN or infinite values")
     try:
@@ -175,9 +187,9 @@ def read_trajectory(path: str) -> tuple[Trajectory, float | None]:
         raise InputError(f"{path}: {err}") from None
 
 
-def _read_trajectory_csv(path: str) -> tuple[str, np.ndarray]:
+def _read_trajectory_csv(path: str, text: str | None = None) -> tuple[str, np.ndarray]:
     source = "stdin" if path == "-" else path
-    lines = [ln for ln in read_text(path).splitlines() if ln.strip()]
+    lines = [ln for ln in (read_text(path) if text is None else text).splitlines() if ln.strip()]
     if not lines:
         raise InputError(f"{source}: an empty trajectory CSV")
     header = header_names(lines[0])

@@ -17,9 +17,15 @@ import signal
 
 EXIT_CODES = {signal.SIGINT: 130, signal.SIGTERM: 143}
 _temporary: set[str] = set()
+_at_stop: list = []
 
 
 def _stop(signum, frame) -> None:
+    for fn in list(_at_stop):
+        try:
+            fn()
+        except Exception:  # stopping must not fail
+            pass
     for path in list(_temporary):
         try:
             os.unlink(path)
@@ -41,3 +47,8 @@ def track(path: str) -> None:
 
 def untrack(path: str) -> None:
     _temporary.discard(path)
+
+
+def at_stop(fn) -> None:
+    """Call ``fn()`` when the run is stopped (e.g. end the worker processes of ``emmd batch``)."""
+    _at_stop.append(fn)

@@ -12,16 +12,28 @@ from pathlib import Path
 from emmd_cli.errors import InputError
 
 
+def read_bytes(path: str) -> bytes:
+    """A file's bytes (``-``: standard input)."""
+    try:
+        return sys.stdin.buffer.read() if path == "-" else Path(path).read_bytes()
+    except FileNotFoundError:
+        raise InputError(f"file not found: {path}") from None
+    except OSError as err:
+        raise InputError(f"cannot read {'stdin' if path == '-' else path}: {err}") from None
+
+
+def decode_text(data: bytes, path: str) -> str:
+    """UTF-8 text with any byte-order mark dropped."""
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as err:
+        raise InputError(f"cannot read {'stdin' if path == '-' else path}: {err}") from None
+
+
 def read_text(path: str) -> str:
     """A text file (``-``: standard input) as UTF-8 with any byte-order mark dropped (split it with
     ``splitlines``, which takes every kind of line end)."""
-    try:
-        data = sys.stdin.buffer.read() if path == "-" else Path(path).read_bytes()
-        return data.decode("utf-8-sig")
-    except FileNotFoundError:
-        raise InputError(f"file not found: {path}") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise InputError(f"cannot read {'stdin' if path == '-' else path}: {err}") from None
+    return decode_text(read_bytes(path), path)
 
 
 def unquote(name: str) -> str:
