@@ -1,4 +1,4 @@
-"""Command line: ``emmd plan``, ``sample``, ``evaluate``, ``compare``, ``info``, ``batch``.
+"""Command line: ``emmd plan``, ``sample``, ``evaluate``, ``compare``, ``render``, ``batch``, ``info``.
 
 Only parsing, one library call and printing live here. Data goes to stdout,
 diagnostics to stderr. Exit codes: 0 success; 2 bad input or usage; 3 solved
@@ -73,6 +73,7 @@ EXTRAS = {"matplotlib": "plot", "mpl_toolkits": "plot", "fast_tsp": "baselines",
 
 RobotName = Enum("RobotName", {name: name for name in defaults.ROBOTS}, type=str)    # choices in --help
 KernelName = Enum("KernelName", {name: name for name in defaults.KERNELS}, type=str)
+OutputFormat = Enum("OutputFormat", {"csv": "csv", "npz": "npz"}, type=str)
 
 
 def _err(msg: str) -> None:
@@ -222,8 +223,9 @@ def plan(
     workers: Optional[int] = typer.Option(None, "--workers", min=1, max=256, help="Threads screening the restarts side by side [default: 1; more were slower on 2 cores]."),
     compress: bool = typer.Option(True, "--compress/--no-compress", help="Point robots with 50,000 samples or more: plan on one weighted centroid per grid cell (side sigma/4, sigma/8 or sigma/16: the coarsest whose bound on the MMD error is at most 0.01; bound and exact objective change in --json 'compression')."),
     output: Optional[str] = typer.Option(None, "--output", "-o", help="OUT.csv, OUT.npz or - (CSV on stdout) [default: - unless --json]."),
+    fmt: Optional[OutputFormat] = typer.Option(None, "--format", help="csv or npz: the format of -o - (a file's suffix decides otherwise)."),
     json_out: bool = typer.Option(False, "--json", help="Print the metrics as one JSON object on stdout."),
-    preview: Optional[str] = typer.Option(None, "--preview", help="Write a picture of domain and path (PNG/PDF/SVG)."),
+    preview: Optional[str] = typer.Option(None, "--preview", help="Write a picture of domain and path, as emmd render draws it (PNG/PDF/SVG/JPG; .html: an interactive page that works offline; .glb: a 3-D scene)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar or summary on stderr."),
     verbose: bool = typer.Option(False, "--verbose", "-v", help="Log every outer solver iteration on stderr (iterations, objective, violation, rho, step)."),
     debug: bool = typer.Option(False, "--debug", help=DEBUG_HELP),
@@ -231,15 +233,19 @@ def plan(
     """Plan an ergodic coverage trajectory and write it as CSV or NPZ."""
 
     def body():
+        from pathlib import Path
+
         from emmd_cli.io import check_output, write_plan
         from emmd_cli.planner import PlanRequest, build_problem, solve
-        from emmd_cli.render import PREVIEW_SUFFIXES, render_preview
+        from emmd_cli.render import RENDER_SUFFIXES, render_preview
 
         out = output if output is not None else (None if json_out else "-")
         if out == "-" and json_out:
             raise InputError("--json and -o - both want stdout; write the trajectory to a file")
+        if fmt is not None and out not in (None, "-") and Path(out).suffix.lower() != f".{fmt.value}":
+            raise InputError(f"--format {fmt.value} does not match the output {out}: --format is for -o -")
         check_output(out)
-        check_output(preview, PREVIEW_SUFFIXES, "preview")
+        check_output(preview, RENDER_SUFFIXES, "preview")
         req = PlanRequest(input=input, spec=spec, horizon=horizon, samples=samples, bandwidth=_bandwidth(bandwidth),
                           standoff=standoff, max_step=max_step, agents=agents, seed=seed, max_iter=max_iter,
                           robot=robot.value, kernel=kernel.value, max_turn=max_turn, clearance=clearance,
@@ -259,9 +265,9 @@ def plan(
             m = result.metrics
             render_preview(prob.targets, prob.weights, result.trajectory, preview,
                            f"{prob.domain.source}: T={m['horizon']}, MMD^2={m['mmd2']:.4g}, coverage={m['coverage']:.0%}",
-                           mesh=prob.domain.mesh, frustum_size=0.5 * prob.standoff)
+                           mesh=prob.domain.mesh, frustum_size=0.5 * prob.standoff, surface=prob.domain.surface)
         if out is not None:
-            write_plan(result, out)
+            write_plan(result, out, fmt.value if fmt is not None else None)
         m = result.metrics
         t_write = time.perf_counter()
         wall = {"startup": t0 - _STARTED, **prob.seconds, "solve": m["solve_seconds"],
@@ -394,6 +400,41 @@ def compare(
                 continue
             spec_v = "-" if m["spectral"] is None else f"{m['spectral']:.4g}"
             print(f"{name:16s} {m['mmd2']:10.4g} {m['coverage']:9.3f} {m['length']:10.4g} {spec_v:>11s} {m['seconds']:8.2f}")
+
+    _guard(body, debug)
+
+
+@app.command()
+def render(
+    trajectory: str = typer.Argument(..., help="Trajectory CSV or NPZ written by emmd plan (point, drone or panda), or - (CSV on stdin)."),
+    input: Optional[str] = typer.Argument(None, help=_INPUT_HELP + " The domain the plan was made on [default for an NPZ: its stored samples and weights, on the mesh of its stored input when that is a bundled mesh or an existing file]."),
+    output: str = typer.Option(..., "--output", "-o", help="OUT.png (or .pdf, .svg, .jpg): two shaded views; OUT.html: an interactive page that works offline; OUT.glb: a 3-D scene."),
+    spec: Optional[str] = typer.Option(None, "--spec", help="YAML spec of the plan: its domain and utility (and a Panda's robot.object_pose, which places the object)."),
+    title: Optional[str] = typer.Option(None, "--title", help="Title [default: input, robot, steps, and an NPZ's MMD^2 and coverage]."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No notes or summary on stderr."),
+    debug: bool = typer.Option(False, "--debug", help=DEBUG_HELP),
+):
+    """Draw a plan: the mesh shaded and coloured by utility, the path coloured by time, camera frusta.
+
+    The extension of -o picks the format: PNG/PDF/SVG/JPG (needs matplotlib), HTML or GLB.
+    """
+
+    def body():
+        from emmd_cli.io import check_output
+        from emmd_cli.render import RENDER_SUFFIXES, render_file
+        from emmd_cli.scene import load_scene
+
+        if output == "-":
+            raise InputError("-o -: render writes a file (.png, .html, .glb, ...), not stdout")
+        check_output(output, RENDER_SUFFIXES, "output")
+        scene = load_scene(trajectory, input, spec, title)
+        if not quiet:
+            for note in scene.notes:
+                _err(note)
+        render_file(scene, output)
+        if not quiet:
+            what = f"mesh of {len(scene.mesh[1])} faces" if scene.mesh is not None else f"{len(scene.samples)} samples"
+            _err(f"wrote {output}: {scene.kind} path {scene.agents}x{scene.horizon} on {what}")
 
     _guard(body, debug)
 

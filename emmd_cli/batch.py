@@ -22,13 +22,20 @@ import signal
 import tempfile
 import time
 import warnings
+from concurrent.futures import as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
+import numba
+from loky import get_reusable_executor
+
 from emmd_cli import signals
 from emmd_cli.errors import InputError
+from emmd_cli.io import atomic_write, plan_npz, read_trajectory
 from emmd_cli.jobs import Job
+from emmd_cli.pipelines.types import PlanRequest
+from emmd_cli.planner import build_problem, solve
 from emmd_cli.text import strict_json
 
 STATUSES = ("ok", "infeasible", "failed", "skipped")
@@ -60,12 +67,6 @@ def _payload(job: Job) -> dict:
 
 def run_job(payload: dict, threads: int | None = None) -> Outcome:
     """Plan one job (in any process): write its files to a private folder, plan, return NPZ bytes."""
-    import numba
-
-    from emmd_cli.io import plan_npz
-    from emmd_cli.planner import build_problem, solve
-    from emmd_cli.pipelines.types import PlanRequest
-
     if threads:
         numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
     t0 = time.perf_counter()
@@ -90,8 +91,6 @@ def run_job(payload: dict, threads: int | None = None) -> Outcome:
 
 def request(options: dict):
     """``emmd plan``'s keyword arguments (by parameter name) -> a PlanRequest."""
-    from emmd_cli.pipelines.types import PlanRequest
-
     o = dict(options)
     bandwidth = o.pop("bandwidth", None)
     if bandwidth not in (None, "auto"):
@@ -112,10 +111,6 @@ def run_local(payloads: list[dict], workers: int, done: Callable[[Outcome], None
         for p in payloads:
             done(run_job(p))
         return
-    from concurrent.futures import as_completed
-
-    from loky import get_reusable_executor
-
     threads = max(1, (os.cpu_count() or 1) // workers)
     os.environ.setdefault("PYTHONWARNINGS", "ignore")  # the pool's helper processes print no warnings either
     pool = get_reusable_executor(max_workers=workers, timeout=30)
@@ -163,8 +158,6 @@ def _record(job: Job, outcome: Outcome) -> dict:
 def previous(job: Job, out_dir: Path) -> Outcome | None:
     """The job's earlier outcome if its NPZ and record exist, the record holds the same options and
     the NPZ reads back as a trajectory (``--resume``); else None."""
-    from emmd_cli.io import read_trajectory
-
     npz, rec = out_dir / f"{job.name}.npz", out_dir / f"{job.name}.job.json"
     try:
         record = json.loads(rec.read_text())
@@ -178,8 +171,6 @@ def previous(job: Job, out_dir: Path) -> Outcome | None:
 
 def save(job: Job, outcome: Outcome, out_dir: Path) -> None:
     """The job's NPZ (if any) and its record, each written atomically (the record last)."""
-    from emmd_cli.io import atomic_write
-
     if outcome.npz is not None:
         atomic_write(str(out_dir / f"{job.name}.npz"), lambda fh: fh.write(outcome.npz))
     text = json.dumps(_record(job, outcome), indent=1, sort_keys=True, default=str).encode()
@@ -199,8 +190,6 @@ def _scalars(metrics: dict) -> dict:
 
 def write_summary(rows: list[tuple[Job, Outcome]], out_dir: Path) -> None:
     """summary.json (every job, status, metrics, seconds, error) and summary.csv (scalar metrics as columns)."""
-    from emmd_cli.io import atomic_write
-
     records = [_record(job, o) for job, o in rows]
     text = strict_json(records, indent=1, sort_keys=True, default=str).encode()
     atomic_write(str(out_dir / "summary.json"), lambda fh: fh.write(text))

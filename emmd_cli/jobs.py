@@ -22,7 +22,11 @@ from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
 
+import yaml
+
+from emmd_cli.domains.load import resolve_input
 from emmd_cli.errors import InputError
+from emmd_cli.spec import UniqueKeyLoader, resolve_spec
 
 NOT_PER_JOB = {"output", "json_out", "preview", "quiet", "verbose", "debug"}
 TOP_KEYS = {"jobs", "defaults", "sweep"}
@@ -90,9 +94,6 @@ def _options(mapping, command, table: dict, where: str, base: Path) -> dict:
 
 def _check_files(options: dict, where: str) -> None:
     """Every job's input and spec exist (files, bundled meshes or examples) before any job runs."""
-    from emmd_cli.domains.load import resolve_input
-    from emmd_cli.spec import resolve_spec
-
     for key, resolve in (("input", resolve_input), ("spec", resolve_spec)):
         value = options.get(key)
         if value == "-":
@@ -110,10 +111,6 @@ def _slug(value) -> str:
 
 def load_jobs(text: str, command, base: Path) -> list[Job]:
     """Parse JOBS.yaml text into the expanded, validated list of jobs (InputError on any problem)."""
-    import yaml
-
-    from emmd_cli.spec import UniqueKeyLoader
-
     try:
         doc = yaml.load(text, Loader=UniqueKeyLoader)
     except yaml.YAMLError as err:
