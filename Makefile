@@ -10,7 +10,7 @@ SMOKE  := $(abspath build/smoke)
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e '.[all,test]'
+	$(BIN)/python -m pip install -q -e '.[all,dask,test]'
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -39,6 +39,9 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/panda.py
 	$(BIN)/python benchmarks/robustness.py
 	$(BIN)/python benchmarks/geometry_scale.py
+	$(BIN)/python benchmarks/scaling.py
+	$(BIN)/python benchmarks/million.py
+	$(BIN)/python benchmarks/batch_sweep.py
 
 paper: $(STAMP)
 	$(BIN)/python benchmarks/paper.py

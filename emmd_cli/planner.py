@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from typing import Callable
 
+from threadpoolctl import threadpool_limits
+
 from emmd_cli.pipelines import PIPELINES
 from emmd_cli.pipelines.problem import build_problem
 from emmd_cli.pipelines.types import Plan, PlanProblem, PlanRequest
@@ -19,8 +21,14 @@ __all__ = ["Plan", "PlanProblem", "PlanRequest", "build_problem", "plan", "solve
 
 def solve(problem: PlanProblem, progress: Callable[[int, int], None] | None = None,
           log: Callable[[Record], None] | None = None) -> Plan:
-    """Solve a built problem with its robot's pipeline (progress(done, total) counts NCG iterations)."""
-    return PIPELINES[problem.robot].solve(problem, progress, log)
+    """Solve a built problem with its robot's pipeline (progress(done, total) counts NCG iterations).
+
+    BLAS runs on one thread meanwhile: its spinning threads fought the kernels' threads for the two
+    cores (a 30-dimensional box plan took 3.9 s instead of 1.7 s); the solver's vector operations
+    gain nothing from more.
+    """
+    with threadpool_limits(limits=1, user_api="blas"):
+        return PIPELINES[problem.robot].solve(problem, progress, log)
 
 
 def plan(req: PlanRequest, progress: Callable[[int, int], None] | None = None) -> Plan:

@@ -395,7 +395,7 @@ def test_signal_leaves_output_alone(tmp_path, sig, code, delay):
     if not os.path.exists(EMMD):
         pytest.skip(f"no {EMMD}")
     out, before = existing(tmp_path)
-    p = subprocess.Popen([EMMD, "plan", "bunny", "--horizon", "200", "-o", str(out)],
+    p = subprocess.Popen([EMMD, "plan", "bunny", "--horizon", "2000", "-o", str(out)],  # long enough to be solving
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(delay)
     assert p.poll() is None, f"emmd finished (exit {p.returncode}) before the signal at {delay} s"
