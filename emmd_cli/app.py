@@ -503,7 +503,7 @@ def batch(
                 results[j.name] = earlier
             else:
                 todo.append(j)
-        payloads = [runner._payload(j) for j in todo]
+        payloads = [runner.payload(j) for j in todo]
         bar = _JobBar(not quiet, len(jobs), len(results))
 
         def done(outcome):

@@ -55,7 +55,7 @@ class Outcome:
     error: str = ""
 
 
-def _payload(job: Job) -> dict:
+def payload(job: Job) -> dict:
     """The job with its input and spec files read into bytes (bundled names and '-' stay names)."""
     files = {}
     for key in ("input", "spec"):
