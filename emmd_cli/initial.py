@@ -26,6 +26,7 @@ from scipy.spatial import cKDTree
 
 from emmd_cli import polyline
 from emmd_cli.kernels import tours
+from emmd_cli.kernels.common import kd_leaves
 
 AUTO_BANDWIDTH_FACTOR = 0.6
 BLOCK = 32  # points per k-d block (farthest-point sampling, nearest-neighbour tour)
@@ -54,18 +55,7 @@ def _kd_blocks(P: np.ndarray, leaf: int) -> tuple[np.ndarray, np.ndarray]:
     """Indices of the points P (n, d) in compact blocks of at most ``leaf`` (k-d leaves: median splits
     along the widest side), increasing within a block: (perm (n,), block starts (B + 1,)); block b
     holds perm[starts[b]:starts[b + 1]], and consecutive blocks are near each other."""
-    leaves = []
-    stack = [np.arange(len(P))]
-    while stack:
-        idx = stack.pop()
-        if len(idx) <= leaf:
-            leaves.append(np.sort(idx))
-            continue
-        Q = P[idx]
-        axis = int(np.argmax(np.ptp(Q, axis=0)))
-        half = len(idx) // 2
-        part = np.argpartition(Q[:, axis], half)
-        stack += [idx[part[half:]], idx[part[:half]]]
+    leaves = [np.sort(idx) for idx in kd_leaves(P, leaf)]
     starts = np.concatenate([[0], np.cumsum([len(leaf_rows) for leaf_rows in leaves])]).astype(np.int64)
     return np.concatenate(leaves).astype(np.int64), starts
 

@@ -79,25 +79,31 @@ def box_distance2(x0, x1, x2, blo, bhi, b):
     return e0 * e0 + e1 * e1 + e2 * e2
 
 
+def kd_leaves(P: np.ndarray, leaf: int) -> list[np.ndarray]:
+    """Indices of the points P (n, d) split into leaves of at most ``leaf``: recursive median splits along
+    the widest side (a k-d tree's leaves), in depth-first order, so consecutive leaves are near each other."""
+    leaves = []
+    stack = [np.arange(len(P))]
+    while stack:
+        idx = stack.pop()
+        if len(idx) <= leaf:
+            leaves.append(idx)
+            continue
+        Q = P[idx]
+        axis = int(np.argmax(np.ptp(Q, axis=0)))
+        half = len(idx) // 2
+        part = np.argpartition(Q[:, axis], half)
+        stack += [idx[part[half:]], idx[part[:half]]]
+    return leaves
+
+
 def sample_blocks(W3: np.ndarray, block: int = 16):
     """Order samples (M, 3) into spatially compact blocks of at most ``block`` points.
 
-    Recursive median splits along the longest side (a k-d tree's leaves), so a
-    block's bounding box is small and far blocks can be skipped. Returns
-    (order, blo, bhi, bstart): sample permutation, block boxes (3, B) and starts (B + 1,).
+    The leaves of :func:`kd_leaves`, so a block's bounding box is small and far blocks can be
+    skipped. Returns (order, blo, bhi, bstart): sample permutation, block boxes (3, B) and starts (B + 1,).
     """
-    leaves = []
-    stack = [np.arange(len(W3))]
-    while stack:
-        idx = stack.pop()
-        if len(idx) <= block:
-            leaves.append(idx)
-            continue
-        P = W3[idx]
-        axis = int(np.argmax(np.ptp(P, axis=0)))
-        half = len(idx) // 2
-        part = np.argpartition(P[:, axis], half)
-        stack += [idx[part[half:]], idx[part[:half]]]
+    leaves = kd_leaves(W3, block)
     order = np.concatenate(leaves)
     sizes = np.array([len(leaf) for leaf in leaves])
     bstart = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
