@@ -119,12 +119,12 @@ def mmd2(samples: np.ndarray, weights: np.ndarray, paths: np.ndarray, sigma: flo
 FULL_BLOCK = 4096  # skip blocks of the one cross sum over every sample (fast to build, O(M log M))
 
 
-def compression_change(samples, weights, compressed, paths: np.ndarray, sigma: float) -> float:
+def compression_change(samples, weights, paths: np.ndarray, sigma: float, compressed_emmd: float) -> float:
     """E_P(x) - E_Q(x): the exact change of the objective at these paths from planning on the
-    compressed samples Q instead of all samples P (two cross sums, O(N M); no sample-sample term)."""
+    compressed samples Q (whose E-MMD is given) instead of all samples P (one cross sum over P, O(N M);
+    no sample-sample term)."""
     X = paths.reshape(-1, paths.shape[2])
-    full = EMMD(samples, weights, sigma, block=FULL_BLOCK)
-    return float(full.value(X) - EMMD(compressed.points, compressed.weights, sigma).value(X))
+    return float(EMMD(samples, weights, sigma, block=FULL_BLOCK).value(X) - compressed_emmd)
 
 
 def trajectory_metrics(samples, weights, paths, sigma: float, radius: float | None = None,
@@ -140,7 +140,7 @@ def trajectory_metrics(samples, weights, paths, sigma: float, radius: float | No
     else:
         m2, e = mmd2(compressed.points, compressed.weights, paths, sigma)
         extra = {"compression": {**compressed.report(),
-                                 "objective_change": compression_change(samples, weights, compressed, paths, sigma)}}
+                                 "objective_change": compression_change(samples, weights, paths, sigma, e)}}
     return {
         "mmd2": float(m2),
         "emmd": float(e),
