@@ -14,7 +14,7 @@ import trimesh
 
 from _common import emit, timed
 from emmd_cli.domains.repair import repair
-from emmd_cli.proximity import MeshQuery, point_mesh_distance
+from emmd_cli.geometry.proximity import MeshQuery, point_mesh_distance
 
 QUERIES = 10_000
 SEGMENTS = 1_000

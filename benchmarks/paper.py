@@ -1,6 +1,6 @@
 """``make paper``: the paper's comparisons, rerun here, written to results/paper.md (+ figures, paper.json).
 
-Every point-robot method runs through :func:`emmd_cli.compare.compare` (same task, same scoring
+Every point-robot method runs through :func:`emmd_cli.cli.compare.compare` (same task, same scoring
 samples, same metrics: MMD² at the task's bandwidth, coverage, length, the Fourier metric on boxes
 or the Laplace-Beltrami metric on meshes, seconds with any set-up). Camera methods are scored by
 one sensor model (:func:`emmd_cli.metrics.camera_metrics`, occlusion by ray casts, the unoccluded
@@ -53,9 +53,9 @@ def header() -> list[str]:
 
 
 def run_compare(methods, horizon, preview=None, **kw):
-    from emmd_cli.compare import compare
+    from emmd_cli.cli.compare import compare
     from emmd_cli.planner import PlanRequest
-    from emmd_cli.render import render_panels
+    from emmd_cli.drawing.render import render_panels
 
     res = compare(PlanRequest(horizon=horizon, **kw), methods)
     paths, prob = res.pop("_paths"), res.pop("_problem")
@@ -121,7 +121,7 @@ def horizon_section(spec: str, mix: dict) -> list[str]:
 
 def two_panels(name: str, panels) -> None:
     """results/NAME: two panels side by side, each (xlabel, ylabel, axes scale, {method: (x, y)})."""
-    from emmd_cli.render import _pyplot
+    from emmd_cli.drawing.render import _pyplot
 
     plt = _pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.5))
@@ -303,7 +303,7 @@ def occlusion_check() -> list[str]:
 
 def roll_check() -> list[str]:
     """Rolling every pose about its own optical axis: E-MMD (SE(3) kernel) unchanged when the roll is free."""
-    from emmd_cli import lie
+    from emmd_cli.geometry import lie
     from emmd_cli.objective import SE3EMMD
 
     rng = np.random.default_rng(5)

@@ -33,7 +33,7 @@ def run(path: str, seed: int, scale: float = 1.0, standoff: float = STANDOFF, st
 def main(seeds: int = 3) -> None:
     import trimesh
 
-    from emmd_cli.lie import matrix_from_quat
+    from emmd_cli.geometry.lie import matrix_from_quat
 
     turbine = str(ROOT / "sample_meshes" / "wind_turbine.stl")
     run(turbine, 0, samples=500)  # warm-up: JIT cache load

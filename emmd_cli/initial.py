@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from emmd_cli import polyline
+from emmd_cli.geometry import polyline
 from emmd_cli.kernels import tours
 from emmd_cli.kernels.common import kd_leaves
 

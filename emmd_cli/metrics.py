@@ -9,7 +9,7 @@
   the step bound);
 - cameras (drone, panda): ``seen_area_share`` and ``seen_utility_share``, the surface samples some
   camera sees (range, field of view, incidence, and occlusion by the mesh through
-  :mod:`emmd_cli.visibility`), with ``*_unoccluded`` beside them (:func:`camera_metrics`).
+  :mod:`emmd_cli.geometry.visibility`), with ``*_unoccluded`` beside them (:func:`camera_metrics`).
 Lengths are in domain units.
 """
 
@@ -20,9 +20,9 @@ import itertools
 import numpy as np
 from scipy.spatial import cKDTree
 
-from emmd_cli import polyline
+from emmd_cli.geometry import polyline
 from emmd_cli.objective import EMMD
-from emmd_cli.visibility import as_occluder
+from emmd_cli.geometry.visibility import as_occluder
 
 
 def max_step(paths: np.ndarray) -> float:
@@ -227,10 +227,10 @@ def camera_seen(surface: np.ndarray, normals: np.ndarray, positions: np.ndarray,
     """Boolean (M,): a surface sample is seen when some camera has it within ``max_range``, inside its
     cone of half-angle ``half_fov`` about the view direction, faces it (the angle between the
     sample's normal and the ray back to the camera is at most ``max_incidence``) and, given
-    ``mesh = (vertices, faces)`` (or an :class:`emmd_cli.visibility.Occluder`, built once for many
+    ``mesh = (vertices, faces)`` (or an :class:`emmd_cli.geometry.visibility.Occluder`, built once for many
     calls), nothing of the mesh blocks the segment from the sample (moved 1e-6 x the mesh extent off
     the surface along its normal) to that camera: occlusion, by the ray engine ``engine`` of
-    :mod:`emmd_cli.visibility`. Without ``mesh``, no occlusion."""
+    :mod:`emmd_cli.geometry.visibility`. Without ``mesh``, no occlusion."""
     free, seen = camera_visibility(surface, normals, positions, views, max_range, half_fov, max_incidence,
                                    mesh=mesh, engine=engine, chunk=chunk)
     return free if seen is None else seen

@@ -7,7 +7,7 @@ x are the N = agents * horizon trajectory points (one shared time average),
 w_j the samples with weights p_j (sum 1). sigma is the RBF bandwidth, a length.
 
 Every objective offers ``value_grad_poses(P, R) -> (E, dE/dP, dE/dD)``, the form the
-solver loop (:func:`emmd_cli.optimize.emmd_cost`) uses for every robot: P the positions,
+solver loop (:func:`emmd_cli.solver.optimize.emmd_cost`) uses for every robot: P the positions,
 R the rotations (None for points), D body rotation increments (R -> R Exp(D); None
 for points), and ``mmd2_poses(P, R)``.
 """

@@ -14,7 +14,7 @@ from threadpoolctl import threadpool_limits
 from emmd_cli.pipelines import PIPELINES
 from emmd_cli.pipelines.problem import build_problem
 from emmd_cli.pipelines.types import Plan, PlanProblem, PlanRequest
-from emmd_cli.solver import Record
+from emmd_cli.solver.lagrangian import Record
 
 __all__ = ["Plan", "PlanProblem", "PlanRequest", "build_problem", "plan", "solve"]
 

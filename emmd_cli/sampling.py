@@ -17,7 +17,7 @@ from emmd_cli import defaults
 from emmd_cli.domains import Domain
 from emmd_cli.domains.load import load_domain
 from emmd_cli.errors import InputError, positive
-from emmd_cli.lie import matrix_from_quat
+from emmd_cli.geometry.lie import matrix_from_quat
 from emmd_cli.spec import Spec, load_spec
 from emmd_cli.utility import importance_weights
 

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from emmd_cli.errors import InputError
-from emmd_cli.lie import matrix_from_quat
+from emmd_cli.geometry.lie import matrix_from_quat
 
 AXES = ("x", "y", "z")
 MAX_DIM = 100  # boxes of up to 100 dimensions

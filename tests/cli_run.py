@@ -4,7 +4,7 @@ import warnings
 
 from typer.testing import CliRunner
 
-from emmd_cli.app import app
+from emmd_cli.cli.app import app
 
 # Python's default warning filters hide these from users; anything else is printed on stderr.
 HIDDEN_BY_DEFAULT = (DeprecationWarning, PendingDeprecationWarning, ImportWarning, ResourceWarning)

@@ -12,7 +12,7 @@ FOLDERS = {"emmd_cli": ROOT / "emmd_cli", "emmd_cli.kernels": ROOT / "kernels"}
 OPTIONAL = ("matplotlib", "mpl_toolkits", "fast_tsp", "robust_laplacian", "distributed", "embreex", "emmd_cli.baselines.lb_spectral",
             "emmd_cli.baselines.tsp",
             "scipy.stats")  # not optional, but 0.3 s to import: only box domains pay it, not every start-up
-LAZY_MODULES = {"emmd_cli.app"}  # the CLI layer imports lazily so that `emmd --help` stays fast
+LAZY_MODULES = {"emmd_cli.cli.app"}  # the CLI layer imports lazily so that `emmd --help` stays fast
 
 
 def modules() -> dict[str, Path]:

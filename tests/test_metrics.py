@@ -3,7 +3,9 @@
 import numpy as np
 import pytest
 
-from emmd_cli import metrics, polyline
+from emmd_cli import metrics
+
+from emmd_cli.geometry import polyline
 
 
 def brute_distance(S, paths):

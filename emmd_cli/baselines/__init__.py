@@ -4,7 +4,7 @@
 
 Every method gets the same task (samples and weights of the domain, horizon, step bound,
 bandwidth, seed, and what the domain offers: box bounds, a mesh, an analytic density)
-and returns a trajectory; :mod:`emmd_cli.compare` scores all of them with the same
+and returns a trajectory; :mod:`emmd_cli.cli.compare` scores all of them with the same
 metrics. Lengths are in domain units. Modules are imported only when asked for.
 """
 

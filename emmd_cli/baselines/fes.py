@@ -19,7 +19,7 @@ Solver (:func:`run`): exactly the set-up of the planner's point robot
 (:func:`emmd_cli.pipelines.point.setup`): internal coordinates (x - centre) / sigma,
 :class:`~emmd_cli.robots.point.PointRobot` step, box and start constraints with the
 planner's small smoothness term, the same initial tour, and the same solver loop
-(:func:`emmd_cli.optimize.optimize`: AL-NCG and the final projection onto the constraints).
+(:func:`emmd_cli.solver.optimize.optimize`: AL-NCG and the final projection onto the constraints).
 Only the objective differs. It is scaled by T^2 (2 pi s^2)^(d/2), which turns the
 kernel sum into unnormalized RBF sums exactly like the planner's N^2 x E-MMD, so the
 solver's tolerances mean the same thing.
@@ -34,7 +34,7 @@ import numpy as np
 from emmd_cli import defaults
 from emmd_cli.baselines import Gaussian, NotApplicable, Result, Task
 from emmd_cli.errors import InputError
-from emmd_cli.optimize import optimize
+from emmd_cli.solver.optimize import optimize
 from emmd_cli.pipelines import point
 from emmd_cli.pipelines.types import SolverSettings
 

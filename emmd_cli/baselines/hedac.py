@@ -68,7 +68,7 @@ from trimesh.remesh import subdivide_to_size
 from emmd_cli.baselines import NotApplicable, Result, Task, unit_or_random
 from emmd_cli.domains.repair import weld
 from emmd_cli.metrics import mmd2
-from emmd_cli.proximity import closest_on_triangles
+from emmd_cli.geometry.proximity import closest_on_triangles
 
 GRID = 100          # cells per side of the 2-D grid
 BETA = 1.0          # screening coefficient (dimensionless); only alpha / beta matters

@@ -75,8 +75,8 @@ from emmd_cli.baselines import NotApplicable, Result, Task, unit_or_random
 from emmd_cli.baselines.hedac import BETA, alpha_of, source_density, sweep
 from emmd_cli.metrics import (DEFAULT_HALF_FOV, DEFAULT_MAX_INCIDENCE, DEFAULT_RANGE_FACTOR, camera_metrics,
                               camera_seen)
-from emmd_cli.proximity import MeshQuery
-from emmd_cli.visibility import as_occluder
+from emmd_cli.geometry.proximity import MeshQuery
+from emmd_cli.geometry.visibility import as_occluder
 
 LENGTH_SWEEP = (0.05, 0.1, 0.2, 0.4, 0.8)  # sqrt(alpha / beta) tried, as fractions of the mesh's largest side D
 BLUR_SWEEP = (0.5, 1.0)  # std of the source's spread on the grid tried, as multiples of task.sigma

@@ -60,10 +60,10 @@ from scipy.spatial import cKDTree
 
 from emmd_cli import defaults
 from emmd_cli.baselines import NotApplicable, Result, Task
-from emmd_cli.optimize import optimize
+from emmd_cli.solver.optimize import optimize
 from emmd_cli.pipelines import point
 from emmd_cli.pipelines.types import SolverSettings
-from emmd_cli.proximity import closest_on_triangles
+from emmd_cli.geometry.proximity import closest_on_triangles
 
 DEFAULT_K = 120          # eigenpairs (fewer if the mesh has fewer vertices)
 SURFACE_DIM = 2          # s = (SURFACE_DIM + 1) / 2 = 1.5 by default

@@ -2,7 +2,7 @@
 
 The closed tour is cut at its longest edge, which gives an open path, and that path
 is resampled to ``task.horizon`` points at equal arc length
-(:func:`emmd_cli.polyline.resample`). A TSP tour ignores the step bound on purpose.
+(:func:`emmd_cli.geometry.polyline.resample`). A TSP tour ignores the step bound on purpose.
 The resampled points are ``path_length / (T - 1)`` apart along the path, and their
 straight steps are at most that. ``run`` reports whether the largest step is more than
 ``task.step``. It does not clip the path.
@@ -22,7 +22,7 @@ import fast_tsp
 import numpy as np
 from scipy.spatial import cKDTree
 
-from emmd_cli import polyline
+from emmd_cli.geometry import polyline
 from emmd_cli.baselines import Result, Task
 from emmd_cli.initial import spread_points
 

@@ -13,15 +13,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from emmd_cli import defaults, lie
-from emmd_cli.clearance import ExactSurface, SurfaceDistance
+from emmd_cli import defaults
+
+from emmd_cli.geometry import lie
+from emmd_cli.geometry.clearance import ExactSurface, SurfaceDistance
 from emmd_cli.errors import InputError, positive
-from emmd_cli import polyline
+from emmd_cli.geometry import polyline
 from emmd_cli.metrics import max_step
 from emmd_cli.objective import SE3EMMD, PoseEMMD
 from emmd_cli.pipelines.types import CameraOptions, PlanProblem, PlanRequest
-from emmd_cli.proximity import MeshQuery, SampleQuery
-from emmd_cli.verdict import Verdict, check_clearance, check_finite, judge
+from emmd_cli.geometry.proximity import MeshQuery, SampleQuery
+from emmd_cli.solver.verdict import Verdict, check_clearance, check_finite, judge
 
 CLEARANCE_SAMPLES = 20_000  # dense surface samples (at least) for the clearance k-d tree
 DENSE_SEED = 2              # their seed: the same surface for every --seed

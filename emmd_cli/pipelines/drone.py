@@ -1,6 +1,6 @@
 """Drones: camera poses around a surface (see :mod:`emmd_cli.robots.drone` and :mod:`.camera`).
 
-Targets are occlusion-aware (:mod:`emmd_cli.viewpoints`): a sample whose normal viewpoint is
+Targets are occlusion-aware (:mod:`emmd_cli.geometry.viewpoints`): a sample whose normal viewpoint is
 inside the structure, closer than the clearance or blocked from the sample gets a tilted
 viewpoint at the stand-off that sees it, looking at it, or zero weight when none does (the
 metrics count them: ``targets_reoriented``, ``targets_hidden``; ``mmd2`` stays against the
@@ -18,22 +18,24 @@ from dataclasses import replace
 import numpy as np
 from scipy.spatial import cKDTree
 
-from emmd_cli import lie, restarts
+from emmd_cli.geometry import lie
+
+from emmd_cli.solver import restarts
 from emmd_cli.errors import InputError
 from emmd_cli.initial import initial_paths
 from emmd_cli.kernels.warmup import warm_up
 from emmd_cli.metrics import DEFAULT_RANGE_FACTOR, camera_metrics
-from emmd_cli.optimize import emmd_cost
+from emmd_cli.solver.optimize import emmd_cost
 from emmd_cli.pipelines import camera
 from emmd_cli.pipelines.point import per_agent
 from emmd_cli.pipelines.report import solver_metrics
 from emmd_cli.pipelines.types import Plan, PlanProblem
-from emmd_cli.restoration import restore
+from emmd_cli.solver.restoration import restore
 from emmd_cli.robots.drone import DroneRobot
 from emmd_cli.trajectory import Trajectory
-from emmd_cli.verdict import check_fixed, check_steps, check_turns
-from emmd_cli.viewpoints import viewpoints
-from emmd_cli.visibility import as_occluder
+from emmd_cli.solver.verdict import check_fixed, check_steps, check_turns
+from emmd_cli.geometry.viewpoints import viewpoints
+from emmd_cli.geometry.visibility import as_occluder
 
 
 def build(problem: PlanProblem, spec, req) -> PlanProblem:

@@ -12,7 +12,7 @@ from the start configuration through viewpoints around the object that the arm r
 tour seed. Which local minimum a single start ends in hinges on the seed (seen shares
 0.33-1.0 on the bunny). Each start is solved for max_iter / K iterations and the feasible
 one (by the exact verdict, after the restoration) with the lowest objective is kept
-(:func:`emmd_cli.restarts.solve_each`). The joint space is stiff, so the line search
+(:func:`emmd_cli.solver.restarts.solve_each`). The joint space is stiff, so the line search
 falls back to backtracking (``SolverSettings.backtrack``: SciPy's would stall).
 """
 
@@ -23,20 +23,24 @@ from dataclasses import replace
 
 import numpy as np
 
-from emmd_cli import defaults, lie, restarts
+from emmd_cli import defaults
+
+from emmd_cli.geometry import lie
+
+from emmd_cli.solver import restarts
 from emmd_cli.errors import InputError
 from emmd_cli.initial import open_tour, spread_points
 from emmd_cli.kernels.kinematics import forward
 from emmd_cli.kernels.warmup import warm_up
 from emmd_cli.metrics import DEFAULT_RANGE_FACTOR, camera_visibility, sensor_model
-from emmd_cli.optimize import Stage, emmd_cost
+from emmd_cli.solver.optimize import Stage, emmd_cost
 from emmd_cli.pipelines import camera
 from emmd_cli.pipelines.report import solver_metrics
 from emmd_cli.pipelines.types import PandaOptions, Plan, PlanProblem
-from emmd_cli.restoration import restore
+from emmd_cli.solver.restoration import restore
 from emmd_cli.robots.panda import Q_MAX, Q_MIN, READY, PandaRobot
 from emmd_cli.trajectory import Trajectory
-from emmd_cli.verdict import check_finite, check_fixed, check_joints
+from emmd_cli.solver.verdict import check_finite, check_fixed, check_joints
 
 REACH = 1.1  # metres from the shoulder (0, 0, 0.333): beyond this no camera pose is reachable
 SHOULDER = np.array([0.0, 0.0, 0.333])

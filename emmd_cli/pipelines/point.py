@@ -13,19 +13,21 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from emmd_cli import defaults, restarts
+from emmd_cli import defaults
+
+from emmd_cli.solver import restarts
 from emmd_cli.errors import InputError
 from emmd_cli.initial import initial_paths
 from emmd_cli.kernels.warmup import warm_up
 from emmd_cli.metrics import trajectory_metrics
 from emmd_cli.objective import EMMD
-from emmd_cli.optimize import Outcome, Stage, emmd_cost
+from emmd_cli.solver.optimize import Outcome, Stage, emmd_cost
 from emmd_cli.pipelines.report import solver_metrics
 from emmd_cli.pipelines.types import Plan, PlanProblem
-from emmd_cli.restoration import restore
+from emmd_cli.solver.restoration import restore
 from emmd_cli.robots.point import PointRobot
 from emmd_cli.trajectory import Trajectory
-from emmd_cli.verdict import Verdict, check_box, check_finite, check_fixed, check_steps, judge
+from emmd_cli.solver.verdict import Verdict, check_box, check_finite, check_fixed, check_steps, judge
 
 
 def per_agent(value, agents: int, dim: int, what: str) -> np.ndarray | None:

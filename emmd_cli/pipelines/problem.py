@@ -24,7 +24,7 @@ from emmd_cli.initial import auto_bandwidth
 from emmd_cli.pipelines import PIPELINES
 from emmd_cli.pipelines.camera import check_request
 from emmd_cli.pipelines.types import PlanProblem, PlanRequest, SolverSettings
-from emmd_cli.restarts import default_restarts
+from emmd_cli.solver.restarts import default_restarts
 from emmd_cli.sampling import REFERENCE_SEED, build_samples, reference
 from emmd_cli.spec import load_spec
 

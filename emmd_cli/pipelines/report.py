@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 from emmd_cli.pipelines.types import PlanProblem
-from emmd_cli.restarts import Result
-from emmd_cli.verdict import Verdict
+from emmd_cli.solver.restarts import Result
+from emmd_cli.solver.verdict import Verdict
 
 SHOWN_VIOLATIONS = 10  # violations listed in the metrics (all are counted)
 

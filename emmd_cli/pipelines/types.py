@@ -44,10 +44,10 @@ class PlanRequest:
 class SolverSettings:
     """AL-NCG settings: iteration cap, feasibility tolerance (relative to the bound broken most),
     running-cost weight, beta rule, coarse-to-fine schedule (point robots), seed of the initial tour,
-    initial tours solved (:mod:`emmd_cli.restarts`) and the threads that solve them, convergence
+    initial tours solved (:mod:`emmd_cli.solver.restarts`) and the threads that solve them, convergence
     (relative decrease of the objective over 10 iterations below rtol, and feasible: stop), and
     whether the line search starts from the last step's scale and falls back to backtracking
-    (``emmd_cli.ncg.minimize``; the Panda's)."""
+    (``emmd_cli.solver.ncg.minimize``; the Panda's)."""
 
     max_iter: int
     tol: float

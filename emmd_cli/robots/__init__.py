@@ -2,7 +2,7 @@
 
 Every robot implements :class:`Robot`, in the solver's internal units (lengths
 divided by the position bandwidth; angles in radians), so one solver loop
-(:func:`emmd_cli.optimize.optimize`) and one contract test serve them all.
+(:func:`emmd_cli.solver.optimize.optimize`) and one contract test serve them all.
 A new robot is one module here plus one pipeline in :mod:`emmd_cli.pipelines`.
 """
 

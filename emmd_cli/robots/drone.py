@@ -11,7 +11,7 @@ Constraints (inequalities, scaled to be dimensionless):
 - turn:      (1 + 2 cos(turn) - <R_t, R_{t+1}>_F) / (2 (1 - cos(turn))) <= 0, i.e. the
              rotation angle between consecutive poses is at most ``turn`` radians
 - clearance: (c - d(x)) / c <= 0 at every position and one point per step (the midpoint, or
-             ``segment_u``), d the smooth signed distance of :mod:`emmd_cli.clearance` (the exact
+             ``segment_u``), d the smooth signed distance of :mod:`emmd_cli.geometry.clearance` (the exact
              one during the restoration)
 A given start pose is held fixed (its variables never move). Running cost:
 ``smooth_p * sum |p_{t+1} - 2 p_t + p_{t-1}|^2 + smooth_r * sum (3 - <R_t, R_{t+1}>_F)``.
@@ -23,8 +23,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from emmd_cli import lie
-from emmd_cli.clearance import clearance_points, waypoint_gradient
+from emmd_cli.geometry import lie
+from emmd_cli.geometry.clearance import clearance_points, waypoint_gradient
 
 from emmd_cli.robots import acceleration_cost, no_constraint
 
@@ -43,7 +43,7 @@ class DroneRobot:
     fixed_position: np.ndarray | None = None  # start position, held fixed
     fixed_rotation: bool = False              # hold Rbar[0] (the start rotation) fixed
     clearance: float | None = None
-    surface: object = None                    # emmd_cli.clearance.SurfaceDistance or ExactSurface (internal units)
+    surface: object = None                    # emmd_cli.geometry.clearance.SurfaceDistance or ExactSurface (internal units)
     segment_u: np.ndarray | None = None       # where on each segment clearance is taken (None: midpoints)
     smooth_p: float = 1e-3
     smooth_r: float = 1e-3

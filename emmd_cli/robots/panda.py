@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from emmd_cli.clearance import clearance_points, waypoint_gradient
+from emmd_cli.geometry.clearance import clearance_points, waypoint_gradient
 from emmd_cli.kernels.kinematics import forward
 from emmd_cli.robots import acceleration_cost, no_constraint
 
@@ -37,7 +37,7 @@ class PandaRobot:
     start: np.ndarray = field(default_factory=lambda: READY.copy())
     end: np.ndarray | None = None
     clearance: float | None = None     # internal units
-    surface: object = None             # emmd_cli.clearance.SurfaceDistance or ExactSurface (internal units)
+    surface: object = None             # emmd_cli.geometry.clearance.SurfaceDistance or ExactSurface (internal units)
     segment_u: np.ndarray | None = None  # where on each segment clearance is taken (None: midpoints)
     smoothness: float = 1e-3
     q_min: np.ndarray = field(default_factory=lambda: Q_MIN.copy())

@@ -1,0 +1,204 @@
+"""``emmd batch``: run many plans (:mod:`emmd_cli.cli.jobs`) in a local process pool or on a Dask cluster.
+
+Every job runs :func:`run_job` in a worker: its input (and spec) travel as bytes when they are
+files, so workers need no shared filesystem, and the plan comes back as NPZ bytes with its
+``--json`` metrics. Only this process writes files, each atomically: ``DIR/NAME.npz`` and
+``DIR/NAME.job.json`` (the job's options and result, which ``--resume`` compares), then
+``summary.csv`` and ``summary.json``. A failed job is recorded and the others go on.
+
+Local runs (loky processes) give each of N workers cores / N Numba threads; the JIT cache is
+the shared one of :mod:`emmd_cli.kernels.cache_dir`. ``workers=1`` runs the jobs one after another
+in this process. The kernels' sums do not depend on the thread count, so a job's plan is the same
+bit for bit wherever it runs.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import signal
+import tempfile
+import time
+import warnings
+from concurrent.futures import as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numba
+from loky import get_reusable_executor
+
+from emmd_cli import signals
+from emmd_cli.errors import InputError
+from emmd_cli.io import atomic_write, plan_npz, read_trajectory
+from emmd_cli.cli.jobs import Job
+from emmd_cli.pipelines.types import PlanRequest
+from emmd_cli.planner import build_problem, solve
+from emmd_cli.text import strict_json
+
+STATUSES = ("ok", "infeasible", "failed", "skipped")
+SUMMARY_FIELDS = ("job", "status", "seconds", "error")
+
+
+@dataclass
+class Outcome:
+    """What a job gave: status (``ok``, ``infeasible``: written but failing its verdict, ``failed``:
+    nothing written, ``skipped``: done before, see ``--resume``), metrics, NPZ bytes, seconds, error."""
+
+    job: str
+    status: str
+    metrics: dict
+    npz: bytes | None = None
+    seconds: float = 0.0
+    error: str = ""
+
+
+def payload(job: Job) -> dict:
+    """The job with its input and spec files read into bytes (bundled names and '-' stay names)."""
+    files = {}
+    for key in ("input", "spec"):
+        value = job.options.get(key)
+        if isinstance(value, str) and value != "-" and Path(value).is_file():
+            files[key] = (Path(value).name, Path(value).read_bytes())
+    return {"name": job.name, "options": job.options, "files": files}
+
+
+def run_job(payload: dict, threads: int | None = None) -> Outcome:
+    """Plan one job (in any process): write its files to a private folder, plan, return NPZ bytes."""
+    if threads:
+        numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+    t0 = time.perf_counter()
+    options = dict(payload["options"])
+    try:
+        with tempfile.TemporaryDirectory(prefix="emmd-job-") as tmp, warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            for key, (name, data) in payload["files"].items():
+                folder = Path(tmp) / key
+                folder.mkdir()
+                (folder / name).write_bytes(data)
+                options[key] = str(folder / name)
+            plan = solve(build_problem(request(options)))
+            status = "ok" if plan.feasible else "infeasible"
+            error = "" if plan.feasible else plan.metrics["verdict"]
+            return Outcome(payload["name"], status, plan.metrics, plan_npz(plan), time.perf_counter() - t0, error)
+    except InputError as err:
+        return Outcome(payload["name"], "failed", {}, None, time.perf_counter() - t0, str(err))
+    except Exception as err:  # a bug in one job must not stop the others: recorded with its type
+        return Outcome(payload["name"], "failed", {}, None, time.perf_counter() - t0, f"{type(err).__name__}: {err}")
+
+
+def request(options: dict):
+    """``emmd plan``'s keyword arguments (by parameter name) -> a PlanRequest."""
+    o = dict(options)
+    bandwidth = o.pop("bandwidth", None)
+    if bandwidth not in (None, "auto"):
+        try:
+            bandwidth = float(bandwidth)
+        except ValueError:
+            raise InputError(f"bandwidth must be a positive length or 'auto', got {bandwidth!r}") from None
+    if "flip_normals" in o:
+        o["flip_normals"] = o["flip_normals"] or None
+    return PlanRequest(bandwidth=bandwidth, **o)
+
+
+# --- where the jobs run ---------------------------------------------------------------------------
+
+def run_local(payloads: list[dict], workers: int, done: Callable[[Outcome], None]) -> None:
+    """Run the jobs on ``workers`` loky processes (in this process when 1), calling ``done`` as each ends."""
+    if workers <= 1:
+        for p in payloads:
+            done(run_job(p))
+        return
+    threads = max(1, (os.cpu_count() or 1) // workers)
+    os.environ.setdefault("PYTHONWARNINGS", "ignore")  # the pool's helper processes print no warnings either
+    pool = get_reusable_executor(max_workers=workers, timeout=30)
+    signals.at_stop(lambda: _kill(pool))
+    futures = [pool.submit(run_job, p, threads) for p in payloads]
+    for f in as_completed(futures):
+        done(f.result())
+
+
+def _kill(pool) -> None:
+    """End the pool's workers at once (Ctrl-C): they would otherwise finish their jobs first."""
+    for pid in list(getattr(pool, "_processes", {})):
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except OSError:
+            pass
+
+
+def run_dask(payloads: list[dict], scheduler: str, done: Callable[[Outcome], None]) -> None:
+    """Send the jobs to a running Dask scheduler (``tcp://HOST:PORT``), calling ``done`` as each ends."""
+    try:
+        from distributed import Client, as_completed
+    except ModuleNotFoundError:
+        raise InputError("--scheduler needs Dask's distributed: pip install 'emmd[dask]'") from None
+    try:
+        client = Client(scheduler, timeout=10)
+    except (OSError, TimeoutError) as err:
+        raise InputError(f"cannot reach the Dask scheduler at {scheduler}: {err}") from None
+    try:
+        futures = [client.submit(run_job, p, None, pure=False, key=f"emmd-{p['name']}-{time.time_ns()}")
+                   for p in payloads]
+        for f in as_completed(futures):
+            done(f.result())
+    finally:
+        client.close()
+
+
+# --- files ----------------------------------------------------------------------------------------
+
+def _record(job: Job, outcome: Outcome) -> dict:
+    return {"job": job.name, "options": json.loads(strict_json(job.options, default=str)), "status": outcome.status,
+            "seconds": outcome.seconds, "error": outcome.error, "metrics": outcome.metrics}
+
+
+def previous(job: Job, out_dir: Path) -> Outcome | None:
+    """The job's earlier outcome if its NPZ and record exist, the record holds the same options and
+    the NPZ reads back as a trajectory (``--resume``); else None."""
+    npz, rec = out_dir / f"{job.name}.npz", out_dir / f"{job.name}.job.json"
+    try:
+        record = json.loads(rec.read_text())
+        if record.get("options") != json.loads(strict_json(job.options, default=str)):
+            return None
+        read_trajectory(str(npz))
+    except (OSError, ValueError, InputError):
+        return None
+    return Outcome(job.name, "skipped", record.get("metrics") or {}, None, 0.0, "")
+
+
+def save(job: Job, outcome: Outcome, out_dir: Path) -> None:
+    """The job's NPZ (if any) and its record, each written atomically (the record last)."""
+    if outcome.npz is not None:
+        atomic_write(str(out_dir / f"{job.name}.npz"), lambda fh: fh.write(outcome.npz))
+    text = json.dumps(_record(job, outcome), indent=1, sort_keys=True, default=str).encode()
+    atomic_write(str(out_dir / f"{job.name}.job.json"), lambda fh: fh.write(text))
+
+
+def _scalars(metrics: dict) -> dict:
+    """The metrics that fit a CSV cell (numbers, strings, booleans), nested dicts flattened with dots."""
+    out = {}
+    for k, v in metrics.items():
+        if isinstance(v, dict):
+            out.update({f"{k}.{kk}": vv for kk, vv in _scalars(v).items()})
+        elif isinstance(v, (int, float, str, bool)) or v is None:
+            out[k] = v
+    return out
+
+
+def write_summary(rows: list[tuple[Job, Outcome]], out_dir: Path) -> None:
+    """summary.json (every job, status, metrics, seconds, error) and summary.csv (scalar metrics as columns)."""
+    records = [_record(job, o) for job, o in rows]
+    text = strict_json(records, indent=1, sort_keys=True, default=str).encode()
+    atomic_write(str(out_dir / "summary.json"), lambda fh: fh.write(text))
+    flat = [{"job": j.name, "status": o.status, "seconds": o.seconds, "error": o.error, **_scalars(o.metrics)}
+            for j, o in rows]
+    fields = list(SUMMARY_FIELDS) + sorted({k for r in flat for k in r} - set(SUMMARY_FIELDS))
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=fields, lineterminator="\n")
+    w.writeheader()
+    w.writerows(flat)
+    data = buf.getvalue().encode()
+    atomic_write(str(out_dir / "summary.csv"), lambda fh: fh.write(data))

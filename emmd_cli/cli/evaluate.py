@@ -1,0 +1,89 @@
+"""``emmd evaluate``: metrics of a trajectory file against samples (a file, or INPUT sampled as plan does).
+
+Point trajectories get :func:`emmd_cli.metrics.trajectory_metrics` (against the samples compressed
+as ``emmd plan`` compresses them, 50,000 or more: MMD^2 with its reported bound); camera trajectories
+(drone, panda) the camera scores of :func:`camera_evaluation`, and a panda's joints
+their limit margin.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from emmd_cli import defaults
+
+from emmd_cli.geometry import polyline
+from emmd_cli.compress import compress
+from emmd_cli.errors import InputError
+from emmd_cli.initial import auto_bandwidth
+from emmd_cli.io import read_trajectory
+from emmd_cli.geometry.lie import so3_log
+from emmd_cli.metrics import DEFAULT_RANGE_FACTOR, camera_metrics, max_step, trajectory_metrics
+from emmd_cli.objective import PoseEMMD
+from emmd_cli.pipelines.types import PlanRequest
+from emmd_cli.geometry.proximity import MeshQuery
+from emmd_cli.solver.verdict import check_clearance
+from emmd_cli.robots.panda import Q_MAX, Q_MIN
+from emmd_cli.sampling import SampleSet, build_samples
+from emmd_cli.trajectory import Trajectory
+
+
+def evaluate_trajectory(trajectory: str, input: str | None = None, samples_file: str | None = None,
+                        spec: str | None = None, count: int | None = None, standoff: float | None = None,
+                        bandwidth: float | None = None, radius: float | None = None,
+                        seed: int | None = None, occlusion: bool = True) -> dict:
+    """Metrics dict (see :mod:`emmd_cli.metrics`) plus the bandwidth and sample count used; ``occlusion``
+    (camera trajectories on a mesh) lets the mesh hide what lies behind it.
+    ``trajectory`` ``-`` reads a trajectory CSV from standard input."""
+    traj, stored_bw = read_trajectory(trajectory)
+    robot = traj.kind
+    if samples_file is not None:
+        ss = build_samples(PlanRequest(input=samples_file, standoff=None if traj.is_camera else 0.0, robot=robot))
+    else:
+        ss = build_samples(PlanRequest(input=input, spec=spec, samples=count, standoff=standoff, seed=seed,
+                                       robot=robot))
+    sigma = bandwidth or stored_bw
+    if traj.is_camera:
+        m = camera_evaluation(traj, ss, sigma, occlusion)
+        if traj.kind == "panda":
+            Q = traj.joints[0]
+            m["joint_limit_margin"] = float(min(np.min(Q - Q_MIN), np.min(Q_MAX - Q)))
+        return m
+    paths = traj.states
+    if ss.targets.shape[1] != paths.shape[2]:
+        raise InputError(f"the trajectory is {paths.shape[2]}-D but the samples are {ss.targets.shape[1]}-D")
+    if sigma is None:
+        sigma = auto_bandwidth(ss.targets, ss.weights, paths.shape[0] * paths.shape[1], np.random.default_rng(0))
+    m = trajectory_metrics(ss.targets, ss.weights, paths, sigma, radius,
+                           compressed=compress(ss.targets, ss.weights, sigma))  # as plan does: no O(M^2) sums
+    m.update({"bandwidth": float(sigma), "samples": int(len(ss.targets)),
+              "horizon": traj.horizon, "agents": traj.agents, "robot": traj.kind})
+    return m
+
+
+def camera_evaluation(traj: Trajectory, ss: SampleSet, sigma: float | None, occlusion: bool = True) -> dict:
+    """Camera trajectories: seen share of the surface (sensor model of :mod:`emmd_cli.metrics`; with
+    ``occlusion`` and a mesh the surface hides itself, and the ``*_unoccluded`` shares ignore that),
+    pose-kernel MMD^2 against the target poses, length, largest step and turn, clearance."""
+    dom = ss.domain
+    if dom.normals is None or dom.dim != 3 or ss.standoff <= 0:
+        raise InputError("camera poses are scored against a 3-D surface with normals and a positive stand-off")
+    if traj.agents != 1:
+        raise InputError("camera trajectories have one agent")
+    P, R = traj.positions[0], traj.rotations()[0]
+    if sigma is None:
+        sigma = auto_bandwidth(ss.targets, ss.weights, len(P), np.random.default_rng(0))
+    obj = PoseEMMD(ss.targets, -dom.normals, ss.weights, sigma, defaults.ROTATION_BANDWIDTH)
+    m = camera_metrics(dom.surface, dom.normals, ss.weights, P, R[:, :, 2], DEFAULT_RANGE_FACTOR * ss.standoff,
+                       mesh=dom.mesh if occlusion else None)
+    turns = np.linalg.norm(so3_log(np.einsum("tji,tjk->tik", R[:-1], R[1:])), axis=1) if len(P) > 1 else [0.0]
+    m.update({
+        "mmd2": float(obj.mmd2_poses(P, R)), "coverage": m["seen_area_share"], "length": polyline.length(P),
+        "max_step": max_step(P[None]),
+        "max_turn": float(np.max(turns)), "bandwidth": float(sigma),
+        "rotation_bandwidth": defaults.ROTATION_BANDWIDTH, "standoff": ss.standoff, "samples": int(len(ss.targets)),
+        "horizon": traj.horizon, "agents": 1, "robot": traj.kind,
+    })
+    if dom.mesh is not None:  # over waypoints and whole segments, negative for a camera inside the body
+        m["min_clearance"] = float(check_clearance(P, MeshQuery(*dom.mesh), 1.0)[1])
+    return m

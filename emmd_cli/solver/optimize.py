@@ -1,0 +1,94 @@
+"""One solver loop for every robot and the baselines: stages, warm starts, progress, final projection.
+
+``optimize(robot, cost_for, z0, settings, stages)`` runs the AL-NCG of
+:mod:`emmd_cli.solver.lagrangian` once per stage (a stage scales the kernel bandwidth by
+``factor`` for ``share`` of the iteration budget), warm-starting each from the
+last iterate and multipliers, reports progress over the whole budget, and ends
+with the projection onto the constraints (:func:`emmd_cli.solver.projection.project_linearized`)
+and the robot's exact last pass. ``emmd_cost`` builds the usual cost: N^2 x E-MMD
+of the robot's poses plus its running cost.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Callable
+
+import numpy as np
+
+from emmd_cli.solver import lagrangian
+from emmd_cli.solver.projection import project_linearized
+from emmd_cli.robots import Robot
+
+Cost = Callable[[np.ndarray], tuple[float, np.ndarray]]
+
+
+@dataclass(frozen=True)
+class Stage:
+    """Kernel bandwidth x ``factor`` for ``share`` of the iteration budget."""
+
+    factor: float = 1.0
+    share: float = 1.0
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """The final iterate, its violation (``robot.violation``), and what it took: NCG iterations, cost
+    evaluations, the last stop reason."""
+
+    z: np.ndarray
+    violation: float
+    iterations: int
+    evaluations: int
+    stop_reason: str
+
+
+def emmd_cost(robot: Robot, objective, n: int) -> Cost:
+    """``n^2 E(poses(z)) + running_cost(z)`` with its gradient; ``objective.value_grad_poses(P, R)``
+    returns (E, dE/dP, dE/d(body increments) or None)."""
+    n2 = float(n * n)
+
+    def cost(z):
+        P, R = robot.poses(z)
+        e, gP, gD = objective.value_grad_poses(P, R)
+        r, gr = robot.running_cost(z)
+        return n2 * e + r, n2 * robot.chain(z, gP, gD) + gr
+
+    return cost
+
+
+def optimize(robot: Robot, cost_for: Callable[[float], Cost], z0: np.ndarray, settings,
+             stages: tuple[Stage, ...] = (Stage(),), progress: Callable[[int, int], None] | None = None,
+             log: Callable[[lagrangian.Record], None] | None = None, project: bool = True) -> Outcome:
+    """Minimize ``cost_for(factor)`` stage by stage under the robot's constraints, then project.
+
+    settings: :class:`emmd_cli.pipelines.types.SolverSettings` (max_iter, tol, beta, rtol);
+    progress(done, total) counts NCG iterations over all stages; log receives every outer step;
+    ``project=False`` skips the final projection and exact pass (a restart's screening).
+    """
+    z, multipliers = np.asarray(z0, dtype=float), None
+    iterations = evaluations = 0
+    reason = "iterations"
+    for stage in stages:
+        problem = lagrangian.Problem(cost=cost_for(stage.factor), equality=robot.equality, inequality=robot.inequality,
+                                 violation=robot.violation, recentre=robot.recentre)
+        options = lagrangian.Options(max_iter=max(1, int(round(stage.share * settings.max_iter))), tol=settings.tol,
+                                 beta=settings.beta, rtol=settings.rtol, backtrack=settings.backtrack)
+        done = iterations
+
+        def callback(record, done=done):
+            record = replace(record, iterations=done + record.iterations)
+            if progress is not None:
+                progress(record.iterations, settings.max_iter)
+            if log is not None:
+                log(record)
+
+        res = lagrangian.run(problem, z, options, start=multipliers, callback=callback)
+        z, multipliers = res.z, res.multipliers
+        iterations += res.iterations
+        evaluations += res.evaluations
+        reason = res.stop_reason
+    if project:
+        z = robot.finish(project_linearized(robot, z, settings.tol, robot.projection_rounds, after=robot.recentre))
+    return Outcome(z=z, violation=float(robot.violation(z)), iterations=iterations, evaluations=evaluations,
+                   stop_reason=reason)

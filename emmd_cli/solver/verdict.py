@@ -1,0 +1,158 @@
+"""The exact check of a finished plan: every constraint, in the input's units, after the solve.
+
+A plan is ``feasible`` only when every check below passes within the tolerance ``tol``
+(relative to the bound: a step may be up to (1 + tol) x the step bound, a camera no
+closer than (1 - tol) x the clearance). Each check returns :class:`Violation` records
+naming the constraint, the time step and the relative amount:
+
+- ``step`` (|x[t+1] - x[t]| / L - 1), ``turn`` (angle / bound - 1), ``velocity`` (joint
+  steps against v_max dt), ``joint_limit`` (excess over the range, exact: no tolerance);
+- ``bounds`` (excess over the box side), ``start`` / ``end`` (distance / step bound);
+- ``clearance`` at every waypoint and along every segment (exact segment-to-triangle
+  distance, :meth:`emmd_cli.geometry.proximity.MeshQuery.segments`): 1 - d / c; ``inside``: a
+  waypoint inside the body (winding number > 1/2): 1 + depth / c;
+- ``finite``: NaN or infinite values anywhere.
+
+Angles in radians, lengths in the input's units.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from emmd_cli.geometry import lie
+
+
+@dataclass(frozen=True)
+class Violation:
+    """One broken constraint: ``step`` is the time step (a segment t -> t+1 for steps, turns and
+    segment clearances), ``amount`` relative to the bound, ``value`` and ``bound`` in their units."""
+
+    constraint: str
+    step: int
+    amount: float
+    value: float = float("nan")
+    bound: float = float("nan")
+    agent: int = 0
+    where: str = ""     # clearance: "waypoint" or "segment"
+
+    def describe(self) -> str:
+        at = f"step {self.step}" if self.where != "segment" and self.constraint not in ("step", "turn", "velocity") \
+            else f"segment {self.step}-{self.step + 1}"
+        who = f"agent {self.agent}, " if self.agent else ""
+        what = {"clearance": f"clearance {self.value:.4g} < {self.bound:.4g}",
+                "bounds": f"{self.value:.4g} outside the bounds",
+                "inside": f"inside the body ({self.value:.4g} deep)",
+                "finite": "non-finite value"}.get(self.constraint, f"{self.constraint} {self.value:.4g} > {self.bound:.4g}")
+        return f"{what} at {who}{at} (by {self.amount:.3g})"
+
+    def as_dict(self) -> dict:
+        out = {"constraint": self.constraint, "step": self.step, "amount": self.amount, "value": self.value,
+               "bound": self.bound, "agent": self.agent}
+        return {**out, "where": self.where} if self.where else out
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """All violations beyond ``tol`` (worst first), the largest relative amount over every check
+    (within tolerance or not), and the exact smallest clearance (None without a clearance)."""
+
+    violations: tuple[Violation, ...]
+    worst: float
+    tol: float
+    min_clearance: float | None = None
+
+    @property
+    def feasible(self) -> bool:
+        return not self.violations
+
+    def message(self, limit: int = 3) -> str:
+        shown = "; ".join(v.describe() for v in self.violations[:limit])
+        more = f"; and {len(self.violations) - limit} more" if len(self.violations) > limit else ""
+        return f"{len(self.violations)} constraint violation{'s' if len(self.violations) != 1 else ''}: {shown}{more}"
+
+
+def judge(checks: list[list[Violation]], tol: float, min_clearance: float | None = None) -> Verdict:
+    """The verdict over the results of the checks below (every record, within tolerance or not)."""
+    records = [v for block in checks for v in block]
+    beyond = sorted((v for v in records if v.amount > tol or v.constraint in ("finite", "inside", "joint_limit")),
+                    key=lambda v: -v.amount)
+    worst = max((v.amount for v in records), default=0.0)
+    return Verdict(violations=tuple(beyond), worst=float(max(worst, 0.0)), tol=tol, min_clearance=min_clearance)
+
+
+def _records(name: str, amounts: np.ndarray, values: np.ndarray, bound: float, agent: int = 0,
+             where: str = "") -> list[Violation]:
+    """Records for the entries with a positive amount, and for the worst entry (to report its margin)."""
+    amounts = np.asarray(amounts, dtype=float)
+    if amounts.size == 0:
+        return []
+    keep = sorted(set(np.flatnonzero(amounts > 0).tolist()) | {int(np.argmax(amounts))})
+    return [Violation(name, i, float(amounts[i]), float(values[i]), float(bound), agent, where) for i in keep]
+
+
+def check_finite(states: np.ndarray) -> list[Violation]:
+    bad = ~np.all(np.isfinite(np.reshape(states, (*np.shape(states)[:2], -1))), axis=-1)  # (A, T)
+    return [Violation("finite", int(t), np.inf, agent=int(a)) for a, t in zip(*np.nonzero(bad))][:10]
+
+
+def check_steps(P: np.ndarray, bound: float, agent: int = 0) -> list[Violation]:
+    """|x[t+1] - x[t]| <= bound for positions P (T, d)."""
+    steps = np.linalg.norm(np.diff(P, axis=0), axis=1)
+    return _records("step", steps / bound - 1.0, steps, bound, agent)
+
+
+def check_turns(R: np.ndarray, bound: float) -> list[Violation]:
+    """Rotation angle between consecutive rotations R (T, 3, 3) <= bound (radians)."""
+    ang = np.linalg.norm(lie.so3_log(np.einsum("tji,tjk->tik", R[:-1], R[1:])), axis=1)
+    return _records("turn", ang / bound - 1.0, ang, bound)
+
+
+def check_box(P: np.ndarray, lo: np.ndarray, hi: np.ndarray, agent: int = 0) -> list[Violation]:
+    """lo <= x[t] <= hi: the distance outside the box (value) relative to the box side (amount)."""
+    span = np.maximum(np.asarray(hi, float) - np.asarray(lo, float), 1e-300)
+    outside = np.maximum(lo - P, P - hi)
+    axis = np.argmax(outside / span, axis=1)
+    rows = np.arange(len(P))
+    return _records("bounds", (outside / span)[rows, axis], outside[rows, axis], 0.0, agent)
+
+
+def check_fixed(name: str, x: np.ndarray, target: np.ndarray, scale: float, step: int, agent: int = 0):
+    """A fixed start or end: |x - target| relative to ``scale`` (the step bound)."""
+    gap = float(np.linalg.norm(np.asarray(x, float) - np.asarray(target, float)))
+    return [Violation(name, step, gap / scale, gap, 0.0, agent)]
+
+
+def check_joints(Q: np.ndarray, q_min: np.ndarray, q_max: np.ndarray, vstep: np.ndarray) -> list[Violation]:
+    """Joint limits (exact, in radians over the range) and joint steps |q[t+1] - q[t]| <= v_max dt."""
+    excess = np.max(np.maximum(q_min - Q, Q - q_max), axis=1)
+    limits = [Violation("joint_limit", int(t), float(excess[t] / np.max(q_max - q_min)), float(excess[t]), 0.0)
+              for t in np.flatnonzero(excess > 1e-12)]
+    ratio = np.max(np.abs(np.diff(Q, axis=0)) / vstep, axis=1)
+    return limits + _records("velocity", ratio - 1.0, ratio, 1.0)
+
+
+def check_clearance(P: np.ndarray, query, clearance: float) -> tuple[list[Violation], float]:
+    """Exact clearance of waypoints P (T, 3) and of every segment between them to the mesh of
+    ``query`` (:class:`emmd_cli.geometry.proximity.MeshQuery`); waypoints inside the body are violations of
+    their own. Returns the records and the smallest distance over waypoints and segments (negative:
+    a waypoint inside, by its depth)."""
+    d_way = query.distance(P)
+    inside = query.inside(P)
+    # the distance along a segment is 1-Lipschitz, so no point of segment t comes nearer than
+    # (d_t + d_t+1 - length) / 2: only segments whose bound lies below the clearance or the nearest
+    # waypoint can break the clearance or hold the minimum, and only they are computed exactly
+    length = np.linalg.norm(np.diff(P, axis=0), axis=1)
+    bound = 0.5 * (d_way[:-1] + d_way[1:] - length)
+    d_seg = np.minimum(d_way[:-1], d_way[1:])
+    need = np.flatnonzero(bound < max(clearance, float(d_way.min())))
+    if need.size:
+        d_seg[need] = query.segments(P[need], P[need + 1])[0]
+    out = [Violation("inside", int(t), float(1.0 + d_way[t] / clearance), float(d_way[t]), clearance, where="waypoint")
+           for t in np.flatnonzero(inside)]
+    out += _records("clearance", 1.0 - d_way / clearance, d_way, clearance, where="waypoint")
+    out += _records("clearance", 1.0 - d_seg / clearance, d_seg, clearance, where="segment")
+    signed = np.where(inside, -d_way, d_way)
+    return out, float(min(signed.min(), d_seg.min() if d_seg.size else np.inf))

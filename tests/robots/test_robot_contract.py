@@ -1,0 +1,172 @@
+"""The Robot protocol, checked for every robot (as jaxlie's group axioms): finite-difference checks of
+the running cost, every constraint block and the chain rule through the poses; violation zero on a
+feasible point and positive off it; re-centring and freezing leave the functions unchanged."""
+
+import numpy as np
+import pytest
+
+from emmd_cli.geometry import lie
+from emmd_cli.geometry.clearance import SurfaceDistance
+from emmd_cli.diagnostics import check_gradient, check_jacobian
+from emmd_cli.objective import EMMD, SE3EMMD, PoseEMMD
+from emmd_cli.robots.drone import DroneRobot
+from emmd_cli.robots.panda import READY, PandaRobot
+from emmd_cli.robots.point import PointRobot
+
+
+def _sphere(rng, n=300, radius=3.0, centre=(0.0, 0.0, 0.0)):
+    nrm = rng.normal(size=(n, 3))
+    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
+    return SurfaceDistance(np.asarray(centre) + radius * nrm, nrm)
+
+
+def point(rng):
+    robot = PointRobot(agents=2, horizon=7, dim=3, step=0.3, start=np.zeros((2, 3)), end=np.full((2, 3), 0.5),
+                       lo=-np.ones(3), hi=2 * np.ones(3), smoothness=0.1)
+    line = np.linspace(0.0, 0.5, 7)[:, None] * np.ones(3)
+    return robot, rng.normal(size=2 * 7 * 3), np.stack([line, line]).ravel(), EMMD(rng.normal(size=(40, 3)), np.full(40, 1 / 40), 0.8)
+
+
+def point_free(rng):
+    robot = PointRobot(agents=1, horizon=5, dim=2, step=1.0)
+    return robot, rng.normal(size=10), np.zeros(10), EMMD(rng.normal(size=(30, 2)), np.full(30, 1 / 30), 0.5)
+
+
+def _targets(rng, n=40):
+    W = rng.normal(size=(n, 3)) * 4
+    V = -W / np.linalg.norm(W, axis=1, keepdims=True)
+    return W, V, np.full(n, 1 / n)
+
+
+def drone(rng, fixed=False):
+    T = 6
+    robot = DroneRobot(horizon=T, step=0.8, turn=0.5, Rbar=lie.so3_exp(rng.normal(size=(T, 3))),
+                       fixed_position=np.array([0.0, 0.0, 8.0]) if fixed else None, fixed_rotation=fixed,
+                       clearance=0.7, surface=_sphere(rng), smooth_p=0.3, smooth_r=0.2)
+    z = robot.pack(rng.normal(size=(T, 3)) * 4, 0.3 * rng.normal(size=(T, 3)))
+    hover = np.tile([0.0, 0.0, 8.0], (T, 1))        # standing still, far from the sphere
+    Rbar = robot.Rbar.copy()
+    robot.Rbar = np.repeat(Rbar[:1], T, axis=0)     # one orientation: no turn
+    feasible = robot.pack(hover, np.zeros((T, 3)))
+    W, V, p = _targets(rng)
+    return robot, z, feasible, PoseEMMD(W, V, p, 1.0, 0.5)
+
+
+def drone_se3(rng):
+    robot, z, feasible, _ = drone(rng, fixed=True)
+    W, V, p = _targets(rng)
+    return robot, z, feasible, SE3EMMD(W, lie.camera_rotation_looking(V), p, 1.0, 0.5)
+
+
+def panda(rng):
+    tool = np.eye(4)
+    tool[2, 3] = 0.05
+    centre, scale = np.array([0.4, 0.0, 0.4]), 0.05
+    surface = _sphere(rng, radius=0.1 / scale, centre=(np.array([0.6, 0.0, -0.3]) - centre) / scale)
+    robot = PandaRobot(horizon=5, dt=0.1, tool=tool, centre=centre, scale=scale, clearance=0.5, surface=surface,
+                       end=READY.copy())
+    W, V, p = _targets(rng)
+    z = (READY + 0.2 * rng.normal(size=(5, 7))).ravel()
+    return robot, z, np.tile(READY, 5), PoseEMMD(W * 0.5, V, p, 2.0, 0.5)
+
+
+ROBOTS = {"point": point, "point-free": point_free, "drone": drone, "drone-fixed-start": lambda r: drone(r, True),
+          "drone-se3": drone_se3, "panda": panda}
+
+
+@pytest.fixture(params=list(ROBOTS))
+def case(request, rng):
+    return ROBOTS[request.param](rng)
+
+
+def _free(robot, z, rng):
+    """Decision variables that move: the chain rule gives them a gradient."""
+    P, R = robot.poses(z)
+    g = robot.chain(z, rng.normal(size=P.shape), None if R is None else rng.normal(size=(len(P), 3)))
+    return g != 0
+
+
+def _masked(fn, z, free):
+    """fn with the fixed variables held at z (finite differences must not move them)."""
+    return lambda x: fn(np.where(free, x, z))
+
+
+def test_running_cost_gradient(case, rng):
+    robot, z, _, _ = case
+    assert check_gradient(_masked(robot.running_cost, z, _free(robot, z, rng)), z, rng) < 1e-6
+
+
+def test_constraint_jacobians(case, rng):
+    robot, z, _, _ = case
+    free = _free(robot, z, rng)
+    for block in (robot.equality, robot.inequality):
+        if block(z)[0].size:
+            assert check_jacobian(_masked(block, z, free), z, rng) < 1e-6
+
+
+def test_chain_rule_through_the_objective(case, rng):
+    robot, z, _, obj = case
+
+    def fg(x):
+        P, R = robot.poses(x)
+        e, gP, gD = obj.value_grad_poses(P, R)
+        return e, robot.chain(x, gP, gD)
+
+    assert check_gradient(_masked(fg, z, _free(robot, z, rng)), z, rng) < 1e-6
+
+
+def test_violation_zero_when_feasible_positive_otherwise(case, rng):
+    robot, z, feasible, _ = case
+    assert robot.violation(feasible) == 0.0
+    assert np.all(robot.inequality(feasible)[0] <= 1e-12)
+    assert np.all(np.abs(robot.equality(feasible)[0]) <= 1e-12)
+    assert robot.violation(z) > 0.0
+
+
+def test_recentre_keeps_poses(case, rng):
+    robot, z, _, _ = case
+    P, R = robot.poses(z)
+    P2, R2 = robot.poses(robot.recentre(z))
+    assert np.allclose(P, P2, atol=1e-12)
+    if R is not None:
+        assert np.allclose(R, R2, atol=1e-12)
+
+
+def test_freeze_is_the_linearization(case, rng):
+    robot, z, _, _ = case
+    exact = robot.inequality(z)[0]
+    robot.freeze(z)
+    try:
+        assert np.allclose(robot.inequality(z)[0], exact)
+        free = _free(robot, z, rng)
+        assert check_jacobian(_masked(robot.inequality, z, free), z + 1e-3 * rng.normal(size=z.shape), rng) < 1e-6
+    finally:
+        robot.freeze(None)
+    assert np.allclose(robot.inequality(z)[0], exact)
+
+
+def test_finish_and_projection_rounds(case):
+    robot, _, feasible, _ = case
+    assert robot.projection_rounds >= 1
+    assert np.allclose(robot.finish(feasible), feasible)
+
+
+def test_fixed_start_pose_never_moves(rng):
+    robot, z, _, _ = drone(rng, fixed=True)
+    g = robot.running_cost(z)[1].reshape(2, robot.horizon, 3)
+    assert np.all(g[:, 0] == 0) and np.any(g[:, 1] != 0)
+
+
+def test_point_violation_in_step_units():
+    r = PointRobot(agents=1, horizon=3, dim=2, step=1.0)
+    z = np.array([[0.0, 0.0], [1.5, 0.0], [2.0, 0.0]]).ravel()
+    assert r.violation(z) == pytest.approx(0.5)
+    g, _ = r.inequality(z)
+    assert g[0] == pytest.approx(1.25) and g[1] < 0
+
+
+def test_panda_finish_is_exact(rng):
+    robot, _, _, _ = panda(rng)
+    Q = robot.finish((READY + 3.0 * rng.normal(size=(5, 7))).ravel()).reshape(5, 7)
+    assert np.all(Q >= robot.q_min) and np.all(Q <= robot.q_max)
+    assert np.all(np.abs(np.diff(Q, axis=0)) <= robot.vstep + 1e-15)
