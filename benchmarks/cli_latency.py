@@ -1,12 +1,21 @@
-"""Command-line latency: ``emmd --help`` and a warm-cache ``emmd plan sample_meshes/bunny.ply --horizon 100``.
+"""Command-line latency: ``emmd --help`` and a warm-cache ``emmd plan sample_meshes/bunny.ply --horizon 100 -o p.csv``,
+here and at a reference commit, in one run.
 
-Wall-clock medians of several runs of the installed console script (the one in
-the same environment as this Python), after one untimed warm-up run that fills
-the Numba cache.
+    python benchmarks/cli_latency.py [--reference COMMIT] [--repeats N]
+
+The reference (default e234d0e, the commit before issue 19) is checked out as a temporary git worktree and
+run by this same Python with the worktree first on ``PYTHONPATH`` (its kernels, meshes and examples linked
+into its package as the installed layout has them), so both sides use the same interpreter and packages.
+Each side gets untimed warm-up runs first (Numba's cache, the mesh cache), then the whole commands are
+timed interleaved, ``--repeats`` times each; medians and the ratio are reported. Both run with
+``PYTHONDONTWRITEBYTECODE`` unset, so their bytecode is cached as in any installed package.
 """
 
 from __future__ import annotations
 
+import argparse
+import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -15,27 +24,67 @@ from pathlib import Path
 
 from _common import ROOT, emit
 
+LAUNCH = "import sys; sys.argv[0] = 'emmd'; from {entry} import main; main()"
 
-def wall(cmd: list[str], repeats: int) -> list[float]:
-    out = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT)
-        out.append(time.perf_counter() - t0)
-    return out
+
+def wall(cmd: list[str], env: dict, cwd: Path) -> float:
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=cwd, env=env)
+    return time.perf_counter() - t0
+
+
+def reference_tree(commit: str, folder: Path) -> Path:
+    """A worktree of ``commit`` laid out as installed (kernels, meshes, examples inside the package)."""
+    tree = folder / "reference"
+    subprocess.run(["git", "worktree", "add", "--detach", str(tree), commit], cwd=ROOT, check=True,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    for name in ("kernels", "sample_meshes", "examples"):
+        (tree / "emmd_cli" / name).symlink_to(tree / name)
+    return tree
+
+
+def entry_module(tree: Path) -> str:
+    return "emmd_cli.cli.entry" if (tree / "emmd_cli" / "cli" / "entry.py").exists() else "emmd_cli.entry"
 
 
 def main() -> None:
-    emmd = str(Path(sys.executable).parent / "emmd")
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--reference", default="e234d0e")
+    ap.add_argument("--repeats", type=int, default=5)
+    args = ap.parse_args()
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     with tempfile.TemporaryDirectory() as tmp:
-        plan = [emmd, "plan", "sample_meshes/bunny.ply", "--horizon", "100", "-o", str(Path(tmp) / "p.csv"), "-q"]
-        wall(plan, 1)  # warm-up: compile or load the JIT cache
-        help_times = wall([emmd, "--help"], 7)
-        plan_times = wall(plan, 5)
-    med = lambda xs: sorted(xs)[len(xs) // 2]  # noqa: E731
-    emit("cli_latency", {"help_seconds_median": med(help_times), "plan_bunny_T100_seconds_median": med(plan_times),
-                         "targets": {"help": 0.5, "plan": 3.0},
-                         "seconds": {"help": help_times, "plan": plan_times}})
+        tmp = Path(tmp)
+        ref = reference_tree(args.reference, tmp)
+        try:
+            sides = {"current": ROOT, "reference": ref}
+            cmds = {}
+            for name, tree in sides.items():
+                launch = [sys.executable, "-c", LAUNCH.format(entry=entry_module(tree))]
+                cmds[name] = {"plan": launch + ["plan", "sample_meshes/bunny.ply", "--horizon", "100",
+                                                "-o", str(tmp / f"{name}.csv"), "-q"],
+                              "help": launch + ["--help"],
+                              "env": {**env, "PYTHONPATH": str(tree)}, "cwd": tree}
+            for c in cmds.values():  # warm-up: JIT caches, the mesh cache, bytecode
+                for _ in range(2):
+                    wall(c["plan"], c["env"], c["cwd"])
+                wall(c["help"], c["env"], c["cwd"])
+            times = {name: {"plan": [], "help": []} for name in cmds}
+            for _ in range(args.repeats):
+                for name, c in cmds.items():
+                    for what in ("plan", "help"):
+                        times[name][what].append(wall(c[what], c["env"], c["cwd"]))
+        finally:
+            subprocess.run(["git", "worktree", "remove", "--force", str(ref)], cwd=ROOT, check=False,
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    med = {name: {what: statistics.median(v) for what, v in t.items()} for name, t in times.items()}
+    emit("cli_latency", {
+        "command": "emmd plan sample_meshes/bunny.ply --horizon 100 -o p.csv (warm caches); emmd --help",
+        "reference_commit": args.reference, "repeats": args.repeats,
+        "plan_seconds_median": med["current"]["plan"], "reference_plan_seconds_median": med["reference"]["plan"],
+        "plan_ratio": med["current"]["plan"] / med["reference"]["plan"],
+        "help_seconds_median": med["current"]["help"], "reference_help_seconds_median": med["reference"]["help"],
+        "targets": {"plan_ratio": 0.5, "help_seconds": 0.2}, "seconds": times})
 
 
 if __name__ == "__main__":

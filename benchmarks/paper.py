@@ -3,7 +3,7 @@
 Every point-robot method runs through :func:`emmd_cli.cli.compare.compare` (same task, same scoring
 samples, same metrics: MMD² at the task's bandwidth, coverage, length, the Fourier metric on boxes
 or the Laplace-Beltrami metric on meshes, seconds with any set-up). Camera methods are scored by
-one sensor model (:func:`emmd_cli.metrics.camera_metrics`, occlusion by ray casts, the unoccluded
+one sensor model (:func:`emmd_cli.geometry.sensor.camera_metrics`, occlusion by ray casts, the unoccluded
 share beside it). Sections: the 2-D mixture; the horizon SMC and HEDAC need (sigma and step fixed);
 E-MMD vs FES per objective evaluation against horizon and dimension; planning in d dimensions; the
 uniform bunny (E-MMD vs full, fair and cut TSP tours); the non-uniform bunny vs Laplace-Beltrami;
@@ -58,10 +58,10 @@ def run_compare(methods, horizon, preview=None, **kw):
     from emmd_cli.drawing.render import render_panels
 
     res = compare(PlanRequest(horizon=horizon, **kw), methods)
-    paths, prob = res.pop("_paths"), res.pop("_problem")
     if preview:
-        render_panels(prob.targets, prob.weights, paths, str(OUT / preview), mesh=prob.domain.mesh)
-    return res
+        prob = res.problem
+        render_panels(prob.targets, prob.weights, res.paths, str(OUT / preview), mesh=prob.domain.mesh)
+    return res.as_dict()
 
 
 def table(res) -> list[str]:
@@ -277,7 +277,7 @@ def camera_table() -> list[str]:
 def occlusion_check() -> list[str]:
     """A plate 1 above another, a camera 3 above both looking down: what each plate shows, with and without
     occlusion (the scene of tests/test_visibility.py), and the share of each structure the drone loses to it."""
-    from emmd_cli.metrics import camera_visibility
+    from emmd_cli.geometry.sensor import camera_visibility
 
     def plate(z):
         return np.array([[-1, -1, z], [1, -1, z], [1, 1, z], [-1, 1, z]], float), np.array([[0, 1, 2], [0, 2, 3]])

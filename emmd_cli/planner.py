@@ -1,7 +1,7 @@
 """The planning pipeline as one library call: ``plan(PlanRequest) -> Plan``.
 
 input + spec -> samples and weights -> the robot's pipeline
-(:data:`emmd_cli.pipelines.PIPELINES`): robot model, initial guess, AL-NCG, projection
+(:func:`emmd_cli.pipelines.pipeline`): robot model, initial guess, AL-NCG, projection
 -> trajectory and metrics. Defaults are in :mod:`emmd_cli.defaults`.
 """
 
@@ -11,7 +11,7 @@ from typing import Callable
 
 from threadpoolctl import threadpool_limits
 
-from emmd_cli.pipelines import PIPELINES
+from emmd_cli.pipelines import pipeline
 from emmd_cli.pipelines.problem import build_problem
 from emmd_cli.pipelines.types import Plan, PlanProblem, PlanRequest
 from emmd_cli.solver.lagrangian import Record
@@ -28,7 +28,7 @@ def solve(problem: PlanProblem, progress: Callable[[int, int], None] | None = No
     gain nothing from more.
     """
     with threadpool_limits(limits=1, user_api="blas"):
-        return PIPELINES[problem.robot].solve(problem, progress, log)
+        return pipeline(problem.robot).solve(problem, progress, log)
 
 
 def plan(req: PlanRequest, progress: Callable[[int, int], None] | None = None) -> Plan:

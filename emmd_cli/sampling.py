@@ -46,7 +46,7 @@ def build_samples(req, spec: Spec | None = None, rng: np.random.Generator | None
     count = positive("samples", req.samples, True) or spec.sampling.count or defaults.SAMPLES
     if rng is None:
         rng = np.random.default_rng(req.seed if req.seed is not None else (spec.sampling.seed or 0))
-    domain = load_domain(req.input, spec, count, rng)
+    domain = load_domain(req.input, spec, count, rng, req.cache)
     if spec.robot.object_pose is not None:
         domain = place(domain, spec.robot.object_pose)
     standoff = req.standoff if req.standoff is not None else spec.sampling.standoff

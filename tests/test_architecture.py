@@ -11,7 +11,8 @@ FOLDERS = {"emmd_cli": ROOT / "emmd_cli", "emmd_cli.kernels": ROOT / "kernels"}
 # optional extras, and the baselines built on them, are imported where they are used
 OPTIONAL = ("matplotlib", "mpl_toolkits", "fast_tsp", "robust_laplacian", "distributed", "embreex", "emmd_cli.baselines.lb_spectral",
             "emmd_cli.baselines.tsp",
-            "scipy.stats")  # not optional, but 0.3 s to import: only box domains pay it, not every start-up
+            "scipy.stats",  # not optional, but 0.3 s to import: only box domains pay it, not every start-up
+            "emmd_cli.domains.mesh")  # trimesh, 0.6-1.7 s to import: only a mesh missing from the cache pays it
 LAZY_MODULES = {"emmd_cli.cli.app"}  # the CLI layer imports lazily so that `emmd --help` stays fast
 
 
@@ -81,8 +82,8 @@ def test_imports_at_module_top():
 
 
 def test_pipelines_registry_matches_robots():
-    from emmd_cli.pipelines import PIPELINES
+    from emmd_cli.pipelines import PIPELINES, pipeline
 
     assert set(PIPELINES) == {"point", "drone", "panda"}
-    for module in PIPELINES.values():
-        assert callable(module.build) and callable(module.solve)
+    for name in PIPELINES:
+        assert callable(pipeline(name).build) and callable(pipeline(name).solve)

@@ -10,7 +10,8 @@ from emmd_cli import defaults
 from emmd_cli.baselines import Result, Task
 from emmd_cli.domains import Domain
 from emmd_cli.pipelines import point
-from emmd_cli.pipelines.types import PlanProblem, SolverSettings
+from emmd_cli.pipelines.types import PlanProblem
+from emmd_cli.solver.settings import SolverSettings
 from emmd_cli.sampling import SampleSet
 
 

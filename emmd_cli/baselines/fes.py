@@ -36,7 +36,7 @@ from emmd_cli.baselines import Gaussian, NotApplicable, Result, Task
 from emmd_cli.errors import InputError
 from emmd_cli.solver.optimize import optimize
 from emmd_cli.pipelines import point
-from emmd_cli.pipelines.types import SolverSettings
+from emmd_cli.solver.settings import SolverSettings
 
 MAX_ITER = 200               # solver budget (NCG iterations over all outer iterations)
 TOL = 1e-3                   # feasibility tolerance, in units of the step bound (as the planner)

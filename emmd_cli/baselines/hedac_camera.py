@@ -13,7 +13,7 @@ coverage is a footprint in the volume, which the authors name as a limitation (v
 only approximates what the camera sees of the surface). What this module does:
 
 - coverage on the surface, from the camera: at each step the drone's camera model
-  (:func:`emmd_cli.metrics.camera_seen`: range ``DEFAULT_RANGE_FACTOR x standoff``, half field of
+  (:func:`emmd_cli.geometry.sensor.camera_seen`: range ``DEFAULT_RANGE_FACTOR x standoff``, half field of
   view ``DEFAULT_HALF_FOV``, incidence up to ``DEFAULT_MAX_INCIDENCE``, and ray-cast occlusion by the
   mesh) gives the surface samples in the image; the footprint
   ``phi`` weighs each by the cosine of its incidence and has unit mass; the coverage is the
@@ -73,8 +73,8 @@ from scipy.sparse.linalg import splu
 from emmd_cli import defaults
 from emmd_cli.baselines import NotApplicable, Result, Task, unit_or_random
 from emmd_cli.baselines.hedac import BETA, alpha_of, source_density, sweep
-from emmd_cli.metrics import (DEFAULT_HALF_FOV, DEFAULT_MAX_INCIDENCE, DEFAULT_RANGE_FACTOR, camera_metrics,
-                              camera_seen)
+from emmd_cli.geometry.sensor import (DEFAULT_HALF_FOV, DEFAULT_MAX_INCIDENCE, DEFAULT_RANGE_FACTOR, camera_metrics,
+                                      camera_seen)
 from emmd_cli.geometry.proximity import MeshQuery
 from emmd_cli.geometry.visibility import as_occluder
 

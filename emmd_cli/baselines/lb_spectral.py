@@ -62,7 +62,7 @@ from emmd_cli import defaults
 from emmd_cli.baselines import NotApplicable, Result, Task
 from emmd_cli.solver.optimize import optimize
 from emmd_cli.pipelines import point
-from emmd_cli.pipelines.types import SolverSettings
+from emmd_cli.solver.settings import SolverSettings
 from emmd_cli.geometry.proximity import closest_on_triangles
 
 DEFAULT_K = 120          # eigenpairs (fewer if the mesh has fewer vertices)

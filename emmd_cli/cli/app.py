@@ -222,6 +222,7 @@ def plan(
     restarts: Optional[int] = typer.Option(None, "--restarts", min=1, max=64, help="Initial tours to solve from, each screened for 50 iterations, the best solved to the end [default: 2 up to T x agents x M = 2e7, else 1]; a panda solves its start pose and K-1 sweeps around the object for max-iter/K each and keeps the best feasible [default: 4]."),
     workers: Optional[int] = typer.Option(None, "--workers", min=1, max=256, help="Threads screening the restarts side by side [default: 1; more were slower on 2 cores]."),
     compress: bool = typer.Option(True, "--compress/--no-compress", help="Point robots with 50,000 samples or more: plan on one weighted centroid per grid cell (side sigma/4, sigma/8 or sigma/16: the coarsest whose bound on the MMD error is at most 0.01; bound and exact objective change in --json 'compression')."),
+    cache: bool = typer.Option(True, "--cache/--no-cache", help="Take a mesh from the cache of repaired meshes when it is there (keyed by the file's content; planning again on the same mesh skips reading and repairing it)."),
     output: Optional[str] = typer.Option(None, "--output", "-o", help="OUT.csv, OUT.npz or - (CSV on stdout) [default: - unless --json]."),
     fmt: Optional[OutputFormat] = typer.Option(None, "--format", help="csv or npz: the format of -o - (a file's suffix decides otherwise)."),
     json_out: bool = typer.Option(False, "--json", help="Print the metrics as one JSON object on stdout."),
@@ -235,9 +236,9 @@ def plan(
     def body():
         from pathlib import Path
 
-        from emmd_cli.io import check_output, write_plan
-        from emmd_cli.planner import PlanRequest, build_problem, solve
-        from emmd_cli.drawing.render import RENDER_SUFFIXES, render_preview
+        from emmd_cli.drawing import RENDER_SUFFIXES
+        from emmd_cli.io import check_output
+        from emmd_cli.planner import PlanRequest
 
         out = output if output is not None else (None if json_out else "-")
         if out == "-" and json_out:
@@ -249,46 +250,60 @@ def plan(
         req = PlanRequest(input=input, spec=spec, horizon=horizon, samples=samples, bandwidth=_bandwidth(bandwidth),
                           standoff=standoff, max_step=max_step, agents=agents, seed=seed, max_iter=max_iter,
                           robot=robot.value, kernel=kernel.value, max_turn=max_turn, clearance=clearance,
-                          flip_normals=flip_normals or None, restarts=restarts, workers=workers, compress=compress)
-        t0 = time.perf_counter()
-        prob = build_problem(req)
-        t_load = time.perf_counter()
-        _repair_note(prob.domain, quiet)
-        _first_run_note(quiet)
-        bar = _Progress(not quiet and not verbose, prob.solver.max_iter)
-        try:
-            result = solve(prob, bar, _solver_log if verbose else None)
-        finally:
-            bar.close()
-        t_solve = time.perf_counter()
-        if preview:  # before the main output: a preview that cannot be written leaves that untouched
-            m = result.metrics
-            render_preview(prob.targets, prob.weights, result.trajectory, preview,
-                           f"{prob.domain.source}: T={m['horizon']}, MMD^2={m['mmd2']:.4g}, coverage={m['coverage']:.0%}",
-                           mesh=prob.domain.mesh, frustum_size=0.5 * prob.standoff, surface=prob.domain.surface)
-        if out is not None:
-            write_plan(result, out, fmt.value if fmt is not None else None)
-        m = result.metrics
-        t_write = time.perf_counter()
-        wall = {"startup": t0 - _STARTED, **prob.seconds, "solve": m["solve_seconds"],
-                "metrics": t_solve - t_load - m["solve_seconds"],  # JIT loading and scoring too
-                "write": t_write - t_solve, "total": t_write - _STARTED}
-        if verbose:
-            _err("wall seconds: " + ", ".join(f"{k} {v:.3f}" for k, v in wall.items()))
-        if json_out:
-            print(strict_json({**m, "version": __version__, "seed": prob.solver.seed, "config": result.config,
-                               "wall_seconds": wall}, sort_keys=True))
-        if not quiet:
-            _err(f"planned {m['agents']}x{m['horizon']} {prob.robot} steps on {prob.domain.source}: "
-                 f"MMD^2 {m['mmd2']:.4g}, coverage {m['coverage']:.1%}, length {m['length']:.4g}, "
-                 f"{'feasible' if m['feasible'] else 'INFEASIBLE'}, {m['solve_seconds']:.2f} s")
-        if not result.feasible:
-            _err(f"error: the plan is infeasible after restoration: {m['verdict']} (amounts relative to the "
-                 f"bound, tolerance {prob.solver.tol:g}); the constraints may be impossible together: check "
-                 "start/end/bounds against --max-step, --max-turn, --clearance and --horizon")
-            raise typer.Exit(EXIT_INFEASIBLE)
+                          flip_normals=flip_normals or None, restarts=restarts, workers=workers, compress=compress,
+                          cache=cache)
+        _plan(req, out, fmt.value if fmt is not None else None, preview, json_out, quiet, verbose)
 
     _guard(body, debug)
+
+
+def _plan(req, out: str | None, fmt: str | None, preview: str | None, json_out: bool, quiet: bool,
+          verbose: bool) -> None:
+    """Build and solve the plan, write the preview, the output and the JSON, and report on stderr."""
+    from emmd_cli.io import write_plan
+    from emmd_cli.planner import build_problem, solve
+
+    t0 = time.perf_counter()
+    prob = build_problem(req)
+    t_load = time.perf_counter()
+    _repair_note(prob.domain, quiet)
+    _first_run_note(quiet)
+    bar = _Progress(not quiet and not verbose, prob.solver.max_iter)
+    try:
+        result = solve(prob, bar, _solver_log if verbose else None)
+    finally:
+        bar.close()
+    t_solve = time.perf_counter()
+    if preview:  # before the main output: a preview that cannot be written leaves that untouched
+        from emmd_cli.drawing.render import render_preview
+
+        m = result.metrics
+        render_preview(prob.targets, prob.weights, result.trajectory, preview,
+                       f"{prob.domain.source}: T={m['horizon']}, MMD^2={m['mmd2']:.4g}, coverage={m['coverage']:.0%}",
+                       mesh=prob.domain.mesh, frustum_size=0.5 * prob.standoff, surface=prob.domain.surface)
+    if out is not None:
+        write_plan(result, out, fmt)
+    m = result.metrics
+    t_write = time.perf_counter()
+    wall = {"startup": t0 - _STARTED, **prob.seconds, "solve": m["solve_seconds"],
+            "metrics": t_solve - t_load - m["solve_seconds"],  # JIT loading and scoring too
+            "write": t_write - t_solve, "total": t_write - _STARTED}
+    if verbose:
+        _err("wall seconds: " + ", ".join(f"{k} {v:.3f}" for k, v in wall.items()))
+    if json_out:
+        print(strict_json({**m, "version": __version__, "seed": prob.solver.seed, "config": result.config,
+                           "wall_seconds": wall}, sort_keys=True))
+    global _quick_exit
+    _quick_exit = True
+    if not quiet:
+        _err(f"planned {m['agents']}x{m['horizon']} {prob.robot} steps on {prob.domain.source}: "
+             f"MMD^2 {m['mmd2']:.4g}, coverage {m['coverage']:.1%}, length {m['length']:.4g}, "
+             f"{'feasible' if m['feasible'] else 'INFEASIBLE'}, {m['solve_seconds']:.2f} s")
+    if not result.feasible:
+        _err(f"error: the plan is infeasible after restoration: {m['verdict']} (amounts relative to the "
+             f"bound, tolerance {prob.solver.tol:g}); the constraints may be impossible together: check "
+             "start/end/bounds against --max-step, --max-turn, --clearance and --horizon")
+        raise typer.Exit(EXIT_INFEASIBLE)
 
 
 @app.command()
@@ -391,26 +406,10 @@ def compare(
                           standoff=standoff, max_step=max_step, seed=seed, robot=robot.value)
         note = (lambda name: _err(f"running {name} ...")) if not quiet else None
         result = run_compare(req, names, note)
-        paths, prob = result.pop("_paths"), result.pop("_problem")
         if preview:
-            render_panels(prob.targets, prob.weights, paths, preview, mesh=prob.domain.mesh)
-        if json_out:
-            print(strict_json(result, sort_keys=True, default=float))
-            return
-        if robot.value != "point":
-            print(f"{'method':16s} {'seen':>6s} {'seen-unoccl':>11s} {'mmd2':>10s} {'length':>10s} {'feasible':>8s} {'seconds':>8s}")
-        else:
-            print(f"{'method':16s} {'mmd2':>10s} {'coverage':>9s} {'length':>10s} {'spectral':>11s} {'seconds':>8s}")
-        for name, m in result["methods"].items():
-            if "skipped" in m:
-                print(f"{name:16s} skipped: {m['skipped']}")
-                continue
-            if robot.value != "point":
-                print(f"{name:16s} {m['seen_area_share']:6.3f} {m['seen_area_share_unoccluded']:11.3f} {m['mmd2']:10.4g} "
-                      f"{m['length']:10.4g} {str(m['feasible']):>8s} {m['seconds']:8.2f}")
-                continue
-            spec_v = "-" if m["spectral"] is None else f"{m['spectral']:.4g}"
-            print(f"{name:16s} {m['mmd2']:10.4g} {m['coverage']:9.3f} {m['length']:10.4g} {spec_v:>11s} {m['seconds']:8.2f}")
+            prob = result.problem
+            render_panels(prob.targets, prob.weights, result.paths, preview, mesh=prob.domain.mesh)
+        print(strict_json(result.as_dict(), sort_keys=True, default=float) if json_out else "\n".join(result.table()))
 
     _guard(body, debug)
 
@@ -501,37 +500,12 @@ def batch(
         jobs = load_jobs(read_text(jobs_file), plan_cmd, Path(jobs_file).resolve().parent
                          if jobs_file != "-" else Path.cwd())
         folder = Path(out_dir)
+        bar = _JobBar(not quiet, len(jobs))
         try:
-            folder.mkdir(parents=True, exist_ok=True)
-        except OSError as err:
-            raise InputError(f"cannot create --out-dir {out_dir}: {err.strerror or err}") from None
-        by_name = {j.name: j for j in jobs}
-        results = {}
-        todo = []
-        for j in jobs:
-            earlier = runner.previous(j, folder) if resume else None
-            if earlier is not None:
-                results[j.name] = earlier
-            else:
-                todo.append(j)
-        payloads = [runner.payload(j) for j in todo]
-        bar = _JobBar(not quiet, len(jobs), len(results))
-
-        def done(outcome):
-            runner.save(by_name[outcome.job], outcome, folder)
-            results[outcome.job] = outcome
-            bar.advance(outcome)
-
-        try:
-            if scheduler:
-                runner.run_dask(payloads, scheduler, done)
-            else:
-                runner.run_local(payloads, workers, done)
+            rows = runner.run_batch(jobs, folder, workers, scheduler, resume, bar.advance)
         finally:
             bar.close()
-            rows = [(j, results[j.name]) for j in jobs if j.name in results]
-            runner.write_summary(rows, folder)
-        counts = {s: sum(1 for _, o in rows if o.status == s) for s in runner.STATUSES}
+        counts = runner.counts(rows)
         if not quiet:
             _err(f"{len(jobs)} jobs: " + ", ".join(f"{n} {s}" for s, n in counts.items() if n)
                  + f"; summary in {folder / 'summary.csv'}")
@@ -547,7 +521,7 @@ def batch(
 class _JobBar:
     """A progress bar counting finished jobs, on stderr when it is a terminal."""
 
-    def __init__(self, enabled: bool, total: int, done: int):
+    def __init__(self, enabled: bool, total: int):
         self.bar = None
         if enabled and sys.stderr.isatty():
             from rich.console import Console
@@ -555,10 +529,10 @@ class _JobBar:
 
             self.bar = Progress(TextColumn("jobs"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                                 console=Console(stderr=True), transient=True)
-            self.task = self.bar.add_task("batch", total=total, completed=done)
+            self.task = self.bar.add_task("batch", total=total)
             self.bar.start()
 
-    def advance(self, outcome) -> None:
+    def advance(self, outcome) -> None:  # a job finished or was found done (--resume)
         if self.bar is not None:
             self.bar.advance(self.task)
 
@@ -599,14 +573,30 @@ class _Closed(io.RawIOBase):
         return False
 
 
+_quick_exit = False  # set by a command whose process may end without Python's teardown (see main)
+
+
 def main() -> None:
+    """Run the app. After ``emmd plan`` (its outputs written and closed) the process ends at once once
+    stdout and stderr are flushed: the interpreter's teardown (Numba's and its threads') took about half a
+    second and does nothing a finished plan needs. A flush that fails takes the ordinary exit."""
     import signal
 
     if hasattr(signal, "SIGPIPE"):  # `emmd ... | head` ends quietly, like any Unix filter
         signal.signal(signal.SIGPIPE, signal.SIG_DFL)
     sys.stdin = sys.stdin if sys.stdin is not None else _Closed("input")
     sys.stdout = sys.stdout if sys.stdout is not None else _Closed("output")
-    app()
+    try:
+        app()
+    except SystemExit as done:
+        if not _quick_exit or not isinstance(done.code, (int, type(None))):
+            raise
+        try:
+            sys.stdout.flush()
+            sys.stderr.flush()
+        except (OSError, ValueError):
+            raise done from None
+        os._exit(done.code or 0)
 
 
 if __name__ == "__main__":

@@ -148,6 +148,50 @@ def run_dask(payloads: list[dict], scheduler: str, done: Callable[[Outcome], Non
         client.close()
 
 
+def run_batch(jobs: list[Job], folder: Path, workers: int = 1, scheduler: str | None = None, resume: bool = False,
+              done: Callable[[Outcome], None] | None = None) -> list[tuple[Job, Outcome]]:
+    """Run the jobs into ``folder`` (each job's NPZ and record saved as it finishes, the summaries at the
+    end, also after an interruption) on ``workers`` local processes or a Dask ``scheduler``; with
+    ``resume``, jobs whose files match their options are not run again. ``done(outcome)`` after each job
+    (also those found done). Returns (job, outcome) in the jobs' order."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise InputError(f"cannot create --out-dir {folder}: {err.strerror or err}") from None
+    by_name = {j.name: j for j in jobs}
+    results = {}
+
+    def finished(outcome, write=True):
+        if write:
+            save(by_name[outcome.job], outcome, folder)
+        results[outcome.job] = outcome
+        if done is not None:
+            done(outcome)
+
+    todo = []
+    for j in jobs:
+        earlier = previous(j, folder) if resume else None
+        if earlier is not None:
+            finished(earlier, write=False)
+        else:
+            todo.append(j)
+    payloads = [payload(j) for j in todo]
+    try:
+        if scheduler:
+            run_dask(payloads, scheduler, finished)
+        else:
+            run_local(payloads, workers, finished)
+    finally:
+        rows = [(j, results[j.name]) for j in jobs if j.name in results]
+        write_summary(rows, folder)
+    return rows
+
+
+def counts(rows: list[tuple[Job, Outcome]]) -> dict[str, int]:
+    """Jobs by status."""
+    return {s: sum(1 for _, o in rows if o.status == s) for s in STATUSES}
+
+
 # --- files ----------------------------------------------------------------------------------------
 
 def _record(job: Job, outcome: Outcome) -> dict:

@@ -19,6 +19,7 @@ import numpy as np
 from emmd_cli.baselines import Gaussian, NotApplicable, Task, get
 from emmd_cli.baselines.smc import fourier_metric
 from emmd_cli.cli.compare_camera import compare_cameras
+from emmd_cli.cli.comparison import Comparison
 from emmd_cli.metrics import coverage, mmd2
 from emmd_cli.geometry import polyline
 from emmd_cli.planner import build_problem
@@ -83,9 +84,9 @@ def score(task: Task, paths: np.ndarray, seconds: float, fresh, fresh_w) -> dict
             "spectral": spectral_score(task, paths, fresh, fresh_w), "seconds": float(seconds)}
 
 
-def compare(req, methods: list[str], progress=None) -> dict:
-    """``{"methods": {name: {mmd2, coverage, length, spectral, seconds} or {"skipped": reason}}, ...}``;
-    a drone task goes to :func:`emmd_cli.cli.compare_camera.compare_cameras` (seen shares instead)."""
+def compare(req, methods: list[str], progress=None) -> Comparison:
+    """Each method's {mmd2, coverage, length, spectral, seconds} or {"skipped": reason}; a drone task goes
+    to :func:`emmd_cli.cli.compare_camera.compare_cameras` (seen shares instead)."""
     if req.robot != "point":
         return compare_cameras(req, methods, progress)
     for name in methods:
@@ -113,6 +114,6 @@ def compare(req, methods: list[str], progress=None) -> dict:
         cut = tsp_path(task.samples, task.horizon, length=length, weights=task.weights, seed=task.seed)[None]
         out["tsp-cut@emmd-length"] = score(task, cut, out["tsp"]["seconds"], fresh, fresh_w)
         paths["tsp-spread@emmd-length"], paths["tsp-cut@emmd-length"] = spread[None], cut
-    return {"methods": out, "task": {"horizon": task.horizon, "samples": int(len(task.samples)), "sigma": task.sigma,
-                                     "step": task.step, "scored_against": int(len(fresh)), "input": prob.domain.source},
-            "_paths": paths, "_problem": prob}
+    return Comparison(methods=out, task={"horizon": task.horizon, "samples": int(len(task.samples)),
+                                         "sigma": task.sigma, "step": task.step, "scored_against": int(len(fresh)),
+                                         "input": prob.domain.source}, paths=paths, problem=prob)

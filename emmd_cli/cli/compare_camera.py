@@ -3,7 +3,7 @@
 Methods: ``emmd`` (the drone planner, :func:`emmd_cli.planner.solve`) and ``hedac-camera``
 (:mod:`emmd_cli.baselines.hedac_camera`); point-robot methods are skipped. Every method's camera
 positions (domain units) and view directions are scored the same way: the seen shares of area and
-of utility with ray-cast occlusion by the mesh and without (:func:`emmd_cli.metrics.camera_metrics`,
+of utility with ray-cast occlusion by the mesh and without (:func:`emmd_cli.geometry.sensor.camera_metrics`,
 range 2 x stand-off), the pose-kernel MMD² against the target poses at the task's bandwidth, length,
 and the drone's exact verdict (step and turn bounds, clearance at waypoints and along segments).
 Seconds are each method's own compute after the shared problem is built (the planner's solve
@@ -17,8 +17,8 @@ import numpy as np
 from emmd_cli.geometry import lie
 from emmd_cli.baselines import get
 from emmd_cli.baselines.hedac_camera import run_problem
+from emmd_cli.cli.comparison import Comparison
 from emmd_cli.errors import InputError
-from emmd_cli.metrics import DEFAULT_RANGE_FACTOR, camera_metrics
 from emmd_cli.pipelines import camera
 from emmd_cli.pipelines.problem import build_problem
 from emmd_cli.planner import solve
@@ -44,9 +44,7 @@ POSES = {"emmd": emmd_poses, "hedac-camera": hedac_poses}
 
 def camera_score(problem, fr, P: np.ndarray, R: np.ndarray, seconds: float) -> dict:
     """Seen shares (occluded and not), pose-kernel MMD², length, the exact verdict, seconds."""
-    dom = problem.domain
-    seen = camera_metrics(dom.surface, problem.normals, problem.weights, P, R[:, :, 2],
-                          DEFAULT_RANGE_FACTOR * problem.standoff, mesh=dom.mesh)
+    seen = camera.seen_scores(problem, P, R)[0]
     verdict = camera.verdict(problem, fr, P, [check_steps(P, problem.step), check_turns(R, problem.camera.turn)])
     scores = camera.scores(problem, fr, P, R)
     return {**seen, "mmd2": scores["mmd2"], "length": scores["length"], "max_step": scores["max_step"],
@@ -54,8 +52,8 @@ def camera_score(problem, fr, P: np.ndarray, R: np.ndarray, seconds: float) -> d
             "min_clearance": verdict.min_clearance, "seconds": seconds}
 
 
-def compare_cameras(req, methods: list[str], progress=None) -> dict:
-    """``{"methods": {name: scores or {"skipped": reason}}, "task": ...}`` for a drone task."""
+def compare_cameras(req, methods: list[str], progress=None) -> Comparison:
+    """A :class:`emmd_cli.cli.comparison.Comparison` of a drone task: each method's scores or {"skipped": reason}."""
     if req.robot != "drone":
         raise InputError(f"emmd compare takes --robot point or drone, not {req.robot}")
     for name in methods:
@@ -75,4 +73,4 @@ def compare_cameras(req, methods: list[str], progress=None) -> dict:
     task = {"horizon": problem.horizon, "samples": int(len(problem.targets)), "sigma": problem.sigma,
             "step": problem.step, "standoff": problem.standoff, "turn": problem.camera.turn,
             "clearance": problem.camera.clearance, "input": problem.domain.source}
-    return {"methods": out, "task": task, "_paths": paths, "_problem": problem}
+    return Comparison(methods=out, task=task, paths=paths, problem=problem)

@@ -18,7 +18,8 @@ from emmd_cli.errors import InputError
 from emmd_cli.initial import auto_bandwidth
 from emmd_cli.io import read_trajectory
 from emmd_cli.geometry.lie import so3_log
-from emmd_cli.metrics import DEFAULT_RANGE_FACTOR, camera_metrics, max_step, trajectory_metrics
+from emmd_cli.metrics import max_step, trajectory_metrics
+from emmd_cli.geometry.sensor import DEFAULT_RANGE_FACTOR, camera_metrics
 from emmd_cli.objective import PoseEMMD
 from emmd_cli.pipelines.types import PlanRequest
 from emmd_cli.geometry.proximity import MeshQuery

@@ -8,10 +8,11 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from emmd_cli import bundled
-from emmd_cli.domains import Domain
+from emmd_cli.domains import Domain, cache
 from emmd_cli.domains.box import box_domain
-from emmd_cli.domains.mesh import MESH_SUFFIXES, check_mesh, read_geometry, surface_sampler, vertex_fields
+from emmd_cli.domains.cache import RepairedMesh
 from emmd_cli.domains.repair import repair
+from emmd_cli.domains.surface import MESH_SUFFIXES, surface_sampler, vertex_fields
 from emmd_cli.domains.sample_files import cloud_domain, read_csv, read_npy, read_npz
 from emmd_cli.errors import InputError
 
@@ -34,8 +35,9 @@ def resolve_input(name: str) -> str:
     raise InputError(f"file not found: {name}{hint}")
 
 
-def load_input(name: str, count: int, rng: np.random.Generator) -> Domain:
-    """Load INPUT; surfaces are sampled with ``count`` area-weighted samples."""
+def load_input(name: str, count: int, rng: np.random.Generator, use_cache: bool = True) -> Domain:
+    """Load INPUT; surfaces are sampled with ``count`` area-weighted samples. A mesh comes from the
+    repaired-mesh cache (:mod:`emmd_cli.domains.cache`) when it is there, unless ``use_cache`` is False."""
     path = resolve_input(name)
     if path == "-":
         return read_csv("-")
@@ -52,15 +54,26 @@ def load_input(name: str, count: int, rng: np.random.Generator) -> Domain:
     if suffix not in MESH_SUFFIXES:
         known = ", ".join(sorted(s.lstrip(".").upper() for s in MESH_SUFFIXES | SAMPLE_SUFFIXES))
         raise InputError(f"{path}: unknown file type '{suffix or '(none)'}'; expected one of {known}")
-    geom = read_geometry(path)
-    if not hasattr(geom, "faces") or len(getattr(geom, "faces", [])) == 0:
-        return cloud_domain(geom, path)
-    return mesh_domain(geom, path, count, rng)
+    entry = cache.key(path) if use_cache else None
+    repaired = cache.load(entry) if entry is not None else None
+    if repaired is None:
+        # trimesh takes 0.6-1.7 s to import: only a mesh that is not in the cache pays it
+        from emmd_cli.domains.mesh import read_geometry
+
+        geom = read_geometry(path)
+        if not hasattr(geom, "faces") or len(getattr(geom, "faces", [])) == 0:
+            return cloud_domain(geom, path)
+        repaired = repair_mesh(geom, path)
+        if entry is not None:
+            cache.store(entry, repaired)
+    return mesh_domain(repaired, path, count, rng)
 
 
-def mesh_domain(mesh, path: str, count: int, rng: np.random.Generator) -> Domain:
-    """A mesh repaired (:mod:`emmd_cli.domains.repair`: welded, faces turned outward by the
-    inside/outside test) and sampled by area; per-vertex fields follow the welded vertices."""
+def repair_mesh(mesh, path: str) -> RepairedMesh:
+    """A trimesh mesh checked and repaired (:mod:`emmd_cli.domains.repair`: welded, faces turned outward by
+    the inside/outside test); per-vertex fields follow the welded vertices."""
+    from emmd_cli.domains.mesh import check_mesh
+
     v, f = check_mesh(mesh, path)
     fields = vertex_fields(mesh, len(v))
     v, f, report = repair(v, f)
@@ -68,10 +81,15 @@ def mesh_domain(mesh, path: str, count: int, rng: np.random.Generator) -> Domain
         first = _first_sources(np.asarray(mesh.vertices, dtype=float), v)
         fields = {name: vals[first] for name, vals in fields.items()}
     check_mesh(type(mesh)(vertices=v, faces=f, process=False), path)
-    draw = surface_sampler(v, f, fields)
+    return RepairedMesh(v, f, fields, report)
+
+
+def mesh_domain(mesh: RepairedMesh, path: str, count: int, rng: np.random.Generator) -> Domain:
+    """A repaired mesh sampled by area."""
+    draw = surface_sampler(mesh.vertices, mesh.faces, mesh.fields)
     surface, normals, sampled = draw(count, rng)
     return Domain(kind="mesh", surface=surface, normals=normals, fields=sampled, draw=draw, source=path,
-                  mesh=(v, f), repair=report)
+                  mesh=(mesh.vertices, mesh.faces), repair=mesh.report)
 
 
 def _first_sources(original: np.ndarray, welded: np.ndarray) -> np.ndarray:
@@ -79,11 +97,11 @@ def _first_sources(original: np.ndarray, welded: np.ndarray) -> np.ndarray:
     return cKDTree(original).query(welded)[1]
 
 
-def load_domain(name: str | None, spec, count: int, rng: np.random.Generator) -> Domain:
+def load_domain(name: str | None, spec, count: int, rng: np.random.Generator, use_cache: bool = True) -> Domain:
     """INPUT if given, else the spec's ``domain`` (box, mesh or points: paths relative to the spec, or
-    the name of a bundled mesh)."""
+    the name of a bundled mesh); ``use_cache``: see :func:`load_input`."""
     if name is not None:
-        return load_input(name, count, rng)
+        return load_input(name, count, rng, use_cache)
     d = spec.domain
     if d is None:
         raise InputError("no INPUT given and the spec has no 'domain'")
@@ -94,4 +112,4 @@ def load_domain(name: str | None, spec, count: int, rng: np.random.Generator) ->
     path = spec.resolve(name)
     if not Path(path).exists() and name.lower() in bundled_meshes():  # domain: {mesh: bunny}
         path = name
-    return load_input(path, count, rng)
+    return load_input(path, count, rng, use_cache)

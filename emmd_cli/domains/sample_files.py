@@ -12,7 +12,7 @@ import io
 import numpy as np
 
 from emmd_cli.domains import Domain
-from emmd_cli.domains.mesh import vertex_fields
+from emmd_cli.domains.surface import vertex_fields
 from emmd_cli.errors import InputError
 from emmd_cli.text import read_text, unquote
 

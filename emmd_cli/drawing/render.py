@@ -21,13 +21,12 @@ import numpy as np
 
 from emmd_cli.errors import InputError
 from emmd_cli.io import atomic_write
-from emmd_cli.drawing.render_web import WEB_SUFFIXES, write_glb, write_html
+from emmd_cli.drawing import PREVIEW_SUFFIXES, RENDER_SUFFIXES, WEB_SUFFIXES
+from emmd_cli.drawing.render_web import write_glb, write_html
 from emmd_cli.drawing.scene import FRUSTUM_COLOUR, PLASMA, UTILITY_LABEL, RenderScene, build_scene, colormap, decimate, \
     face_normals, lambert
 from emmd_cli.trajectory import Trajectory
 
-PREVIEW_SUFFIXES = (".png", ".pdf", ".svg", ".jpg")  # pictures (matplotlib)
-RENDER_SUFFIXES = PREVIEW_SUFFIXES + WEB_SUFFIXES     # what emmd render and plan --preview write
 VIEWS = ((20, -60, "z"), (15, -75, "y"))  # elevation, azimuth (degrees), vertical axis
 _MAX_DRAWN = 4000   # samples drawn as dots
 _MAX_FACES = 20000  # faces per matplotlib view (decimated beyond)

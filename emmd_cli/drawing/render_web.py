@@ -29,7 +29,6 @@ import trimesh
 from emmd_cli.io import atomic_write
 from emmd_cli.drawing.scene import FRUSTUM_COLOUR, PLASMA, UTILITY_LABEL, RenderScene, css_gradient, decimate
 
-WEB_SUFFIXES = (".html", ".glb")
 HTML_MAX_FACES = 200_000   # beyond: decimated (the page redraws the whole mesh on every move)
 HTML_MAX_SAMPLES = 20_000  # samples drawn as dots without a mesh (evenly thinned beyond)
 _TUBE_SIDES = 8

@@ -24,11 +24,11 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from emmd_cli.domains.load import bundled_meshes
-from emmd_cli.domains.mesh import MESH_SUFFIXES
+from emmd_cli.domains.surface import MESH_SUFFIXES
 from emmd_cli.errors import InputError
 from emmd_cli.io import read_trajectory
 from emmd_cli.geometry.lie import matrix_from_quat
-from emmd_cli.metrics import DEFAULT_HALF_FOV
+from emmd_cli.geometry.sensor import DEFAULT_HALF_FOV
 from emmd_cli.pipelines.types import PlanRequest
 from emmd_cli.sampling import build_samples
 from emmd_cli.trajectory import Trajectory

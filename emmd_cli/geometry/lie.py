@@ -1,4 +1,4 @@
-"""SO(3) and SE(3): small immutable groups (exp, log, inverse, multiply) and batched array functions.
+"""Rotations: batched SO(3) array functions (exp, log, quaternions, Jacobians) and camera frames.
 
 Conventions: angles in radians; rotation vectors phi (axis * angle); quaternions are
 ``wxyz`` = (qw, qx, qy, qz), unit, with qw >= 0 when produced here. SE(3) tangent
@@ -6,14 +6,11 @@ vectors are (rho, phi): translation part first. Batched functions take (..., 3)
 arrays. Formulas switch to Taylor series below 1e-4 rad and go through unit
 quaternions, so exp/log stay accurate near 0 and near pi.
 
-The classes :class:`SO3` and :class:`SE3` are the plain reference implementation: the tests
-check the group axioms on them and the Numba SE(3) kernel (:mod:`emmd_cli.kernels.se3`)
-against them; the planner itself uses the batched array functions.
+The plain group classes that the tests check the group axioms and the Numba SE(3) kernel
+(:mod:`emmd_cli.kernels.se3`) against are the tests' reference oracle (``tests/lie_reference.py``).
 """
 
 from __future__ import annotations
-
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -113,91 +110,6 @@ def right_jacobian(phi: np.ndarray) -> np.ndarray:
     """J_r(phi) (..., 3, 3): Exp(phi + d) ~= Exp(phi) Exp(J_r(phi) d) for small d."""
     K, a, b = _jacobian_terms(phi)
     return np.eye(3) - a * K + b * (K @ K)
-
-
-def _se3_V(phi: np.ndarray) -> np.ndarray:
-    """The SO(3) left Jacobian V(phi), which maps rho to the SE(3) translation."""
-    K, a, b = _jacobian_terms(phi)
-    return np.eye(3) + a * K + b * (K @ K)
-
-
-@dataclass(frozen=True)
-class SO3:
-    """A rotation, stored as a unit quaternion ``wxyz``."""
-
-    wxyz: tuple[float, float, float, float]
-
-    @staticmethod
-    def identity() -> "SO3":
-        return SO3((1.0, 0.0, 0.0, 0.0))
-
-    @staticmethod
-    def exp(phi) -> "SO3":
-        return SO3(tuple(quat_from_rotvec(phi).tolist()))
-
-    @staticmethod
-    def from_matrix(R) -> "SO3":
-        return SO3(tuple(quat_from_matrix(R).tolist()))
-
-    def log(self) -> np.ndarray:
-        return rotvec_from_quat(np.array(self.wxyz))
-
-    def as_matrix(self) -> np.ndarray:
-        return matrix_from_quat(np.array(self.wxyz))
-
-    def inverse(self) -> "SO3":
-        w, x, y, z = self.wxyz
-        return SO3((w, -x, -y, -z))
-
-    def multiply(self, other: "SO3") -> "SO3":
-        w1, x1, y1, z1 = self.wxyz
-        w2, x2, y2, z2 = other.wxyz
-        return SO3((w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                    w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2))
-
-    def apply(self, v) -> np.ndarray:
-        return self.as_matrix() @ np.asarray(v, dtype=float)
-
-
-@dataclass(frozen=True)
-class SE3:
-    """A rigid transform x -> R x + t (rotation ``SO3``, translation t)."""
-
-    rotation: SO3
-    translation: tuple[float, float, float]
-
-    @staticmethod
-    def identity() -> "SE3":
-        return SE3(SO3.identity(), (0.0, 0.0, 0.0))
-
-    @staticmethod
-    def exp(xi) -> "SE3":
-        """Tangent (rho, phi) -> transform; t = V(phi) rho."""
-        xi = np.asarray(xi, dtype=float)
-        rho, phi = xi[:3], xi[3:]
-        return SE3(SO3.exp(phi), tuple((_se3_V(phi) @ rho).tolist()))
-
-    def log(self) -> np.ndarray:
-        phi = self.rotation.log()
-        rho = np.linalg.solve(_se3_V(phi), np.array(self.translation))
-        return np.concatenate([rho, phi])
-
-    def inverse(self) -> "SE3":
-        Rinv = self.rotation.inverse()
-        return SE3(Rinv, tuple((-Rinv.apply(self.translation)).tolist()))
-
-    def multiply(self, other: "SE3") -> "SE3":
-        return SE3(self.rotation.multiply(other.rotation),
-                   tuple((self.rotation.apply(other.translation) + np.array(self.translation)).tolist()))
-
-    def apply(self, v) -> np.ndarray:
-        return self.rotation.apply(v) + np.array(self.translation)
-
-    def as_matrix(self) -> np.ndarray:
-        M = np.eye(4)
-        M[:3, :3] = self.rotation.as_matrix()
-        M[:3, 3] = self.translation
-        return M
 
 
 def camera_rotation_looking(direction: np.ndarray) -> np.ndarray:

@@ -15,7 +15,7 @@ The smallest tilt with a usable candidate that sees s wins, and among its azimut
 from the surface. The target then looks from there at s (view direction -u). Samples that no
 candidate sees are hidden: the drone gives them zero weight (:mod:`emmd_cli.pipelines.drone`).
 
-The largest tilt, 0.9 rad, stays below the sensor's largest incidence (``metrics.DEFAULT_MAX_INCIDENCE``,
+The largest tilt, 0.9 rad, stays below the sensor's largest incidence (``sensor.DEFAULT_MAX_INCIDENCE``,
 1.3 rad), so that a camera near the target, not exactly at it, still sees s at an angle it accepts.
 Cost: one signed distance and at most one ray per sample and candidate (about 0.1 to 0.4 s for
 2,000 samples of the truss bridge). Lengths in domain units, angles in radians. Without a mesh
@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from emmd_cli.metrics import DEFAULT_MAX_INCIDENCE
+from emmd_cli.geometry.sensor import DEFAULT_MAX_INCIDENCE
 from emmd_cli.geometry.visibility import Occluder
 
 TILTS = (0.3, 0.6, 0.9)  # radians from the normal, tried in this order (all below DEFAULT_MAX_INCIDENCE)

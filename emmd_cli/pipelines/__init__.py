@@ -1,16 +1,23 @@
-"""One pipeline per robot, one signature: ``build(problem, spec, request) -> PlanProblem`` adds the
-robot's options to the shared problem, ``solve(problem, progress, log) -> Plan`` plans it.
+"""One pipeline per robot, one signature: ``check_request(request, agents)`` refuses what the robot
+cannot plan before anything is loaded, ``build(problem, spec, request) -> PlanProblem`` adds the robot's
+options to the shared problem, ``solve(problem, progress, log) -> Plan`` plans it.
 
-``PIPELINES`` maps the ``--robot`` names to their modules, as ``baselines.METHODS``
-does for methods; :func:`emmd_cli.planner.solve` is a lookup in it.
+``PIPELINES`` maps the ``--robot`` names to their modules, as ``baselines.METHODS`` does for methods;
+:func:`pipeline` imports the one asked for (a point robot's plan does not import the camera robots'
+geometry), and :func:`emmd_cli.planner.solve` is a lookup through it.
 """
 
 from __future__ import annotations
 
-from emmd_cli.pipelines import drone, panda, point
+import importlib
 
 PIPELINES = {
-    "point": point,    # positions of A agents (2-D or 3-D)
-    "drone": drone,    # camera poses in free flight
-    "panda": panda,    # a Franka Panda's joint angles, its wrist camera's poses by forward kinematics
+    "point": "emmd_cli.pipelines.point",    # positions of A agents (2-D or 3-D)
+    "drone": "emmd_cli.pipelines.drone",    # camera poses in free flight
+    "panda": "emmd_cli.pipelines.panda",    # a Franka Panda's joint angles, its wrist camera's poses by forward kinematics
 }
+
+
+def pipeline(robot: str):
+    """The pipeline module of ``robot`` (a key of :data:`PIPELINES`)."""
+    return importlib.import_module(PIPELINES[robot])

@@ -19,6 +19,7 @@ from emmd_cli.geometry import lie
 from emmd_cli.geometry.clearance import ExactSurface, SurfaceDistance
 from emmd_cli.errors import InputError, positive
 from emmd_cli.geometry import polyline
+from emmd_cli.geometry.sensor import DEFAULT_RANGE_FACTOR, camera_visibility, seen_shares, sensor_model
 from emmd_cli.metrics import max_step
 from emmd_cli.objective import SE3EMMD, PoseEMMD
 from emmd_cli.pipelines.types import CameraOptions, PlanProblem, PlanRequest
@@ -162,6 +163,17 @@ def scores(problem: PlanProblem, fr: CameraFrame, P: np.ndarray, R: np.ndarray) 
         "rotation_bandwidth": cam.sigma_r, "kernel": cam.kernel,
     }
 
+
+def seen_scores(problem: PlanProblem, P: np.ndarray, R: np.ndarray) -> tuple[dict, np.ndarray]:
+    """What every camera robot's cameras see (positions P in domain units, rotations R; range
+    ``DEFAULT_RANGE_FACTOR`` x stand-off, occlusion by the mesh when there is one): the seen shares
+    (:func:`emmd_cli.geometry.sensor.seen_shares`) with ``coverage`` the seen area share, and the
+    boolean (M,) of the samples seen."""
+    max_range = DEFAULT_RANGE_FACTOR * problem.standoff
+    free, seen = camera_visibility(problem.domain.surface, problem.normals, P, R[:, :, 2], max_range,
+                                   mesh=problem.domain.mesh)
+    shares = seen_shares(free, seen, problem.weights, sensor_model(max_range, occlusion=seen is not None))
+    return {**shares, "coverage": shares["seen_area_share"]}, (free if seen is None else seen)
 
 
 def chord_blocker(fr: CameraFrame):

@@ -24,7 +24,6 @@ from emmd_cli.solver import restarts
 from emmd_cli.errors import InputError
 from emmd_cli.initial import initial_paths
 from emmd_cli.kernels.warmup import warm_up
-from emmd_cli.metrics import DEFAULT_RANGE_FACTOR, camera_metrics
 from emmd_cli.solver.optimize import emmd_cost
 from emmd_cli.pipelines import camera
 from emmd_cli.pipelines.point import per_agent
@@ -36,6 +35,8 @@ from emmd_cli.trajectory import Trajectory
 from emmd_cli.solver.verdict import check_fixed, check_steps, check_turns
 from emmd_cli.geometry.viewpoints import viewpoints
 from emmd_cli.geometry.visibility import as_occluder
+
+check_request = camera.check_request  # what a camera robot needs of the request
 
 
 def build(problem: PlanProblem, spec, req) -> PlanProblem:
@@ -136,8 +137,6 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     metrics = {**camera.scores(problem, fr, P, R), "max_turn": float(turns.max()), "max_turn_bound": cam.turn,
                "mmd2_viewpoints": float(mmd2_views), **seen_from.report(), "viewpoint_seconds": t_view,
                **solver_metrics(problem, res, verdict, rounds, seconds)}
-    seen = camera_metrics(problem.domain.surface, problem.normals, problem.weights, P, R[:, :, 2],
-                          DEFAULT_RANGE_FACTOR * problem.standoff, mesh=problem.domain.mesh)  # with occlusion
-    metrics.update(seen, coverage=seen["seen_area_share"])
+    metrics.update(camera.seen_scores(problem, P, R)[0])
     states = np.concatenate([P, lie.quat_from_matrix(R)], axis=1)[None]
     return Plan(trajectory=Trajectory("drone", states), problem=problem, metrics=metrics, config=problem.config())

@@ -32,7 +32,6 @@ from emmd_cli.errors import InputError
 from emmd_cli.initial import open_tour, spread_points
 from emmd_cli.kernels.kinematics import forward
 from emmd_cli.kernels.warmup import warm_up
-from emmd_cli.metrics import DEFAULT_RANGE_FACTOR, camera_visibility, sensor_model
 from emmd_cli.solver.optimize import Stage, emmd_cost
 from emmd_cli.pipelines import camera
 from emmd_cli.pipelines.report import solver_metrics
@@ -141,6 +140,8 @@ def _joints(value, what: str, default: np.ndarray | None) -> np.ndarray | None:
         raise InputError(f"robot.{what}: joint {bad + 1} = {q[bad]:g} rad is outside [{Q_MIN[bad]:g}, {Q_MAX[bad]:g}]")
     return q
 
+check_request = camera.check_request  # what a camera robot needs of the request
+
 
 def build(problem: PlanProblem, spec, req) -> PlanProblem:
     """Start / end joint angles (start: the ready pose by default), time step and camera offset."""
@@ -155,10 +156,10 @@ def build(problem: PlanProblem, spec, req) -> PlanProblem:
 
 def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     """The starts (the held start pose: a wide-kernel stage, then the requested bandwidth; the sweeps:
-    the requested bandwidth), the best feasible kept; exact joint limits; seen share of the faces of interest."""
-    cam, arm = problem.camera, problem.panda
+    the requested bandwidth), the best feasible kept after restoration; exact joint limits; seen share of
+    the faces of interest."""
+    cam = problem.camera
     warm_up("pose", "kinematics", "segments", "se3" if cam.kernel == "se3" else None)
-    T = problem.horizon
     t0 = time.perf_counter()
     fr = camera.frame(problem)
     reachable = np.linalg.norm(problem.targets - SHOULDER, axis=1) <= REACH
@@ -166,13 +167,27 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
         raise InputError(f"the object lies out of the arm's reach (every target is more than {REACH} m from "
                          "the shoulder); move it closer with robot.object_pose")
     weights = camera.usable_weights(problem, fr, reachable, "reachable target pose")
+    prepare, stages = _starts(problem, fr, weights)
+    kept, (z, verdict, rounds) = restarts.solve_each(prepare, problem.solver, stages, _finisher(problem, fr),
+                                                     progress, log)
+    seconds = time.perf_counter() - t0
+    metrics = {"unreachable_targets": int((~reachable).sum()),
+               **solver_metrics(problem, kept, verdict, rounds, seconds)}
+    return _score(problem, fr, kept.start.robot, z, metrics)
 
-    def make_robot():
-        return PandaRobot(horizon=T, dt=arm.dt, tool=arm.tool, centre=fr.centre, scale=fr.scale,
-                          start=arm.joint_start, end=arm.joint_end, clearance=fr.clearance,
-                          surface=fr.surface.copy(), smoothness=problem.solver.smoothness)
 
-    robot = make_robot()
+def _robot(problem: PlanProblem, fr: camera.CameraFrame) -> PandaRobot:
+    arm = problem.panda
+    return PandaRobot(horizon=problem.horizon, dt=arm.dt, tool=arm.tool, centre=fr.centre, scale=fr.scale,
+                      start=arm.joint_start, end=arm.joint_end, clearance=fr.clearance, surface=fr.surface.copy(),
+                      smoothness=problem.solver.smoothness)
+
+
+def _starts(problem: PlanProblem, fr: camera.CameraFrame, weights: np.ndarray):
+    """``prepare(seed) -> Start`` (the first seed holds the arm at its start configuration, the others
+    sweep) and the held start's stages (a wide kernel first when the arm starts far from the object)."""
+    cam, arm, T = problem.camera, problem.panda, problem.horizon
+    robot = _robot(problem, fr)
     z_still = np.tile(arm.joint_start, T)
     camera.check_start(problem, fr, robot.poses(z_still)[0][0] * fr.scale + fr.centre, "the camera at the start pose")
     start_distance = float(np.linalg.norm(robot.poses(z_still)[0][0] - fr.targets[weights > 0].mean(axis=0)))
@@ -180,12 +195,20 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     stages = (Stage(wide, WIDE_SHARE), Stage(1.0, 1.0 - WIDE_SHARE)) if wide > 1.0 else (Stage(),)
 
     def prepare(seed):
-        r = make_robot()
+        r = _robot(problem, fr)
         held = seed == problem.solver.seed  # the first start: the arm held at its start configuration
         z0 = z_still if held else _sweep(problem, fr, weights, r, seed).ravel()
         own = stages if held else (Stage(),)  # a sweep starts at the object: no wide stage
         obj = {f: camera.objective(fr.targets, fr.views, weights, f, cam) for f in {1.0, *(st.factor for st in own)}}
         return restarts.Start(r, lambda f: emmd_cost(r, obj[f], T), z0, stages=own)
+
+    return prepare, stages
+
+
+def _finisher(problem: PlanProblem, fr: camera.CameraFrame):
+    """``finish(start, z) -> (z, verdict, rounds)``: the restoration against the exact verdict (joint
+    limits exactly, joint velocities, start and end, the camera's clearance along every segment)."""
+    arm, T = problem.panda, problem.horizon
 
     def finish(start, z):
         r = start.robot
@@ -200,27 +223,25 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
 
         return restore(r, z, verdict_of, fr.exact(), lambda z: fr.segment_u(r.poses(z)[0]), problem.solver.tol)
 
-    kept, (z, verdict, rounds) = restarts.solve_each(prepare, problem.solver, stages, finish, progress, log)
-    robot = kept.start.robot
-    seconds = time.perf_counter() - t0
+    return finish
 
+
+def _score(problem: PlanProblem, fr: camera.CameraFrame, robot: PandaRobot, z: np.ndarray, metrics: dict) -> Plan:
+    """The plan in domain units (joints, then the camera pose) with every metric: the camera robots' scores,
+    the seen shares (:func:`emmd_cli.pipelines.camera.seen_scores`, as the drone's), those of the faces of
+    interest, and the joint-limit and velocity margins."""
     Q = robot.joints(z)
     P_int, R = robot.poses(z)
     P = P_int * fr.scale + fr.centre
-    free, seen = camera_visibility(problem.domain.surface, problem.normals, P, R[:, :, 2],
-                                   DEFAULT_RANGE_FACTOR * problem.standoff, mesh=problem.domain.mesh)
-    seen = free if seen is None else seen  # occluded by the object's mesh when there is one
+    shares, seen = camera.seen_scores(problem, P, R)
     interest = problem.weights > problem.weights.min() * (1 + 1e-9)
     metrics = {
-        **camera.scores(problem, fr, P, R), "coverage": float(seen.mean()), "seen_area_share": float(seen.mean()),
-        "seen_area_share_unoccluded": float(free.mean()),
-        "sensor": sensor_model(DEFAULT_RANGE_FACTOR * problem.standoff, occlusion=problem.domain.mesh is not None),
+        **camera.scores(problem, fr, P, R), **shares,
         "seen_share_of_interest": float(seen[interest].mean()) if interest.any() else None,
         "seen_share_elsewhere": float(seen[~interest].mean()) if (~interest).any() and interest.any() else None,
         "joint_limit_margin": float(min(np.min(Q - robot.q_min), np.min(robot.q_max - Q))),
         "max_velocity_ratio": float(np.max(np.abs(np.diff(Q, axis=0)) / robot.vstep)),
-        "unreachable_targets": int((~reachable).sum()), "dt": arm.dt,
-        **solver_metrics(problem, kept, verdict, rounds, seconds),
+        "dt": problem.panda.dt, **metrics,
     }
     states = np.concatenate([Q, P, lie.quat_from_matrix(R)], axis=1)[None]
     return Plan(trajectory=Trajectory("panda", states), problem=problem, metrics=metrics, config=problem.config())

@@ -21,7 +21,7 @@ from emmd_cli.initial import initial_paths
 from emmd_cli.kernels.warmup import warm_up
 from emmd_cli.metrics import trajectory_metrics
 from emmd_cli.objective import EMMD
-from emmd_cli.solver.optimize import Outcome, Stage, emmd_cost
+from emmd_cli.solver.optimize import OptimizeResult, Stage, emmd_cost
 from emmd_cli.pipelines.report import solver_metrics
 from emmd_cli.pipelines.types import Plan, PlanProblem
 from emmd_cli.solver.restoration import restore
@@ -43,6 +43,10 @@ def per_agent(value, agents: int, dim: int, what: str) -> np.ndarray | None:
     if arr.shape != (agents, dim):
         raise InputError(f"robot.{what}: expected {dim} coordinates (or {agents} rows of {dim}), got shape {arr.shape}")
     return arr
+
+
+def check_request(req, agents: int) -> None:
+    """Nothing to refuse before loading: a point robot's options are checked against the domain."""
 
 
 def build(problem: PlanProblem, spec, req) -> PlanProblem:
@@ -176,7 +180,7 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
 
     if (problem.horizon - 1) * problem.step < STILL * problem.sigma:
         paths = standing_still(problem)
-        res = restarts.Result(None, Outcome(paths.ravel(), 0.0, 0, 0, "standing still"), 0, [], [])
+        res = restarts.RestartsResult(None, OptimizeResult(paths.ravel(), 0.0, 0, 0, "standing still"), 0, [], [])
         verdict, rounds = point_verdict(problem, paths), 0
     else:
         res = restarts.run(prepare, s, stages, progress, log)

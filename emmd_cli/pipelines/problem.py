@@ -1,5 +1,5 @@
 """``build_problem(request) -> PlanProblem``: everything every robot needs, validated, then the
-robot's pipeline adds its own options (``PIPELINES[robot].build``).
+robot's pipeline adds its own options (``pipeline(robot).build``).
 
 Defaults (:mod:`emmd_cli.defaults`) scale with the domain and never with the seed:
 bandwidth ``auto`` is :func:`emmd_cli.initial.auto_bandwidth` of reference samples
@@ -21,9 +21,9 @@ from emmd_cli import defaults
 from emmd_cli.compress import compress
 from emmd_cli.errors import InputError, positive
 from emmd_cli.initial import auto_bandwidth
-from emmd_cli.pipelines import PIPELINES
-from emmd_cli.pipelines.camera import check_request
-from emmd_cli.pipelines.types import PlanProblem, PlanRequest, SolverSettings
+from emmd_cli.pipelines import PIPELINES, pipeline
+from emmd_cli.pipelines.types import PlanProblem, PlanRequest
+from emmd_cli.solver.settings import SolverSettings
 from emmd_cli.solver.restarts import default_restarts
 from emmd_cli.sampling import REFERENCE_SEED, build_samples, reference
 from emmd_cli.spec import load_spec
@@ -75,8 +75,7 @@ def build_problem(req: PlanRequest) -> PlanProblem:
     if req.robot not in PIPELINES:
         raise InputError(f"robot '{req.robot}' is not available (available: {', '.join(PIPELINES)})")
     camera = req.robot in defaults.CAMERA_ROBOTS
-    if camera:
-        check_request(req, agents)
+    pipeline(req.robot).check_request(req, agents)
     check_memory(horizon, agents, req.samples or spec.sampling.count or defaults.SAMPLES, 3)
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
@@ -119,5 +118,5 @@ def build_problem(req: PlanRequest) -> PlanProblem:
         rtol=spec.solver.rtol if spec.solver.rtol is not None else defaults.RTOL)
     problem = PlanProblem(robot=req.robot, samples=samples, sigma=float(sigma), step=float(step), horizon=horizon,
                           agents=agents, solver=settings, bounds=bounds, compressed=compressed)
-    problem = PIPELINES[req.robot].build(problem, spec, req)
+    problem = pipeline(req.robot).build(problem, spec, req)
     return replace(problem, seconds={"load": t_load - t0, "prepare": time.perf_counter() - t_load})

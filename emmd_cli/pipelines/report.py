@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 from emmd_cli.pipelines.types import PlanProblem
-from emmd_cli.solver.restarts import Result
+from emmd_cli.solver.restarts import RestartsResult
 from emmd_cli.solver.verdict import Verdict
 
 SHOWN_VIOLATIONS = 10  # violations listed in the metrics (all are counted)
 
 
-def solver_metrics(problem: PlanProblem, res: Result, verdict: Verdict, restoration_rounds: int,
+def solver_metrics(problem: PlanProblem, res: RestartsResult, verdict: Verdict, restoration_rounds: int,
                    seconds: float) -> dict:
     """The exact verdict of the plan (feasible, the largest violation relative to its bound, the
     violations), the restarts (each start's objective and violation after screening), solver counts,

@@ -6,13 +6,14 @@ rotations are 3 x 3 matrices, quaternions ``qw,qx,qy,qz``.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
 from emmd_cli.compress import Compressed
 from emmd_cli.domains import Domain
 from emmd_cli.sampling import SampleSet
+from emmd_cli.solver.settings import SolverSettings
 from emmd_cli.trajectory import Trajectory
 
 
@@ -38,30 +39,7 @@ class PlanRequest:
     restarts: int | None = None        # initial tours solved, the best kept (default by problem size)
     workers: int | None = None         # threads that solve them (default: the machine's cores)
     compress: bool = True              # point robots: a weighted grid summary of many samples (emmd_cli.compress)
-
-
-@dataclass(frozen=True)
-class SolverSettings:
-    """AL-NCG settings: iteration cap, feasibility tolerance (relative to the bound broken most),
-    running-cost weight, beta rule, coarse-to-fine schedule (point robots), seed of the initial tour,
-    initial tours solved (:mod:`emmd_cli.solver.restarts`) and the threads that solve them, convergence
-    (relative decrease of the objective over 10 iterations below rtol, and feasible: stop), and
-    whether the line search starts from the last step's scale and falls back to backtracking
-    (``emmd_cli.solver.ncg.minimize``; the Panda's)."""
-
-    max_iter: int
-    tol: float
-    smoothness: float
-    beta: str
-    schedule: bool
-    seed: int
-    restarts: int = 1
-    workers: int = 1
-    rtol: float = 0.0
-    backtrack: bool = False
-
-    def as_dict(self) -> dict:
-        return asdict(self)
+    cache: bool = True                 # meshes from the repaired-mesh cache (emmd_cli.domains.cache)
 
 
 @dataclass(frozen=True)

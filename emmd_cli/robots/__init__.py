@@ -8,12 +8,12 @@ A new robot is one module here plus one pipeline in :mod:`emmd_cli.pipelines`.
 
 from __future__ import annotations
 
-from typing import Callable, Protocol
+from typing import Protocol
 
 import numpy as np
 
-# A constraint block: z -> (values, vjp) with vjp(v) = J(z)^T v.
-Block = tuple[np.ndarray, Callable[[np.ndarray], np.ndarray]]
+from emmd_cli.solver.problem import Block
+
 
 
 class Robot(Protocol):
@@ -24,7 +24,7 @@ class Robot(Protocol):
     - ``chain(z, gP, gD)``: the gradient in z of a function of the poses, from its gradients in
       the positions (N, d) and in body rotation increments d (R -> R Exp(d), (N, 3) or None);
     - ``running_cost(z) -> (value, gradient)``;
-    - ``equality(z)`` / ``inequality(z)``: constraint blocks (h = 0, g <= 0), see :data:`Block`;
+    - ``equality(z)`` / ``inequality(z)``: constraint blocks (h = 0, g <= 0), see :data:`emmd_cli.solver.problem.Block`;
     - ``violation(z)``: the largest violation relative to the bound it breaks (0 when feasible);
     - ``recentre(z)``: a re-parametrization between outer iterations that leaves every pose unchanged;
     - ``freeze(z)``: linearize the clearance at z (None restores the exact function);
@@ -51,11 +51,6 @@ class Robot(Protocol):
     def freeze(self, z: np.ndarray | None) -> None: ...
 
     def finish(self, z: np.ndarray) -> np.ndarray: ...
-
-
-def no_constraint(z: np.ndarray) -> Block:
-    """An empty constraint block."""
-    return np.zeros(0), lambda v: np.zeros_like(z)
 
 
 def acceleration_cost(X: np.ndarray) -> tuple[float, np.ndarray]:

@@ -26,7 +26,8 @@ import numpy as np
 from emmd_cli.geometry import lie
 from emmd_cli.geometry.clearance import clearance_points, waypoint_gradient
 
-from emmd_cli.robots import acceleration_cost, no_constraint
+from emmd_cli.robots import acceleration_cost
+from emmd_cli.solver.problem import no_constraint
 
 
 def _vee_skew(W: np.ndarray) -> np.ndarray:

@@ -19,7 +19,8 @@ import numpy as np
 
 from emmd_cli.geometry.clearance import clearance_points, waypoint_gradient
 from emmd_cli.kernels.kinematics import forward
-from emmd_cli.robots import acceleration_cost, no_constraint
+from emmd_cli.robots import acceleration_cost
+from emmd_cli.solver.problem import no_constraint
 
 Q_MIN = np.array([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973])
 Q_MAX = np.array([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973])

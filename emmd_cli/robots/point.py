@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from emmd_cli.robots import no_constraint
+from emmd_cli.solver.problem import no_constraint
 
 
 @dataclass(frozen=True)

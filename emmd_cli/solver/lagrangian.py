@@ -6,7 +6,7 @@ Problem: minimize f(z) subject to h(z) = 0 and g(z) <= 0. The inner problem
 
 is minimized by :func:`emmd_cli.solver.ncg.minimize`, warm-started from the last
 iterate. Outer updates: lam += rho h, mu = max(0, mu + rho g), rho *= gamma when
-the violation did not shrink by the factor tau. ``run(problem) -> Result`` with
+the violation did not shrink by the factor tau. ``run(problem, z0, settings) -> ALResult`` with
 iterations, evaluations and the stopping reason, as in pymanopt.
 """
 
@@ -19,38 +19,8 @@ from typing import Callable
 import numpy as np
 
 from emmd_cli.solver.ncg import minimize
-
-# A constraint block: z -> (values, vjp) where vjp(v) = J(z)^T v.
-ConstraintFn = Callable[[np.ndarray], tuple[np.ndarray, Callable[[np.ndarray], np.ndarray]]]
-
-
-@dataclass
-class Problem:
-    """Smooth cost, equality and inequality blocks, and the reported violation measure."""
-
-    cost: Callable[[np.ndarray], tuple[float, np.ndarray]]
-    equality: ConstraintFn | None = None
-    inequality: ConstraintFn | None = None
-    violation: Callable[[np.ndarray], float] | None = None
-    recentre: Callable[[np.ndarray], np.ndarray] | None = None  # re-parametrize between outer iterations
-
-
-@dataclass
-class Options:
-    max_iter: int = 400        # total NCG iterations over all outer iterations
-    tol: float = 1e-3          # feasibility: problem.violation(z) <= tol
-    gtol: float = 1e-5         # stationarity: largest entry of grad L
-    rtol: float = 0.0          # convergence: relative decrease of L over ``window`` NCG iterations (0: off)
-    window: int = 10
-    inner_iter: int = 60       # NCG iterations per outer iteration at most
-    rho0: float = 10.0
-    gamma: float = 10.0
-    tau: float = 0.5
-    rho_max: float = 1e8
-    max_outer: int = 50
-    beta: str = "polak-ribiere"
-    backtrack: bool = False    # scale-aware first trial steps, and a backtracking fallback (ncg.minimize)
-
+from emmd_cli.solver.problem import Problem
+from emmd_cli.solver.settings import SolverSettings
 
 @dataclass
 class Multipliers:
@@ -75,7 +45,7 @@ class Record:
 
 
 @dataclass
-class Result:
+class ALResult:
     z: np.ndarray
     cost: float
     max_violation: float
@@ -87,28 +57,20 @@ class Result:
     multipliers: Multipliers = field(default_factory=Multipliers)
 
 
-def _block(fn, z):
-    if fn is None:
-        return np.zeros(0), (lambda v: np.zeros_like(z))
-    return fn(z)
-
-
 def max_violation(problem: Problem, z: np.ndarray) -> float:
     if problem.violation is not None:
         return float(problem.violation(z))
-    h, _ = _block(problem.equality, z)
-    g, _ = _block(problem.inequality, z)
+    (h, _), (g, _) = problem.blocks(z)
     return float(max(np.max(np.abs(h), initial=0.0), np.max(g, initial=0.0)))
 
 
-def run(problem: Problem, z0: np.ndarray, options: Options | None = None,
-        start: Multipliers | None = None, callback: Callable[[Record], None] | None = None) -> Result:
+def run(problem: Problem, z0: np.ndarray, settings: SolverSettings | None = None,
+        start: Multipliers | None = None, callback: Callable[[Record], None] | None = None) -> ALResult:
     """Solve ``problem`` from ``z0``; ``callback(record)`` after each outer step."""
-    opt = options or Options()
+    opt = settings or SolverSettings()
     t0 = time.perf_counter()
     z = np.array(z0, dtype=float)
-    h, _ = _block(problem.equality, z)
-    g, _ = _block(problem.inequality, z)
+    (h, _), (g, _) = problem.blocks(z)
     start = start or Multipliers()
     lam = start.lam if start.lam is not None and start.lam.shape == h.shape else np.zeros_like(h)
     mu = start.mu if start.mu is not None and start.mu.shape == g.shape else np.zeros_like(g)
@@ -116,8 +78,7 @@ def run(problem: Problem, z0: np.ndarray, options: Options | None = None,
 
     def lagrangian(z):
         f, df = problem.cost(z)
-        h, hvjp = _block(problem.equality, z)
-        g, gvjp = _block(problem.inequality, z)
+        (h, hvjp), (g, gvjp) = problem.blocks(z)
         val, grad = f, df.copy()
         if h.size:
             val += lam @ h + 0.5 * rho * (h @ h)
@@ -142,8 +103,7 @@ def run(problem: Problem, z0: np.ndarray, options: Options | None = None,
         iterations += inner.iterations
         evaluations += inner.evaluations
         outer += 1
-        h, _ = _block(problem.equality, z)
-        g, _ = _block(problem.inequality, z)
+        (h, _), (g, _) = problem.blocks(z)
         viol = max_violation(problem, z)
         if callback is not None:
             callback(Record(outer, iterations, float(inner.f), viol, float(rho), step))
@@ -161,6 +121,6 @@ def run(problem: Problem, z0: np.ndarray, options: Options | None = None,
             rho = min(rho * opt.gamma, opt.rho_max)
         prev_viol = viol
     f, _ = problem.cost(z)
-    return Result(z=z, cost=float(f), max_violation=max_violation(problem, z), iterations=iterations,
+    return ALResult(z=z, cost=float(f), max_violation=max_violation(problem, z), iterations=iterations,
                   evaluations=evaluations + 1, outer_iterations=outer, stop_reason=reason,
                   seconds=time.perf_counter() - t0, multipliers=Multipliers(lam, mu, rho))

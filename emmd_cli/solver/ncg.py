@@ -3,6 +3,15 @@
 The beta rules are small strategy functions in a table, as in pymanopt:
 ``BETA_RULES[name](g_new, g_old, d_old) -> beta``. Directions that are not
 descent directions restart from steepest descent.
+
+Scale-aware steps (``backtrack``): SciPy's search tries the step 1 first when it has no
+previous decrease to go by (the first iteration, after a restart to steepest descent), and
+its zoom cannot shrink that by more than about a thousand; where the gradient is 1e5 times
+the useful step (a robot's joint angles under a large penalty) it fails every time, and the
+outer loop stops making progress. With ``backtrack`` every search first tries at most the
+step whose largest entry is twice that of the last step taken, and a search that still fails
+along the steepest descent falls back to Armijo backtracking from that trial; while
+backtracking has to shrink it, the next steps backtrack at once (SciPy's search would fail again).
 """
 
 from __future__ import annotations
@@ -57,7 +66,7 @@ BETA_RULES = {
 
 
 @dataclass
-class InnerResult:
+class NCGResult:
     z: np.ndarray
     f: float
     g: np.ndarray
@@ -100,9 +109,35 @@ def _backtrack(memo: _Memo, z: np.ndarray, d: np.ndarray, f: float, slope: float
     return None, BACKTRACKS
 
 
+def _first_trial(f: float, f_old: float | None, g: np.ndarray, d: np.ndarray,
+                 step: float | None) -> tuple[float | None, float]:
+    """The scale-aware first trial step along d, and the ``f_old`` that makes SciPy's search try it.
+
+    SciPy's first trial is min(1, 1.01 * 2 (f_old - f) / -g.d), 1 without f_old; here it is at most
+    the step whose largest entry is twice the last one's (``step``; none taken yet: SciPy's)."""
+    if step is None or step <= 0:
+        return f_old, 1.0
+    trial = min(1.0, 2.0 * step / float(np.max(np.abs(d))))
+    if f_old is not None and f_old > f:
+        trial = min(trial, 2.02 * (f_old - f) / float(-(g @ d)))
+    return f - trial * float(g @ d) / 2.02, trial
+
+
+def _stop_reason(history: list, f: float, f_new: float, ftol: float, rtol: float, window: int) -> str | None:
+    """"no progress" when the step lowered f by less than ftol x max(1, |f|); else f_new joins the
+    history, and "converged" when the last ``window`` steps together lowered it by less than rtol x
+    max(1, |f_new|) (rtol > 0); else None."""
+    if f - f_new <= ftol * max(1.0, abs(f)):
+        return "no progress"
+    history.append(f_new)
+    if rtol > 0 and len(history) > window and history[-window - 1] - f_new <= rtol * max(1.0, abs(f_new)):
+        return "converged"
+    return None
+
+
 def minimize(fun_grad, z0: np.ndarray, max_iter: int, gtol: float = 1e-6,
              beta: str = "polak-ribiere", ftol: float = 1e-12, rtol: float = 0.0,
-             window: int = 10, backtrack: bool = False, step: float | None = None) -> InnerResult:
+             window: int = 10, backtrack: bool = False, step: float | None = None) -> NCGResult:
     """Minimize a smooth function given as ``fun_grad(z) -> (f, grad)``.
 
     Stops when the largest gradient entry is <= ``gtol`` ("gradient"), when an
@@ -110,17 +145,8 @@ def minimize(fun_grad, z0: np.ndarray, max_iter: int, gtol: float = 1e-6,
     last ``window`` iterations together lowered it by less than ``rtol * max(1, |f|)``
     ("converged"), when
     the line search fails twice in a row ("line search failed") or after
-    ``max_iter`` iterations ("iterations").
-
-    ``backtrack`` (scale-aware steps): SciPy's search tries the step 1 first when it has no
-    previous decrease to go by (the first iteration, after a restart to steepest descent), and
-    its zoom cannot shrink that by more than about a thousand; where the gradient is 1e5 times
-    the useful step (a robot's joint angles under a large penalty) it fails every time, and the
-    outer loop stops making progress. With ``backtrack`` every search first tries at most the
-    step whose largest entry is twice that of the last step taken (``step`` before the first:
-    the last step of the previous call), and a search that still fails along the steepest
-    descent falls back to Armijo backtracking from that trial; while backtracking has to shrink
-    it, the next steps backtrack at once (SciPy's search would fail again).
+    ``max_iter`` iterations ("iterations"). ``backtrack``: scale-aware first steps from ``step``
+    (the last step of the previous call) and a backtracking fallback, see the module docstring.
     """
     rule = BETA_RULES[beta]
     memo = _Memo(fun_grad)
@@ -138,14 +164,7 @@ def minimize(fun_grad, z0: np.ndarray, max_iter: int, gtol: float = 1e-6,
             break
         if g @ d >= 0:
             d = -g
-        previous, trial = f_old, 1.0
-        if backtrack and step is not None and step > 0:
-            # SciPy's first trial is min(1, 1.01 * 2 (f_old - f) / -g.d), 1 without f_old; here at
-            # most the step whose largest entry is twice the last one's (the f_old that gives it)
-            trial = min(1.0, 2.0 * step / float(np.max(np.abs(d))))
-            if f_old is not None and f_old > f:
-                trial = min(trial, 2.02 * (f_old - f) / float(-(g @ d)))
-            previous = f - trial * float(g @ d) / 2.02
+        previous, trial = _first_trial(f, f_old, g, d, step) if backtrack else (f_old, 1.0)
         alpha = None
         if not stiff:
             with warnings.catch_warnings():
@@ -166,15 +185,10 @@ def minimize(fun_grad, z0: np.ndarray, max_iter: int, gtol: float = 1e-6,
         step = alpha * float(np.max(np.abs(d)))
         f_new, g_new = memo(z)
         it += 1
-        if f - f_new <= ftol * max(1.0, abs(f)):
-            f, g = f_new, g_new
-            reason = "no progress"
-            break
-        history.append(f_new)
-        if rtol > 0 and len(history) > window and history[-window - 1] - f_new <= rtol * max(1.0, abs(f_new)):
-            f, g = f_new, g_new
-            reason = "converged"
+        stop = _stop_reason(history, f, f_new, ftol, rtol, window)
+        if stop is not None:
+            f, g, reason = f_new, g_new, stop
             break
         d = -g_new + rule(g_new, g, d) * d
         f_old, f, g = f, f_new, g_new
-    return InnerResult(z=z, f=f, g=g, iterations=it, evaluations=memo.evaluations, reason=reason, step=step)
+    return NCGResult(z=z, f=f, g=g, iterations=it, evaluations=memo.evaluations, reason=reason, step=step)

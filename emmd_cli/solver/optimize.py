@@ -17,6 +17,8 @@ from typing import Callable
 import numpy as np
 
 from emmd_cli.solver import lagrangian
+from emmd_cli.solver.problem import Problem
+from emmd_cli.solver.settings import SolverSettings
 from emmd_cli.solver.projection import project_linearized
 from emmd_cli.robots import Robot
 
@@ -32,7 +34,7 @@ class Stage:
 
 
 @dataclass(frozen=True)
-class Outcome:
+class OptimizeResult:
     """The final iterate, its violation (``robot.violation``), and what it took: NCG iterations, cost
     evaluations, the last stop reason."""
 
@@ -57,12 +59,12 @@ def emmd_cost(robot: Robot, objective, n: int) -> Cost:
     return cost
 
 
-def optimize(robot: Robot, cost_for: Callable[[float], Cost], z0: np.ndarray, settings,
+def optimize(robot: Robot, cost_for: Callable[[float], Cost], z0: np.ndarray, settings: SolverSettings,
              stages: tuple[Stage, ...] = (Stage(),), progress: Callable[[int, int], None] | None = None,
-             log: Callable[[lagrangian.Record], None] | None = None, project: bool = True) -> Outcome:
+             log: Callable[[lagrangian.Record], None] | None = None, project: bool = True) -> OptimizeResult:
     """Minimize ``cost_for(factor)`` stage by stage under the robot's constraints, then project.
 
-    settings: :class:`emmd_cli.pipelines.types.SolverSettings` (max_iter, tol, beta, rtol);
+    settings: the whole budget (``max_iter``, shared out by the stages) and the solver's constants;
     progress(done, total) counts NCG iterations over all stages; log receives every outer step;
     ``project=False`` skips the final projection and exact pass (a restart's screening).
     """
@@ -70,10 +72,9 @@ def optimize(robot: Robot, cost_for: Callable[[float], Cost], z0: np.ndarray, se
     iterations = evaluations = 0
     reason = "iterations"
     for stage in stages:
-        problem = lagrangian.Problem(cost=cost_for(stage.factor), equality=robot.equality, inequality=robot.inequality,
-                                 violation=robot.violation, recentre=robot.recentre)
-        options = lagrangian.Options(max_iter=max(1, int(round(stage.share * settings.max_iter))), tol=settings.tol,
-                                 beta=settings.beta, rtol=settings.rtol, backtrack=settings.backtrack)
+        problem = Problem(cost=cost_for(stage.factor), equality=robot.equality, inequality=robot.inequality,
+                          violation=robot.violation, recentre=robot.recentre)
+        options = replace(settings, max_iter=max(1, int(round(stage.share * settings.max_iter))))
         done = iterations
 
         def callback(record, done=done):
@@ -90,5 +91,5 @@ def optimize(robot: Robot, cost_for: Callable[[float], Cost], z0: np.ndarray, se
         reason = res.stop_reason
     if project:
         z = robot.finish(project_linearized(robot, z, settings.tol, robot.projection_rounds, after=robot.recentre))
-    return Outcome(z=z, violation=float(robot.violation(z)), iterations=iterations, evaluations=evaluations,
+    return OptimizeResult(z=z, violation=float(robot.violation(z)), iterations=iterations, evaluations=evaluations,
                    stop_reason=reason)

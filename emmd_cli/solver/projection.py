@@ -12,6 +12,8 @@ from __future__ import annotations
 import numpy as np
 
 from emmd_cli.solver import lagrangian
+from emmd_cli.solver.problem import Problem
+from emmd_cli.solver.settings import SolverSettings
 
 PROJECTION_ITERATIONS = 1000  # budget of one projection (stops when feasible)
 
@@ -22,10 +24,9 @@ def project(robot, z_star: np.ndarray, tol: float) -> np.ndarray:
         dz = z - z_star
         return float(dz @ dz), 2.0 * dz
 
-    problem = lagrangian.Problem(cost=cost, equality=robot.equality, inequality=robot.inequality,
-                             violation=robot.violation)
-    res = lagrangian.run(problem, z_star, lagrangian.Options(max_iter=PROJECTION_ITERATIONS, tol=0.5 * tol, rho0=100.0,
-                                                     gtol=1e-9))
+    problem = Problem(cost=cost, equality=robot.equality, inequality=robot.inequality, violation=robot.violation)
+    res = lagrangian.run(problem, z_star, SolverSettings(max_iter=PROJECTION_ITERATIONS, tol=0.5 * tol, rho0=100.0,
+                                                         gtol=1e-9))
     return res.z if res.max_violation < robot.violation(z_star) else z_star
 
 

@@ -30,7 +30,7 @@ from typing import Callable
 
 import numpy as np
 
-from emmd_cli.solver.optimize import Outcome, Stage, optimize
+from emmd_cli.solver.optimize import OptimizeResult, Stage, optimize
 
 SEED_STRIDE = 1_000_003  # tour seeds seed + k * stride never collide with the next plan seeds
 SCREEN_ITERATIONS = 50   # each start's iterations before the best is chosen (at most a quarter of the cap)
@@ -51,12 +51,12 @@ class Start:
 
 
 @dataclass(frozen=True)
-class Result:
+class RestartsResult:
     """The start kept, its outcome over screening and continuation, and every start's screening
     objective and violation."""
 
     start: Start
-    outcome: Outcome
+    outcome: OptimizeResult
     kept: int
     screen_objectives: list[float]
     screen_violations: list[float]
@@ -92,7 +92,7 @@ def _logged(log, i: int):
     return None if log is None else (lambda record: log(replace(record, attempt=i)))
 
 
-def _each(solve: Callable[[int], Outcome], k: int, settings) -> list[Outcome]:
+def _each(solve: Callable[[int], OptimizeResult], k: int, settings) -> list[OptimizeResult]:
     """``solve(i)`` for i < k, side by side on ``settings.workers`` threads (in order with one)."""
     workers = max(1, min(int(settings.workers), k))
     if workers == 1:
@@ -107,14 +107,14 @@ def _objective(start: Start, z: np.ndarray) -> float:
 
 
 def run(prepare: Callable[[int], Start], settings, stages: tuple[Stage, ...] = (Stage(),),
-        progress=None, log=None) -> Result:
+        progress=None, log=None) -> RestartsResult:
     """Screen ``settings.restarts`` starts, continue the best; progress counts iterations over all."""
     k = max(1, int(settings.restarts))
     starts = [prepare(seed) for seed in tour_seeds(settings.seed, k)]
     if k == 1:
         out = optimize(starts[0].robot, starts[0].cost_for, starts[0].z0, settings, starts[0].stages or stages,
                        progress, log)
-        return Result(starts[0], out, 0, [_objective(starts[0], out.z)], [out.violation])
+        return RestartsResult(starts[0], out, 0, [_objective(starts[0], out.z)], [out.violation])
     screen = max(1, min(SCREEN_ITERATIONS, math.ceil(0.25 * settings.max_iter)))
     rest = max(1, settings.max_iter - screen)
     counter = _Progress(k + 1, k * screen + rest, progress)
@@ -134,16 +134,16 @@ def run(prepare: Callable[[int], Start], settings, stages: tuple[Stage, ...] = (
                      counter.slot(k), _logged(log, kept))
     out = replace(final, iterations=first.iterations + final.iterations,
                   evaluations=first.evaluations + final.evaluations)
-    return Result(s, out, kept, objectives, violations)
+    return RestartsResult(s, out, kept, objectives, violations)
 
 
 def solve_each(prepare: Callable[[int], Start], settings, stages: tuple[Stage, ...], finish: Callable,
-               progress=None, log=None) -> tuple[Result, tuple]:
+               progress=None, log=None) -> tuple[RestartsResult, tuple]:
     """Solve each of ``settings.restarts`` starts for ceil(max_iter / K) iterations (a start's own
     stages, or ``stages``) and keep the feasible one with the lowest objective (the least violated
     if none is). ``finish(start, z) -> (z, verdict, rounds)``: the exact verdict after restoration,
     taken on the starts in order of their objective after the solve, until no unfinished start's
-    objective is below the best feasible one's. Returns the Result (its objectives and violations:
+    objective is below the best feasible one's. Returns the RestartsResult (its objectives and violations:
     each start's after the solve, before ``finish``) and the kept start's ``finish``."""
     k = max(1, int(settings.restarts))
     starts = [prepare(seed) for seed in tour_seeds(settings.seed, k)]
@@ -168,5 +168,5 @@ def solve_each(prepare: Callable[[int], Start], settings, stages: tuple[Stage, .
             if best is None or (value, i) < best:
                 best = (value, i)
     kept = best[1] if best is not None else min(finished, key=lambda i: (finished[i][1].worst, objectives[i], i))
-    result = Result(starts[kept], outcomes[kept], kept, objectives, [o.violation for o in outcomes])
+    result = RestartsResult(starts[kept], outcomes[kept], kept, objectives, [o.violation for o in outcomes])
     return result, finished[kept]

@@ -9,8 +9,8 @@ import trimesh
 
 from emmd_cli.baselines import NotApplicable, Task, get
 from emmd_cli.baselines import hedac_camera as hc
-from emmd_cli.domains.mesh import surface_sampler
-from emmd_cli.metrics import DEFAULT_RANGE_FACTOR, camera_seen
+from emmd_cli.domains.surface import surface_sampler
+from emmd_cli.geometry.sensor import DEFAULT_RANGE_FACTOR, camera_seen
 from emmd_cli.geometry.proximity import MeshQuery
 
 STANDOFF = 0.4

@@ -7,7 +7,7 @@ import pytest
 import trimesh
 
 from emmd_cli.baselines import NotApplicable, Task, get, hedac, smc
-from emmd_cli.domains.mesh import surface_sampler
+from emmd_cli.domains.surface import surface_sampler
 from emmd_cli.domains.repair import weld
 from emmd_cli.metrics import mmd2
 from emmd_cli.geometry.proximity import point_mesh_distance

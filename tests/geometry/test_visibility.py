@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from emmd_cli.geometry import visibility
-from emmd_cli.metrics import camera_metrics, camera_seen, camera_visibility
+from emmd_cli.geometry.sensor import camera_metrics, camera_seen, camera_visibility
 
 ENGINES = ["igl", pytest.param("embree", marks=pytest.mark.skipif(not visibility.has_embree(),
                                                                    reason="embreex is not installed"))]

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from emmd_cli.geometry import lie
+from lie_reference import SE3, SO3
 from emmd_cli.diagnostics import check_gradient
 from emmd_cli.kernels import se3
 from emmd_cli.kernels.common import sample_blocks
@@ -16,8 +17,8 @@ def k_ref(pa, Ra, pb, Rb, sp, sr, sroll):
     if sroll is None or np.isinf(sroll):
         d = np.asarray(pb) - np.asarray(pa)
         return np.exp(-0.5 * (d @ d / sp**2 + 2.0 * (1.0 - Ra[:, 2] @ Rb[:, 2]) / sr**2))
-    A = lie.SE3(lie.SO3.from_matrix(Ra), tuple(pa))
-    B = lie.SE3(lie.SO3.from_matrix(Rb), tuple(pb))
+    A = SE3(SO3.from_matrix(Ra), tuple(pa))
+    B = SE3(SO3.from_matrix(Rb), tuple(pb))
     xi = A.inverse().multiply(B).log()
     return np.exp(-0.5 * (xi[:3] @ xi[:3] / sp**2 + (xi[3] ** 2 + xi[4] ** 2) / sr**2 + xi[5] ** 2 / sroll**2))
 

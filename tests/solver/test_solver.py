@@ -4,6 +4,8 @@ import numpy as np
 import pytest
 
 from emmd_cli.solver import lagrangian
+from emmd_cli.solver.problem import Problem
+from emmd_cli.solver.settings import SolverSettings
 from emmd_cli.solver.ncg import BETA_RULES, minimize
 
 
@@ -22,12 +24,12 @@ def test_ncg_rosenbrock(beta):
 def test_al_active_inequality_and_equality():
     """min |z - (2, 2, 0)|^2  s.t.  z0 + z1 <= 1,  z2 = 0.5  ->  z* = (0.5, 0.5, 0.5)."""
     c = np.array([2.0, 2.0, 0.0])
-    prob = lagrangian.Problem(
+    prob = Problem(
         cost=lambda z: (float((z - c) @ (z - c)), 2 * (z - c)),
         inequality=lambda z: (np.array([z[0] + z[1] - 1.0]), lambda v: np.array([v[0], v[0], 0.0])),
         equality=lambda z: (np.array([z[2] - 0.5]), lambda v: np.array([0.0, 0.0, v[0]])),
     )
-    res = lagrangian.run(prob, np.zeros(3), lagrangian.Options(max_iter=2000, tol=1e-8, gtol=1e-10))
+    res = lagrangian.run(prob, np.zeros(3), SolverSettings(max_iter=2000, tol=1e-8, gtol=1e-10))
     assert np.allclose(res.z, [0.5, 0.5, 0.5], atol=1e-6)
     assert res.max_violation <= 1e-8
     assert res.multipliers.mu[0] == pytest.approx(3.0, rel=1e-4)  # KKT: 2(z - c) + mu = 0
@@ -36,9 +38,9 @@ def test_al_active_inequality_and_equality():
 
 
 def test_al_inactive_constraint_is_ignored():
-    prob = lagrangian.Problem(
+    prob = Problem(
         cost=lambda z: (float(z @ z), 2 * z),
         inequality=lambda z: (np.array([z[0] - 5.0]), lambda v: np.array([v[0], 0.0])),
     )
-    res = lagrangian.run(prob, np.array([3.0, -2.0]), lagrangian.Options(max_iter=200, tol=1e-9, gtol=1e-10))
+    res = lagrangian.run(prob, np.array([3.0, -2.0]), SolverSettings(max_iter=200, tol=1e-9, gtol=1e-10))
     assert np.allclose(res.z, 0, atol=1e-7)

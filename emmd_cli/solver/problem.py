@@ -1,0 +1,35 @@
+"""What the solver minimizes: ``Problem`` (a smooth cost and constraint blocks) and the block type that
+robot models implement (:class:`emmd_cli.robots.Robot`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+# A constraint block: its values at z and vjp(v) = J(z)^T v.
+Block = tuple[np.ndarray, Callable[[np.ndarray], np.ndarray]]
+ConstraintFn = Callable[[np.ndarray], Block]
+
+
+def no_constraint(z: np.ndarray) -> Block:
+    """An empty constraint block."""
+    return np.zeros(0), lambda v: np.zeros_like(z)
+
+
+@dataclass
+class Problem:
+    """Minimize ``cost(z) -> (f, grad)`` subject to ``equality(z)`` = 0 and ``inequality(z)`` <= 0 (blocks;
+    None: none); ``violation(z)`` is the reported violation measure (default: the largest |h| or g), and
+    ``recentre(z)`` a re-parametrization between outer iterations that changes nothing the cost sees."""
+
+    cost: Callable[[np.ndarray], tuple[float, np.ndarray]]
+    equality: ConstraintFn | None = None
+    inequality: ConstraintFn | None = None
+    violation: Callable[[np.ndarray], float] | None = None
+    recentre: Callable[[np.ndarray], np.ndarray] | None = None
+
+    def blocks(self, z: np.ndarray) -> tuple[Block, Block]:
+        """The equality and inequality blocks at z (empty ones for None)."""
+        return tuple(no_constraint(z) if fn is None else fn(z) for fn in (self.equality, self.inequality))
