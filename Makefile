@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 SMOKE  := $(abspath build/smoke)
 
-.PHONY: demo test wheel-smoke bench paper clean
+.PHONY: demo test test-heavy wheel-smoke bench paper clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -20,6 +20,10 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest
+
+# The tests of 10 s or more (marked heavy): CI runs them after make test
+test-heavy: $(STAMP)
+	$(BIN)/python -m pytest -m heavy
 
 # A wheel installed in a fresh venv outside the source tree: the installed package works on its own.
 wheel-smoke: $(STAMP)

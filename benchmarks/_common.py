@@ -6,6 +6,7 @@ import json
 import os
 import platform
 import statistics
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -48,3 +49,30 @@ def emit(name: str, payload: dict) -> None:
     out = ROOT / "benchmarks" / "results"
     out.mkdir(exist_ok=True)
     (out / f"{name}.json").write_text(text + "\n")
+
+
+LAUNCH = "import sys; sys.argv[0] = 'emmd'; from {entry} import main; main()"
+
+
+def reference_tree(commit: str, folder: Path) -> Path:
+    """A git worktree of ``commit`` in ``folder``, laid out as installed (kernels, meshes, examples inside the
+    package), to run with this Python and the worktree first on ``PYTHONPATH`` (see :func:`launcher`)."""
+    tree = folder / "reference"
+    subprocess.run(["git", "worktree", "add", "--detach", str(tree), commit], cwd=ROOT, check=True,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    for name in ("kernels", "sample_meshes", "examples"):
+        (tree / "emmd_cli" / name).symlink_to(tree / name)
+    return tree
+
+
+def remove_tree(tree: Path) -> None:
+    subprocess.run(["git", "worktree", "remove", "--force", str(tree)], cwd=ROOT, check=False,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def launcher(tree: Path) -> tuple[list[str], dict]:
+    """The command that runs ``emmd`` from the checkout ``tree`` (its console entry, wherever it lives), and
+    the environment for it (the tree first on PYTHONPATH; PYTHONDONTWRITEBYTECODE unset, as installed)."""
+    entry = "emmd_cli.cli.entry" if (tree / "emmd_cli" / "cli" / "entry.py").exists() else "emmd_cli.entry"
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    return [sys.executable, "-c", LAUNCH.format(entry=entry)], {**env, "PYTHONPATH": str(tree)}

@@ -14,7 +14,6 @@ timed interleaved, ``--repeats`` times each; medians and the ratio are reported.
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
 import subprocess
 import sys
@@ -22,10 +21,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from _common import ROOT, emit
-
-LAUNCH = "import sys; sys.argv[0] = 'emmd'; from {entry} import main; main()"
-
+from _common import ROOT, emit, launcher, reference_tree, remove_tree
 
 def wall(cmd: list[str], env: dict, cwd: Path) -> float:
     t0 = time.perf_counter()
@@ -33,26 +29,11 @@ def wall(cmd: list[str], env: dict, cwd: Path) -> float:
     return time.perf_counter() - t0
 
 
-def reference_tree(commit: str, folder: Path) -> Path:
-    """A worktree of ``commit`` laid out as installed (kernels, meshes, examples inside the package)."""
-    tree = folder / "reference"
-    subprocess.run(["git", "worktree", "add", "--detach", str(tree), commit], cwd=ROOT, check=True,
-                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    for name in ("kernels", "sample_meshes", "examples"):
-        (tree / "emmd_cli" / name).symlink_to(tree / name)
-    return tree
-
-
-def entry_module(tree: Path) -> str:
-    return "emmd_cli.cli.entry" if (tree / "emmd_cli" / "cli" / "entry.py").exists() else "emmd_cli.entry"
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reference", default="e234d0e")
     ap.add_argument("--repeats", type=int, default=5)
     args = ap.parse_args()
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         ref = reference_tree(args.reference, tmp)
@@ -60,11 +41,10 @@ def main() -> None:
             sides = {"current": ROOT, "reference": ref}
             cmds = {}
             for name, tree in sides.items():
-                launch = [sys.executable, "-c", LAUNCH.format(entry=entry_module(tree))]
+                launch, env = launcher(tree)
                 cmds[name] = {"plan": launch + ["plan", "sample_meshes/bunny.ply", "--horizon", "100",
                                                 "-o", str(tmp / f"{name}.csv"), "-q"],
-                              "help": launch + ["--help"],
-                              "env": {**env, "PYTHONPATH": str(tree)}, "cwd": tree}
+                              "help": launch + ["--help"], "env": env, "cwd": tree}
             for c in cmds.values():  # warm-up: JIT caches, the mesh cache, bytecode
                 for _ in range(2):
                     wall(c["plan"], c["env"], c["cwd"])
@@ -75,8 +55,7 @@ def main() -> None:
                     for what in ("plan", "help"):
                         times[name][what].append(wall(c[what], c["env"], c["cwd"]))
         finally:
-            subprocess.run(["git", "worktree", "remove", "--force", str(ref)], cwd=ROOT, check=False,
-                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            remove_tree(ref)
     med = {name: {what: statistics.median(v) for what, v in t.items()} for name, t in times.items()}
     emit("cli_latency", {
         "command": "emmd plan sample_meshes/bunny.ply --horizon 100 -o p.csv (warm caches); emmd --help",

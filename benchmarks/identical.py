@@ -1,18 +1,19 @@
-"""Plans bit for bit: the cases of ``make bench`` planned through the command line, each trajectory's
-SHA-256 recorded, and compared with a reference taken at another commit.
+"""Plans bit for bit: the cases of ``make bench`` planned through the command line here and at a reference
+commit, in one run, and each trajectory's SHA-256 compared.
 
-    python benchmarks/identical.py --save benchmarks/results/identical_REF.json   # at the reference commit
-    python benchmarks/identical.py --compare benchmarks/results/identical_REF.json
+    python benchmarks/identical.py [--reference COMMIT]      (default e234d0e, the commit before issue 19)
 
-Only the command line is used (``emmd plan ... -o case.npz``), so the script runs
-unchanged on any commit. Exit 1 when a trajectory differs from the reference.
+The reference is a temporary git worktree run by this same Python (``_common.launcher``). Each case runs
+twice on each side and the second run is hashed: a drone's plan depends on whether the pose kernels were
+compiled in the process or loaded from Numba's cache (the wind turbine at e234d0e: one trajectory when
+compiled, another when loaded; found here, not yet explained), so both sides are compared with their
+kernels loaded from the cache. Exit 1 when a trajectory differs.
 """
 
 from __future__ import annotations
 
 import argparse
 import hashlib
-import json
 import subprocess
 import sys
 import tempfile
@@ -20,9 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-from _common import ROOT, emit
+from _common import emit, launcher, reference_tree, remove_tree, ROOT
 
-EMMD = Path(sys.executable).parent / "emmd"  # the console script beside this Python (the venv's)
 CASES = {
     "bunny": ["bunny", "--horizon", "200", "--samples", "1000"],
     "mixture": ["--spec", "examples/mixture_box.yaml"],
@@ -35,38 +35,38 @@ CASES = {
 }
 
 
-def plan_hashes(folder: Path) -> dict:
-    out = {}
-    for name, args in CASES.items():
-        path = folder / f"{name}.npz"
-        cmd = [str(EMMD), "plan", *args, "--seed", "0", "-o", str(path), "--quiet"]
-        rc = subprocess.run(cmd, cwd=ROOT).returncode
-        if rc not in (0, 3):
-            out[name] = {"exit": rc}
-            continue
-        with np.load(path) as z:
-            traj = np.ascontiguousarray(z["trajectory"])
-        out[name] = {"exit": rc, "shape": list(traj.shape), "sha256": hashlib.sha256(traj.tobytes()).hexdigest()}
-        print(f"{name}: exit {rc}, {out[name].get('sha256', '')[:16]}", file=sys.stderr)
-    return out
+def plan_hash(tree: Path, args: list[str], path: Path) -> dict:
+    launch, env = launcher(tree)
+    cmd = [*launch, "plan", *args, "--seed", "0", "-o", str(path), "--quiet"]
+    for _ in range(2):  # the first run fills Numba's and the mesh cache
+        rc = subprocess.run(cmd, cwd=tree, env=env).returncode
+    if rc not in (0, 3):
+        return {"exit": rc}
+    with np.load(path) as z:
+        traj = np.ascontiguousarray(z["trajectory"])
+    return {"exit": rc, "shape": list(traj.shape), "sha256": hashlib.sha256(traj.tobytes()).hexdigest()}
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--save", type=Path, help="write the hashes here (the reference)")
-    ap.add_argument("--compare", type=Path, help="compare with a reference written by --save")
+    ap.add_argument("--reference", default="e234d0e")
     args = ap.parse_args()
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
                             text=True).stdout.strip()
     with tempfile.TemporaryDirectory() as tmp:
-        hashes = plan_hashes(Path(tmp))
-    if args.save:
-        args.save.write_text(json.dumps({"commit": commit, "cases": hashes}, indent=2, sort_keys=True) + "\n")
-    if not args.compare:
-        return 0
-    ref = json.loads(args.compare.read_text())
-    same = {name: hashes[name] == ref["cases"].get(name) for name in hashes}
-    emit("identical", {"commit": commit, "reference_commit": ref["commit"], "identical": same,
+        tmp = Path(tmp)
+        ref = reference_tree(args.reference, tmp)
+        try:
+            hashes = {}
+            for name, case in CASES.items():
+                hashes[name] = {side: plan_hash(tree, case, tmp / f"{side}-{name}.npz")
+                                for side, tree in (("current", ROOT), ("reference", ref))}
+                same = hashes[name]["current"] == hashes[name]["reference"]
+                print(f"{name}: {'identical' if same else 'DIFFERENT'}", file=sys.stderr)
+        finally:
+            remove_tree(ref)
+    same = {name: h["current"] == h["reference"] for name, h in hashes.items()}
+    emit("identical", {"commit": commit, "reference_commit": args.reference, "identical": same,
                        "all_identical": all(same.values()), "cases": hashes})
     return 0 if all(same.values()) else 1
 

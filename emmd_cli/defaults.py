@@ -22,6 +22,10 @@ BETA = "polak-ribiere"         # conjugate-gradient beta rule (see emmd_cli.solv
 WORKERS = 1                    # threads solving the restarts side by side (2 were slower here: see README)
 RTOL = float(os.environ.get("EMMD_RTOL", "1e-4"))  # converged: objective down < RTOL relative over 10 iterations
 SMOOTHNESS = 1e-3              # running-cost weight
+TIME_LIMIT_BASE = 60.0         # seconds a solve may take by default: this, plus ...
+TIME_LIMIT_PER_PAIR = 2e-7     # ... this per kernel pair (N^2 + N M, N = agents x horizon) per NCG iteration allowed
+                               # (80 x a camera robot's measured cost per pair and iteration, 250 x a point robot's)
+TIME_LIMIT_MAX = 1800.0        # and at most half an hour
 STANDOFF_FRACTION = 0.1        # stand-off = 10 % of the mesh's largest extent (meshes and camera robots)
 STEP_FACTOR = 2.0              # step bound = 2 x bandwidth
 MAX_TURN = 0.5                 # drone: radians per step

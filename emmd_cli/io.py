@@ -4,8 +4,9 @@ Trajectory CSV: a header, then one row per step: ``t`` and the state columns of 
 trajectory's kind (:mod:`emmd_cli.trajectory`; ``agent`` first with several agents).
 NPZ: ``kind``, ``trajectory`` ((T, w), or (A, T, w) with several agents), ``samples``,
 ``weights``, ``bandwidth``, ``metrics_json``, ``config_json``. CSV readers accept a UTF-8
-byte-order mark, quoted header names and CRLF line ends.
-Samples CSV: ``x,y[,z][,nx,ny,nz],w``. ``-`` means standard output (CSV).
+byte-order mark, quoted header names and CRLF line ends; inputs are bounded as :mod:`emmd_cli.text`
+says. Samples CSV: ``x,y[,z][,nx,ny,nz],w``. ``-`` means standard output (CSV). No output may be one of
+the run's inputs (:func:`check_not_input`).
 """
 
 from __future__ import annotations
@@ -14,13 +15,15 @@ import io
 import os
 import secrets
 import sys
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
 from emmd_cli import signals
 from emmd_cli.errors import InputError
-from emmd_cli.text import decode_text, header_names, read_bytes, read_text, strict_json
+from emmd_cli.text import (csv_lines, decode_text, header_names, input_file, read_bytes, read_text, source_name,
+                           strict_json)
 from emmd_cli.trajectory import AXES, QUATERNION, Trajectory, axes, columns, kind_of, kind_of_width
 
 OUTPUT_SUFFIXES = (".csv", ".npz")
@@ -49,6 +52,28 @@ def check_output(path: str | None, suffixes=OUTPUT_SUFFIXES, what: str = "output
         raise InputError(f"{what} {path}: cannot create a file in {parent} ({err.strerror or err})") from None
 
 
+def _same_file(a: str, b: str) -> bool:
+    """Whether two existing paths are one file (the same device and inode: a symlink or a hard link too)."""
+    try:
+        return os.path.samefile(a, b)
+    except (OSError, ValueError):  # either is missing (an output not written yet) or unreadable
+        return False
+
+
+def check_not_input(outputs, inputs) -> None:
+    """Fail early (before any work) when an output file is one of the inputs: writing it would replace
+    the input. ``outputs``, ``inputs``: paths, with None and ``-`` (standard streams) skipped; a name that
+    is no existing path (a bundled mesh) is no file of the user's."""
+    for out in outputs:
+        if out is None or out == "-":
+            continue
+        for inp in inputs:
+            if inp is not None and inp != "-" and _same_file(out, inp):
+                same = "" if os.path.abspath(out) == os.path.abspath(inp) else f" (the same file as {inp})"
+                raise InputError(f"output {out} is also an input{same}: writing it would replace the input; "
+                                 "choose another output")
+
+
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
@@ -71,8 +96,12 @@ def _temporary_beside(p: Path, suffix: str = ".tmp") -> tuple[str, int]:
             raise
 
 
+_pending: list[tuple[str, Path]] | None = None  # renames held back by all_or_nothing()
+
+
 def atomic_write(path: str, write) -> None:
-    """Call ``write(file_object)`` on a temporary file beside ``path``, then rename it into place."""
+    """Call ``write(file_object)`` on a temporary file beside ``path``, then rename it into place (inside
+    :func:`all_or_nothing`: when the block ends without an error)."""
     p = Path(path)
     try:
         tmp, fd = _temporary_beside(p)
@@ -82,15 +111,41 @@ def atomic_write(path: str, write) -> None:
         with os.fdopen(fd, "wb") as fh:
             write(fh)
         os.chmod(tmp, 0o666 & ~_umask())  # created 0600; a plain open() would honour the umask
+        if _pending is not None:
+            _pending.append((tmp, p))  # still tracked: removed on a stop until it is renamed
+            return
         os.replace(tmp, p)
-    except OSError as err:
+    except BaseException as err:
         Path(tmp).unlink(missing_ok=True)
-        raise InputError(f"cannot write {path}: {err.strerror or err}") from None
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    finally:
         signals.untrack(tmp)
+        if isinstance(err, OSError):
+            raise InputError(f"cannot write {path}: {err.strerror or err}") from None
+        raise
+    signals.untrack(tmp)
+
+
+@contextmanager
+def all_or_nothing():
+    """Outputs written with :func:`atomic_write` inside the block are renamed into place only when the
+    block ends without an error (else their temporary files are removed and every existing output stays
+    as it was): a command writes its files, then its JSON to stdout and flushes it, in the block."""
+    global _pending
+    outer, _pending = _pending, []
+    done = 0
+    try:
+        yield
+        for tmp, p in _pending:
+            try:
+                os.replace(tmp, p)
+            except OSError as err:
+                raise InputError(f"cannot write {p}: {err.strerror or err}") from None
+            signals.untrack(tmp)
+            done += 1
+    finally:
+        for tmp, _ in _pending[done:]:
+            Path(tmp).unlink(missing_ok=True)
+            signals.untrack(tmp)
+        _pending = outer
 
 
 def _csv_text(header: list[str], rows: np.ndarray, int_cols: int = 0) -> str:
@@ -167,22 +222,34 @@ def write_samples(targets: np.ndarray, normals: np.ndarray | None, weights: np.n
 NPZ_MAGIC = b"PK\x03\x04"  # an NPZ is a zip archive
 
 
+def _real(arr, path: str, key: str) -> np.ndarray:
+    """An NPZ member as float, refused unless it holds real numbers (booleans would become 0/1 and
+    complex numbers lose their imaginary part)."""
+    kind = np.asarray(arr).dtype.kind
+    if kind not in "fiu":
+        what = {"b": "booleans", "c": "complex numbers"}.get(kind, f"{np.asarray(arr).dtype} values")
+        raise InputError(f"{path}: '{key}' holds {what}, not real numbers")
+    return np.asarray(arr, dtype=float)
+
+
 def read_trajectory(path: str) -> tuple[Trajectory, float | None]:
     """The trajectory in a CSV or NPZ file written by ``emmd plan`` (``-``: standard input, either
     format, told apart by the zip signature), and the stored bandwidth (NPZ only). Quaternions are
     normalized."""
     p = Path(path)
-    if path != "-" and not p.is_file():
-        raise InputError(f"trajectory file not found: {path}")
+    if path != "-":
+        input_file(path, "trajectory file")
     bw = None
     data = read_bytes(path) if path == "-" else None
     if (data is not None and data.startswith(NPZ_MAGIC)) or (data is None and p.suffix.lower() == ".npz"):
         source = io.BytesIO(data) if data is not None else path
         try:
             z = np.load(source, allow_pickle=False)
-            states = np.asarray(z["trajectory"], dtype=float)
-            bw = float(z["bandwidth"]) if "bandwidth" in z.files else None
+            states = _real(z["trajectory"], path, "trajectory")
+            bw = float(_real(z["bandwidth"], path, "bandwidth")) if "bandwidth" in z.files else None
             kind = str(z["kind"]) if "kind" in z.files else None
+        except InputError:
+            raise
         except Exception as err:  # numpy's many errors for a corrupt archive or header
             raise InputError(f"{path}: not a trajectory NPZ ({type(err).__name__}: {err})") from None
         if bw is not None and not (np.isfinite(bw) and bw > 0):
@@ -204,11 +271,16 @@ def read_trajectory(path: str) -> tuple[Trajectory, float | None]:
 
 
 def _read_trajectory_csv(path: str, text: str | None = None) -> tuple[str, np.ndarray]:
-    source = "stdin" if path == "-" else path
-    lines = [ln for ln in (read_text(path) if text is None else text).splitlines() if ln.strip()]
+    """Kind and states (A, T, w) of a trajectory CSV: one header name per column, each once; every value
+    finite; ``agent`` (when there) whole numbers."""
+    source = source_name(path)
+    lines = csv_lines(read_text(path) if text is None else text, source)
     if not lines:
         raise InputError(f"{source}: an empty trajectory CSV")
     header = header_names(lines[0])
+    repeated = sorted({c for c in header if header.count(c) > 1})
+    if repeated:
+        raise InputError(f"{source}: repeated column names in the header ({', '.join(repeated)})")
     try:
         data = np.loadtxt(io.StringIO("\n".join(lines[1:])), delimiter=",", ndmin=2, dtype=float) \
             if len(lines) > 1 else np.zeros((0, 0))
@@ -223,10 +295,16 @@ def _read_trajectory_csv(path: str, text: str | None = None) -> tuple[str, np.nd
     width = 3 if "z" in header else (2 if "x" in header else nd)
     if not set(columns(kind, width)) <= set(header):
         raise InputError(f"{source}: a {width}-dimensional point trajectory needs columns {','.join(axes(width))}")
+    bad = [c for c, ok in zip(header, np.all(np.isfinite(data), axis=0)) if not ok]
+    if bad:
+        raise InputError(f"{source}: NaN or infinite values in column(s) {', '.join(bad)}")
     states = data[:, [header.index(c) for c in columns(kind, width)]]
     if "agent" not in header:
         return kind, states[None]
-    agent = data[:, header.index("agent")].astype(int)
+    agent = data[:, header.index("agent")]
+    if np.any(agent != np.round(agent)) or np.any(agent < 0):
+        raise InputError(f"{source}: the agent column must hold whole numbers 0, 1, 2, ...")
+    agent = agent.astype(np.int64)
     groups = [states[agent == a] for a in np.unique(agent)]
     if len({len(g) for g in groups}) != 1:
         raise InputError(f"{source}: agents have different numbers of steps")

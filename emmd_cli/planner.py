@@ -7,6 +7,8 @@ input + spec -> samples and weights -> the robot's pipeline
 
 from __future__ import annotations
 
+import time
+from dataclasses import replace
 from typing import Callable
 
 from threadpoolctl import threadpool_limits
@@ -23,10 +25,14 @@ def solve(problem: PlanProblem, progress: Callable[[int, int], None] | None = No
           log: Callable[[Record], None] | None = None) -> Plan:
     """Solve a built problem with its robot's pipeline (progress(done, total) counts NCG iterations).
 
-    BLAS runs on one thread meanwhile: its spinning threads fought the kernels' threads for the two
+    The solve stops at ``problem.solver.time_limit`` seconds (``stop_reason: time limit``). BLAS runs on one
+    thread meanwhile: its spinning threads fought the kernels' threads for the two
     cores (a 30-dimensional box plan took 3.9 s instead of 1.7 s); the solver's vector operations
     gain nothing from more.
     """
+    limit = problem.solver.time_limit
+    if limit is not None:  # the clock starts now: NCG stops at the deadline, then restoration and the verdict
+        problem = replace(problem, solver=replace(problem.solver, deadline=time.monotonic() + limit))
     with threadpool_limits(limits=1, user_api="blas"):
         return pipeline(problem.robot).solve(problem, progress, log)
 

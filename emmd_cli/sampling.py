@@ -16,7 +16,7 @@ import numpy as np
 from emmd_cli import defaults
 from emmd_cli.domains import Domain
 from emmd_cli.domains.load import load_domain
-from emmd_cli.errors import InputError, positive
+from emmd_cli.errors import SMALLEST_LENGTH, InputError, length_in_range, positive
 from emmd_cli.geometry.lie import matrix_from_quat
 from emmd_cli.spec import Spec, load_spec
 from emmd_cli.utility import importance_weights
@@ -55,6 +55,8 @@ def build_samples(req, spec: Spec | None = None, rng: np.random.Generator | None
     if standoff is None:
         camera = domain.kind == "mesh" or req.robot in defaults.CAMERA_ROBOTS
         standoff = defaults.STANDOFF_FRACTION * domain.extent if camera else 0.0
+    if 0 < standoff < SMALLEST_LENGTH * domain.extent:
+        length_in_range("standoff", standoff, domain.extent, MAX_STANDOFF)
     if standoff > MAX_STANDOFF * domain.extent:
         raise InputError(f"standoff {standoff:g} is more than {MAX_STANDOFF:g} times the domain's extent "
                          f"{domain.extent:.3g}: no camera would see anything")

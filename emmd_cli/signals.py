@@ -14,13 +14,21 @@ from __future__ import annotations
 
 import os
 import signal
+import threading
+import time
 
-EXIT_CODES = {signal.SIGINT: 130, signal.SIGTERM: 143}
+EXIT_CODES = {int(signal.SIGINT): 130, int(signal.SIGTERM): 143}
 _temporary: set[str] = set()
 _at_stop: list = []
 
 
+_stopping = threading.Lock()  # the first of the handler and the watchdog to run ends the process
+
+
 def _stop(signum, frame) -> None:
+    if not _stopping.acquire(blocking=False):
+        while True:  # the other one is ending the process
+            time.sleep(1)
     for fn in list(_at_stop):
         try:
             fn()
@@ -36,8 +44,30 @@ def _stop(signum, frame) -> None:
 
 
 def install() -> None:
+    """The handler for SIGINT and SIGTERM, and a watchdog thread that runs it at once even while the main
+    thread is inside a long kernel call: Python runs a signal handler only between bytecodes of the main
+    thread, but the C-level handler writes the signal's number to the wakeup pipe right away, and the
+    kernels release the GIL (``nogil``), so the watchdog gets to run."""
     for sig in EXIT_CODES:
         signal.signal(sig, _stop)
+    try:
+        r, w = os.pipe()
+        os.set_blocking(w, False)
+        signal.set_wakeup_fd(w, warn_on_full_buffer=False)
+    except (OSError, ValueError):  # not the main thread, or no pipes: the handler alone
+        return
+    threading.Thread(target=_watch, args=(r,), name="emmd-signal-watchdog", daemon=True).start()
+
+
+def _watch(fd: int) -> None:
+    while True:
+        try:
+            data = os.read(fd, 64)
+        except OSError:
+            return
+        for signum in data:
+            if signum in EXIT_CODES:
+                _stop(signum, None)
 
 
 def track(path: str) -> None:

@@ -2,7 +2,9 @@
 
 Every model forbids unknown keys, so a typo is reported with the key's name.
 Lengths are in the units of the domain (whatever the mesh file uses); angles in
-radians. Relative paths are resolved against the spec file's folder.
+radians. Relative paths are resolved against the spec file's folder. The YAML itself is bounded
+(:func:`load_yaml`, also for JOBS.yaml): ``MAX_YAML_BYTES``, ``MAX_YAML_DEPTH`` levels of nesting,
+``MAX_YAML_NODES`` values with aliases expanded, and string keys only.
 
 Example (see ``examples/`` for commented files)::
 
@@ -33,7 +35,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from emmd_cli import bundled
 from emmd_cli.errors import InputError
-from emmd_cli.text import read_text
+from emmd_cli.text import read_text, size_text, source_name
 
 
 class _Strict(BaseModel):
@@ -215,8 +217,67 @@ def parse_spec(data: object, base_dir: str = ".", source: str = "spec") -> Spec:
         raise InputError(f"{source}: {_describe(err)}") from None
 
 
+MAX_YAML_BYTES = 1 << 20      # 1 MiB: a spec or JOBS.yaml is a few kilobytes (PyYAML reads 0.1-0.5 MB/s)
+MAX_YAML_DEPTH = 64           # mappings and sequences nested in one another (aliases followed)
+MAX_YAML_NODES = 100_000      # scalars, sequences and mappings, with every alias expanded
+_STR_TAG = "tag:yaml.org,2002:str"
+
+
+class _Structure(Exception):
+    """A YAML document beyond the limits of :func:`load_yaml`: where (a key path) and what."""
+
+    def __init__(self, path: list[str], problem: str):
+        super().__init__(problem)
+        self.path, self.problem = path, problem
+
+
+def _segment(parent, index) -> str:
+    """The key path segment of a node composed under ``parent``: ``[i]``, ``.key`` or ``.{key}`` (a key
+    itself, or a value under a key that is not a plain string)."""
+    if parent is None:
+        return ""
+    if isinstance(index, int):
+        return f"[{index}]"
+    if isinstance(index, yaml.ScalarNode) and index.tag == _STR_TAG:
+        return f".{index.value}"
+    return ".{key}"
+
+
+def _key_path(path: list[str]) -> str:
+    """``robot.start[2]`` from its segments (``(top level)`` when empty); a path over 100 characters is cut."""
+    text = "".join(path).lstrip(".") or "(top level)"
+    return text if len(text) <= 100 else text[:97] + "..."
+
+
+def _too_deep(path: list[str]) -> _Structure:
+    return _Structure(path, f"nested more than {MAX_YAML_DEPTH} levels deep")
+
+
+def _too_many(path: list[str]) -> _Structure:
+    return _Structure(path, f"more than {MAX_YAML_NODES:,} values (aliases expanded)")
+
+
 class UniqueKeyLoader(yaml.SafeLoader):
-    """PyYAML's safe loader, refusing a mapping that repeats a key (PyYAML keeps the last one)."""
+    """PyYAML's safe loader, refusing a mapping that repeats a key (PyYAML keeps the last one), and
+    composing at most ``MAX_YAML_DEPTH`` levels and ``MAX_YAML_NODES`` nodes (PyYAML's composer recurses
+    once per level: 10,000 levels would be a RecursionError). Use it through :func:`load_yaml`."""
+
+    def __init__(self, stream):
+        super().__init__(stream)
+        self.key_path: list[str] = []  # segments from the root to the node being composed
+        self.composed = 0
+
+    def compose_node(self, parent, index):
+        self.key_path.append(_segment(parent, index))
+        try:
+            if len(self.key_path) > MAX_YAML_DEPTH + 1:  # the root is the first segment
+                raise _too_deep(list(self.key_path))
+            self.composed += 1
+            if self.composed > MAX_YAML_NODES:
+                raise _too_many(list(self.key_path))
+            return super().compose_node(parent, index)
+        finally:
+            self.key_path.pop()
 
     def construct_mapping(self, node, deep=False):
         seen = set()
@@ -226,6 +287,58 @@ class UniqueKeyLoader(yaml.SafeLoader):
                 raise yaml.constructor.ConstructorError(None, None, f"duplicate key '{key}'", key_node.start_mark)
             seen.add(key)
         return super().construct_mapping(node, deep)
+
+
+def _key_kind(node) -> str:
+    """A mapping key that is not a plain string, for messages: ``the int 1``, ``a sequence``."""
+    if isinstance(node, yaml.ScalarNode):
+        tag = node.tag.rsplit(":", 1)[-1]
+        return "a merge key (<<)" if tag == "merge" else f"the {tag} {node.value!r} (quote it to make it a string)"
+    return "a sequence" if isinstance(node, yaml.SequenceNode) else "a mapping"
+
+
+def _check_structure(root) -> None:
+    """Walk the composed document with every alias followed, iteratively: at most ``MAX_YAML_DEPTH`` levels
+    and ``MAX_YAML_NODES`` nodes (an alias repeated inside aliases, the "billion laughs", counts each time
+    it appears, and an alias inside itself is too deep), and every mapping key a string. Raises
+    :class:`_Structure` with the key path of the first problem."""
+    stack = [(root, [])]
+    visited = 0
+    while stack:
+        node, path = stack.pop()
+        visited += 1
+        if visited > MAX_YAML_NODES:
+            raise _too_many(path)
+        if len(path) > MAX_YAML_DEPTH:
+            raise _too_deep(path)
+        if isinstance(node, yaml.SequenceNode):
+            stack.extend((child, path + [f"[{i}]"]) for i, child in reversed(list(enumerate(node.value))))
+        elif isinstance(node, yaml.MappingNode):
+            for key, value in reversed(node.value):
+                if not (isinstance(key, yaml.ScalarNode) and key.tag == _STR_TAG):
+                    where = f" (line {key.start_mark.line + 1})" if key.start_mark is not None else ""
+                    raise _Structure(path + [".{key}"], f"mapping keys must be strings, not {_key_kind(key)}{where}")
+                stack.append((value, path + [f".{key.value}"]))
+
+
+def load_yaml(text: str, source: str):
+    """One YAML document (PyYAML's safe types, no repeated keys) within the limits: ``MAX_YAML_BYTES`` of
+    UTF-8, ``MAX_YAML_DEPTH`` levels, ``MAX_YAML_NODES`` nodes with aliases expanded, string keys. A
+    structure beyond them is InputError ``source: key.path: problem``; a syntax error is left to the
+    caller as ``yaml.YAMLError``."""
+    if len(text) > MAX_YAML_BYTES or len(text.encode("utf-8", "surrogatepass")) > MAX_YAML_BYTES:
+        raise InputError(f"{source}: larger than the {size_text(MAX_YAML_BYTES)} limit for a YAML file")
+    loader = UniqueKeyLoader(text)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        _check_structure(node)
+        return loader.construct_document(node)
+    except _Structure as err:
+        raise InputError(f"{source}: {_key_path(err.path)}: {err.problem}") from None
+    finally:
+        loader.dispose()
 
 
 def bundled_examples() -> dict[str, Path]:
@@ -250,12 +363,12 @@ def load_spec(path: str | None) -> Spec:
     if path is None:
         return Spec()
     path = resolve_spec(path)
-    text = read_text(path)
+    text = read_text(path, MAX_YAML_BYTES, "a YAML file")  # stops reading at the limit
     try:
-        data = yaml.load(text, Loader=UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
+        data = load_yaml(text, source_name(path))
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
         where = f" (line {mark.line + 1})" if mark is not None else ""
         raise InputError(f"{path}: invalid YAML: {str(err).splitlines()[0]}{where}") from None
     base = Path.cwd() if path == "-" else Path(path).resolve().parent
-    return parse_spec(data, base_dir=str(base), source="stdin" if path == "-" else str(path))
+    return parse_spec(data, base_dir=str(base), source=source_name(path))

@@ -23,7 +23,7 @@ DH = np.array([  # a, d, alpha
 FLANGE_D = 0.107
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, nogil=True)
 def _chain(q, dh, flange_d, tool, axes, origins):
     """Tool pose (4 x 4); fills the joint axes and origins (7, 3) in the base frame."""
     T = np.eye(4)
@@ -45,7 +45,7 @@ def _chain(q, dh, flange_d, tool, axes, origins):
     return T @ F @ tool
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)
 def fk_jacobian(Q, dh, flange_d, tool):
     """Tool positions (T, 3), rotations (T, 3, 3) and geometric Jacobians (T, 6, 7) = [J_v; J_w]."""
     n = Q.shape[0]

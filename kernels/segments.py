@@ -89,7 +89,7 @@ def _crossing(a, b, v0, v1, v2):
     return t if 0.0 <= t <= 1.0 else -1.0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def segment_triangle(a, b, v0, v1, v2):
     """(distance, segment parameter u, closest point on the triangle) for one segment and one triangle."""
     t = _crossing(a, b, v0, v1, v2)
@@ -114,7 +114,7 @@ def segment_triangle(a, b, v0, v1, v2):
     return best, bu, bq
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)
 def segments_to_triangles(A, B, V, F, offsets, candidates):
     """For segment i, the smallest distance to the triangles ``candidates[offsets[i]:offsets[i+1]]``
     (CSR lists of face indices into F): distance (n,), segment parameter (n,), closest point (n, 3).

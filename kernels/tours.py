@@ -17,7 +17,7 @@ GROUP = 32  # consecutive blocks per group (farthest-point sampling)
 TWO_OPT_MIN_GAIN = 1e-12
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _boxes(P, perm, starts):
     """Bounding boxes (lo, hi), each (B, d), of the blocks of :func:`_kd_blocks`."""
     nb, d = len(starts) - 1, P.shape[1]
@@ -46,7 +46,7 @@ def sum_sq(X, u, Y, v):
     return _halves_sum_sq(X[u], Y[v])
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _block_sum_sq(x, y, i0, n):
     """NumPy's pairwise sum of (x[i] - y[i])^2 for i0 <= i < i0 + n, 8 <= n <= 128: eight interleaved
     partial sums combined as a tree, then the last n % 8 terms in turn."""
@@ -62,7 +62,7 @@ def _block_sum_sq(x, y, i0, n):
     return s
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _halves_sum_sq(x, y):
     """NumPy's sum above 128 terms: that of the first half (rounded down to a multiple of 8) plus that
     of the rest, recursively, down to blocks (:func:`_block_sum_sq`). The recursion is walked with a
@@ -88,20 +88,20 @@ def _halves_sum_sq(x, y):
         top += 1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _first_half(n):
     """Length of the first half where NumPy splits a sum of n > 128 terms."""
     return n // 2 - (n // 2) % 8
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _sq(x, y, i):
     """(x[i] - y[i])^2."""
     e = x[i] - y[i]
     return e * e
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _box_distance2(P, u, lo, hi, b, near):
     """Squared distance from point P[u] to box b of (lo, hi) (0 inside); ``near`` (1, d) receives the
     box's point nearest to P[u]. Each term is at most that of any point v in the box, and rounding is
@@ -111,7 +111,7 @@ def _box_distance2(P, u, lo, hi, b, near):
     return sum_sq(P, u, near, 0)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def farthest_point_order(P, perm, starts, first, count):
     """Farthest-point order (indices into P) of ``count`` points from ``first``: each next point has the
     largest squared distance to those chosen, the lowest index among ties (as np.argmax).
@@ -147,7 +147,7 @@ def farthest_point_order(P, perm, starts, first, count):
     return order
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _group_boxes(lo, hi, gstarts):
     """Bounding boxes of groups of consecutive boxes (group g: boxes gstarts[g]..gstarts[g + 1] - 1)."""
     ng = len(gstarts) - 1
@@ -159,7 +159,7 @@ def _group_boxes(lo, hi, gstarts):
     return glo, ghi
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _update_block(P, perm, u, dist, r0, r1):
     """dist[r] = min(dist[r], |P[perm[r]] - P[u]|^2) for r0 <= r < r1; return the largest value and
     its point (the first among ties, i.e. the lowest index)."""
@@ -172,7 +172,7 @@ def _update_block(P, perm, u, dist, r0, r1):
     return best, perm[row]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _dist(P, D, u, v):
     """Length of chord u-v: D[u, v] when a matrix is given (D.shape[0] > 0), else |P[u] - P[v]|."""
     if D.shape[0]:
@@ -180,7 +180,7 @@ def _dist(P, D, u, v):
     return np.sqrt(sum_sq(P, u, P, v))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def nearest_neighbour_tour(P, D, first, perm, starts):
     """Open path from ``first``, always on to the nearest point not yet visited (lowest index among ties).
 
@@ -219,7 +219,7 @@ def nearest_neighbour_tour(P, D, first, perm, starts):
     return order
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _distances_from(P, D, u, order, j0, out):
     """out[j] = chord u-order[j] for j >= j0."""
     if D.shape[0]:
@@ -230,7 +230,7 @@ def _distances_from(P, D, u, order, j0, out):
             out[j] = _dist(P, D, u, order[j])
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _gain(P, D, order, i, j, dab):
     """Shortening of the open path when order[i..j] is reversed: |a b| + |c e| - |a c| - |b e| for
     a, b, c, e = order[i-1], order[i], order[j], order[j+1] (dab = |a b|; no e when j is the end)."""
@@ -242,7 +242,7 @@ def _gain(P, D, order, i, j, dab):
     return dab + dnext - _dist(P, D, order[i - 1], c) - nnext
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _reverse(order, i, j):
     """Reverse order[i..j] in place."""
     while i < j:
@@ -251,7 +251,7 @@ def _reverse(order, i, j):
         j -= 1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def two_opt(P, D, order, passes):
     """2-opt on the open path ``order`` (in place; the first point stays): for each i in turn, the
     reversal of order[i..j] with the largest gain (as :func:`_gain`, same arithmetic) over all j > i
@@ -282,7 +282,7 @@ def two_opt(P, D, order, passes):
             break
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def two_opt_near(P, D, order, near, passes):
     """:func:`two_opt` with the j of each i limited to reversals that make order[i-1] the neighbour of
     one of its ``near`` points, or order[i] that of one of its own, or that reverse the tail: O(n k) a pass.

@@ -59,6 +59,7 @@ def test_choice_of_cell_size(rng, monkeypatch):
     assert compress.compress(P, w, 0.01, tolerance=1.0) is None  # cells as many as samples: not worth it
 
 
+@pytest.mark.heavy
 def test_plan_compresses_many_samples_by_default(tmp_path):
     rng = np.random.default_rng(0)
     v = rng.normal(size=(60_000, 3))

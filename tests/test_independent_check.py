@@ -161,6 +161,7 @@ def test_segment_triangle_matches_dense_segment_sampling(rng):
         assert sampled - exact <= h + 1e-12
 
 
+@pytest.mark.heavy
 def test_segment_triangle_matches_fully_sampled_brute_force(rng):
     """Both the segment (2,000 points) and the triangle (barycentric grid) sampled: no shared code."""
     m, n = 2000, 120

@@ -222,6 +222,7 @@ def plan(
     restarts: Optional[int] = typer.Option(None, "--restarts", min=1, max=64, help="Initial tours to solve from, each screened for 50 iterations, the best solved to the end [default: 2 up to T x agents x M = 2e7, else 1]; a panda solves its start pose and K-1 sweeps around the object for max-iter/K each and keeps the best feasible [default: 4]."),
     workers: Optional[int] = typer.Option(None, "--workers", min=1, max=256, help="Threads screening the restarts side by side [default: 1; more were slower on 2 cores]."),
     compress: bool = typer.Option(True, "--compress/--no-compress", help="Point robots with 50,000 samples or more: plan on one weighted centroid per grid cell (side sigma/4, sigma/8 or sigma/16: the coarsest whose bound on the MMD error is at most 0.01; bound and exact objective change in --json 'compression')."),
+    time_limit: Optional[float] = typer.Option(None, "--time-limit", help="Seconds the solve may take; then it stops, restores and reports stop_reason 'time limit' (exit 0 if feasible, else 3) [default: 60 s + 2e-7 s x max-iter x (N^2 + N M), N = agents x horizon, M samples, at most 1800 s]."),
     cache: bool = typer.Option(True, "--cache/--no-cache", help="Take a mesh from the cache of repaired meshes when it is there (keyed by the file's content; planning again on the same mesh skips reading and repairing it)."),
     output: Optional[str] = typer.Option(None, "--output", "-o", help="OUT.csv, OUT.npz or - (CSV on stdout) [default: - unless --json]."),
     fmt: Optional[OutputFormat] = typer.Option(None, "--format", help="csv or npz: the format of -o - (a file's suffix decides otherwise)."),
@@ -237,7 +238,7 @@ def plan(
         from pathlib import Path
 
         from emmd_cli.drawing import RENDER_SUFFIXES
-        from emmd_cli.io import check_output
+        from emmd_cli.io import check_not_input, check_output
         from emmd_cli.planner import PlanRequest
 
         out = output if output is not None else (None if json_out else "-")
@@ -247,11 +248,12 @@ def plan(
             raise InputError(f"--format {fmt.value} does not match the output {out}: --format is for -o -")
         check_output(out)
         check_output(preview, RENDER_SUFFIXES, "preview")
+        check_not_input([out, preview], [input, spec])
         req = PlanRequest(input=input, spec=spec, horizon=horizon, samples=samples, bandwidth=_bandwidth(bandwidth),
                           standoff=standoff, max_step=max_step, agents=agents, seed=seed, max_iter=max_iter,
                           robot=robot.value, kernel=kernel.value, max_turn=max_turn, clearance=clearance,
                           flip_normals=flip_normals or None, restarts=restarts, workers=workers, compress=compress,
-                          cache=cache)
+                          cache=cache, time_limit=time_limit)
         _plan(req, out, fmt.value if fmt is not None else None, preview, json_out, quiet, verbose)
 
     _guard(body, debug)
@@ -260,7 +262,7 @@ def plan(
 def _plan(req, out: str | None, fmt: str | None, preview: str | None, json_out: bool, quiet: bool,
           verbose: bool) -> None:
     """Build and solve the plan, write the preview, the output and the JSON, and report on stderr."""
-    from emmd_cli.io import write_plan
+    from emmd_cli.io import all_or_nothing, write_plan
     from emmd_cli.planner import build_problem, solve
 
     t0 = time.perf_counter()
@@ -274,25 +276,26 @@ def _plan(req, out: str | None, fmt: str | None, preview: str | None, json_out: 
     finally:
         bar.close()
     t_solve = time.perf_counter()
-    if preview:  # before the main output: a preview that cannot be written leaves that untouched
-        from emmd_cli.drawing.render import render_preview
-
-        m = result.metrics
-        render_preview(prob.targets, prob.weights, result.trajectory, preview,
-                       f"{prob.domain.source}: T={m['horizon']}, MMD^2={m['mmd2']:.4g}, coverage={m['coverage']:.0%}",
-                       mesh=prob.domain.mesh, frustum_size=0.5 * prob.standoff, surface=prob.domain.surface)
-    if out is not None:
-        write_plan(result, out, fmt)
     m = result.metrics
-    t_write = time.perf_counter()
-    wall = {"startup": t0 - _STARTED, **prob.seconds, "solve": m["solve_seconds"],
-            "metrics": t_solve - t_load - m["solve_seconds"],  # JIT loading and scoring too
-            "write": t_write - t_solve, "total": t_write - _STARTED}
+    with all_or_nothing():  # the files are renamed into place only once the JSON is on stdout
+        if preview:
+            from emmd_cli.drawing.render import render_preview
+
+            render_preview(prob.targets, prob.weights, result.trajectory, preview,
+                           f"{prob.domain.source}: T={m['horizon']}, MMD^2={m['mmd2']:.4g}, coverage={m['coverage']:.0%}",
+                           mesh=prob.domain.mesh, frustum_size=0.5 * prob.standoff, surface=prob.domain.surface)
+        if out is not None:
+            write_plan(result, out, fmt)
+        t_write = time.perf_counter()
+        wall = {"startup": t0 - _STARTED, **prob.seconds, "solve": m["solve_seconds"],
+                "metrics": t_solve - t_load - m["solve_seconds"],  # JIT loading and scoring too
+                "write": t_write - t_solve, "total": t_write - _STARTED}
+        if json_out:
+            print(strict_json({**m, "version": __version__, "seed": prob.solver.seed, "config": result.config,
+                               "wall_seconds": wall}, sort_keys=True))
+        sys.stdout.flush()
     if verbose:
         _err("wall seconds: " + ", ".join(f"{k} {v:.3f}" for k, v in wall.items()))
-    if json_out:
-        print(strict_json({**m, "version": __version__, "seed": prob.solver.seed, "config": result.config,
-                           "wall_seconds": wall}, sort_keys=True))
     global _quick_exit
     _quick_exit = True
     if not quiet:
@@ -319,11 +322,12 @@ def sample(
     """Sample the domain (with stand-off and utility weights) and write x,y[,z][,nx,ny,nz],w."""
 
     def body():
-        from emmd_cli.io import check_output, write_samples
+        from emmd_cli.io import check_not_input, check_output, write_samples
         from emmd_cli.planner import PlanRequest
         from emmd_cli.sampling import build_samples
 
         check_output(output)
+        check_not_input([output], [input, spec])
         ss = build_samples(PlanRequest(input=input, spec=spec, samples=samples, standoff=standoff, seed=seed))
         write_samples(ss.targets, ss.domain.normals, ss.weights, output)
 
@@ -430,13 +434,14 @@ def render(
     """
 
     def body():
-        from emmd_cli.io import check_output
+        from emmd_cli.io import check_not_input, check_output
         from emmd_cli.drawing.render import RENDER_SUFFIXES, render_file
         from emmd_cli.drawing.scene import load_scene
 
         if output == "-":
             raise InputError("-o -: render writes a file (.png, .html, .glb, ...), not stdout")
         check_output(output, RENDER_SUFFIXES, "output")
+        check_not_input([output], [trajectory, input, spec])
         scene = load_scene(trajectory, input, spec, title)
         if not quiet:
             for note in scene.notes:

@@ -113,32 +113,62 @@ def run_local(payloads: list[dict], workers: int, done: Callable[[Outcome], None
         return
     threads = max(1, (os.cpu_count() or 1) // workers)
     os.environ.setdefault("PYTHONWARNINGS", "ignore")  # the pool's helper processes print no warnings either
+    signals.at_stop(_kill_descendants)  # before the pool exists: a stop while it starts ends it too
     pool = get_reusable_executor(max_workers=workers, timeout=30)
-    signals.at_stop(lambda: _kill(pool))
     futures = [pool.submit(run_job, p, threads) for p in payloads]
     for f in as_completed(futures):
         done(f.result())
 
 
-def _kill(pool) -> None:
-    """End the pool's workers at once (Ctrl-C): they would otherwise finish their jobs first."""
-    for pid in list(getattr(pool, "_processes", {})):
+def _descendants(root: int) -> list[int]:
+    """Every process below ``root`` (children, their children, ...), from /proc (Linux; [] elsewhere)."""
+    parent = {}
+    try:
+        for entry in os.scandir("/proc"):
+            if entry.name.isdigit():
+                try:
+                    with open(f"/proc/{entry.name}/stat", "rb") as fh:
+                        stat = fh.read()
+                    parent[int(entry.name)] = int(stat[stat.rindex(b")") + 2:].split()[1])
+                except (OSError, ValueError, IndexError):
+                    continue
+    except OSError:
+        return []
+    out, frontier = [], [root]
+    while frontier:
+        children = [pid for pid, ppid in parent.items() if ppid in frontier]
+        out += children
+        frontier = children
+    return out
+
+
+def _kill_descendants() -> None:
+    """End every process of the batch at once (Ctrl-C, SIGTERM): the pool's workers would otherwise finish
+    their jobs first, and loky's helper processes outlive a parent that ends with os._exit."""
+    for pid in _descendants(os.getpid()):
         try:
             os.kill(pid, signal.SIGKILL)
         except OSError:
             pass
 
 
-def run_dask(payloads: list[dict], scheduler: str, done: Callable[[Outcome], None]) -> None:
-    """Send the jobs to a running Dask scheduler (``tcp://HOST:PORT``), calling ``done`` as each ends."""
+def connect(scheduler: str):
+    """A Dask client of the running scheduler ``tcp://HOST:PORT``, or InputError (checked before the
+    output folder is touched)."""
     try:
-        from distributed import Client, as_completed
+        from distributed import Client
     except ModuleNotFoundError:
         raise InputError("--scheduler needs Dask's distributed: pip install 'emmd[dask]'") from None
     try:
-        client = Client(scheduler, timeout=10)
-    except (OSError, TimeoutError) as err:
+        return Client(scheduler, timeout=10)
+    except (OSError, TimeoutError, ValueError) as err:
         raise InputError(f"cannot reach the Dask scheduler at {scheduler}: {err}") from None
+
+
+def run_dask(payloads: list[dict], client, done: Callable[[Outcome], None]) -> None:
+    """Send the jobs to a Dask ``client``'s scheduler, calling ``done`` as each ends; closes the client."""
+    from distributed import as_completed
+
     try:
         futures = [client.submit(run_job, p, None, pure=False, key=f"emmd-{p['name']}-{time.time_ns()}")
                    for p in payloads]
@@ -154,9 +184,12 @@ def run_batch(jobs: list[Job], folder: Path, workers: int = 1, scheduler: str | 
     end, also after an interruption) on ``workers`` local processes or a Dask ``scheduler``; with
     ``resume``, jobs whose files match their options are not run again. ``done(outcome)`` after each job
     (also those found done). Returns (job, outcome) in the jobs' order."""
+    client = connect(scheduler) if scheduler else None
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as err:
+        if client is not None:
+            client.close()
         raise InputError(f"cannot create --out-dir {folder}: {err.strerror or err}") from None
     by_name = {j.name: j for j in jobs}
     results = {}
@@ -177,13 +210,14 @@ def run_batch(jobs: list[Job], folder: Path, workers: int = 1, scheduler: str | 
             todo.append(j)
     payloads = [payload(j) for j in todo]
     try:
-        if scheduler:
-            run_dask(payloads, scheduler, finished)
+        if client is not None:
+            run_dask(payloads, client, finished)
         else:
             run_local(payloads, workers, finished)
     finally:
         rows = [(j, results[j.name]) for j in jobs if j.name in results]
-        write_summary(rows, folder)
+        if rows:  # an earlier run's summaries stay when nothing ran
+            write_summary(rows, folder)
     return rows
 
 
@@ -205,12 +239,13 @@ def previous(job: Job, out_dir: Path) -> Outcome | None:
     npz, rec = out_dir / f"{job.name}.npz", out_dir / f"{job.name}.job.json"
     try:
         record = json.loads(rec.read_text())
-        if record.get("options") != json.loads(strict_json(job.options, default=str)):
+        if not isinstance(record, dict) or record.get("options") != json.loads(strict_json(job.options, default=str)):
             return None
         read_trajectory(str(npz))
-    except (OSError, ValueError, InputError):
+    except (OSError, ValueError, InputError, RecursionError):  # unreadable, malformed or too deep: run again
         return None
-    return Outcome(job.name, "skipped", record.get("metrics") or {}, None, 0.0, "")
+    metrics = record.get("metrics")
+    return Outcome(job.name, "skipped", metrics if isinstance(metrics, dict) else {}, None, 0.0, "")
 
 
 def save(job: Job, outcome: Outcome, out_dir: Path) -> None:

@@ -25,6 +25,7 @@ from emmd_cli.pipelines.types import PlanRequest
 from emmd_cli.geometry.proximity import MeshQuery
 from emmd_cli.solver.verdict import check_clearance
 from emmd_cli.robots.panda import Q_MAX, Q_MIN
+from emmd_cli.pipelines.problem import check_memory
 from emmd_cli.sampling import SampleSet, build_samples
 from emmd_cli.trajectory import Trajectory
 
@@ -38,6 +39,8 @@ def evaluate_trajectory(trajectory: str, input: str | None = None, samples_file:
     ``trajectory`` ``-`` reads a trajectory CSV from standard input."""
     traj, stored_bw = read_trajectory(trajectory)
     robot = traj.kind
+    A, T, d = traj.states.shape
+    check_memory(T, A, count or defaults.SAMPLES, d)  # before any sample is drawn
     if samples_file is not None:
         ss = build_samples(PlanRequest(input=samples_file, standoff=None if traj.is_camera else 0.0, robot=robot))
     else:

@@ -10,7 +10,9 @@ Keys are the long names of ``emmd plan`` options (``max-step``, ``compress`` ...
 and an optional ``name``; each mapping is parsed by ``emmd plan``'s own command-line parser
 (types, ranges, choices), so a typo or a bad value fails (InputError, exit 2) before any job runs. Options that
 concern one run's terminal and files (output, json, preview, quiet, verbose, debug) are the
-batch's business and are refused. Paths are relative to JOBS.yaml.
+batch's business and are refused. Paths are relative to JOBS.yaml. The YAML is bounded as a spec's is
+(:func:`emmd_cli.spec.load_yaml`), and every job's and every sweep value's ``input`` and ``spec`` are checked
+(they exist; regular files within :data:`emmd_cli.text.MAX_INPUT_BYTES`; not ``-``) before any job runs.
 """
 
 from __future__ import annotations
@@ -26,7 +28,8 @@ import yaml
 
 from emmd_cli.domains.load import resolve_input
 from emmd_cli.errors import InputError
-from emmd_cli.spec import UniqueKeyLoader, resolve_spec
+from emmd_cli.spec import load_yaml, resolve_spec
+from emmd_cli.text import input_file
 
 NOT_PER_JOB = {"output", "json_out", "preview", "quiet", "verbose", "debug"}
 TOP_KEYS = {"jobs", "defaults", "sweep"}
@@ -93,16 +96,25 @@ def _options(mapping, command, table: dict, where: str, base: Path) -> dict:
 
 
 def _check_files(options: dict, where: str) -> None:
-    """Every job's input and spec exist (files, bundled meshes or examples) before any job runs."""
+    """The input and spec of a job (or of a sweep's value) exist (files, bundled meshes or examples) and are
+    regular files within :data:`emmd_cli.text.MAX_INPUT_BYTES`, before any job runs."""
     for key, resolve in (("input", resolve_input), ("spec", resolve_spec)):
         value = options.get(key)
         if value == "-":
             raise InputError(f"{where}: {key} '-' (standard input) cannot be shared by batch jobs: give a file")
         if value is not None:
             try:
-                resolve(value)
+                input_file(resolve(value))
             except InputError as err:
                 raise InputError(f"{where}: {err}") from None
+
+
+def _sweep_value(key: str, value, i: int, command, table: dict, base: Path) -> dict:
+    """One value of a sweep, converted and checked as a job's own keys are (files included)."""
+    where = f"sweep.{key}[{i}]"
+    options = _options({key: value}, command, table, where, base)
+    _check_files(options, where)
+    return options
 
 
 def _slug(value) -> str:
@@ -112,7 +124,7 @@ def _slug(value) -> str:
 def load_jobs(text: str, command, base: Path) -> list[Job]:
     """Parse JOBS.yaml text into the expanded, validated list of jobs (InputError on any problem)."""
     try:
-        doc = yaml.load(text, Loader=UniqueKeyLoader)
+        doc = load_yaml(text, "JOBS.yaml")
     except yaml.YAMLError as err:
         raise InputError(f"JOBS.yaml is not valid YAML: {err}".splitlines()[0]) from None
     if not isinstance(doc, dict) or "jobs" not in doc:
@@ -126,7 +138,8 @@ def load_jobs(text: str, command, base: Path) -> list[Job]:
     sweep = doc.get("sweep") or {}
     if not isinstance(sweep, dict) or any(not isinstance(v, list) or not v for v in sweep.values()):
         raise InputError("sweep: expected option: [value, ...] with at least one value each")
-    sweeps = [[(k, _options({k: v}, command, table, f"sweep.{k}", base)) for v in values] for k, values in sweep.items()]
+    sweeps = [[(k, _sweep_value(k, v, i, command, table, base)) for i, v in enumerate(values)]
+              for k, values in sweep.items()]
     jobs = doc["jobs"]
     if not isinstance(jobs, list) or not jobs:
         raise InputError("jobs: expected a non-empty list of mappings")

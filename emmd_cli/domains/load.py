@@ -15,6 +15,7 @@ from emmd_cli.domains.repair import repair
 from emmd_cli.domains.surface import MESH_SUFFIXES, surface_sampler, vertex_fields
 from emmd_cli.domains.sample_files import cloud_domain, read_csv, read_npy, read_npz
 from emmd_cli.errors import InputError
+from emmd_cli.text import input_file
 
 SAMPLE_SUFFIXES = {".csv", ".npy", ".npz"}
 
@@ -37,13 +38,14 @@ def resolve_input(name: str) -> str:
 
 def load_input(name: str, count: int, rng: np.random.Generator, use_cache: bool = True) -> Domain:
     """Load INPUT; surfaces are sampled with ``count`` area-weighted samples. A mesh comes from the
-    repaired-mesh cache (:mod:`emmd_cli.domains.cache`) when it is there, unless ``use_cache`` is False."""
+    repaired-mesh cache (:mod:`emmd_cli.domains.cache`) when it is there, unless ``use_cache`` is False.
+    A file must be a regular file within :data:`emmd_cli.text.MAX_INPUT_BYTES` (checked before the cache
+    hashes it or a reader opens it: a device or a FIFO would never end)."""
     path = resolve_input(name)
     if path == "-":
         return read_csv("-")
+    input_file(path)
     p = Path(path)
-    if p.is_dir():
-        raise InputError(f"{path}: is a folder, not a file")
     suffix = p.suffix.lower()
     if suffix == ".csv":
         return read_csv(path)

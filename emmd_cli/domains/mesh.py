@@ -12,18 +12,21 @@ import trimesh
 
 from emmd_cli.domains.surface import face_areas
 from emmd_cli.errors import InputError
+from emmd_cli.text import input_file
 
 def read_geometry(path: str):
     """Load a file with trimesh: a ``Trimesh`` (scenes concatenated) or a ``PointCloud``.
 
     OBJ materials and textures are skipped (they need Pillow and say nothing about
-    the geometry). Raises InputError for unreadable or non-geometry files.
+    the geometry). Raises InputError for unreadable or non-geometry files, and before trimesh opens it
+    for anything but a regular file within :data:`emmd_cli.text.MAX_INPUT_BYTES`.
     """
     p = Path(path)
     suffix = p.suffix.lower()
     kwargs = {"skip_materials": True} if suffix == ".obj" else {}
+    size = input_file(path)
     try:
-        if p.stat().st_size == 0:
+        if size == 0:
             raise InputError(f"{path}: the file is empty")
         geom = trimesh.load(str(p), file_type=suffix.lstrip("."), process=False, **kwargs)
     except InputError:

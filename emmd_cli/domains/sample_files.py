@@ -1,5 +1,6 @@
 """Sample files: CSV (header ``x,y[,z][,nx,ny,nz][,w]`` plus any extra numeric columns),
-NPY, NPZ, and CSV on standard input (``-``); PLY point clouds (no faces).
+NPY, NPZ, and CSV on standard input (``-``); PLY point clouds (no faces). Files are bounded as
+:mod:`emmd_cli.text` says (regular files of at most ``MAX_INPUT_BYTES``; CSV: ``MAX_CSV_ROWS`` lines).
 
 Extra CSV columns and PLY vertex properties become per-point fields that a
 spec's ``field`` utility term can use. Every value must be finite.
@@ -14,7 +15,7 @@ import numpy as np
 from emmd_cli.domains import Domain
 from emmd_cli.domains.surface import vertex_fields
 from emmd_cli.errors import InputError
-from emmd_cli.text import read_text, unquote
+from emmd_cli.text import csv_lines, input_file, read_text, source_name, unquote
 
 _COORDS = ("x", "y", "z")
 _NORMALS = ("nx", "ny", "nz")
@@ -83,8 +84,8 @@ def _from_columns(names: list[str], data: np.ndarray, source: str) -> Domain:
 def read_csv(path: str) -> Domain:
     """CSV samples with a header line (names may be quoted; a UTF-8 byte-order mark and CRLF line ends
     are fine); ``-`` reads standard input."""
-    source = "stdin" if path == "-" else path
-    lines = [ln for ln in read_text(path).splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    source = source_name(path)
+    lines = [ln for ln in csv_lines(read_text(path), source) if not ln.lstrip().startswith("#")]
     if not lines:
         raise InputError(f"{source}: empty sample file")
     names = [unquote(n) for n in lines[0].split(",")]
@@ -131,6 +132,7 @@ def read_npz(path: str) -> Domain:
 
 
 def _load_numpy(path: str):
+    input_file(path)  # NumPy opens it by name: a regular file within the size limit
     try:
         return np.load(path, allow_pickle=False)
     except FileNotFoundError:

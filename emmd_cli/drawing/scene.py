@@ -90,13 +90,8 @@ class RenderScene:
     def dim(self) -> int:
         return int(self.paths.shape[-1])
 
-    @property
-    def agents(self) -> int:
-        return int(self.paths.shape[0])
-
-    @property
-    def horizon(self) -> int:
-        return int(self.paths.shape[1])
+    agents = property(lambda self: int(self.paths.shape[0]), doc="Paths drawn (one per agent).")
+    horizon = property(lambda self: int(self.paths.shape[1]), doc="Time steps of each path.")
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper corner of everything drawn."""

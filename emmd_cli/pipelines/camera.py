@@ -17,7 +17,7 @@ from emmd_cli import defaults
 
 from emmd_cli.geometry import lie
 from emmd_cli.geometry.clearance import ExactSurface, SurfaceDistance
-from emmd_cli.errors import InputError, positive
+from emmd_cli.errors import SMALLEST_LENGTH, InputError, length_in_range, positive
 from emmd_cli.geometry import polyline
 from emmd_cli.geometry.sensor import DEFAULT_RANGE_FACTOR, camera_visibility, seen_shares, sensor_model
 from emmd_cli.metrics import max_step
@@ -28,6 +28,8 @@ from emmd_cli.solver.verdict import Verdict, check_clearance, check_finite, judg
 
 CLEARANCE_SAMPLES = 20_000  # dense surface samples (at least) for the clearance k-d tree
 DENSE_SEED = 2              # their seed: the same surface for every --seed
+SMALLEST_TURN = 1e-9        # radians per step: a smaller turn bound is refused
+ROTATION_BANDWIDTH_RANGE = (1e-4, 1e2)  # radians: the pose kernel divides by its square
 CHORD_CHECKS = 8            # an initial chord is checked for clearance at every eighth of its length
 
 
@@ -50,17 +52,26 @@ def options(problem: PlanProblem, spec, req: PlanRequest, start_rotation: np.nda
     if problem.standoff <= 0:
         raise InputError(f"--robot {req.robot} needs a positive stand-off (sampling.standoff or --standoff)")
     turn = positive("max-turn", req.max_turn) or spec.robot.max_turn or defaults.MAX_TURN
-    if turn > np.pi:
-        raise InputError(f"--max-turn {turn:g} is more than pi radians: a turn per step is an angle in (0, pi]")
+    if not SMALLEST_TURN <= turn <= np.pi:
+        raise InputError(f"--max-turn {turn:g} is out of range: a turn per step is an angle from {SMALLEST_TURN:g} "
+                         "to pi radians")
+    sigma_r = float(spec.rotation_bandwidth or defaults.ROTATION_BANDWIDTH)
+    if not ROTATION_BANDWIDTH_RANGE[0] <= sigma_r <= ROTATION_BANDWIDTH_RANGE[1]:
+        raise InputError(f"rotation_bandwidth {sigma_r:g} is out of range: give an angle from "
+                         f"{ROTATION_BANDWIDTH_RANGE[0]:g} to {ROTATION_BANDWIDTH_RANGE[1]:g} radians")
+    if problem.step < SMALLEST_LENGTH * dom.extent:
+        length_in_range("max-step", problem.step, dom.extent)
     clearance = req.clearance if req.clearance is not None else spec.robot.clearance
     if clearance is not None and (not np.isfinite(clearance) or clearance < 0):
         raise InputError(f"clearance must be zero or positive, got {clearance}")
     clearance = float(defaults.CLEARANCE_FRACTION * problem.standoff if clearance is None else clearance)
+    if 0 < clearance < SMALLEST_LENGTH * dom.extent:
+        length_in_range("clearance", clearance, dom.extent)
     if clearance >= problem.standoff:
         raise InputError(f"clearance {clearance:g} must be below the stand-off {problem.standoff:g} "
                          "(targets sit at the stand-off)")
     return CameraOptions(kernel=req.kernel, turn=float(turn), clearance=clearance,
-                         sigma_r=float(spec.rotation_bandwidth or defaults.ROTATION_BANDWIDTH),
+                         sigma_r=sigma_r,
                          start_rotation=start_rotation)
 
 

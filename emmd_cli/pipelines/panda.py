@@ -41,6 +41,7 @@ from emmd_cli.robots.panda import Q_MAX, Q_MIN, READY, PandaRobot
 from emmd_cli.trajectory import Trajectory
 from emmd_cli.solver.verdict import check_finite, check_fixed, check_joints
 
+MAX_CAMERA_OFFSET = 1.0  # metres from the flange: beyond, no camera pose of the arm is near the object
 REACH = 1.1  # metres from the shoulder (0, 0, 0.333): beyond this no camera pose is reachable
 SHOULDER = np.array([0.0, 0.0, 0.333])
 WIDE_SHARE = 0.3  # share of the iterations at the wide bandwidth
@@ -147,6 +148,9 @@ def build(problem: PlanProblem, spec, req) -> PlanProblem:
     """Start / end joint angles (start: the ready pose by default), time step and camera offset."""
     tool = np.eye(4)
     tool[:3, 3] = spec.robot.camera_offset if spec.robot.camera_offset is not None else defaults.CAMERA_OFFSET
+    if not np.all(np.isfinite(tool[:3, 3])) or np.linalg.norm(tool[:3, 3]) > MAX_CAMERA_OFFSET:
+        raise InputError(f"robot.camera_offset {tool[:3, 3].tolist()} is out of range: the camera sits at most "
+                         f"{MAX_CAMERA_OFFSET:g} m from the flange")
     arm = PandaOptions(dt=float(spec.robot.dt or defaults.DT), joint_start=_joints(spec.robot.start, "start", READY),
                        joint_end=_joints(spec.robot.end, "end", None), tool=tool)
     given = req.restarts is not None or spec.solver.restarts is not None

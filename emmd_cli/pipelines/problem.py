@@ -106,9 +106,13 @@ def build_problem(req: PlanRequest) -> PlanProblem:
         bounds = (lo, hi)
     compressed = compress(samples.targets, samples.weights, sigma) if req.compress and req.robot == "point" else None
     kernel_count = len(samples.targets) if compressed is None else len(compressed.points)
+    max_iter = (positive("max-iter", req.max_iter, True) or spec.solver.max_iter
+                or (defaults.MAX_ITER_CAMERA if camera else defaults.MAX_ITER))
+    n = horizon * agents
     settings = SolverSettings(
-        max_iter=(positive("max-iter", req.max_iter, True) or spec.solver.max_iter
-                  or (defaults.MAX_ITER_CAMERA if camera else defaults.MAX_ITER)),
+        max_iter=max_iter,
+        time_limit=(positive("time-limit", req.time_limit) or min(defaults.TIME_LIMIT_MAX, defaults.TIME_LIMIT_BASE
+                    + defaults.TIME_LIMIT_PER_PAIR * max_iter * (n * n + n * kernel_count))),
         tol=spec.solver.tol or defaults.TOL,
         smoothness=spec.solver.smoothness if spec.solver.smoothness is not None else defaults.SMOOTHNESS,
         beta=spec.solver.beta or defaults.BETA, schedule=bool(spec.solver.schedule), seed=seed,

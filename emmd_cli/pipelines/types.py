@@ -40,6 +40,7 @@ class PlanRequest:
     workers: int | None = None         # threads that solve them (default: the machine's cores)
     compress: bool = True              # point robots: a weighted grid summary of many samples (emmd_cli.compress)
     cache: bool = True                 # meshes from the repaired-mesh cache (emmd_cli.domains.cache)
+    time_limit: float | None = None    # seconds the solve may take (default: by problem size, emmd_cli.defaults)
 
 
 @dataclass(frozen=True)

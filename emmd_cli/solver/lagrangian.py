@@ -96,7 +96,8 @@ def run(problem: Problem, z0: np.ndarray, settings: SolverSettings | None = None
     last_step = None
     while iterations < opt.max_iter and outer < opt.max_outer:
         inner = minimize(lagrangian, z, min(opt.inner_iter, opt.max_iter - iterations), opt.gtol, opt.beta,
-                         rtol=opt.rtol, window=opt.window, backtrack=opt.backtrack, step=last_step)
+                         rtol=opt.rtol, window=opt.window, backtrack=opt.backtrack, step=last_step,
+                         deadline=opt.deadline)
         last_step = inner.step
         step = float(np.max(np.abs(inner.z - z), initial=0.0))
         z = inner.z if problem.recentre is None else problem.recentre(inner.z)
@@ -112,6 +113,9 @@ def run(problem: Problem, z0: np.ndarray, settings: SolverSettings | None = None
         stationary = inner.reason in ("gradient", "no progress", "converged")
         if viol <= opt.tol and stationary:
             reason = "converged"
+            break
+        if inner.reason == "time limit":
+            reason = "time limit"
             break
         stalled = stalled + 1 if inner.iterations == 0 else 0
         if stalled >= 3:

@@ -22,6 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import line_search
 
+from emmd_cli.solver.settings import past
+
 
 def _fletcher_reeves(g, g0, d0):
     return (g @ g) / (g0 @ g0)
@@ -76,16 +78,25 @@ class NCGResult:
     step: float | None = None  # the largest entry of the last step taken (None: none taken)
 
 
-class _Memo:
-    """Evaluate (f, grad) once per point although the line search asks for them separately."""
+class _TimeUp(Exception):
+    """The deadline passed during a line search (raised by :class:`_Memo` before a new evaluation)."""
 
-    def __init__(self, fun_grad):
+
+class _Memo:
+    """Evaluate (f, grad) once per point although the line search asks for them separately; past the
+    ``deadline`` (after the first evaluation) a new point raises :class:`_TimeUp` instead: one evaluation
+    of a huge problem can take minutes, so the clock is read before each."""
+
+    def __init__(self, fun_grad, deadline: float | None = None):
         self.fun_grad = fun_grad
+        self.deadline = deadline
         self.z = None
         self.evaluations = 0
 
     def __call__(self, z):
         if self.z is None or not np.array_equal(z, self.z):
+            if self.evaluations and past(self.deadline):
+                raise _TimeUp
             self.f, self.g = self.fun_grad(z)
             self.z = z.copy()
             self.evaluations += 1
@@ -123,6 +134,22 @@ def _first_trial(f: float, f_old: float | None, g: np.ndarray, d: np.ndarray,
     return f - trial * float(g @ d) / 2.02, trial
 
 
+def _search(memo: _Memo, z, d, g, f: float, previous, trial: float, stiff: bool,
+            backtrack: bool) -> tuple[float | None, bool]:
+    """The step along d (None: the search failed) and whether the next search goes straight to the
+    fallback: SciPy's strong-Wolfe search (skipped while ``stiff``), then, along the steepest descent and
+    with ``backtrack``, Armijo backtracking from ``trial``."""
+    alpha = None
+    if not stiff:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # a failed search returns None
+            alpha = line_search(memo.f_, memo.g_, z, d, g, f, previous, c1=1e-4, c2=WOLFE_C2, maxiter=20)[0]
+    if alpha is None and backtrack and np.array_equal(d, -g):
+        alpha, shrinks = _backtrack(memo, z, d, f, float(g @ d), trial)
+        stiff = alpha is not None and shrinks > 0
+    return alpha, stiff
+
+
 def _stop_reason(history: list, f: float, f_new: float, ftol: float, rtol: float, window: int) -> str | None:
     """"no progress" when the step lowered f by less than ftol x max(1, |f|); else f_new joins the
     history, and "converged" when the last ``window`` steps together lowered it by less than rtol x
@@ -137,7 +164,8 @@ def _stop_reason(history: list, f: float, f_new: float, ftol: float, rtol: float
 
 def minimize(fun_grad, z0: np.ndarray, max_iter: int, gtol: float = 1e-6,
              beta: str = "polak-ribiere", ftol: float = 1e-12, rtol: float = 0.0,
-             window: int = 10, backtrack: bool = False, step: float | None = None) -> NCGResult:
+             window: int = 10, backtrack: bool = False, step: float | None = None,
+             deadline: float | None = None) -> NCGResult:
     """Minimize a smooth function given as ``fun_grad(z) -> (f, grad)``.
 
     Stops when the largest gradient entry is <= ``gtol`` ("gradient"), when an
@@ -145,11 +173,12 @@ def minimize(fun_grad, z0: np.ndarray, max_iter: int, gtol: float = 1e-6,
     last ``window`` iterations together lowered it by less than ``rtol * max(1, |f|)``
     ("converged"), when
     the line search fails twice in a row ("line search failed") or after
-    ``max_iter`` iterations ("iterations"). ``backtrack``: scale-aware first steps from ``step``
+    ``max_iter`` iterations ("iterations"), or once ``deadline`` (``time.monotonic()``) has passed
+    ("time limit"). ``backtrack``: scale-aware first steps from ``step``
     (the last step of the previous call) and a backtracking fallback, see the module docstring.
     """
     rule = BETA_RULES[beta]
-    memo = _Memo(fun_grad)
+    memo = _Memo(fun_grad, deadline)
     z = np.array(z0, dtype=float)
     f, g = memo(z)
     d = -g
@@ -162,28 +191,27 @@ def minimize(fun_grad, z0: np.ndarray, max_iter: int, gtol: float = 1e-6,
         if np.max(np.abs(g)) <= gtol:
             reason = "gradient"
             break
+        if past(deadline):
+            reason = "time limit"
+            break
         if g @ d >= 0:
             d = -g
         previous, trial = _first_trial(f, f_old, g, d, step) if backtrack else (f_old, 1.0)
-        alpha = None
-        if not stiff:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")  # a failed search returns None, handled below
-                alpha = line_search(memo.f_, memo.g_, z, d, g, f, previous, c1=1e-4, c2=WOLFE_C2, maxiter=20)[0]
-        if alpha is None:
-            if not np.array_equal(d, -g):
+        try:
+            alpha, stiff = _search(memo, z, d, g, f, previous, trial, stiff, backtrack)
+            if alpha is None and not np.array_equal(d, -g):
                 d = -g  # restart from steepest descent
                 f_old = None
                 continue
-            if backtrack:
-                alpha, shrinks = _backtrack(memo, z, d, f, float(g @ d), trial)
-                stiff = alpha is not None and shrinks > 0
             if alpha is None:
                 reason = "line search failed"
                 break
+            f_new, g_new = memo(z + alpha * d)
+        except _TimeUp:  # the last accepted iterate stands
+            reason = "time limit"
+            break
         z = z + alpha * d
         step = alpha * float(np.max(np.abs(d)))
-        f_new, g_new = memo(z)
         it += 1
         stop = _stop_reason(history, f, f_new, ftol, rtol, window)
         if stop is not None:

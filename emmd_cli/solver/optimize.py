@@ -89,6 +89,8 @@ def optimize(robot: Robot, cost_for: Callable[[float], Cost], z0: np.ndarray, se
         iterations += res.iterations
         evaluations += res.evaluations
         reason = res.stop_reason
+        if reason == "time limit":  # the later stages would stop at once
+            break
     if project:
         z = robot.finish(project_linearized(robot, z, settings.tol, robot.projection_rounds, after=robot.recentre))
     return OptimizeResult(z=z, violation=float(robot.violation(z)), iterations=iterations, evaluations=evaluations,

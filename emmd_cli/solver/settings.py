@@ -3,6 +3,7 @@ Lagrangian (:mod:`emmd_cli.solver.lagrangian`), NCG (:mod:`emmd_cli.solver.ncg`)
 
 from __future__ import annotations
 
+import time
 from dataclasses import asdict, dataclass, fields
 
 from emmd_cli import defaults
@@ -18,8 +19,11 @@ class SolverSettings:
     coarse-to-fine ``schedule`` (point robots), ``seed`` of the initial tour, ``restarts`` (initial tours,
     :mod:`emmd_cli.solver.restarts`) and the ``workers`` threads that solve them, convergence ``rtol``
     (relative decrease of the objective over ``window`` iterations below it, and feasible: stop; 0: off),
-    and ``backtrack`` (the line search starts from the last step's scale and falls back to backtracking,
-    :func:`emmd_cli.solver.ncg.minimize`).
+    ``backtrack`` (the line search starts from the last step's scale and falls back to backtracking,
+    :func:`emmd_cli.solver.ncg.minimize`), and ``time_limit``, the seconds a solve may take (None: no
+    limit); ``deadline`` is that limit as a ``time.monotonic()`` instant, set when the solve starts, after
+    which NCG and the augmented Lagrangian stop with ``"time limit"`` (the restoration and the exact verdict
+    still run)).
 
     The augmented Lagrangian's own constants: ``gtol`` (stationarity, largest entry of grad L),
     ``inner_iter`` NCG iterations per outer iteration at most, initial penalty ``rho0``, its growth
@@ -37,6 +41,8 @@ class SolverSettings:
     workers: int = 1
     rtol: float = 0.0
     backtrack: bool = False
+    time_limit: float | None = None
+    deadline: float | None = None
     gtol: float = 1e-5
     window: int = 10
     inner_iter: int = 60
@@ -53,4 +59,9 @@ class SolverSettings:
 
 
 PLAN_FIELDS = ("max_iter", "tol", "smoothness", "beta", "schedule", "seed", "restarts", "workers", "rtol",
-               "backtrack")
+               "backtrack", "time_limit")
+
+
+def past(deadline: float | None) -> bool:
+    """The deadline (``time.monotonic()`` seconds) has passed."""
+    return deadline is not None and time.monotonic() > deadline

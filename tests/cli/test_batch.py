@@ -131,6 +131,7 @@ def dask_cluster(tmp_path):
         logs.close()
 
 
+@pytest.mark.heavy
 def test_local_processes_and_dask_give_identical_trajectories(tmp_path, dask_cluster):
     mesh = tmp_path / "inputs" / "part.ply"  # a file only this process has: it must travel as bytes
     mesh.parent.mkdir()

@@ -18,6 +18,7 @@ def _run(*args):
     return r
 
 
+@pytest.mark.heavy
 def test_box_mixture_all_methods(tmp_path):
     png = tmp_path / "panel.png"
     r = _run("--spec", str(EX / "mixture_box.yaml"), "--methods", "emmd,fes,smc,hedac,tsp,lb-spectral",
@@ -35,6 +36,7 @@ def test_box_mixture_all_methods(tmp_path):
     assert spread["info"]["n"] < 600
 
 
+@pytest.mark.heavy
 def test_mesh_methods_and_table():
     r = _run("bunny", "--methods", "emmd,tsp,lb-spectral,smc", "--horizon", "30", "--samples", "500", "-q")
     lines = r.stdout.strip().splitlines()
@@ -48,6 +50,7 @@ def test_unknown_method_is_exit_2():
     assert r.exit_code == 2 and "magic" in r.stderr
 
 
+@pytest.mark.heavy
 def test_drone_compare_scores_both_cameras_alike(tmp_path):
     """--robot drone: E-MMD's drone and camera HEDAC, seen shares with and without occlusion, the exact
     verdict; point-robot methods are skipped; a verdict is recomputed here from the positions."""

@@ -1,5 +1,8 @@
 """Hostile input: the CLI's error contract under out-of-range numbers, degenerate samples, odd files,
-huge sizes, unwritable outputs, signals and a read-only install.
+huge sizes, unwritable outputs, signals and a read-only install; round two: inputs without end (devices,
+FIFOs, byte and row limits), YAML structure (depth, size, aliases, non-string keys), outputs onto inputs,
+refused arrays, time limits, zero-like lengths and angles for every robot, a full stdout, batch runs with a
+dead scheduler, unreadable records and signals, and a signal inside one long kernel call.
 
 Every failure: the expected exit code; exactly one ``error:`` line on stderr naming the cause (plus an
 optional ``try 'emmd ... --help'`` line for usage errors); no ``Traceback`` and no ``Warning`` on stderr;
@@ -28,6 +31,8 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from cli_run import run_recording_warnings
+from emmd_cli import spec as spec_module  # the limits that some cases lower
+from emmd_cli import text as text_module
 
 
 TINY_OPTS = {"--horizon": "10", "--samples": "200", "--max-iter": "5"}
@@ -445,3 +450,432 @@ def test_no_writes_into_the_installed_package(tmp_path):
     touched = [str(p) for folder in _package_folders() for p in folder.rglob("*")
                if p.is_file() and p.suffix != ".py" and p.stat().st_mtime_ns > t0]
     assert not touched, f"the second run wrote into the package: {touched[:10]}"
+
+
+# --- round two: inputs without end, YAML structure, outputs onto inputs, refused arrays ---
+
+POINTS = "x,y\n" + "".join(f"{x:.4f},{y:.4f}\n" for x, y in np.random.default_rng(5).random((100, 2)))
+STEPS = "t,x,y\n" + "".join(f"{t},{x:.4f},{y:.4f}\n" for t, (x, y) in enumerate(np.random.default_rng(6).random((100, 2))))
+QUICK_JOBS = "defaults: {horizon: 10, samples: 200, max-iter: 5}\n"
+
+
+def snapshot(folder):
+    """Every entry under ``folder``: whether it is a symlink, and its bytes through a link (size and
+    modification time for a file over 16 MiB, such as a sparse one; None for anything but a regular
+    file, which is never opened)."""
+    def content(p):
+        if not p.is_file():
+            return None
+        st = p.stat()
+        return (st.st_size, st.st_mtime_ns) if st.st_size > 1 << 24 else p.read_bytes()
+
+    return {p.relative_to(folder).as_posix(): (p.is_symlink(), content(p)) for p in sorted(Path(folder).rglob("*"))}
+
+
+def untouched(r, folder, before, needles=()):
+    """The error contract (exit 2, one ``error:`` line naming ``needles``) and every file under ``folder``
+    as it was, byte for byte, with none added."""
+    bad(r, 2, needles)
+    assert snapshot(folder) == before, f"files under {folder} changed or appeared\n{info(r)}"
+
+
+def sparse(path, size):
+    """A file of ``size`` bytes that takes no disk space (skip where the file system cannot make one)."""
+    with open(path, "wb") as fh:
+        fh.truncate(size)
+    if os.stat(path).st_blocks * 512 > 1 << 20:
+        os.unlink(path)
+        pytest.skip("no sparse files here")
+    return path
+
+
+# ----------------------------------------------------------------- devices and FIFOs (real processes)
+
+# name: (arguments, standard input, needles); each runs in a folder of its own holding out.csv (ORIGINAL),
+# zero.csv -> /dev/zero, t.csv -> /dev/urandom and the FIFO fifo.yaml, which no process opens for writing
+ENDLESS = {
+    "stdin-is-dev-zero": (["plan", "-", *TINY, "-o", "out.csv"], "/dev/zero", ["stdin", "device"]),
+    "input-csv-is-dev-zero": (["plan", "zero.csv", *TINY, "-o", "out.csv"], None, ["zero.csv", "device"]),
+    "spec-is-fifo-without-writer": (["plan", "bunny", "--spec", "fifo.yaml", *TINY, "-o", "out.csv"], None,
+                                    ["fifo.yaml", "fifo"]),
+    "trajectory-is-dev-urandom": (["evaluate", "t.csv", "bunny"], None, ["t.csv", "device"]),
+}
+
+
+@pytest.fixture(scope="module")
+def endless(tmp_path_factory):
+    """The ENDLESS cases started side by side (each pays the 2 s start-up of the planner's imports; the
+    cases run while the other tests do): name -> (process, folder, listing before)."""
+    if not os.path.exists(EMMD):
+        pytest.skip(f"no {EMMD}")
+    if not hasattr(os, "mkfifo") or not os.path.exists("/dev/zero") or not os.path.exists("/dev/urandom"):
+        pytest.skip("needs /dev/zero, /dev/urandom and FIFOs")
+    procs = {}
+    for name, (args, stdin, _) in ENDLESS.items():
+        folder = tmp_path_factory.mktemp(name)
+        (folder / "out.csv").write_bytes(ORIGINAL)
+        (folder / "zero.csv").symlink_to("/dev/zero")
+        (folder / "t.csv").symlink_to("/dev/urandom")
+        os.mkfifo(folder / "fifo.yaml")
+        before = listing(folder)
+        with open(stdin or os.devnull, "rb") as fh:
+            procs[name] = (subprocess.Popen([EMMD, *args], cwd=folder, stdin=fh, stdout=subprocess.PIPE,
+                                            stderr=subprocess.PIPE, text=True), folder, before)
+    yield procs
+    for p, _, _ in procs.values():
+        if p.poll() is None:
+            p.kill()
+            p.communicate()
+
+
+@posix_only
+@pytest.mark.parametrize("name", list(ENDLESS))
+def test_devices_and_fifos_are_refused(endless, name):
+    p, folder, before = endless[name]
+    try:
+        so, se = p.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        p.kill()
+        p.communicate()
+        pytest.fail(f"{name}: emmd ran for more than 60 s")
+    r = subprocess.CompletedProcess(p.args, p.returncode, so, se)
+    r.exit_code = p.returncode
+    bad(r, 2, ENDLESS[name][2], folder / "out.csv", before)
+
+
+# --------------------------------------------------------------------------- files over the byte limits
+
+GIB2 = text_module.MAX_INPUT_BYTES + 1  # one byte over the limit of an input file
+HUGE = {  # name: (file made sparse, its size, arguments, needles); every file name is relative to the test's folder
+    "samples-csv": ("big.csv", GIB2, ["plan", "big.csv", *TINY], ["big.csv", "2 GiB"]),
+    "samples-npy": ("big.npy", GIB2, ["plan", "big.npy", *TINY], ["big.npy", "2 GiB"]),
+    "mesh-before-the-cache-hashes-it": ("big.stl", GIB2, ["plan", "big.stl", *TINY], ["big.stl", "2 GiB"]),
+    "spec": ("big.yaml", spec_module.MAX_YAML_BYTES + 1, ["plan", "bunny", "--spec", "big.yaml", *TINY],
+             ["big.yaml", "1 MiB"]),
+    "trajectory-npz": ("big.npz", GIB2, ["evaluate", "big.npz", "bunny"], ["big.npz", "2 GiB"]),
+    "jobs-file": ("big.yaml", GIB2, ["batch", "big.yaml", "-d", "runs"], ["big.yaml", "2 GiB"]),
+    "batch-job-input": ("big.csv", GIB2, ["batch", "jobs.yaml", "-d", "runs"], ["jobs[0]", "big.csv", "2 GiB"]),
+    "batch-sweep-input": ("big.csv", GIB2, ["batch", "sweep.yaml", "-d", "runs"], ["sweep.input[1]", "big.csv"]),
+}
+
+
+@pytest.mark.parametrize("name", list(HUGE))
+def test_file_over_the_byte_limit(tmp_path, monkeypatch, name):
+    filename, size, args, needles = HUGE[name]
+    monkeypatch.chdir(tmp_path)
+    sparse(tmp_path / filename, size)
+    write(tmp_path, "jobs.yaml", QUICK_JOBS + "jobs:\n  - {input: big.csv}\n")
+    write(tmp_path, "sweep.yaml", QUICK_JOBS + "sweep: {input: [bunny, big.csv]}\njobs:\n  - {input: bunny}\n")
+    (tmp_path / "out.csv").write_bytes(ORIGINAL)
+    before = snapshot(tmp_path)
+    r = run(*args, *(["-o", "out.csv"] if args[0] == "plan" else []))
+    untouched(r, tmp_path, before, needles)
+
+
+@pytest.mark.parametrize("size,code", [(900, 0), (1100, 2)], ids=["under", "over"])
+def test_stdin_byte_limit(tmp_path, monkeypatch, size, code):
+    monkeypatch.setattr(text_module, "MAX_INPUT_BYTES", 1000)
+    data = POINTS[:size]
+    data = data[:data.rindex("\n") + 1] + ("#" * (size - data.rindex("\n") - 2) + "\n" if code == 2 else "")
+    out, before = existing(tmp_path)
+    r = run("plan", "-", *TINY, "-o", out, input=data)
+    if code == 0:
+        ok(r)
+        finite_csv(out)
+    else:
+        bad(r, 2, ["stdin", "1000 bytes"], out, before)
+
+
+@pytest.mark.parametrize("limit,value", [("MAX_CSV_ROWS", 50), ("MAX_CSV_VALUES", 150)], ids=["rows", "values"])
+@pytest.mark.parametrize("command", ["plan-samples", "evaluate-trajectory"])
+def test_csv_over_the_row_limits(tmp_path, monkeypatch, limit, value, command):
+    monkeypatch.setattr(text_module, limit, value)
+    pts, steps = write(tmp_path, "pts.csv", POINTS), write(tmp_path, "steps.csv", STEPS)
+    if command == "plan-samples":
+        refused(tmp_path, "plan", pts, *TINY, needles=["pts.csv", f"{value:,}"])
+    else:
+        bad(run("evaluate", steps, "--samples", pts), 2, ["steps.csv", f"{value:,}"])
+
+
+# ---------------------------------------------------------------------------------------- YAML structure
+
+DEEP = "[" * 10_000 + "]" * 10_000
+LAUGHS = "".join(f"l{i}: &l{i} [" + ", ".join([f"*l{i - 1}" if i else "x"] * 10) + "]\n" for i in range(10))
+YAML_STRUCTURE = {  # name: (spec text, needles); the message gives the path of the offending key
+    "flow-10000-deep": (BOX + f"robot: {{start: [0, 0, {DEEP}]}}\n", ["robot.start[2][0][0]", "64"]),
+    "block-100-deep": (BOX + "".join(f"{'  ' * i}k{i}:\n" for i in range(99)) + "  " * 99 + "k99: 1\n",
+                       ["k0.k1.k2", "64"]),
+    "list-key": (BOX + "utility:\n  - {type: uniform, ? [1, 2] : 3}\n", ["utility[0].{key}", "string", "sequence"]),
+    "int-key": (BOX + "robot: {1: [0, 0]}\n", ["robot.{key}", "string", "int"]),
+    "null-key": (BOX + "sampling: {~: 3}\n", ["sampling.{key}", "string", "null"]),
+    "merge-key": (BOX + "base: &b {horizon: 10}\n<<: *b\n", ["{key}", "merge"]),
+    "billion-laughs": (BOX + LAUGHS, ["100,000", "alias"]),
+    "alias-inside-itself": (BOX + "robot: &r {start: [0, 0, *r]}\n", ["robot.start[2].start[2]", "64"]),
+}
+
+
+@pytest.mark.parametrize("name", list(YAML_STRUCTURE))
+def test_spec_structure(tmp_path, name):
+    text, needles = YAML_STRUCTURE[name]
+    spec = write(tmp_path, "s.yaml", text)
+    t0 = time.monotonic()
+    refused(tmp_path, "plan", "--spec", spec, *TINY, needles=["s.yaml", *needles])
+    assert time.monotonic() - t0 < 10, f"{name} took {time.monotonic() - t0:.1f} s to refuse"
+
+
+@pytest.mark.parametrize("name", ["flow-10000-deep", "list-key", "billion-laughs"])
+def test_jobs_structure(tmp_path, name):
+    text, needles = YAML_STRUCTURE[name]
+    body = {"flow-10000-deep": f"jobs:\n  - {{input: bunny, horizon: {DEEP}}}\n",
+            "list-key": "jobs:\n  - {input: bunny, ? [1, 2] : 3}\n",
+            "billion-laughs": LAUGHS + "jobs:\n  - {input: bunny}\n"}[name]
+    path = {"flow-10000-deep": "jobs[0].horizon[0][0]", "list-key": "jobs[0].{key}", "billion-laughs": "100,000"}[name]
+    jobs = write(tmp_path, "JOBS.yaml", body)
+    bad(run("batch", jobs, "-d", tmp_path / "runs"), 2, ["JOBS.yaml", path])
+    assert not (tmp_path / "runs").exists()
+
+
+@pytest.mark.parametrize("what", ["spec", "jobs"])
+def test_yaml_over_the_size_limits(tmp_path, monkeypatch, what):
+    """Bytes at the real limit (1 MiB); nodes at a lowered one (100,000 take PyYAML seconds to compose)."""
+    filler = "#" * 99 + "\n"
+    huge = filler * (spec_module.MAX_YAML_BYTES // len(filler) + 1)
+    if what == "spec":
+        refused(tmp_path, "plan", "--spec", write(tmp_path, "s.yaml", BOX + huge), *TINY, needles=["s.yaml", "1 MiB"])
+        monkeypatch.setattr(spec_module, "MAX_YAML_NODES", 500)
+        long = BOX + "robot: {start: [" + ", ".join(["0"] * 1000) + "]}\n"
+        refused(tmp_path, "plan", "--spec", write(tmp_path, "s.yaml", long), *TINY, needles=["s.yaml", "500 values"])
+    else:
+        jobs = write(tmp_path, "JOBS.yaml", QUICK_JOBS + "jobs:\n  - {input: bunny}\n" + huge)
+        bad(run("batch", jobs, "-d", tmp_path / "runs"), 2, ["JOBS.yaml", "1 MiB"])
+        monkeypatch.setattr(spec_module, "MAX_YAML_NODES", 500)
+        jobs = write(tmp_path, "JOBS.yaml", "jobs:\n" + "  - {input: bunny}\n" * 300)
+        bad(run("batch", jobs, "-d", tmp_path / "runs"), 2, ["JOBS.yaml", "500 values"])
+        assert not (tmp_path / "runs").exists()
+
+
+# ---------------------------------------------------------------------------------- outputs onto inputs
+
+
+def _user_files(folder):
+    """A sample CSV and NPZ, a spec (named .csv, which a spec may be) and a trajectory NPZ; links to them."""
+    folder = Path(folder)
+    write(folder, "pts.csv", POINTS)
+    np.savez(folder / "pts.npz", samples=np.random.default_rng(7).random((100, 2)))
+    write(folder, "spec.csv", BOX)
+    np.savez(folder / "t.npz", kind=np.array("point"), trajectory=np.random.default_rng(8).random((10, 2)),
+             bandwidth=np.float64(0.2))
+    (folder / "link.csv").symlink_to("pts.csv")
+    os.link(folder / "pts.csv", folder / "hard.csv")
+    os.link(folder / "pts.csv", folder / "view.png")
+    (folder / "traj.png").symlink_to("t.npz")
+
+
+ONTO_INPUT = {
+    "plan-csv-onto-input": ["plan", "pts.csv", *TINY, "-o", "pts.csv"],
+    "plan-npz-onto-input": ["plan", "pts.npz", *TINY, "-o", "pts.npz"],
+    "plan-onto-input-spelt-otherwise": ["plan", "pts.csv", *TINY, "-o", "./pts.csv"],
+    "plan-onto-input-through-symlink": ["plan", "pts.csv", *TINY, "-o", "link.csv"],
+    "plan-onto-input-through-hard-link": ["plan", "pts.csv", *TINY, "-o", "hard.csv"],
+    "plan-onto-spec": ["plan", "--spec", "spec.csv", *TINY, "-o", "spec.csv"],
+    "plan-preview-onto-input": ["plan", "pts.csv", *TINY, "-o", "new.csv", "--preview", "view.png"],
+    "sample-csv-onto-input": ["sample", "pts.csv", "-o", "pts.csv"],
+    "sample-npz-onto-input": ["sample", "pts.npz", "-o", "pts.npz"],
+    "render-onto-trajectory": ["render", "t.npz", "-o", "traj.png"],
+    "render-onto-input": ["render", "t.npz", "pts.csv", "-o", "view.png"],
+}
+
+
+@pytest.mark.parametrize("name", list(ONTO_INPUT))
+def test_output_onto_an_input(tmp_path, monkeypatch, name):
+    monkeypatch.chdir(tmp_path)
+    _user_files(tmp_path)
+    before = snapshot(tmp_path)
+    untouched(run(*ONTO_INPUT[name]), tmp_path, before, ["also an input"])
+
+
+# --------------------------------------------------------------------------------------- refused arrays
+
+REFUSED_TRAJECTORIES = {  # name: (file, content, needles)
+    "npz-complex": ("c.npz", {"kind": np.array("point"), "trajectory": _rand((10, 2)) + 1j * _rand((10, 2))},
+                    ["c.npz", "complex"]),
+    "npz-boolean": ("b.npz", {"kind": np.array("point"), "trajectory": _rand((10, 2)) > 0.5}, ["b.npz", "boolean"]),
+    "npz-complex-bandwidth": ("w.npz", {"trajectory": _rand((10, 2)), "bandwidth": np.complex128(0.2 + 1j)},
+                              ["w.npz", "bandwidth", "complex"]),
+    "csv-nan-agent": ("a.csv", "agent,t,x,y\n0,0,0.1,0.1\n0,1,0.2,0.2\nnan,0,0.3,0.3\nnan,1,0.4,0.4\n",
+                      ["a.csv", "nan", "agent"]),  # NaN was cast to an agent of its own
+    "csv-fractional-agent": ("f.csv", "agent,t,x,y\n0,0,0.1,0.1\n0.5,0,0.2,0.2\n", ["f.csv", "agent", "whole"]),
+    "csv-repeated-x": ("r.csv", "t,x,y,x\n0,0.1,0.1,5\n1,0.2,0.2,5\n", ["r.csv", "repeated", "x"]),
+}
+
+
+@pytest.mark.parametrize("command", ["evaluate", "render"])
+@pytest.mark.parametrize("name", list(REFUSED_TRAJECTORIES))
+def test_refused_trajectory_arrays(tmp_path, name, command):
+    filename, content, needles = REFUSED_TRAJECTORIES[name]
+    traj, pts = write(tmp_path, filename, content), write(tmp_path, "pts.csv", POINTS)
+    before = snapshot(tmp_path)
+    args = ["evaluate", traj, "--samples", pts] if command == "evaluate" else ["render", traj, pts, "-o",
+                                                                               tmp_path / "p.png"]
+    untouched(run(*args), tmp_path, before, needles)
+
+
+# ------------------------------------------------------------------------------------ batch sweep values
+
+
+@pytest.mark.parametrize("sweep,needles", [
+    ("{input: [pts.csv, nope.csv]}", ["sweep.input[1]", "nope.csv"]),
+    ("{input: ['-']}", ["sweep.input[0]", "standard input"]),
+    ("{spec: [nope.yaml]}", ["sweep.spec[0]", "nope.yaml"]),
+], ids=["missing-input", "stdin-input", "missing-spec"])
+def test_sweep_values_checked_before_any_job(tmp_path, sweep, needles):
+    write(tmp_path, "pts.csv", POINTS)
+    jobs = write(tmp_path, "JOBS.yaml", QUICK_JOBS + f"sweep: {sweep}\njobs:\n  - {{input: pts.csv}}\n")
+    before = snapshot(tmp_path)
+    untouched(run("batch", jobs, "-d", tmp_path / "runs"), tmp_path, before, needles)
+
+
+# --- round two: time limits, numbers at the edge, a failing stdout, batch runs, signals inside kernels ---
+
+
+def test_time_limit_stops_and_restores_honestly(tmp_path):
+    """A solve past its --time-limit stops, restores and says so; the exit code follows the exact verdict."""
+    t0 = time.monotonic()
+    r = run("plan", "bunny", "--horizon", "400", "--time-limit", "0.2", "--json", "-o", tmp_path / "p.csv", "-q")
+    assert time.monotonic() - t0 < 60
+    assert r.exit_code in (0, 3), info(r)
+    m = json.loads(r.stdout)
+    assert m["stop_reason"] == "time limit" and m["config"]["time_limit"] == 0.2
+    assert (r.exit_code == 0) == m["feasible"]
+
+
+def test_default_time_limit_grows_with_the_problem(tmp_path):
+    from emmd_cli import defaults
+    from emmd_cli.planner import PlanRequest, build_problem
+
+    small = build_problem(PlanRequest(input="bunny", horizon=10, samples=200)).solver.time_limit
+    large = build_problem(PlanRequest(input="bunny", horizon=200, samples=2000)).solver.time_limit
+    assert defaults.TIME_LIMIT_BASE < small < large
+
+
+@pytest.mark.parametrize("value", ["1e-300", "5e-324", "1e-12"])
+@pytest.mark.parametrize("robot,option", [("drone", "--standoff"), ("drone", "--clearance"), ("drone", "--max-step"),
+                                          ("panda", "--clearance"), ("point", "--standoff"), ("point", "--bandwidth"),
+                                          ("drone", "--bandwidth"), ("drone", "--max-turn")])
+def test_zero_like_lengths_and_angles(tmp_path, robot, option, value):
+    """Denormal and zero-like lengths, bandwidths and angles: exit 2 naming the allowed range, or a plan."""
+    where = ["--spec", "panda_box"] if robot == "panda" else ["bunny"]
+    r = run("plan", *where, "--robot", robot, option, value, *TINY, "-o", tmp_path / "p.csv")
+    if r.exit_code == 2:
+        bad(r, 2, [(option.lstrip("-"), "range")])
+    else:
+        ok(r, r.exit_code if r.exit_code == 3 else 0)
+
+
+@pytest.mark.parametrize("text,needle", [
+    ("rotation_bandwidth: 1.0e-200\n", "rotation_bandwidth"),
+    ("rotation_bandwidth: 1.0e+200\n", "rotation_bandwidth"),
+])
+def test_zero_like_rotation_bandwidth(tmp_path, text, needle):
+    spec = tmp_path / "s.yaml"
+    spec.write_text(text)
+    refused(tmp_path, "plan", "bunny", "--robot", "drone", "--spec", spec, *TINY, needles=[needle])
+
+
+def test_huge_camera_offset(tmp_path):
+    spec = tmp_path / "s.yaml"
+    spec.write_text("domain: {mesh: ../x.stl}\n".replace("../x.stl", str(Path(__file__).resolve().parents[2]
+                                                                      / "examples" / "box_025.stl"))
+                    + "robot: {object_pose: [0.5, 0, 0.2, 1, 0, 0, 0], camera_offset: [1.0e+300, 0, 0]}\n")
+    refused(tmp_path, "plan", "--robot", "panda", "--spec", spec, *TINY, needles=["camera_offset"])
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="no /dev/full")
+def test_full_stdout_leaves_every_output_as_it_was(tmp_path):
+    """--json onto a full device: exit 2, and the existing -o file and preview are untouched."""
+    out, before = existing(tmp_path)
+    with open("/dev/full", "w") as full:
+        r = subprocess.run([EMMD, "plan", "bunny", *TINY, "-o", str(out), "--json"], stdout=full,
+                           stderr=subprocess.PIPE, text=True, timeout=60)
+    assert r.returncode == 2, r.stderr
+    assert "Traceback" not in r.stderr and "error:" in r.stderr
+    assert out.read_bytes() == ORIGINAL and listing(tmp_path) == before
+
+
+BATCH = "jobs:\n  - {name: a, input: bunny, horizon: 10, samples: 100, max-iter: 5}\n"
+
+
+def _finished_batch(tmp_path):
+    jobs = tmp_path / "jobs.yaml"
+    jobs.write_text(BATCH)
+    out = tmp_path / "out"
+    ok(run("batch", jobs, "--out-dir", out, "-q"))
+    return jobs, out, {p.name: p.read_bytes() for p in out.iterdir()}
+
+
+def test_batch_with_a_dead_scheduler_keeps_the_finished_run(tmp_path):
+    pytest.importorskip("distributed")
+    jobs, out, before = _finished_batch(tmp_path)
+    r = run("batch", jobs, "--out-dir", out, "--scheduler", "tcp://127.0.0.1:9", "-q")
+    assert r.exit_code == 2 and "scheduler" in r.stderr, info(r)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+
+
+@pytest.mark.parametrize("record", ["[1, 2]", '"text"', "[" * 10000 + "]" * 10000, "{"])
+def test_resume_over_an_unreadable_record_runs_the_job_again(tmp_path, record):
+    jobs, out, _ = _finished_batch(tmp_path)
+    rec = next(out.glob("*a.job.json"))  # the record of job a (its name prefixed by its index)
+    rec.write_text(record)
+    ok(run("batch", jobs, "--out-dir", out, "--resume", "-q"))
+    assert json.loads(rec.read_text())["status"] == "ok"
+
+
+def _tree(pid):
+    from emmd_cli.cli.batch import _descendants
+
+    return _descendants(pid)
+
+
+@posix_only
+@pytest.mark.parametrize("sig,code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)], ids=["SIGINT", "SIGTERM"])
+def test_interrupted_batch_leaves_no_process_and_keeps_finished_jobs(tmp_path, sig, code):
+    jobs = tmp_path / "jobs.yaml"
+    jobs.write_text("jobs:\n" + "".join(f"  - {{name: j{i}, input: bunny, horizon: {h}}}\n"
+                                        for i, h in enumerate([10, 3000, 3000, 3000])))
+    out = tmp_path / "out"
+    p = subprocess.Popen([EMMD, "batch", str(jobs), "--out-dir", str(out), "--workers", "2", "-q"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 50
+    while not list(out.glob("*j0.job.json")) and time.monotonic() < deadline and p.poll() is None:
+        time.sleep(0.1)
+    finished = {f.name: f.read_bytes() for f in out.glob("*j0.*")}
+    family = _tree(p.pid)
+    assert p.poll() is None and family, "the batch ended before the signal"
+    p.send_signal(sig)
+    so, se = p.communicate(timeout=30)
+    assert p.returncode == code, se
+    time.sleep(0.5)
+    alive = [pid for pid in family if os.path.exists(f"/proc/{pid}") and
+             Path(f"/proc/{pid}/stat").read_text().split(")")[-1].split()[0] != "Z"]
+    assert not alive, f"processes of the batch survive: {alive}"
+    assert finished and {f.name: f.read_bytes() for f in out.glob("*j0.*")} == finished
+    assert not list(out.glob(".*.tmp"))
+
+
+@posix_only
+def test_sigterm_inside_a_long_kernel_call_ends_within_a_second(tmp_path):
+    """One kernel call of many seconds (the self term of 100,000 points that all see each other): the
+    watchdog ends the process at once, not when the call returns."""
+    code = ("import sys, time, numpy as np; from emmd_cli import signals; signals.install();"
+            "from emmd_cli.objective import EMMD;"
+            "rng = np.random.default_rng(0); W = rng.random((20000, 3)); X = rng.random((100000, 3));"
+            "obj = EMMD(W, np.full(len(W), 1 / len(W)), 10.0); obj.value_grad(X[:10]);"
+            "print('ready', flush=True); obj.value_grad(X); print('returned', flush=True)")
+    p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert p.stdout.readline().strip() == "ready"
+    time.sleep(0.5)
+    t0 = time.monotonic()
+    p.send_signal(signal.SIGTERM)
+    so, se = p.communicate(timeout=60)
+    assert p.returncode == 143 and "returned" not in so, (so, se)
+    assert time.monotonic() - t0 < 1.5

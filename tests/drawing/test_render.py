@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import io
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -212,11 +213,15 @@ def _chromium() -> str | None:
 def test_html_draws_in_a_headless_browser(tmp_path, plans, robot):
     browser = _chromium()
     if browser is None:
-        pytest.skip("Chromium not installed: apt-get install chromium (make test does not install it)")
+        if os.environ.get("CI"):  # .ci/run installs it: the page is checked in a real browser on every CI run
+            pytest.fail("Chromium not installed: .ci/run should have installed Debian's chromium")
+        pytest.skip("Chromium not installed: apt-get install chromium (.ci/run installs it)")
     page, shot = tmp_path / "r.html", tmp_path / "shot.png"
     ok(run("render", plans[robot], "-o", page))
     try:
         subprocess.run([browser, "--headless=new", "--disable-gpu", "--no-sandbox", "--hide-scrollbars",
+                        "--no-first-run", "--disable-background-networking", "--disable-component-update",
+                        "--disable-sync",
                         f"--user-data-dir={tmp_path / 'profile'}", "--virtual-time-budget=5000",
                         f"--screenshot={shot}", "--window-size=800,600", page.resolve().as_uri()],
                        capture_output=True, timeout=120, check=False)
@@ -282,6 +287,7 @@ def test_refusals_are_exit_2_and_write_nothing(tmp_path, plans):
     assert set(tmp_path.iterdir()) == before | {bad, box}
 
 
+@pytest.mark.heavy
 def test_panda_object_is_placed_by_its_spec(tmp_path):
     arm = tmp_path / "arm.npz"
     ok(run("plan", "--spec", "panda_box", "--robot", "panda", "--samples", "300", "--max-iter", "15",

@@ -97,6 +97,7 @@ def test_pair_values_match_reference(rng, sroll):
             assert k_numba(P[b], R[b], P[a], R[a], 1.1, 0.8, sroll) == pytest.approx(ref, rel=1e-12)
 
 
+@pytest.mark.heavy
 def test_roll_free_kernel_is_roll_invariant(rng):
     """sigma_roll None: rolling every target and trajectory pose about its own z axis changes no kernel
     value, no E-MMD value and no position gradient (relative 1e-12); the roll gradient is exactly 0."""
@@ -128,6 +129,7 @@ def test_roll_free_kernel_is_roll_invariant(rng):
     np.testing.assert_allclose(np.einsum("tij,tj->ti", R2, gd2), np.einsum("tij,tj->ti", R, gd), rtol=1e-10, atol=1e-13)
 
 
+@pytest.mark.heavy
 def test_roll_weighted_kernel_sees_the_roll(rng):
     """A finite sigma_roll: the same rolls change the values (so the invariance test can fail)."""
     P, R = _poses(rng, 8)

@@ -43,6 +43,7 @@ def test_box_dimension_limits(tmp_path):
         assert res.exit_code == 2 and "error:" in res.stderr and "Traceback" not in res.stderr
 
 
+@pytest.mark.heavy
 def test_gaussian_utility_in_d_dimensions(tmp_path):
     """A Gaussian utility centred in a 6-D box: the plan spends its time near the centre; a centre with
     the wrong number of coordinates is a clear error."""

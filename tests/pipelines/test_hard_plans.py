@@ -28,6 +28,7 @@ def truth(name: str, V: np.ndarray, F: np.ndarray, info: dict) -> np.ndarray:
     return F
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_a_drone_plan_on_a_hard_mesh_is_feasible_by_an_independent_check(name, tmp_path):
     V, F, info = hard_meshes.HARD_MESHES[name](0, return_info=True)

@@ -55,6 +55,7 @@ def test_bad_start_configuration(tmp_path, start, needle):
 BUNNY = Path(__file__).resolve().parents[2] / "examples" / "panda_bunny.yaml"
 
 
+@pytest.mark.heavy
 def test_bunny_seen_share_does_not_hinge_on_the_seed():
     """Over 3 seeds of a small bunny inspection the default starts (the held start pose and sweeps
     around the object, the best feasible kept) are all feasible and see nearly everything: a bounded
