@@ -40,6 +40,7 @@ from emmd_cli.text import strict_json
 
 STATUSES = ("ok", "infeasible", "failed", "skipped")
 SUMMARY_FIELDS = ("job", "status", "seconds", "error")
+CONNECT_TIMEOUT = 5.0  # seconds to reach a Dask scheduler before the run is refused
 
 
 @dataclass
@@ -160,7 +161,7 @@ def connect(scheduler: str):
     except ModuleNotFoundError:
         raise InputError("--scheduler needs Dask's distributed: pip install 'emmd[dask]'") from None
     try:
-        return Client(scheduler, timeout=10)
+        return Client(scheduler, timeout=CONNECT_TIMEOUT)
     except (OSError, TimeoutError, ValueError) as err:
         raise InputError(f"cannot reach the Dask scheduler at {scheduler}: {err}") from None
 
