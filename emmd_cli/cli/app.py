@@ -262,6 +262,7 @@ def plan(
 def _plan(req, out: str | None, fmt: str | None, preview: str | None, json_out: bool, quiet: bool,
           verbose: bool) -> None:
     """Build and solve the plan, write the preview, the output and the JSON, and report on stderr."""
+    global _quick_exit
     from emmd_cli.io import all_or_nothing, write_plan
     from emmd_cli.planner import build_problem, solve
 
@@ -296,8 +297,7 @@ def _plan(req, out: str | None, fmt: str | None, preview: str | None, json_out: 
         sys.stdout.flush()
     if verbose:
         _err("wall seconds: " + ", ".join(f"{k} {v:.3f}" for k, v in wall.items()))
-    global _quick_exit
-    _quick_exit = True
+    _quick_exit = True  # the outputs are in place: the process may end without the teardown
     if not quiet:
         _err(f"planned {m['agents']}x{m['horizon']} {prob.robot} steps on {prob.domain.source}: "
              f"MMD^2 {m['mmd2']:.4g}, coverage {m['coverage']:.1%}, length {m['length']:.4g}, "
