@@ -28,21 +28,29 @@ def _writable(path: Path) -> bool:
         return False
 
 
+def writable_cache(kind: str, in_root: str | None = None) -> Path | None:
+    """The first writable of ``$EMMD_CACHE_DIR`` (its subfolder ``in_root``, or itself when None),
+    ``$XDG_CACHE_HOME/emmd/KIND`` (``~/.cache/emmd/KIND``) and the system temporary folder's
+    ``emmd-KIND-UID``, created; None when none is writable. The mesh cache uses it too."""
+    base = os.environ.get("EMMD_CACHE_DIR")
+    xdg = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    candidates = [Path(base) / in_root if in_root else Path(base)] if base else []
+    candidates += [Path(xdg) / "emmd" / kind, Path(tempfile.gettempdir()) / f"emmd-{kind}-{os.getuid()}"]
+    return next((c for c in candidates if _writable(c)), None)
+
+
 def ensure_writable_cache() -> str | None:
     """Set ``NUMBA_CACHE_DIR`` (unless given) to a writable folder outside the package; return it."""
     if os.environ.get("NUMBA_CACHE_DIR"):
         return os.environ["NUMBA_CACHE_DIR"]
-    xdg = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    candidates = [os.environ.get("EMMD_CACHE_DIR"), str(Path(xdg) / "emmd" / "numba"),
-                  str(Path(tempfile.gettempdir()) / f"emmd-numba-{os.getuid()}")]
-    for cand in candidates:
-        if cand and _writable(Path(cand)):
-            os.environ["NUMBA_CACHE_DIR"] = cand
-            numba = sys.modules.get("numba")
-            if numba is not None:  # imported first (by a script): its config read the environment already
-                numba.config.CACHE_DIR = cand
-            return cand
-    return None
+    folder = writable_cache("numba")
+    if folder is None:
+        return None
+    os.environ["NUMBA_CACHE_DIR"] = str(folder)
+    numba = sys.modules.get("numba")
+    if numba is not None:  # imported first (by a script): its config read the environment already
+        numba.config.CACHE_DIR = str(folder)
+    return str(folder)
 
 
 def kernels_compiled() -> bool:

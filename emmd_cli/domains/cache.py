@@ -16,7 +16,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import tempfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -25,6 +24,7 @@ import numpy as np
 from emmd_cli.domains.repair import RepairReport
 from emmd_cli.errors import InputError
 from emmd_cli.io import atomic_write
+from emmd_cli.kernels.cache_dir import writable_cache
 
 MAX_ENTRIES = 64
 _CODE = ("mesh.py", "repair.py", "surface.py", "cache.py")
@@ -42,20 +42,7 @@ class RepairedMesh:
 
 def folder() -> Path | None:
     """The cache folder (created), or None when no candidate is writable."""
-    xdg = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    base = os.environ.get("EMMD_CACHE_DIR")
-    candidates = [Path(base) / "meshes" if base else None, Path(xdg) / "emmd" / "meshes",
-                  Path(tempfile.gettempdir()) / f"emmd-meshes-{os.getuid()}"]
-    for cand in candidates:
-        if cand is None:
-            continue
-        try:
-            cand.mkdir(parents=True, exist_ok=True)
-        except OSError:
-            continue
-        if os.access(cand, os.W_OK | os.X_OK):
-            return cand
-    return None
+    return writable_cache("meshes", in_root="meshes")
 
 
 def key(path: str) -> str | None:

@@ -57,6 +57,20 @@ def info(r):
             f"exc: {getattr(r, 'exception', None)!r}")
 
 
+def finished(p, timeout, what):
+    """Wait for the process ``p``: its result (with ``exit_code``), or a failure naming ``what`` after
+    ``timeout`` seconds (the process killed)."""
+    try:
+        so, se = p.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        p.kill()
+        p.communicate()
+        pytest.fail(f"{what} did not end within {timeout} s")
+    r = subprocess.CompletedProcess(p.args, p.returncode, so, se)
+    r.exit_code = p.returncode
+    return r
+
+
 def ok(r, code=0):
     assert r.exit_code == code, info(r)
     assert "Traceback" not in r.stderr + r.stdout, info(r)
@@ -182,14 +196,8 @@ def subproc(args, timeout, **kw):
     t0 = time.monotonic()
     p = subprocess.Popen([EMMD, *map(str, args)], stdout=kw.pop("stdout", subprocess.PIPE),
                          stderr=subprocess.PIPE, text=True, **kw)
-    try:
-        so, se = p.communicate(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        p.kill()
-        p.communicate()
-        pytest.fail(f"emmd {' '.join(map(str, args))} ran for more than {timeout} s")
-    r = subprocess.CompletedProcess(p.args, p.returncode, so or "", se or "")
-    r.exit_code, r.seconds = p.returncode, time.monotonic() - t0
+    r = finished(p, timeout, f"emmd {' '.join(map(str, args))}")
+    r.stdout, r.stderr, r.seconds = r.stdout or "", r.stderr or "", time.monotonic() - t0
     return r
 
 
@@ -405,15 +413,8 @@ def test_signal_leaves_output_alone(tmp_path, sig, code, delay):
     time.sleep(delay)
     assert p.poll() is None, f"emmd finished (exit {p.returncode}) before the signal at {delay} s"
     p.send_signal(sig)
-    try:
-        so, se = p.communicate(timeout=30)
-    except subprocess.TimeoutExpired:
-        p.kill()
-        p.communicate()
-        pytest.fail(f"emmd did not stop within 30 s of {sig.name}")
-    r = subprocess.CompletedProcess(p.args, p.returncode, so, se)
-    r.exit_code = p.returncode
-    assert "interrupted" in se, info(r)
+    r = finished(p, 30, f"emmd after {sig.name}")
+    assert "interrupted" in r.stderr, info(r)
     bad(r, code, [], out, before)
 
 
@@ -532,14 +533,7 @@ def endless(tmp_path_factory):
 @pytest.mark.parametrize("name", list(ENDLESS))
 def test_devices_and_fifos_are_refused(endless, name):
     p, folder, before = endless[name]
-    try:
-        so, se = p.communicate(timeout=60)
-    except subprocess.TimeoutExpired:
-        p.kill()
-        p.communicate()
-        pytest.fail(f"{name}: emmd ran for more than 60 s")
-    r = subprocess.CompletedProcess(p.args, p.returncode, so, se)
-    r.exit_code = p.returncode
+    r = finished(p, 60, f"{name}: emmd")
     bad(r, 2, ENDLESS[name][2], folder / "out.csv", before)
 
 
@@ -848,17 +842,17 @@ def test_interrupted_batch_leaves_no_process_and_keeps_finished_jobs(tmp_path, s
     deadline = time.monotonic() + 50
     while not list(out.glob("*j0.job.json")) and time.monotonic() < deadline and p.poll() is None:
         time.sleep(0.1)
-    finished = {f.name: f.read_bytes() for f in out.glob("*j0.*")}
+    kept = {f.name: f.read_bytes() for f in out.glob("*j0.*")}
     family = _tree(p.pid)
     assert p.poll() is None and family, "the batch ended before the signal"
     p.send_signal(sig)
-    so, se = p.communicate(timeout=30)
-    assert p.returncode == code, se
+    r = finished(p, 30, f"emmd batch after {sig.name}")
+    assert r.exit_code == code, r.stderr
     time.sleep(0.5)
     alive = [pid for pid in family if os.path.exists(f"/proc/{pid}") and
              Path(f"/proc/{pid}/stat").read_text().split(")")[-1].split()[0] != "Z"]
     assert not alive, f"processes of the batch survive: {alive}"
-    assert finished and {f.name: f.read_bytes() for f in out.glob("*j0.*")} == finished
+    assert kept and {f.name: f.read_bytes() for f in out.glob("*j0.*")} == kept
     assert not list(out.glob(".*.tmp"))
 
 
@@ -876,6 +870,6 @@ def test_sigterm_inside_a_long_kernel_call_ends_within_a_second(tmp_path):
     time.sleep(0.5)
     t0 = time.monotonic()
     p.send_signal(signal.SIGTERM)
-    so, se = p.communicate(timeout=60)
-    assert p.returncode == 143 and "returned" not in so, (so, se)
+    r = finished(p, 60, "the kernel call after SIGTERM")
+    assert r.exit_code == 143 and "returned" not in r.stdout, info(r)
     assert time.monotonic() - t0 < 1.5
