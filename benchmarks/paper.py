@@ -8,7 +8,7 @@ share beside it). Sections: the 2-D mixture; the horizon SMC and HEDAC need (sig
 E-MMD vs FES per objective evaluation against horizon and dimension; planning in d dimensions; the
 uniform bunny (E-MMD vs full, fair and cut TSP tours); the non-uniform bunny vs Laplace-Beltrami;
 camera Table I (E-MMD drone vs camera HEDAC on the bundled structures); the Panda inspecting the
-bunny; the occlusion and roll-invariance checks; where we differ from the paper.
+bunny (Fig. 1) and the box's faces of interest (Fig. 2); a drone around the submarine (Fig. 7); the occlusion and roll-invariance checks; where we differ from the paper.
 """
 
 from __future__ import annotations
@@ -326,6 +326,68 @@ def panda_bunny(seeds=(0, 1, 2)) -> list[str]:
                     f"{max(seen):.3f}. ![panda](panda_bunny.png)", ""]
 
 
+def _cli_runs(args: list[str], seeds, preview: str, keys: tuple[str, ...], out: str = "plan.csv") -> list[dict]:
+    """``emmd plan ARGS --seed S --json`` for each seed (a preview of the first), the metrics ``keys`` of each."""
+    emmd = str(Path(sys.executable).parent / "emmd")
+    runs = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for seed in seeds:
+            extra = ["--preview", str(OUT / preview)] if seed == seeds[0] else []
+            res = subprocess.run([emmd, "plan", *args, "--seed", str(seed), "-o", str(Path(tmp) / out), "--json", "-q",
+                                  *extra], capture_output=True, text=True)
+            m = json.loads(res.stdout)
+            runs.append({"seed": seed, "exit": res.returncode, **{k: m[k] for k in keys}})
+    return runs
+
+
+def _spread(runs: list[dict], key: str) -> str:
+    v = [r[key] for r in runs]
+    return f"median {np.median(v):.3f}, from {min(v):.3f} to {max(v):.3f}"
+
+
+def panda_box(seeds=(0, 1, 2)) -> list[str]:
+    """Fig. 2: the Panda's wrist camera on the paper's 0.25 m box, two faces of interest (examples/panda_box.yaml)."""
+    keys = ("feasible", "seen_share_of_interest", "seen_share_elsewhere", "seen_area_share_unoccluded", "mmd2",
+            "joint_limit_margin", "max_velocity_ratio", "min_clearance", "clearance_bound", "solve_seconds")
+    runs = _cli_runs(["--spec", str(EX / "panda_box.yaml"), "--robot", "panda"], seeds, "panda_box.png", keys,
+                     "arm.npz")
+    RESULTS["panda_box"] = runs
+    lines = ["## The Panda on the 0.25 m box (Fig. 2; `examples/panda_box.yaml`, T = 100, two faces of interest)", "",
+             "The top and the face toward the robot carry the utility (cones of half-angle 0.3 rad about their "
+             "normals, weight 1 each, 0.05 elsewhere); seen shares are of those faces' area and of the rest, "
+             "with occlusion.", "",
+             "| seed | exit | feasible | seen, faces of interest | seen, elsewhere | seen, all, no occlusion | MMD² | "
+             "joint-limit margin (rad) | velocity / limit | min clearance / bound (m) | solve s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines += [f"| {r['seed']} | {r['exit']} | {'yes' if r['feasible'] else 'no'} | {r['seen_share_of_interest']:.3f} | "
+              f"{r['seen_share_elsewhere']:.3f} | {r['seen_area_share_unoccluded']:.3f} | {r['mmd2']:.4g} | "
+              f"{r['joint_limit_margin']:.3g} | {r['max_velocity_ratio']:.4f} | {r['min_clearance']:.4g} / "
+              f"{r['clearance_bound']:.4g} | {r['solve_seconds']:.1f} |" for r in runs]
+    return lines + ["", f"Faces of interest seen over {len(runs)} seeds: {_spread(runs, 'seen_share_of_interest')}. "
+                    "![panda on the box](panda_box.png)", ""]
+
+
+def submarine_drone(seeds=(0, 1, 2)) -> list[str]:
+    """Fig. 7: the drone around the bundled submarine (uniform utility, T = 100, pose kernel)."""
+    keys = ("feasible", "seen_area_share", "seen_area_share_unoccluded", "seen_utility_share", "mmd2", "length",
+            "max_step", "max_step_bound", "min_clearance", "clearance_bound", "solve_seconds", "stop_reason")
+    runs = _cli_runs([str(MESHES / "submarine.stl"), "--robot", "drone", "--horizon", "100"], seeds,
+                     "submarine_drone.png", keys)
+    RESULTS["submarine_drone"] = runs
+    lines = ["## A drone around the submarine (Fig. 7; `sample_meshes/submarine.stl`, T = 100, default bounds)", "",
+             "Our submarine is a procedural hull (`sample_meshes/make_structures.py`), not the paper's model, and "
+             "this machine is not the paper's: its seconds compare with nothing in the paper.", "",
+             "| seed | exit | feasible | seen | seen, no occlusion | MMD² | length | max step / bound | "
+             "min clearance / bound | stop | solve s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines += [f"| {r['seed']} | {r['exit']} | {'yes' if r['feasible'] else 'no'} | {r['seen_area_share']:.3f} | "
+              f"{r['seen_area_share_unoccluded']:.3f} | {r['mmd2']:.4g} | {r['length']:.4g} | "
+              f"{r['max_step']:.4g} / {r['max_step_bound']:.4g} | {r['min_clearance']:.4g} / "
+              f"{r['clearance_bound']:.4g} | {r['stop_reason']} | {r['solve_seconds']:.1f} |" for r in runs]
+    return lines + ["", f"Seen share over {len(runs)} seeds: {_spread(runs, 'seen_area_share')}. "
+                    "![drone around the submarine](submarine_drone.png)", ""]
+
+
 def camera_table() -> list[str]:
     """Table I: the E-MMD drone vs camera HEDAC on the bundled structures, one sensor model (occluded)."""
     lines = ["## Camera Table I: E-MMD drone vs camera HEDAC (T = 100, `emmd compare --robot drone`)", "",
@@ -403,16 +465,25 @@ def roll_check() -> list[str]:
 
 
 def main() -> None:
+    """Every section into results/paper.md; ``--sections a,b NAME``: only those, into results/NAME.md (and .json)."""
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sections", default=None, help="comma-separated section functions (default: all)")
+    ap.add_argument("name", nargs="?", default="paper", help="output name in results/ (with --sections)")
+    args = ap.parse_args()
+    chosen = SECTIONS if args.sections is None else [globals()[n] for n in args.sections.split(",")]
     OUT.mkdir(exist_ok=True)
     md = header()
-    for section in SECTIONS:
+    for section in chosen:
         t0 = time.perf_counter()
         md += section()
         print(f"{section.__name__}: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
-    md += differences()
-    (OUT / "paper.md").write_text("\n".join(md) + "\n")
-    (OUT / "paper.json").write_text(json.dumps(RESULTS, indent=1, default=float) + "\n")
-    print(f"wrote {OUT / 'paper.md'}")
+    if args.sections is None:
+        md += differences()
+    (OUT / f"{args.name}.md").write_text("\n".join(md) + "\n")
+    (OUT / f"{args.name}.json").write_text(json.dumps(RESULTS, indent=1, default=float) + "\n")
+    print(f"wrote {OUT / (args.name + '.md')}")
 
 
 def differences() -> list[str]:
@@ -466,7 +537,8 @@ def differences() -> list[str]:
     return lines + [""]
 
 
-SECTIONS = [mixture, per_evaluation, dimensions, bunnies, camera_table, panda_bunny, occlusion_check, roll_check]
+SECTIONS = [mixture, per_evaluation, dimensions, bunnies, camera_table, panda_bunny, panda_box, submarine_drone,
+            occlusion_check, roll_check]
 
 
 if __name__ == "__main__":

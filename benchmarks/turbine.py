@@ -3,7 +3,8 @@
 T=100 camera poses, stand-off 5 m, step bound 8 m, 20,000 surface samples, pose kernel.
 Reports solve_seconds (median of several seeds, warm JIT), every bound (step, turn,
 clearance measured exactly against the mesh), and the seen share of surface area
-with the sensor model. Then the submarine in metres and the same submarine scaled
+with the sensor model. Then seed 0 with the SE(3) kernels (roll free, and the log-map kernel with
+sigma_roll 0.5 rad), each next to a fresh run of the pose kernel: their time over the pose kernel's. Then the submarine in metres and the same submarine scaled
 to millimetres with every length option scaled: the two plans must agree up to scale.
 """
 
@@ -22,12 +23,15 @@ T, M, STANDOFF, STEP = 100, 20000, 5.0, 8.0
 
 
 def run(path: str, seed: int, scale: float = 1.0, standoff: float = STANDOFF, step: float = STEP, samples: int = M,
-        kernel: str = "pose"):
+        kernel: str = "pose", sigma_roll: float | None = None):
     from emmd_cli.planner import PlanRequest, build_problem, solve
 
     prob = build_problem(PlanRequest(input=path, robot="drone", horizon=T, samples=samples, standoff=standoff * scale,
-                                     max_step=step * scale, seed=seed, kernel=kernel))
+                                     max_step=step * scale, seed=seed, kernel=kernel, sigma_roll=sigma_roll))
     return solve(prob)
+
+
+SIGMA_ROLL = 0.5  # radians: the log-map kernel's roll bandwidth in the SE(3) rows
 
 
 def main(seeds: int = 3) -> None:
@@ -44,9 +48,14 @@ def main(seeds: int = 3) -> None:
                                        "min_clearance", "clearance_bound", "seen_area_share", "mmd2",
                                        "iterations", "evaluations", "bandwidth")} | {"seed": seed})
     sensor = m["sensor"]
-    run(turbine, 0, samples=500, kernel="se3")  # warm-up
-    se3 = run(turbine, 0, kernel="se3").metrics
-    se3_run = {k: se3[k] for k in ("solve_seconds", "feasible", "min_clearance", "seen_area_share", "mmd2")}
+    se3_runs = {}  # seed 0 with each SE(3) kernel, right after the pose kernel's seed 0 again (same machine load)
+    for label, roll in (("se3_roll_free", None), ("se3_log_map", SIGMA_ROLL)):
+        run(turbine, 0, samples=500, kernel="se3", sigma_roll=roll)  # warm-up
+        pose0 = run(turbine, 0).metrics["solve_seconds"]
+        se3 = run(turbine, 0, kernel="se3", sigma_roll=roll).metrics
+        se3_runs[label] = {k: se3[k] for k in ("solve_seconds", "feasible", "min_clearance", "seen_area_share", "mmd2",
+                                               "iterations")} | {"pose_seed0_seconds": pose0,
+                                                                 "seconds_over_pose": se3["solve_seconds"] / pose0}
     units = {}
     with tempfile.TemporaryDirectory() as tmp:
         sub = trimesh.load(str(ROOT / "sample_meshes" / "submarine.stl"))
@@ -80,7 +89,7 @@ def main(seeds: int = 3) -> None:
         "targets": {"solve_seconds": 5.0},
         "runs": runs,
         "units_submarine_metres_vs_scaled": units,
-        "se3_kernel_seed0": se3_run,
+        "se3_kernel_seed0": se3_runs, "sigma_roll_rad": SIGMA_ROLL,
     })
 
 

@@ -251,24 +251,32 @@ class SE3EMMD:
 
         k(A, B) = exp(-|p_a - p_b|^2 / (2 sigma_p^2) - (1 - z_a . z_b) / sigma_r^2),
 
-    so rolling any pose about its own z axis leaves E unchanged and dE/dd_z = 0 (the same kernel as
-    :class:`PoseEMMD`; the module docstring says why this form and not the log map without phi_z).
+    so rolling any pose about its own z axis leaves E unchanged and dE/dd_z = 0. That is the kernel of
+    :class:`PoseEMMD` on the optical axes, so it is evaluated by it (one implementation, the pose kernel's
+    speed); :mod:`emmd_cli.kernels.se3`'s docstring says why this form and not the log map without phi_z.
     """
 
     def __init__(self, positions, rotations, weights, sigma_p: float, sigma_r: float, sigma_roll: float | None = None,
                  time_limit: float | None = None):
         self.time_limit = time_limit
+        self.sigma_p, self.sigma_r = float(sigma_p), float(sigma_r)
+        self.inv_roll2 = 0.0 if sigma_roll is None else 1.0 / float(sigma_roll) ** 2
+        rotations = np.asarray(rotations, dtype=np.float64)
+        self._roll_free = None
+        if self.inv_roll2 == 0.0:
+            self._roll_free = PoseEMMD(positions, rotations[:, :, 2], weights, sigma_p, sigma_r, time_limit)
+            return
         W3 = np.ascontiguousarray(positions, dtype=np.float64)
         order, blo, bhi, bstart = sample_blocks(W3, block_size(W3, sigma_p))
         self.Wp = np.ascontiguousarray(W3[order])
-        self.Wr9 = np.ascontiguousarray(np.asarray(rotations, dtype=np.float64)[order].reshape(-1, 9))
+        self.Wr9 = np.ascontiguousarray(rotations[order].reshape(-1, 9))
         self.p = np.ascontiguousarray(np.asarray(weights, dtype=np.float64)[order])
         self._tree = (blo, bhi, bstart)
-        self.sigma_p, self.sigma_r = float(sigma_p), float(sigma_r)
-        self.inv_roll2 = 0.0 if sigma_roll is None else 1.0 / float(sigma_roll) ** 2
 
     def value_grad(self, P: np.ndarray, R: np.ndarray):
         """E and its gradients (N, 3) in positions and in body rotation increments (R -> R Exp(d))."""
+        if self._roll_free is not None:
+            return self._roll_free.value_grad_poses(P, R)
         n = len(P)
         P = np.ascontiguousarray(P, dtype=np.float64)
         R9 = np.ascontiguousarray(np.asarray(R, dtype=np.float64).reshape(-1, 9))
@@ -289,6 +297,8 @@ class SE3EMMD:
 
     @cached_property
     def constant(self) -> float:
+        if self._roll_free is not None:
+            return self._roll_free.constant
         return float(se3.sample_sum(self.Wp, self.Wr9, self.p, *self._tree, self.sigma_p, self.sigma_r,
                                     self.inv_roll2))
 

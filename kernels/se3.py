@@ -1,8 +1,8 @@
-"""SE(3) kernel sums with analytic gradients: the log-map kernel, or its roll-free form.
+"""SE(3) kernel sums with analytic gradients: the log-map kernel (its roll-free form is the pose kernel).
 
 Poses A = (R_a, p_a): positions p (a length) and rotations R whose body z axis z = R e3 is the
-camera's optical axis. Two kernels, chosen by ``inv_roll2`` = 1 / sigma_roll^2 (sigma_r and
-sigma_roll in radians, sigma_p a length):
+camera's optical axis. Two kernels, told apart by ``inv_roll2`` = 1 / sigma_roll^2 (sigma_r and
+sigma_roll in radians, sigma_p a length); the sums here are the first one's (``inv_roll2 > 0``):
 
 * ``inv_roll2 > 0``, roll weighted: the log-map kernel
 
@@ -27,8 +27,9 @@ sigma_roll in radians, sigma_p a length):
   antipodal axes and loses half the digits near equal ones) and gives a positive definite kernel
   (an RBF times the von Mises-Fisher kernel exp(z_a . z_b / sigma_r^2)), so MMD^2 >= 0; a Gaussian
   of the geodesic angle is not positive definite on the sphere. It is the pose kernel of
-  :mod:`emmd_cli.kernels.pose`, here on rotation matrices with gradients in body increments.
-  It is not the limit sigma_roll -> infinity of the log-map kernel (whose tilt and translation
+  :mod:`emmd_cli.kernels.pose` on the optical axes, so :class:`emmd_cli.objective.SE3EMMD` sums it there
+  and maps dE/dz to body increments (one implementation, the pose kernel's cell lists and vectorized
+  loops). It is not the limit sigma_roll -> infinity of the log-map kernel (whose tilt and translation
   terms depend on the roll); a finite sigma_roll states that the roll matters, and then the full
   log-map kernel is used.
 
@@ -36,8 +37,7 @@ Layout: positions (N, 3) and rotation matrices flattened row-major (N, 9). Gradi
 respect to positions and to body rotation increments d (R -> R Exp(d)).
 Log-map derivation: d phi = -V^-1 d_a (moving A), = J_r^-1 d_b (moving B); d t = t x d_a - R_a^T dp_a
 + R_a^T dp_b; d rho = V^-1 d t - V^-1 (dV[d phi]) rho.
-Roll-free derivation: d z_a = R_a (d_a x e3), so d(z_a . z_b) = d_a . (e3 x R_a^T z_b)
-= -d_a,x (y_a . z_b) + d_a,y (x_a . z_b) (x_a, y_a the body x and y axes), and likewise for B.
+Roll-free gradient: d z_a = R_a (d_a x e3), so dE/dd_a = e3 x (R_a^T dE/dz_a), whose z entry is 0.
 """
 
 from __future__ import annotations
@@ -159,31 +159,6 @@ def _pair(pa, Ra, pb, Rb, sp2, sr2, inv_roll2, out):
     return kv
 
 
-@njit(cache=True, fastmath=True)
-def _pair_free(pa, Ra, pb, Rb, sp2, sr2, out):
-    """Roll-free k(A, B) and its gradients, laid out as in :func:`_pair` (out[5] = out[11] = 0 exactly)."""
-    d0, d1, d2 = pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]
-    c = Ra[0, 2] * Rb[0, 2] + Ra[1, 2] * Rb[1, 2] + Ra[2, 2] * Rb[2, 2]
-    q = (d0 * d0 + d1 * d1 + d2 * d2) / sp2 + 2.0 * (1.0 - c) / sr2
-    if 0.5 * q > CUTOFF_HALF_R2:
-        for i in range(12):
-            out[i] = 0.0
-        return 0.0
-    kv = np.exp(-0.5 * q)
-    kp = kv / sp2
-    kr = kv / sr2
-    # z_b in A's body x and y axes, z_a in B's
-    xab = Ra[0, 0] * Rb[0, 2] + Ra[1, 0] * Rb[1, 2] + Ra[2, 0] * Rb[2, 2]
-    yab = Ra[0, 1] * Rb[0, 2] + Ra[1, 1] * Rb[1, 2] + Ra[2, 1] * Rb[2, 2]
-    xba = Rb[0, 0] * Ra[0, 2] + Rb[1, 0] * Ra[1, 2] + Rb[2, 0] * Ra[2, 2]
-    yba = Rb[0, 1] * Ra[0, 2] + Rb[1, 1] * Ra[1, 2] + Rb[2, 1] * Ra[2, 2]
-    out[0], out[1], out[2] = kp * d0, kp * d1, kp * d2
-    out[3], out[4], out[5] = -kr * yab, kr * xab, 0.0
-    out[6], out[7], out[8] = -kp * d0, -kp * d1, -kp * d2
-    out[9], out[10], out[11] = -kr * yba, kr * xba, 0.0
-    return kv
-
-
 @njit(**JIT)
 def self_rows_grad(P, R9, sigma_p, sigma_r, inv_roll2, a0, a1, rows, gp, gd):
     """Rows a0..a1-1 of S = sum over ordered pairs (diagonal included) into ``rows`` (N,), and of the
@@ -194,7 +169,6 @@ def self_rows_grad(P, R9, sigma_p, sigma_r, inv_roll2, a0, a1, rows, gp, gd):
     """
     n = P.shape[0]
     sp2, sr2 = sigma_p * sigma_p, sigma_r * sigma_r
-    free = inv_roll2 == 0.0  # roll-free kernel (module docstring)
     for a in prange(a0, a1):
         out = np.empty(12)
         Ra = R9[a].reshape(3, 3)
@@ -203,10 +177,7 @@ def self_rows_grad(P, R9, sigma_p, sigma_r, inv_roll2, a0, a1, rows, gp, gd):
             if b == a:
                 continue
             Rb = R9[b].reshape(3, 3)
-            if free:
-                acc += _pair_free(P[a], Ra, P[b], Rb, sp2, sr2, out)
-            else:
-                acc += _pair(P[a], Ra, P[b], Rb, sp2, sr2, inv_roll2, out)
+            acc += _pair(P[a], Ra, P[b], Rb, sp2, sr2, inv_roll2, out)
             for i in range(3):
                 gp[a, i] += 2.0 * out[i]
                 gd[a, i] += 2.0 * out[3 + i]
@@ -234,7 +205,6 @@ def cross_rows_grad(P, R9, Wp, Wr9, p, blo, bhi, bstart, sigma_p, sigma_r, inv_r
     n = P.shape[0]
     nb = blo.shape[1]
     sp2, sr2 = sigma_p * sigma_p, sigma_r * sigma_r
-    free = inv_roll2 == 0.0  # roll-free kernel (module docstring)
     inv2s2 = 0.5 / sp2
     rows = np.zeros(n)
     gp = np.zeros((n, 3))
@@ -248,10 +218,7 @@ def cross_rows_grad(P, R9, Wp, Wr9, p, blo, bhi, bstart, sigma_p, sigma_r, inv_r
                 continue
             for j in range(bstart[blk], bstart[blk + 1]):
                 Rj = Wr9[j].reshape(3, 3)
-                if free:
-                    kv = _pair_free(P[a], Ra, Wp[j], Rj, sp2, sr2, out)
-                else:
-                    kv = _pair(P[a], Ra, Wp[j], Rj, sp2, sr2, inv_roll2, out)
+                kv = _pair(P[a], Ra, Wp[j], Rj, sp2, sr2, inv_roll2, out)
                 acc += p[j] * kv
                 for i in range(3):
                     gp[a, i] += p[j] * out[i]
@@ -272,7 +239,6 @@ def sample_sum(Wp, Wr9, p, blo, bhi, bstart, sigma_p, sigma_r, inv_roll2):
     m = Wp.shape[0]
     nb = blo.shape[1]
     sp2, sr2 = sigma_p * sigma_p, sigma_r * sigma_r
-    free = inv_roll2 == 0.0  # roll-free kernel (module docstring)
     inv2s2 = 0.5 / sp2
     rows = np.zeros(m)
     for j in prange(m):
@@ -286,9 +252,6 @@ def sample_sum(Wp, Wr9, p, blo, bhi, bstart, sigma_p, sigma_r, inv_roll2):
                 continue
             for i in range(max(bstart[blk], j + 1), bstart[blk + 1]):
                 Ri = Wr9[i].reshape(3, 3)
-                if free:
-                    acc += p[i] * _pair_free(Wp[j], Rj, Wp[i], Ri, sp2, sr2, out)
-                else:
-                    acc += p[i] * _pair(Wp[j], Rj, Wp[i], Ri, sp2, sr2, inv_roll2, out)
+                acc += p[i] * _pair(Wp[j], Rj, Wp[i], Ri, sp2, sr2, inv_roll2, out)
         rows[j] = p[j] * (p[j] + 2.0 * acc)
     return ordered_sum(rows)

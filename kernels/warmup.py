@@ -36,13 +36,14 @@ def _se3() -> None:
     R9 = np.tile(np.eye(3).ravel(), (2, 1))
     _, blo, bhi, bstart = sample_blocks(P)
     w = np.full(2, 0.5)
-    se3.self_sum_grad(P, R9, 1.0, 1.0, 0.0)
-    se3.cross_sum_grad(P, R9, P, R9, w, blo, bhi, bstart, 1.0, 1.0, 0.0)
-    se3.sample_sum(P, R9, w, blo, bhi, bstart, 1.0, 1.0, 0.0)
+    se3.self_sum_grad(P, R9, 1.0, 1.0, 1.0)
+    se3.cross_sum_grad(P, R9, P, R9, w, blo, bhi, bstart, 1.0, 1.0, 1.0)
+    se3.sample_sum(P, R9, w, blo, bhi, bstart, 1.0, 1.0, 1.0)
 
 
 def _kinematics() -> None:
     kinematics.forward(np.zeros((1, 7)))
+    kinematics.forward(np.zeros((kinematics.PARALLEL_POSES, 7)))
 
 
 def _segments() -> None:

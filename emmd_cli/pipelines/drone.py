@@ -88,7 +88,7 @@ def _initial(problem: PlanProblem, fr: camera.CameraFrame, targets: np.ndarray, 
 def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     """AL-NCG over positions and rotation increments; seen share and exact clearance in the metrics."""
     cam = problem.camera
-    warm_up("pose", "tours", "segments", "se3" if cam.kernel == "se3" else None)
+    warm_up("pose", "tours", "segments", "se3" if cam.kernel == "se3" and cam.sigma_roll is not None else None)
     T = problem.horizon
     t0 = time.perf_counter()
     fr = camera.frame(problem)

@@ -10,10 +10,11 @@ it in (K = 1 is that single solve); the others are sweeps (:func:`_sweep`): join
 from the start configuration through viewpoints around the object that the arm reaches
 (damped least squares toward spread target poses, within the velocity limits), one per
 tour seed. Which local minimum a single start ends in hinges on the seed (seen shares
-0.33-1.0 on the bunny). Each start is solved for max_iter / K iterations and the feasible
-one (by the exact verdict, after the restoration) with the lowest objective is kept
-(:func:`emmd_cli.solver.restarts.solve_each`). The joint space is stiff, so the line search
-falls back to backtracking (``SolverSettings.backtrack``: SciPy's would stall).
+0.33-1.0 on the bunny). The starts are solved by successive halving (all K for a share of
+max_iter, the better half on from where they stopped, ..., the last for the most) and the last
+standing is kept if the exact verdict after projection and restoration finds it feasible, else the next
+(:func:`emmd_cli.solver.restarts.solve_each`). The joint space is stiff: the line search's
+backtracking fallback (``SolverSettings.backtrack``, on for every robot) keeps it moving.
 """
 
 from __future__ import annotations
@@ -154,7 +155,7 @@ def build(problem: PlanProblem, spec, req) -> PlanProblem:
     arm = PandaOptions(dt=float(spec.robot.dt or defaults.DT), joint_start=_joints(spec.robot.start, "start", READY),
                        joint_end=_joints(spec.robot.end, "end", None), tool=tool)
     given = req.restarts is not None or spec.solver.restarts is not None
-    settings = replace(problem.solver, backtrack=True, restarts=problem.solver.restarts if given else RESTARTS)
+    settings = replace(problem.solver, restarts=problem.solver.restarts if given else RESTARTS)
     return replace(problem, camera=camera.options(problem, spec, req), panda=arm, solver=settings)
 
 
@@ -163,7 +164,7 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     the requested bandwidth), the best feasible kept after restoration; exact joint limits; seen share of
     the faces of interest."""
     cam = problem.camera
-    warm_up("pose", "kinematics", "segments", "se3" if cam.kernel == "se3" else None)
+    warm_up("pose", "kinematics", "segments", "se3" if cam.kernel == "se3" and cam.sigma_roll is not None else None)
     t0 = time.perf_counter()
     fr = camera.frame(problem)
     reachable = np.linalg.norm(problem.targets - SHOULDER, axis=1) <= REACH

@@ -6,8 +6,11 @@ Problem: minimize f(z) subject to h(z) = 0 and g(z) <= 0. The inner problem
 
 is minimized by :func:`emmd_cli.solver.ncg.minimize`, warm-started from the last
 iterate. Outer updates: lam += rho h, mu = max(0, mu + rho g), rho *= gamma when
-the violation did not shrink by the factor tau. ``run(problem, z0, settings) -> ALResult`` with
-iterations, evaluations and the stopping reason, as in pymanopt.
+the violation did not shrink by the factor tau (not after an inner solve that took no step: then nothing
+could shrink it, and a growing rho only stiffens the next search). ``STALLS`` inner solves in a row without a
+step end the solve with "no progress", but in the first ``EARLY_SHARE`` of the budget only at a measured
+stationary point (the largest gradient entry at most gtol): a failed line search is not convergence.
+``run(problem, z0, settings) -> ALResult`` with iterations, evaluations and the stopping reason, as in pymanopt.
 """
 
 from __future__ import annotations
@@ -21,6 +24,9 @@ import numpy as np
 from emmd_cli.solver.ncg import minimize
 from emmd_cli.solver.problem import Problem
 from emmd_cli.solver.settings import SolverSettings
+
+STALLS = 3          # inner solves in a row that take no step end the solve ...
+EARLY_SHARE = 0.1   # ... but before this share of the budget only at a measured stationary point
 
 @dataclass
 class Multipliers:
@@ -117,13 +123,19 @@ def run(problem: Problem, z0: np.ndarray, settings: SolverSettings | None = None
         if inner.reason == "time limit":
             reason = "time limit"
             break
-        stalled = stalled + 1 if inner.iterations == 0 else 0
-        if stalled >= 3:
-            reason = "no progress"
-            break
+        if inner.iterations == 0:  # no step: the violation could not shrink, so rho stays
+            stalled += 1
+            last_step = None  # the next search starts from SciPy's unit step, not the last scale
+            if stalled >= STALLS and (iterations >= EARLY_SHARE * opt.max_iter or inner.reason == "gradient"):
+                reason = "no progress"
+                break
+            continue
+        stalled = 0
         if viol > opt.tau * prev_viol and viol > opt.tol:
             rho = min(rho * opt.gamma, opt.rho_max)
         prev_viol = viol
+    if stalled:  # the outer iterations ran out while no inner solve could take a step
+        reason = "no progress"
     f, _ = problem.cost(z)
     return ALResult(z=z, cost=float(f), max_violation=max_violation(problem, z), iterations=iterations,
                   evaluations=evaluations + 1, outer_iterations=outer, stop_reason=reason,

@@ -36,13 +36,15 @@ class Stage:
 @dataclass(frozen=True)
 class OptimizeResult:
     """The final iterate, its violation (``robot.violation``), and what it took: NCG iterations, cost
-    evaluations, the last stop reason."""
+    evaluations, the last stop reason; and the augmented Lagrangian's multipliers and penalty there (to
+    continue the solve from, ``optimize(start=...)``)."""
 
     z: np.ndarray
     violation: float
     iterations: int
     evaluations: int
     stop_reason: str
+    multipliers: lagrangian.Multipliers | None = None
 
 
 def emmd_cost(robot: Robot, objective, n: int) -> Cost:
@@ -59,16 +61,23 @@ def emmd_cost(robot: Robot, objective, n: int) -> Cost:
     return cost
 
 
+def projected(robot: Robot, z: np.ndarray, settings: SolverSettings) -> np.ndarray:
+    """The final projection onto the robot's constraints and its exact last pass (``robot.finish``)."""
+    return robot.finish(project_linearized(robot, z, settings.tol, robot.projection_rounds, after=robot.recentre))
+
+
 def optimize(robot: Robot, cost_for: Callable[[float], Cost], z0: np.ndarray, settings: SolverSettings,
              stages: tuple[Stage, ...] = (Stage(),), progress: Callable[[int, int], None] | None = None,
-             log: Callable[[lagrangian.Record], None] | None = None, project: bool = True) -> OptimizeResult:
+             log: Callable[[lagrangian.Record], None] | None = None, project: bool = True,
+             start: lagrangian.Multipliers | None = None) -> OptimizeResult:
     """Minimize ``cost_for(factor)`` stage by stage under the robot's constraints, then project.
 
     settings: the whole budget (``max_iter``, shared out by the stages) and the solver's constants;
     progress(done, total) counts NCG iterations over all stages; log receives every outer step;
-    ``project=False`` skips the final projection and exact pass (a restart's screening).
+    ``project=False`` skips the final projection and exact pass (a restart's screening); ``start``: the
+    multipliers and penalty to begin with (a continued solve's, :attr:`OptimizeResult.multipliers`).
     """
-    z, multipliers = np.asarray(z0, dtype=float), None
+    z, multipliers = np.asarray(z0, dtype=float), start
     iterations = evaluations = 0
     reason = "iterations"
     for stage in stages:
@@ -92,6 +101,6 @@ def optimize(robot: Robot, cost_for: Callable[[float], Cost], z0: np.ndarray, se
         if reason == "time limit":  # the later stages would stop at once
             break
     if project:
-        z = robot.finish(project_linearized(robot, z, settings.tol, robot.projection_rounds, after=robot.recentre))
+        z = projected(robot, z, settings)
     return OptimizeResult(z=z, violation=float(robot.violation(z)), iterations=iterations, evaluations=evaluations,
-                   stop_reason=reason)
+                          stop_reason=reason, multipliers=multipliers)

@@ -15,7 +15,8 @@ from emmd_cli.solver import lagrangian
 from emmd_cli.solver.problem import Problem
 from emmd_cli.solver.settings import SolverSettings
 
-PROJECTION_ITERATIONS = 1000  # budget of one projection (stops when feasible)
+PROJECTION_ITERATIONS = 1000  # budget of one projection (stops when feasible) ...
+PROJECTION_RTOL = 1e-6        # ... and converged: |z - z*|^2 down by less than this over 10 iterations
 
 
 def project(robot, z_star: np.ndarray, tol: float) -> np.ndarray:
@@ -26,7 +27,7 @@ def project(robot, z_star: np.ndarray, tol: float) -> np.ndarray:
 
     problem = Problem(cost=cost, equality=robot.equality, inequality=robot.inequality, violation=robot.violation)
     res = lagrangian.run(problem, z_star, SolverSettings(max_iter=PROJECTION_ITERATIONS, tol=0.5 * tol, rho0=100.0,
-                                                         gtol=1e-9))
+                                                         gtol=1e-9, rtol=PROJECTION_RTOL))
     return res.z if res.max_violation < robot.violation(z_star) else z_star
 
 

@@ -9,10 +9,11 @@ objective for the rest of the budget (among those violating no bound by more tha
 violated if none). Every step is deterministic, so the choice is too. Default K by
 problem size: :func:`default_restarts`.
 
-``solve_each(prepare, settings, stages, finish)`` (the Panda's) instead solves every start
-for an equal share of the budget, and keeps the feasible one with the lowest objective:
-``finish`` (the restoration and the exact verdict) is run on the starts in order of their
-objective, until no unfinished start's objective is below that of the best feasible one.
+``solve_each(prepare, settings, stages, finish)`` (the Panda's) instead solves the starts by
+successive halving (all for a share of the budget, the better half on for as much again, and so on to
+one), and keeps the last standing if the final projection and ``finish`` (the restoration and the exact
+verdict) find it feasible, else the next in the order they were dropped: the losers stop early and only
+starts that can win are projected.
 
 With ``settings.workers`` > 1 the starts are screened side by side on threads: the Numba
 kernels release the GIL, and Numba's OpenMP threading layer (the one installed here) is
@@ -30,7 +31,7 @@ from typing import Callable
 
 import numpy as np
 
-from emmd_cli.solver.optimize import OptimizeResult, Stage, optimize
+from emmd_cli.solver.optimize import OptimizeResult, Stage, optimize, projected
 
 SEED_STRIDE = 1_000_003  # tour seeds seed + k * stride never collide with the next plan seeds
 SCREEN_ITERATIONS = 50   # each start's iterations before the best is chosen (at most a quarter of the cap)
@@ -137,36 +138,62 @@ def run(prepare: Callable[[int], Start], settings, stages: tuple[Stage, ...] = (
     return RestartsResult(s, out, kept, objectives, violations)
 
 
+def halving_rounds(k: int) -> int:
+    """Rounds of :func:`solve_each` for k starts: k, ceil(k/2), ..., 1 alive."""
+    return 1 + math.ceil(math.log2(k)) if k > 1 else 1
+
+
 def solve_each(prepare: Callable[[int], Start], settings, stages: tuple[Stage, ...], finish: Callable,
                progress=None, log=None) -> tuple[RestartsResult, tuple]:
-    """Solve each of ``settings.restarts`` starts for ceil(max_iter / K) iterations (a start's own
-    stages, or ``stages``) and keep the feasible one with the lowest objective (the least violated
-    if none is). ``finish(start, z) -> (z, verdict, rounds)``: the exact verdict after restoration,
-    taken on the starts in order of their objective after the solve, until no unfinished start's
-    objective is below the best feasible one's. Returns the RestartsResult (its objectives and violations:
-    each start's after the solve, before ``finish``) and the kept start's ``finish``."""
+    """Successive halving over ``settings.restarts`` starts, then the best feasible one kept.
+
+    Round r solves each start still alive for max_iter / (rounds x alive) iterations (the first round a
+    start's own stages, or ``stages``; later ones its last stage, from the iterate and multipliers where it
+    stopped), then keeps the better half by objective, so every round costs the same and the last start
+    standing gets the most.
+    ``finish(start, z) -> (z, verdict, rounds)``: the exact verdict after restoration of the projected z,
+    taken on the starts in order (the last one standing first, then those dropped later before those
+    dropped earlier, each group by objective) until one is feasible. Returns the RestartsResult (its
+    objectives and violations: each start's where it stopped, before the projection) and the kept start's
+    ``finish``."""
     k = max(1, int(settings.restarts))
     starts = [prepare(seed) for seed in tour_seeds(settings.seed, k)]
-    budget = max(1, math.ceil(settings.max_iter / k))
-    counter = _Progress(k, k * budget, progress)
+    rounds = halving_rounds(k)
+    plan, alive = [], k
+    for _ in range(rounds):
+        plan.append((alive, max(1, math.ceil(settings.max_iter / (rounds * alive)))))
+        alive = math.ceil(alive / 2)
+    counter = _Progress(sum(n for n, _ in plan), sum(n * b for n, b in plan), progress)
+    outcomes: dict[int, OptimizeResult] = {}
+    reached = [0] * k  # the last round each start was solved in
+    alive_ids, slot = list(range(k)), 0
+    for r, (n, budget) in enumerate(plan):
+        alive_ids = alive_ids[:n]
 
-    def one(i):
-        s = starts[i]
-        return optimize(s.robot, s.cost_for, s.z0, replace(settings, max_iter=budget), s.stages or stages,
-                        counter.slot(i), _logged(log, i))
+        def one(j, r=r, budget=budget, base=slot):
+            i = alive_ids[j]
+            s, before = starts[i], outcomes.get(i)
+            z0, own = (s.z0, s.stages or stages) if before is None else (before.z, ((s.stages or stages)[-1],))
+            out = optimize(s.robot, s.cost_for, z0, replace(settings, max_iter=budget), own, counter.slot(base + j),
+                           _logged(log, i), project=False, start=None if before is None else before.multipliers)
+            if before is not None:
+                out = replace(out, iterations=before.iterations + out.iterations,
+                              evaluations=before.evaluations + out.evaluations)
+            return out
 
-    outcomes = _each(one, k, settings)
-    objectives = [_objective(s, o.z) for s, o in zip(starts, outcomes)]
+        for j, out in enumerate(_each(one, len(alive_ids), settings)):
+            outcomes[alive_ids[j]] = out
+            reached[alive_ids[j]] = r
+        slot += len(alive_ids)
+        objectives = {i: _objective(starts[i], outcomes[i].z) for i in alive_ids}
+        alive_ids = sorted(alive_ids, key=lambda i: (objectives[i], i))
+    objectives = [_objective(s, outcomes[i].z) for i, s in enumerate(starts)]
     finished = {}
-    best = None  # (objective after finish, index) of the best feasible start so far
-    for i in sorted(range(k), key=lambda i: (objectives[i], i)):
-        if best is not None and objectives[i] >= best[0]:
-            break
-        finished[i] = finish(starts[i], outcomes[i].z)
+    for i in sorted(range(k), key=lambda i: (-reached[i], objectives[i], i)):
+        finished[i] = finish(starts[i], projected(starts[i].robot, outcomes[i].z, settings))
         if finished[i][1].feasible:
-            value = _objective(starts[i], finished[i][0])
-            if best is None or (value, i) < best:
-                best = (value, i)
-    kept = best[1] if best is not None else min(finished, key=lambda i: (finished[i][1].worst, objectives[i], i))
-    result = RestartsResult(starts[kept], outcomes[kept], kept, objectives, [o.violation for o in outcomes])
+            break
+    kept = next((i for i in finished if finished[i][1].feasible),
+                min(finished, key=lambda i: (finished[i][1].worst, objectives[i], i)))
+    result = RestartsResult(starts[kept], outcomes[kept], kept, objectives, [outcomes[i].violation for i in range(k)])
     return result, finished[kept]

@@ -20,7 +20,8 @@ class SolverSettings:
     :mod:`emmd_cli.solver.restarts`) and the ``workers`` threads that solve them, convergence ``rtol``
     (relative decrease of the objective over ``window`` iterations below it, and feasible: stop; 0: off),
     ``backtrack`` (the line search starts from the last step's scale and falls back to backtracking,
-    :func:`emmd_cli.solver.ncg.minimize`), and ``time_limit``, the seconds a solve may take (None: no
+    :func:`emmd_cli.solver.ncg.minimize`; on for every robot: without it SciPy's search fails at the first
+    step once the penalty is large, and the solve stalls), and ``time_limit``, the seconds a solve may take (None: no
     limit); ``deadline`` is that limit as a ``time.monotonic()`` instant, set when the solve starts, after
     which NCG and the augmented Lagrangian stop with ``"time limit"`` (the restoration and the exact verdict
     still run)).
@@ -40,7 +41,7 @@ class SolverSettings:
     restarts: int = 1
     workers: int = 1
     rtol: float = 0.0
-    backtrack: bool = False
+    backtrack: bool = True
     time_limit: float | None = None
     deadline: float | None = None
     gtol: float = 1e-5

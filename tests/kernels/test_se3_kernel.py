@@ -7,7 +7,7 @@ import pytest
 from emmd_cli.geometry import lie
 from lie_reference import SE3, SO3
 from emmd_cli.diagnostics import check_gradient
-from emmd_cli.kernels import se3
+from emmd_cli.kernels import pose, se3
 from emmd_cli.kernels.common import sample_blocks
 from emmd_cli.objective import SE3EMMD, PoseEMMD
 
@@ -28,9 +28,14 @@ def _inv_roll2(sroll):
 
 
 def k_numba(pa, Ra, pb, Rb, sp, sr, sroll):
-    """One kernel value k(A, B) through the Numba cross sum (one trajectory pose, one target of weight 1)."""
+    """One kernel value k(A, B) through the Numba cross sum SE3EMMD uses (one trajectory pose, one target of
+    weight 1): the log-map kernel's, or for a free roll the pose kernel's on the optical axes."""
     W = np.array([pb], dtype=float)
     _, blo, bhi, bstart = sample_blocks(W)
+    if _inv_roll2(sroll) == 0.0:
+        c, _, _ = pose.cross_sum_grad(np.array([pa], dtype=float), np.array([Ra[:, 2]]), W.T.copy(),
+                                      np.array([Rb[:, 2]]).T.copy(), np.ones(1), blo, bhi, bstart, sp, sr)
+        return c
     c, _, _ = se3.cross_sum_grad(np.array([pa], dtype=float), np.reshape(Ra, (1, 9)).copy(), W,
                                  np.reshape(Rb, (1, 9)).copy(), np.ones(1), blo, bhi, bstart, sp, sr,
                                  _inv_roll2(sroll))
@@ -161,18 +166,3 @@ def test_roll_increment_gradient_is_zero_by_differences(rng):
                 assert gd[t, 2] == 0.0 and abs(fd) < 1e-9
             else:
                 assert fd == pytest.approx(gd[t, axis], rel=1e-6, abs=1e-10)
-
-
-def test_roll_free_kernel_is_the_pose_kernel(rng):
-    """sigma_roll None: the same E, gradients and constant as PoseEMMD on the optical axes."""
-    P, R = _poses(rng, 9, 2.0)
-    W, RW = _poses(rng, 40, 2.0)
-    p = rng.random(40)
-    p /= p.sum()
-    a, b = SE3EMMD(W, RW, p, 0.9, 0.6), PoseEMMD(W, RW[:, :, 2], p, 0.9, 0.6)
-    ea, gpa, gda = a.value_grad_poses(P, R)
-    eb, gpb, gdb = b.value_grad_poses(P, R)
-    assert ea == pytest.approx(eb, rel=1e-12)
-    assert a.constant == pytest.approx(b.constant, rel=1e-12)
-    np.testing.assert_allclose(gpa, gpb, rtol=1e-10, atol=1e-13)
-    np.testing.assert_allclose(gda, gdb, rtol=1e-10, atol=1e-13)

@@ -36,9 +36,15 @@ def test_same_seed_same_plan_and_units_do_not_matter(tmp_path):
     assert np.array_equal(a.trajectory.states, b.trajectory.states)
     assert c.problem.sigma == pytest.approx(1000 * a.problem.sigma, rel=1e-9)
     # the same plan up to rounding: x1000 is not exact in binary, and 80 iterations of a non-convex
-    # solve amplify the last bits (to about 1e-4 sigma here, against steps of 2 sigma)
-    assert np.allclose(c.trajectory.states / 1000.0, a.trajectory.states, atol=1e-3 * a.problem.sigma)
+    # solve amplify the last bits (to about 3e-3 sigma here, against steps of 2 sigma; a line search's
+    # accept-or-not at the edge of its conditions differs after 20-40 iterations) ...
+    assert np.allclose(c.trajectory.states / 1000.0, a.trajectory.states, atol=1e-2 * a.problem.sigma)
     assert c.metrics["mmd2"] == pytest.approx(a.metrics["mmd2"], rel=1e-3)
+    # ... while every step before that is the same step (no unit enters the solver: SciPy's search and the
+    # backtracking start from a trial step measured in the last step taken)
+    a20 = plan(PlanRequest(input=str(tmp_path / "m.csv"), horizon=40, max_iter=20, seed=3, restarts=1))
+    c20 = plan(PlanRequest(input=str(tmp_path / "mm.csv"), horizon=40, max_iter=20, seed=3, restarts=1))
+    assert np.allclose(c20.trajectory.states / 1000.0, a20.trajectory.states, atol=1e-9 * a.problem.sigma)
 
 
 def test_optimization_improves_on_the_initial_tour(tmp_path):

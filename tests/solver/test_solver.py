@@ -44,3 +44,31 @@ def test_al_inactive_constraint_is_ignored():
     )
     res = lagrangian.run(prob, np.array([3.0, -2.0]), SolverSettings(max_iter=200, tol=1e-9, gtol=1e-10))
     assert np.allclose(res.z, 0, atol=1e-7)
+
+
+def _stiff(z):
+    """f = 1e10 z^2 / 2 from z = 1: SciPy's first trial (the unit step along -g) overshoots by 1e10."""
+    return 0.5e10 * float(z @ z), 1e10 * z
+
+
+def test_ncg_backtracking_takes_a_step_where_scipys_search_fails():
+    stuck = minimize(_stiff, np.ones(2), max_iter=20, backtrack=False)
+    assert stuck.reason == "line search failed" and stuck.iterations == 0
+    moved = minimize(_stiff, np.ones(2), max_iter=20, backtrack=True, gtol=1e-3)
+    assert moved.iterations > 0 and np.max(np.abs(moved.z)) < 1e-10
+
+
+def test_al_backtracks_by_default_and_does_not_stall_on_a_stiff_cost():
+    res = lagrangian.run(Problem(cost=_stiff), np.ones(2), SolverSettings(max_iter=100, gtol=1e-3))
+    assert res.stop_reason == "converged" and np.max(np.abs(res.z)) < 1e-10
+
+
+def test_al_does_not_call_a_failed_line_search_early_convergence():
+    """A gradient that points uphill (f = |z|^2, grad = -2z): no step is ever accepted. The solve may stop with
+    'no progress' only after STALLS outer iterations at the least, and here, before 10 % of the budget and away
+    from a stationary point, it keeps trying until its outer iterations run out."""
+    prob = Problem(cost=lambda z: (float(z @ z), -2.0 * z))
+    res = lagrangian.run(prob, np.ones(2), SolverSettings(max_iter=1000, max_outer=12))
+    assert res.stop_reason == "no progress" and res.iterations == 0
+    assert res.outer_iterations == 12 > lagrangian.STALLS
+    np.testing.assert_array_equal(res.z, np.ones(2))
