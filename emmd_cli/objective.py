@@ -270,6 +270,7 @@ class SE3EMMD:
         order, blo, bhi, bstart = sample_blocks(W3, block_size(W3, sigma_p))
         self.Wp = np.ascontiguousarray(W3[order])
         self.Wr9 = np.ascontiguousarray(rotations[order].reshape(-1, 9))
+        self.Wpt, self.Wrt = np.ascontiguousarray(self.Wp.T), np.ascontiguousarray(self.Wr9.T)
         self.p = np.ascontiguousarray(np.asarray(weights, dtype=np.float64)[order])
         self._tree = (blo, bhi, bstart)
 
@@ -286,7 +287,8 @@ class SE3EMMD:
 
         def run(a0, a1):
             se3.self_rows_grad(P, R9, *args, a0, a1, rs, gps, gds)
-            rc[a0:a1], gpc[a0:a1], gdc[a0:a1] = se3.cross_rows_grad(P[a0:a1], R9[a0:a1], self.Wp, self.Wr9, self.p,
+            rc[a0:a1], gpc[a0:a1], gdc[a0:a1] = se3.cross_rows_grad(P[a0:a1], R9[a0:a1], self.Wp, self.Wr9, self.Wpt,
+                                                                    self.Wrt, self.p,
                                                                     *self._tree, *args)
 
         by_rows(run, n, self.time_limit, f"{n} poses, {len(self.p)} targets")
