@@ -122,35 +122,32 @@ def _backtrack(memo: _Memo, z: np.ndarray, d: np.ndarray, f: float, slope: float
     return None, BACKTRACKS
 
 
-def _first_trial(f: float, f_old: float | None, g: np.ndarray, d: np.ndarray, step: float | None) -> float | None:
-    """The scale-aware first trial step along d: the step whose largest entry is twice the last one's
-    (``step``), or less where the last decrease says so (SciPy's rule 2.02 (f_old - f) / -g.d);
-    None with no step taken yet (then SciPy's own first trial, 1). It does not depend on the units of z."""
+def _first_trial(f: float, f_old: float | None, g: np.ndarray, d: np.ndarray,
+                 step: float | None) -> tuple[float | None, float]:
+    """The scale-aware first trial step along d, and the ``f_old`` that makes SciPy's search try it.
+
+    SciPy's first trial is min(1, 1.01 * 2 (f_old - f) / -g.d), 1 without f_old; here it is at most
+    the step whose largest entry is twice the last one's (``step``; none taken yet: SciPy's)."""
     if step is None or step <= 0:
-        return None
-    trial = 2.0 * step / float(np.max(np.abs(d)))
+        return f_old, 1.0
+    trial = min(1.0, 2.0 * step / float(np.max(np.abs(d))))
     if f_old is not None and f_old > f:
         trial = min(trial, 2.02 * (f_old - f) / float(-(g @ d)))
-    return trial
+    return f - trial * float(g @ d) / 2.02, trial
 
 
-def _search(memo: _Memo, z, d, g, f: float, f_old, trial: float | None, stiff: bool,
+def _search(memo: _Memo, z, d, g, f: float, previous, trial: float, stiff: bool,
             backtrack: bool) -> tuple[float | None, bool]:
     """The step along d (None: the search failed) and whether the next search goes straight to the
-    fallback: SciPy's strong-Wolfe search (skipped while ``stiff``) along ``trial`` x d, so that its
-    first trial (always at most 1) is ``trial`` (None: along d from SciPy's own first trial, with
-    ``f_old``); then, along the steepest descent and with ``backtrack``, Armijo backtracking from
-    ``trial`` (or 1)."""
+    fallback: SciPy's strong-Wolfe search (skipped while ``stiff``), then, along the steepest descent and
+    with ``backtrack``, Armijo backtracking from ``trial``."""
     alpha = None
-    scale = 1.0 if trial is None else trial
     if not stiff:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # a failed search returns None
-            alpha = line_search(memo.f_, memo.g_, z, scale * d, g, f, f_old if trial is None else None, c1=1e-4,
-                                c2=WOLFE_C2, maxiter=20)[0]
-        alpha = None if alpha is None else alpha * scale
+            alpha = line_search(memo.f_, memo.g_, z, d, g, f, previous, c1=1e-4, c2=WOLFE_C2, maxiter=20)[0]
     if alpha is None and backtrack and np.array_equal(d, -g):
-        alpha, shrinks = _backtrack(memo, z, d, f, float(g @ d), scale)
+        alpha, shrinks = _backtrack(memo, z, d, f, float(g @ d), trial)
         stiff = alpha is not None and shrinks > 0
     return alpha, stiff
 
@@ -201,9 +198,9 @@ def minimize(fun_grad, z0: np.ndarray, max_iter: int, gtol: float = 1e-6,
             break
         if g @ d >= 0:
             d = -g
-        trial = _first_trial(f, f_old, g, d, step) if backtrack else None
+        previous, trial = _first_trial(f, f_old, g, d, step) if backtrack else (f_old, 1.0)
         try:
-            alpha, stiff = _search(memo, z, d, g, f, f_old, trial, stiff, backtrack)
+            alpha, stiff = _search(memo, z, d, g, f, previous, trial, stiff, backtrack)
             if alpha is None and not np.array_equal(d, -g):
                 d = -g  # restart from steepest descent
                 f_old = None

@@ -40,8 +40,8 @@ def test_same_seed_same_plan_and_units_do_not_matter(tmp_path):
     # accept-or-not at the edge of its conditions differs after 20-40 iterations) ...
     assert np.allclose(c.trajectory.states / 1000.0, a.trajectory.states, atol=1e-2 * a.problem.sigma)
     assert c.metrics["mmd2"] == pytest.approx(a.metrics["mmd2"], rel=1e-3)
-    # ... while every step before that is the same step (no unit enters the solver: SciPy's search and the
-    # backtracking start from a trial step measured in the last step taken)
+    # ... while every step before that is the same step (no unit enters the solver: it works in internal
+    # coordinates (x - centre) / sigma)
     a20 = plan(PlanRequest(input=str(tmp_path / "m.csv"), horizon=40, max_iter=20, seed=3, restarts=1))
     c20 = plan(PlanRequest(input=str(tmp_path / "mm.csv"), horizon=40, max_iter=20, seed=3, restarts=1))
     assert np.allclose(c20.trajectory.states / 1000.0, a20.trajectory.states, atol=1e-9 * a.problem.sigma)
