@@ -33,7 +33,7 @@ REPEATS = 7  # timed repetitions of one objective evaluation (the median is repo
 RESULTS: dict = {}  # every number in the markdown, also written to paper.json
 
 
-def header() -> list[str]:
+def header(command: str = "make paper", json_name: str = "paper") -> list[str]:
     def git(*args):
         return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True).stdout.strip()
 
@@ -43,8 +43,8 @@ def header() -> list[str]:
     RESULTS["header"] = {"commit": commit, "date": date, "machine": machine()}
     return ["# emmd: the paper's comparisons, rerun", "",
             f"- Commit: `{commit}`", f"- Date: {date}", f"- Machine: `{json.dumps(machine())}`",
-            "- Produced by `make paper` (`benchmarks/paper.py`); every number below is written by that script "
-            "in this run (also in `results/paper.json`).", "",
+            f"- Produced by `{command}` (`benchmarks/paper.py`); every number below is written by that script "
+            f"in this run (also in `results/{json_name}.json`).", "",
             "Scoring, the same for every method: **MMD²** against 20,000 fresh samples of the domain with the "
             "task's bandwidth; **coverage**, the weighted share of those samples within one bandwidth of the "
             "path; **spectral**, the Fourier metric of SMC on boxes and the Laplace-Beltrami metric on meshes "
@@ -474,7 +474,8 @@ def main() -> None:
     args = ap.parse_args()
     chosen = SECTIONS if args.sections is None else [globals()[n] for n in args.sections.split(",")]
     OUT.mkdir(exist_ok=True)
-    md = header()
+    md = header() if args.sections is None else header(
+        f"python benchmarks/paper.py --sections {args.sections} {args.name}", args.name)
     for section in chosen:
         t0 = time.perf_counter()
         md += section()

@@ -13,6 +13,7 @@ from typing import Callable
 
 from threadpoolctl import threadpool_limits
 
+from emmd_cli.kernels.warmup import warm_up
 from emmd_cli.pipelines import pipeline
 from emmd_cli.pipelines.problem import build_problem
 from emmd_cli.pipelines.types import Plan, PlanProblem, PlanRequest
@@ -30,11 +31,13 @@ def solve(problem: PlanProblem, progress: Callable[[int, int], None] | None = No
     cores (a 30-dimensional box plan took 3.9 s instead of 1.7 s); the solver's vector operations
     gain nothing from more.
     """
+    robot = pipeline(problem.robot)
+    warm_up(*robot.kernels(problem))  # compiling the kernels (a fresh cache) is start-up, not the solve's time
     limit = problem.solver.time_limit
     if limit is not None:  # the clock starts now: NCG stops at the deadline, then restoration and the verdict
         problem = replace(problem, solver=replace(problem.solver, deadline=time.monotonic() + limit))
     with threadpool_limits(limits=1, user_api="blas"):
-        return pipeline(problem.robot).solve(problem, progress, log)
+        return robot.solve(problem, progress, log)
 
 
 def plan(req: PlanRequest, progress: Callable[[int, int], None] | None = None) -> Plan:

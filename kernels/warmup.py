@@ -65,8 +65,13 @@ def _tours() -> None:
 FAMILIES = {"rbf": _rbf, "tours": _tours, "pose": _pose, "se3": _se3, "kinematics": _kinematics, "segments": _segments}
 
 
+_LOADED: set[str] = set()  # families already compiled or loaded in this process
+
+
 def warm_up(*names: str | None) -> None:
-    """Compile or load the named kernel families (all of them without names)."""
+    """Compile or load the named kernel families (all of them without names); a family loaded before
+    costs nothing (a plan warms up before its time limit starts, and its pipeline again inside)."""
     for name in names or tuple(FAMILIES):
-        if name is not None:
+        if name is not None and name not in _LOADED:
             FAMILIES[name]()
+            _LOADED.add(name)

@@ -85,10 +85,16 @@ def _initial(problem: PlanProblem, fr: camera.CameraFrame, targets: np.ndarray, 
     return P0, limit_turns(R0, 0.9 * problem.camera.turn)
 
 
+def kernels(problem: PlanProblem) -> tuple[str | None, ...]:
+    """The kernel families :func:`solve` runs (:func:`emmd_cli.kernels.warmup.warm_up` names)."""
+    cam = problem.camera
+    return "pose", "tours", "segments", "se3" if cam.kernel == "se3" and cam.sigma_roll is not None else None
+
+
 def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     """AL-NCG over positions and rotation increments; seen share and exact clearance in the metrics."""
     cam = problem.camera
-    warm_up("pose", "tours", "segments", "se3" if cam.kernel == "se3" and cam.sigma_roll is not None else None)
+    warm_up(*kernels(problem))
     T = problem.horizon
     t0 = time.perf_counter()
     fr = camera.frame(problem)

@@ -159,12 +159,17 @@ def build(problem: PlanProblem, spec, req) -> PlanProblem:
     return replace(problem, camera=camera.options(problem, spec, req), panda=arm, solver=settings)
 
 
+def kernels(problem: PlanProblem) -> tuple[str | None, ...]:
+    """The kernel families :func:`solve` runs (:func:`emmd_cli.kernels.warmup.warm_up` names)."""
+    cam = problem.camera
+    return "pose", "kinematics", "segments", "se3" if cam.kernel == "se3" and cam.sigma_roll is not None else None
+
+
 def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     """The starts (the held start pose: a wide-kernel stage, then the requested bandwidth; the sweeps:
     the requested bandwidth), the best feasible kept after restoration; exact joint limits; seen share of
     the faces of interest."""
-    cam = problem.camera
-    warm_up("pose", "kinematics", "segments", "se3" if cam.kernel == "se3" and cam.sigma_roll is not None else None)
+    warm_up(*kernels(problem))
     t0 = time.perf_counter()
     fr = camera.frame(problem)
     reachable = np.linalg.norm(problem.targets - SHOULDER, axis=1) <= REACH

@@ -158,9 +158,14 @@ def point_verdict(problem: PlanProblem, paths: np.ndarray) -> Verdict:
     return judge(checks, problem.solver.tol)
 
 
+def kernels(problem: PlanProblem) -> tuple[str, ...]:
+    """The kernel families :func:`solve` runs (:func:`emmd_cli.kernels.warmup.warm_up` names)."""
+    return ("rbf", "tours")
+
+
 def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     """Initial tour, then AL-NCG on N^2 E-MMD + smoothness; metrics in domain units."""
-    warm_up("rbf", "tours")  # JIT load is start-up, not solving
+    warm_up(*kernels(problem))  # JIT load is start-up, not solving
     t0 = time.perf_counter()
     s = problem.solver
     n = problem.agents * problem.horizon

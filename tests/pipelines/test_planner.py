@@ -60,3 +60,28 @@ def test_agents_share_one_time_average(tmp_path):
     res = plan(PlanRequest(spec=spec, horizon=30, samples=400, agents=3, max_iter=100))
     assert res.trajectory.states.shape == (3, 30, 2)
     assert res.feasible
+
+
+def test_the_time_limit_starts_after_the_kernels_are_loaded(tmp_path, monkeypatch):
+    """Compiling the kernels into a fresh cache can take minutes on a slow machine; it is start-up, so a
+    plan's time limit counts from after it. Here loading the point robot's kernels moves the solver's clock
+    (time.monotonic) on by an hour, against a limit of 60 s: the plan still runs its iterations."""
+    import time
+
+    import emmd_cli.kernels.warmup as warmup
+
+    spec = _spec(tmp_path, {"domain": {"box": {"lo": [0, 0], "hi": [1, 1]}}})
+    request = PlanRequest(spec=spec, horizon=20, samples=200, max_iter=30, time_limit=60.0)
+    real, skipped = time.monotonic, [0.0]
+    load_rbf = warmup.FAMILIES["rbf"]
+
+    def slow():
+        skipped[0] += 3600.0
+        load_rbf()
+
+    monkeypatch.setattr(time, "monotonic", lambda: real() + skipped[0])
+    monkeypatch.setitem(warmup.FAMILIES, "rbf", slow)
+    monkeypatch.setattr(warmup, "_LOADED", set())  # as in a fresh process
+    res = plan(request)
+    assert skipped[0] == 3600.0  # loaded once: before the clock started, not again inside the pipeline
+    assert res.metrics["stop_reason"] != "time limit" and res.metrics["iterations"] > 0
