@@ -170,7 +170,7 @@ def solve_each(prepare: Callable[[int], Start], settings, stages: tuple[Stage, .
     for r, (n, budget) in enumerate(plan):
         alive_ids = alive_ids[:n]
 
-        def one(j, r=r, budget=budget, base=slot):
+        def one(j, budget=budget, base=slot):
             i = alive_ids[j]
             s, before = starts[i], outcomes.get(i)
             z0, own = (s.z0, s.stages or stages) if before is None else (before.z, ((s.stages or stages)[-1],))
