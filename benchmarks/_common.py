@@ -42,6 +42,17 @@ def timed(fn, repeats: int) -> tuple[float, list[float], object]:
     return statistics.median(times), times, out
 
 
+def short_commit(rev: str = "HEAD") -> str:
+    """The abbreviated hash of ``rev`` in this checkout."""
+    return subprocess.run(["git", "rev-parse", "--short", rev], cwd=ROOT, capture_output=True, text=True).stdout.strip()
+
+
+def json_from(cmd: list[str]) -> dict:
+    """Run ``cmd`` (a benchmark's own one-run mode) and parse the JSON object on the last line of its stdout."""
+    out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
 def emit(name: str, payload: dict) -> None:
     payload = {"benchmark": name, "machine": machine(), **payload}
     text = json.dumps(payload, indent=2, sort_keys=True)

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from _common import emit, launcher, reference_tree, remove_tree, ROOT
+from _common import emit, launcher, reference_tree, remove_tree, ROOT, short_commit
 
 CASES = {
     "bunny": ["bunny", "--horizon", "200", "--samples", "1000"],
@@ -51,8 +51,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reference", default="e234d0e")
     args = ap.parse_args()
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
-                            text=True).stdout.strip()
+    commit = short_commit()
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         ref = reference_tree(args.reference, tmp)

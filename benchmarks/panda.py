@@ -15,12 +15,11 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
-from _common import ROOT, emit, reference_tree, remove_tree
+from _common import ROOT, emit, json_from, reference_tree, remove_tree, short_commit
 
 KEYS = ("solve_seconds", "feasible", "joint_limit_margin", "max_velocity_ratio", "min_clearance", "clearance_bound",
         "seen_share_of_interest", "seen_share_elsewhere", "seen_area_share", "mmd2", "iterations", "evaluations")
@@ -40,9 +39,7 @@ def one(tree: str, seed: int) -> None:
 
 
 def run(tree: Path, seed: int) -> dict:
-    p = subprocess.run([sys.executable, __file__, "--one", str(tree), str(seed)], capture_output=True, text=True,
-                       check=True)
-    return json.loads(p.stdout.strip().splitlines()[-1])
+    return json_from([sys.executable, __file__, "--one", str(tree), str(seed)])
 
 
 def summary(runs: list[dict]) -> dict:
@@ -83,9 +80,7 @@ def main() -> int:
                **summary(current),
                "targets": {"median_solve_seconds": TARGET_SECONDS, "median_seen_share_of_interest": TARGET_SHARE}}
     if reference:
-        ref_commit = subprocess.run(["git", "rev-parse", "--short", args.reference], cwd=ROOT, capture_output=True,
-                                    text=True).stdout.strip()
-        payload |= {"reference": ref_commit, "reference_run": summary(reference),
+        payload |= {"reference": short_commit(args.reference), "reference_run": summary(reference),
                     "median_seconds_ratio": statistics.median(c["solve_seconds"] / r["solve_seconds"]
                                                               for c, r in zip(current, reference))}
     emit("panda", payload)

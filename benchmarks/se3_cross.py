@@ -13,13 +13,12 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from _common import ROOT, emit, reference_tree, remove_tree
+from _common import ROOT, emit, json_from, reference_tree, remove_tree, short_commit
 
 KERNELS = ("pose", "se3_roll_free", "se3_log_map")
 
@@ -51,8 +50,7 @@ def one(tree: str) -> None:
 
 
 def run(tree: Path) -> dict:
-    p = subprocess.run([sys.executable, __file__, "--one", str(tree)], capture_output=True, text=True, check=True)
-    return json.loads(p.stdout.strip().splitlines()[-1])
+    return json_from([sys.executable, __file__, "--one", str(tree)])
 
 
 def summary(rounds: list[dict]) -> dict:
@@ -83,9 +81,7 @@ def main() -> int:
     payload = {"settings": {"T": 100, "M": 20000, "sigma_p": 3.0, "sigma_r": 0.5, "sigma_roll": 0.5},
                "current": summary(current), "rounds": current}
     if reference:
-        ref = subprocess.run(["git", "rev-parse", "--short", args.reference], cwd=ROOT, capture_output=True,
-                             text=True).stdout.strip()
-        payload |= {"reference": ref, "reference_run": summary(reference), "reference_rounds": reference,
+        payload |= {"reference": short_commit(args.reference), "reference_run": summary(reference), "reference_rounds": reference,
                     "log_map_speed_up": statistics.median(r["se3_log_map"] / c["se3_log_map"]
                                                           for c, r in zip(current, reference))}
     emit("se3_cross", payload)

@@ -19,7 +19,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from _common import ROOT, emit, launcher, reference_tree, remove_tree
+from _common import ROOT, emit, launcher, reference_tree, remove_tree, short_commit
 
 sys.path.insert(0, str(ROOT / "tests"))
 import hard_meshes  # noqa: E402
@@ -77,8 +77,7 @@ def main() -> int:
                 payload["reference_run"] = side(tree, meshes, args.seeds, Path(tmp))
             finally:
                 remove_tree(tree)
-            payload["reference"] = subprocess.run(["git", "rev-parse", "--short", args.reference], cwd=ROOT,
-                                                  capture_output=True, text=True).stdout.strip()
+            payload["reference"] = short_commit(args.reference)
     emit("stalls", payload)
     ok = all(v["worst_over_best"] is not None and v["worst_over_best"] >= TARGET_RATIO for v in current.values())
     return 0 if ok else 1

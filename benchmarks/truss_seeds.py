@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from _common import ROOT, emit, launcher, reference_tree, remove_tree
+from _common import ROOT, emit, launcher, reference_tree, remove_tree, short_commit
 
 sys.path.insert(0, str(ROOT / "benchmarks"))
 import independent_check as ic  # noqa: E402
@@ -82,8 +82,7 @@ def main() -> int:
             reference = side(tree, args.seeds, geom)
         finally:
             remove_tree(tree)
-    ref_commit = subprocess.run(["git", "rev-parse", "--short", args.reference], cwd=ROOT, capture_output=True,
-                                text=True).stdout.strip()
+    ref_commit = short_commit(args.reference)
     drop = (None if None in (current["median_seen_utility_share"], reference["median_seen_utility_share"]) else
             reference["median_seen_utility_share"] - current["median_seen_utility_share"])
     emit("truss_seeds", {"seeds": args.seeds, "reference": ref_commit, "current": current, "reference_run": reference,

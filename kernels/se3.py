@@ -195,6 +195,7 @@ def self_sum_grad(P, R9, sigma_p, sigma_r, inv_roll2):
 # The vectorized cross term (:func:`cross_rows_grad`): branch-free, no libm call in the loop over targets.
 C_VECTOR = -0.9689124217106447   # cos(pi - 0.25): pairs turned further apart take the exact scalar path
 SERIES_BELOW = 0.1               # rotation angle (rad) below which a, b, a'/th, b'/th, cv come from series
+_SIN_SERIES, _COS_SERIES = float(np.sin(SERIES_BELOW)), float(np.cos(SERIES_BELOW))
 _TAN_PI_12 = 0.2679491924311227
 _SQRT3 = 1.7320508075688772
 
@@ -233,8 +234,8 @@ def _so3_coefficients(th, sn, c):
     scv = 1.0 / 12.0 + t2 * (1.0 / 720.0 + t2 * (1.0 / 30240.0 + t2 * (1.0 / 1209600.0 + t2 * (1.0 / 47900160.0))))
     series = th < SERIES_BELOW
     tt = SERIES_BELOW if series else th  # the closed forms at a harmless angle where the series are used
-    st = np.sin(SERIES_BELOW) if series else sn
-    ct = np.cos(SERIES_BELOW) if series else c
+    st = _SIN_SERIES if series else sn
+    ct = _COS_SERIES if series else c
     u2 = tt * tt
     a = (1.0 - ct) / u2
     b = (tt - st) / (u2 * tt)

@@ -165,6 +165,7 @@ def solve_each(prepare: Callable[[int], Start], settings, stages: tuple[Stage, .
         alive = math.ceil(alive / 2)
     counter = _Progress(sum(n for n, _ in plan), sum(n * b for n, b in plan), progress)
     outcomes: dict[int, OptimizeResult] = {}
+    scores: dict[int, float] = {}  # each start's objective where it stopped
     reached = [0] * k  # the last round each start was solved in
     alive_ids, slot = list(range(k)), 0
     for r, (n, budget) in enumerate(plan):
@@ -185,9 +186,9 @@ def solve_each(prepare: Callable[[int], Start], settings, stages: tuple[Stage, .
             outcomes[alive_ids[j]] = out
             reached[alive_ids[j]] = r
         slot += len(alive_ids)
-        objectives = {i: _objective(starts[i], outcomes[i].z) for i in alive_ids}
-        alive_ids = sorted(alive_ids, key=lambda i: (objectives[i], i))
-    objectives = [_objective(s, outcomes[i].z) for i, s in enumerate(starts)]
+        scores.update({i: _objective(starts[i], outcomes[i].z) for i in alive_ids})
+        alive_ids = sorted(alive_ids, key=lambda i: (scores[i], i))
+    objectives = [scores[i] for i in range(k)]
     finished = {}
     for i in sorted(range(k), key=lambda i: (-reached[i], objectives[i], i)):
         finished[i] = finish(starts[i], projected(starts[i].robot, outcomes[i].z, settings))
