@@ -1,12 +1,13 @@
 """``warm_up(*names)``: compile (or load from Numba's cache) kernel families on tiny inputs, so that
-JIT start-up is not counted as solving. Names: ``rbf``, ``tours``, ``pose``, ``se3``, ``kinematics``, ``segments``; None
+JIT start-up is not counted as solving. Names: ``rbf``, ``tours``, ``pose``, ``se3``, ``kinematics``, ``segments``,
+``softmin``; None
 entries are skipped."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from emmd_cli.kernels import cells, kinematics, pose, rbf, se3, segments, tours
+from emmd_cli.kernels import cells, kinematics, pose, rbf, se3, segments, softmin, tours
 from emmd_cli.kernels.common import sample_blocks
 
 
@@ -53,6 +54,12 @@ def _segments() -> None:
                                    np.array([0, 1], dtype=np.int64), np.zeros(1, dtype=np.int64))
 
 
+def _softmin() -> None:
+    P = np.eye(3)
+    idx = np.array([[0, 1], [1, 2]], dtype=np.intp)
+    softmin.smooth_distance(np.zeros((2, 3)), P, P, idx, np.ones((2, 2)), 0.5)
+
+
 def _tours() -> None:
     P = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
     perm, starts, D = np.arange(3), np.array([0, 3]), np.empty((0, 0))
@@ -62,7 +69,8 @@ def _tours() -> None:
     tours.two_opt_near(P, D, order, np.array([[0, 1], [1, 0], [2, 0]]), 1)
 
 
-FAMILIES = {"rbf": _rbf, "tours": _tours, "pose": _pose, "se3": _se3, "kinematics": _kinematics, "segments": _segments}
+FAMILIES = {"rbf": _rbf, "tours": _tours, "pose": _pose, "se3": _se3, "kinematics": _kinematics, "segments": _segments,
+            "softmin": _softmin}
 
 
 _LOADED: set[str] = set()  # families already compiled or loaded in this process

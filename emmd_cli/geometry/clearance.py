@@ -9,7 +9,8 @@ minimum has kinks that stall line searches), h = sum w_k (p - s_k).n_k (signed
 height over the local tangent planes), distance = u tanh(h / tau). Inside a body
 it is negative, so a point that slipped into a thin part is pushed out instead of
 resting on the part's axis, where an unsigned distance peaks. tau is half the
-median sample spacing. Lengths in whatever units the samples are given.
+median sample spacing. Lengths in whatever units the samples are given. The arithmetic is
+:func:`emmd_cli.kernels.softmin.smooth_distance`.
 
 :class:`ExactSurface`: the exact signed distance to the mesh's triangles (negative inside,
 :class:`emmd_cli.geometry.proximity.MeshQuery`), used by the restoration after the solve and by the
@@ -25,6 +26,8 @@ import copy
 
 import numpy as np
 from scipy.spatial import cKDTree
+
+from emmd_cli.kernels.softmin import smooth_distance
 
 NEIGHBOURS = 6
 
@@ -113,18 +116,6 @@ class SurfaceDistance(_Linearizable):
         if self._key == key:
             return self._val
         d, idx = self.tree.query(X, k=NEIGHBOURS)
-        d = np.maximum(d, 1e-12)
-        tau = self.tau
-        e = np.exp(-(d - d[:, :1]) / tau)
-        w = e / e.sum(axis=1, keepdims=True)
-        diff = X[:, None, :] - self.points[idx]
-        unit = diff / d[..., None]
-        u = d[:, 0] - tau * np.log(e.sum(axis=1))
-        gu = np.einsum("tk,tkj->tj", w, unit)
-        hk = np.einsum("tkj,tkj->tk", diff, self.normals[idx])
-        h = np.sum(w * hk, axis=1)
-        # dw_k/dX = w_k (gu - unit_k) / tau
-        gh = np.einsum("tk,tkj->tj", w, self.normals[idx]) + np.einsum("tk,tkj->tj", w * hk, gu[:, None, :] - unit) / tau
-        th = np.tanh(h / tau)
-        self._key, self._val = key, (u * th, th[:, None] * gu + (u * (1.0 - th * th) / tau)[:, None] * gh)
+        self._key, self._val = key, smooth_distance(np.ascontiguousarray(X, dtype=float), self.points, self.normals,
+                                                    idx, d, self.tau)
         return self._val

@@ -88,7 +88,7 @@ def _initial(problem: PlanProblem, fr: camera.CameraFrame, targets: np.ndarray, 
 def kernels(problem: PlanProblem) -> tuple[str | None, ...]:
     """The kernel families :func:`solve` runs (:func:`emmd_cli.kernels.warmup.warm_up` names)."""
     cam = problem.camera
-    return "pose", "tours", "segments", "se3" if cam.kernel == "se3" and cam.sigma_roll is not None else None
+    return "pose", "tours", "segments", "softmin", "se3" if cam.kernel == "se3" and cam.sigma_roll is not None else None
 
 
 def solve(problem: PlanProblem, progress=None, log=None) -> Plan:

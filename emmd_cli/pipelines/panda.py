@@ -63,11 +63,17 @@ def _look(q: np.ndarray, target: np.ndarray, view: np.ndarray, tool: np.ndarray,
     least squares on the position error and the angle between the optical axis and ``view``.
     Returns the angles, the position error (metres) and the angle error (radians) left."""
     q = q.copy()
+    vx, vy, vz = (float(c) for c in view)
+    err, damping = np.empty(6), LOOK_DAMPING ** 2 * np.eye(6)
     for _ in range(LOOK_ITERATIONS):
         P, R, J = forward(q, tool)
-        err = np.concatenate([target - P[0], LOOK_ROTATION * np.cross(R[0][:, 2], view)])
-        Jw = np.vstack([J[0, :3], LOOK_ROTATION * J[0, 3:]])
-        dq = Jw.T @ np.linalg.solve(Jw @ Jw.T + LOOK_DAMPING ** 2 * np.eye(6), err)
+        ax, ay, az = R[0, :, 2].tolist()  # the optical axis; err[3:] is LOOK_ROTATION (axis x view)
+        err[:3] = target - P[0]
+        err[3:] = (LOOK_ROTATION * (ay * vz - az * vy), LOOK_ROTATION * (az * vx - ax * vz),
+                   LOOK_ROTATION * (ax * vy - ay * vx))
+        Jw = J[0]
+        Jw[3:] *= LOOK_ROTATION
+        dq = Jw.T @ np.linalg.solve(Jw @ Jw.T + damping, err)
         size = float(np.max(np.abs(dq)))
         q = np.clip(q + dq * min(1.0, LOOK_STEP / max(size, 1e-300)), lo, hi)
         if size < LOOK_TOL:
@@ -162,7 +168,7 @@ def build(problem: PlanProblem, spec, req) -> PlanProblem:
 def kernels(problem: PlanProblem) -> tuple[str | None, ...]:
     """The kernel families :func:`solve` runs (:func:`emmd_cli.kernels.warmup.warm_up` names)."""
     cam = problem.camera
-    return "pose", "kinematics", "segments", "se3" if cam.kernel == "se3" and cam.sigma_roll is not None else None
+    return "pose", "kinematics", "segments", "softmin", "se3" if cam.kernel == "se3" and cam.sigma_roll is not None else None
 
 
 def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
