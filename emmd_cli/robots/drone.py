@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from emmd_cli.geometry import lie
+from emmd_cli.geometry import detour, lie
 from emmd_cli.geometry.clearance import clearance_points, waypoint_gradient
 
 from emmd_cli.robots import acceleration_cost
@@ -33,6 +33,7 @@ from emmd_cli.solver.problem import no_constraint
 ESCAPE_DIRECTIONS = 32     # candidate directions of DroneRobot.escape (a Fibonacci sphere) ...
 ESCAPE_RADII = 8           # ... at this many radii
 ESCAPE_SEGMENT_POINTS = 9  # points per segment where escape looks for a segment too near the surface
+ANCHOR_CLEARANCE = 1.25    # clearances a waypoint keeps to end a detour (DroneRobot.reroute)
 
 
 def _escape_directions() -> np.ndarray:
@@ -42,6 +43,14 @@ def _escape_directions() -> np.ndarray:
     phi = np.pi * (3.0 - np.sqrt(5.0)) * k
     r = np.sqrt(1.0 - z * z)
     return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
+
+
+def _anchors(segment: int, anchor: np.ndarray) -> tuple[int, int]:
+    """The nearest waypoints before and after ``segment`` (its ends included) that may end a detour
+    (-1 for a side that has none)."""
+    before = np.flatnonzero(anchor[:segment + 1])
+    after = segment + 1 + np.flatnonzero(anchor[segment + 1:])
+    return (int(before[-1]) if len(before) else -1), (int(after[0]) if len(after) else -1)
 
 
 def _vee_skew(W: np.ndarray) -> np.ndarray:
@@ -107,11 +116,13 @@ class DroneRobot:
 
     def escape(self, z: np.ndarray, points_per_segment: int = ESCAPE_SEGMENT_POINTS) -> np.ndarray:
         """z with every position that ends a segment too near the surface (its own position included) moved
-        to the nearest point of a fixed set of candidates around it (ESCAPE_DIRECTIONS directions at radii
-        from 1/4 to 8 clearances) whose segments to both neighbours clear the surface (ESCAPE_SEGMENT_POINTS
-        points on each, ends included); a position with no such candidate stays. For the restoration when
-        projection stalls: in a gap narrower than twice the clearance, pushing along the distance gradient
-        meets the opposite wall, a search does not."""
+        to the nearest of a fixed set of candidates (ESCAPE_DIRECTIONS directions at radii from 1/4 to 8
+        clearances, about the position and about the midpoint of its neighbours) whose segments to both
+        neighbours clear the surface (ESCAPE_SEGMENT_POINTS points on each, ends included), preferring
+        those within a step of both neighbours; a position with no clear candidate stays. For the
+        restoration when projection stalls: in a gap narrower than twice the clearance, pushing along the
+        distance gradient meets the opposite wall, a search does not (and a candidate beyond a step would
+        be pulled back into the wall by the projection that follows)."""
         if self.clearance is None or self.surface is None:
             return z
         P, Phi = self.split(z)
@@ -129,15 +140,52 @@ class DroneRobot:
         bad[1:] |= near
         if self.fixed_position is not None:
             bad[0] = False
-        dirs, radii = _escape_directions(), c * np.geomspace(0.25, 8.0, ESCAPE_RADII)
+        offsets = (c * np.geomspace(0.25, 8.0, ESCAPE_RADII)[:, None, None] * _escape_directions()[None]).reshape(-1, 3)
         for t in np.flatnonzero(bad):  # in order, so each sees its moved predecessor
-            cand = np.vstack([P[t], (P[t] + radii[:, None, None] * dirs[None]).reshape(-1, 3)])  # itself first
+            nbs = [nb for nb in (t - 1, t + 1) if 0 <= nb < len(P)]
+            centres = [P[t]] + ([0.5 * (P[t - 1] + P[t + 1])] if len(nbs) == 2 else [])
+            cand = np.vstack([P[t]] + [ctr + offsets for ctr in centres])  # itself first
+            cand = cand[np.argsort(np.sum((cand - P[t]) ** 2, axis=1), kind="stable")]
             ok = np.ones(len(cand), dtype=bool)
-            for nb in (t - 1, t + 1):
-                if 0 <= nb < len(P):
-                    ok &= clear(cand, np.broadcast_to(P[nb], cand.shape))
-            if ok.any():
+            within = np.ones(len(cand), dtype=bool)
+            for nb in nbs:
+                ok &= clear(cand, np.broadcast_to(P[nb], cand.shape))
+                within &= np.sum((cand - P[nb]) ** 2, axis=1) <= self.step ** 2
+            if (ok & within).any():
+                P[t] = cand[np.argmax(ok & within)]
+            elif ok.any():
                 P[t] = cand[np.argmax(ok)]
+        return self.pack(P, Phi)
+
+    def reroute(self, z: np.ndarray) -> np.ndarray:
+        """z with each stretch of segments too near the surface replaced by the shortest clear detour
+        between the nearest waypoints on either side that keep ANCHOR_CLEARANCE clearances
+        (:mod:`emmd_cli.geometry.detour`), resampled over as many neighbouring steps as it needs at the
+        step bound; rotations stay with their step. For the restoration when a path threads a gap
+        narrower than twice the clearance: neither projection nor :meth:`escape` leaves it, the detour
+        goes around."""
+        if self.clearance is None or self.surface is None:
+            return z
+        P, Phi = self.split(z)
+        c, T = self.clearance, len(P)
+        tried = set()
+        for _ in range(T):
+            d = self.surface(clearance_points(P, self.segment_u))[0]  # waypoints, then each segment's nearest point
+            bad = np.flatnonzero((d[T:] < c) | (d[:-1][:T - 1] < c) | (d[1:T] < c))
+            runs = [(i, j) for i, j in (_anchors(seg, d[:T] >= ANCHOR_CLEARANCE * c) for seg in bad)
+                    if (i, j) not in tried]
+            if not runs:
+                break
+            i, j = runs[0]
+            tried.add((i, j))
+            if i < 0 or j < 0:
+                continue
+            # unsigned distances suffice off the path: a clear lattice edge never crosses the surface,
+            # so the lattice points joined to the (outside) ends are all outside
+            path = detour.clear_path(P[i], P[j], self.surface.unsigned, c)
+            moved = None if path is None else detour.reroute(P, i, j, path, self.step)
+            if moved is not None:
+                P = moved
         return self.pack(P, Phi)
 
     # --- cost ------------------------------------------------------------------------------------

@@ -7,8 +7,9 @@ is projected onto the constraints (:func:`emmd_cli.solver.projection.project_lin
 the nearest plan, min |z - z*|^2, that meets them, so the coverage changes least: the
 objective's tie-break). In that projection waypoints move out along the distance
 gradient and long steps shorten by sliding towards their neighbours. When a round does not lower
-the worst violation, a robot that can (``robot.escape``, the drone) first moves each offending
-waypoint to the nearest clear point around it, then projects. The verdict is taken again after each
+the worst violation, a robot that can (the drone) tries its fallback moves in turn, each followed by the
+projection: ``robot.escape`` moves each offending waypoint to the nearest clear point around it;
+``robot.reroute`` replaces a stretch that threads a gap by a detour around it. The verdict is taken again after each
 round; at most ``ROUNDS`` rounds.
 """
 
@@ -22,6 +23,7 @@ from emmd_cli.solver.projection import project_linearized
 from emmd_cli.solver.verdict import Verdict
 
 ROUNDS = 6
+FALLBACKS = ("escape", "reroute")  # robot moves tried in turn when a projection does not lower the worst violation
 
 
 def restore(robot, z: np.ndarray, verdict_of: Callable[[np.ndarray], Verdict], exact=None,
@@ -46,8 +48,10 @@ def restore(robot, z: np.ndarray, verdict_of: Callable[[np.ndarray], Verdict], e
                 robot.segment_u = segment_u_of(z)
             candidate = projected(z)
             after = verdict_of(candidate)
-            if after.worst >= verdict.worst and not after.feasible and hasattr(robot, "escape"):
-                candidate = projected(robot.escape(z))
+            for move in (getattr(robot, name) for name in FALLBACKS if hasattr(robot, name)):
+                if after.feasible or after.worst < verdict.worst:
+                    break
+                candidate = projected(move(z))
                 after = verdict_of(candidate)
             if after.worst >= verdict.worst and not after.feasible:
                 break
