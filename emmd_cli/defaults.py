@@ -32,6 +32,8 @@ MAX_TURN = 0.5                 # drone: radians per step
 CLEARANCE_FRACTION = 0.5       # camera robots: clearance = half the stand-off
 ROTATION_BANDWIDTH = 0.5       # camera robots: sigma_r of the pose kernels, radians
 DT = 0.1                       # panda: seconds per step
+STEP_SECONDS = 1.0             # every other robot: seconds per step (CSV t = step number)
+ACCEL_STEPS = 2                # double integrator: max_accel = max_speed / (2 dt) unless given
 CAMERA_OFFSET = (0.0, 0.0, 0.05)  # panda: camera 5 cm beyond the flange, looking along its z axis
 COARSE_FACTOR = 2.0            # optional coarse-to-fine schedule (solver.schedule: true): 2 sigma ...
 COARSE_SHARE = 0.3             # ... for 30 % of the iteration budget

@@ -158,13 +158,16 @@ def _csv_text(header: list[str], rows: np.ndarray, int_cols: int = 0) -> str:
 
 
 def trajectory_csv(traj: Trajectory) -> str:
-    """CSV text of a trajectory: ``t`` and the state columns (``agent`` first with several agents)."""
+    """CSV text of a trajectory: ``t`` (seconds), the state columns and any velocities (``agent`` first
+    with several agents)."""
     A, T, _ = traj.states.shape
-    t = np.arange(T, dtype=float)
+    t = np.arange(T, dtype=float) * traj.dt
+    states = traj.states if traj.velocities is None else np.concatenate([traj.states, traj.velocities], axis=2)
+    header = ["t", *traj.columns, *traj.velocity_columns]
     if A == 1:
-        return _csv_text(["t", *traj.columns], np.column_stack([t, traj.states[0]]), int_cols=1)
-    rows = np.vstack([np.column_stack([np.full(T, a), t, traj.states[a]]) for a in range(A)])
-    return _csv_text(["agent", "t", *traj.columns], rows, int_cols=2)
+        return _csv_text(header, np.column_stack([t, states[0]]))
+    rows = np.vstack([np.column_stack([np.full(T, a), t, states[a]]) for a in range(A)])
+    return _csv_text(["agent", *header], rows, int_cols=1)
 
 
 def _emit(path: str, text: str | None = None, arrays: dict | None = None) -> None:
@@ -179,13 +182,17 @@ def _emit(path: str, text: str | None = None, arrays: dict | None = None) -> Non
 
 def plan_npz(plan) -> bytes:
     """A :class:`emmd_cli.pipelines.types.Plan` as NPZ bytes: ``kind``, ``trajectory``, ``samples``, ``weights``,
-    ``normals`` (meshes), ``bandwidth``, ``metrics_json``, ``config_json``."""
+    ``normals`` (meshes), ``velocities`` (dynamics), ``bandwidth``, ``dt`` (seconds per step), ``metrics_json``,
+    ``config_json``."""
     traj, prob = plan.trajectory, plan.problem
     extra = {"normals": prob.normals} if prob.normals is not None else {}
+    if traj.velocities is not None:
+        extra["velocities"] = traj.velocities[0] if traj.agents == 1 else traj.velocities
     buf = io.BytesIO()
     np.savez_compressed(buf, **extra, kind=np.array(traj.kind),
                         trajectory=traj.states[0] if traj.agents == 1 else traj.states,
                         samples=prob.targets, weights=prob.weights, bandwidth=np.float64(prob.sigma),
+                        dt=np.float64(traj.dt),
                         metrics_json=np.array(strict_json(plan.metrics)), config_json=np.array(strict_json(plan.config)))
     return buf.getvalue()
 
@@ -248,6 +255,7 @@ def read_trajectory(path: str) -> tuple[Trajectory, float | None]:
             states = _real(z["trajectory"], path, "trajectory")
             bw = float(_real(z["bandwidth"], path, "bandwidth")) if "bandwidth" in z.files else None
             kind = str(z["kind"]) if "kind" in z.files else None
+            dt = float(_real(z["dt"], path, "dt")) if "dt" in z.files else 1.0
         except InputError:
             raise
         except Exception as err:  # numpy's many errors for a corrupt archive or header
@@ -261,18 +269,20 @@ def read_trajectory(path: str) -> tuple[Trajectory, float | None]:
         if kind is None:
             raise InputError(f"{path}: {states.shape[2]} columns per step: not a point, drone or panda trajectory")
     else:
-        kind, states = _read_trajectory_csv(path, None if data is None else decode_text(data, path))
+        kind, states, dt = _read_trajectory_csv(path, None if data is None else decode_text(data, path))
     if not np.all(np.isfinite(states)):
         raise InputError(f"{path}: the trajectory has NaN or infinite values")
+    if not (np.isfinite(dt) and dt > 0):
+        raise InputError(f"{path}: the time step is {dt:g} s, not a positive number of seconds")
     try:
-        return Trajectory(kind, states).normalized(), bw
+        return Trajectory(kind, states, dt).normalized(), bw
     except InputError as err:
         raise InputError(f"{path}: {err}") from None
 
 
-def _read_trajectory_csv(path: str, text: str | None = None) -> tuple[str, np.ndarray]:
-    """Kind and states (A, T, w) of a trajectory CSV: one header name per column, each once; every value
-    finite; ``agent`` (when there) whole numbers."""
+def _read_trajectory_csv(path: str, text: str | None = None) -> tuple[str, np.ndarray, float]:
+    """Kind, states (A, T, w) and seconds per step (from ``t``; 1 without) of a trajectory CSV: one header
+    name per column, each once; every value finite; ``agent`` (when there) whole numbers."""
     source = source_name(path)
     lines = csv_lines(read_text(path) if text is None else text, source)
     if not lines:
@@ -299,8 +309,9 @@ def _read_trajectory_csv(path: str, text: str | None = None) -> tuple[str, np.nd
     if bad:
         raise InputError(f"{source}: NaN or infinite values in column(s) {', '.join(bad)}")
     states = data[:, [header.index(c) for c in columns(kind, width)]]
+    dt = float(data[1, header.index("t")] - data[0, header.index("t")]) if "t" in header and len(data) > 1 else 1.0
     if "agent" not in header:
-        return kind, states[None]
+        return kind, states[None], dt
     agent = data[:, header.index("agent")]
     if np.any(agent != np.round(agent)) or np.any(agent < 0):
         raise InputError(f"{source}: the agent column must hold whole numbers 0, 1, 2, ...")
@@ -308,4 +319,4 @@ def _read_trajectory_csv(path: str, text: str | None = None) -> tuple[str, np.nd
     groups = [states[agent == a] for a in np.unique(agent)]
     if len({len(g) for g in groups}) != 1:
         raise InputError(f"{source}: agents have different numbers of steps")
-    return kind, np.stack(groups)
+    return kind, np.stack(groups), dt

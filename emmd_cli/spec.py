@@ -140,10 +140,12 @@ class SamplingSpec(_Strict):
 class RobotSpec(_Strict):
     """``start``/``end``: one position, or one per agent; a drone's start may be x,y,z,qw,qx,qy,qz.
 
-    ``max_turn`` (radians per step), ``clearance`` (a length) and ``flip_normals``
-    apply to drones; a panda's ``start``/``end`` are 7 joint angles (radians), ``dt`` the
-    time step (s), ``object_pose`` places the mesh in the robot base frame and
-    ``camera_offset`` puts the camera in the flange frame.
+    ``dt`` is the time step (s) of every robot. ``max_turn`` (radians per step), ``clearance`` (a
+    length) and ``flip_normals`` apply to drones; a panda's ``start``/``end`` are 7 joint angles
+    (radians), ``object_pose`` places the mesh in the robot base frame and ``camera_offset`` puts
+    the camera in the flange frame. A point robot's ``dynamics`` is ``kinematic`` (a bound on each
+    step) or ``double-integrator`` (``max_speed`` in length/s, ``max_accel`` in length/s^2; at rest at
+    the start when one is given, and at the end unless ``end_free``).
     """
 
     start: list[float] | list[list[float]] | None = None
@@ -152,7 +154,11 @@ class RobotSpec(_Strict):
     max_turn: float | None = Field(None, gt=0, le=math.pi)
     clearance: float | None = Field(None, ge=0)
     flip_normals: bool | None = None
-    dt: float | None = Field(None, gt=0)                 # panda: seconds per step
+    dt: float | None = Field(None, gt=0)                 # seconds per step
+    dynamics: Literal["kinematic", "double-integrator"] | None = None
+    max_speed: float | None = Field(None, gt=0)          # double integrator: length per second
+    max_accel: float | None = Field(None, gt=0)          # double integrator: length per second squared
+    end_free: bool | None = None                         # double integrator: no rest at the end
     object_pose: Annotated[list[float], Field(min_length=7, max_length=7)] | None = None  # x,y,z,qw,qx,qy,qz
     camera_offset: Annotated[list[float], Field(min_length=3, max_length=3)] | None = None  # flange frame, metres
     bounds: BoxSpec | None = None

@@ -7,7 +7,8 @@ several agents):
 - ``drone``: ``x,y,z,qw,qx,qy,qz`` (camera position and unit quaternion, w first);
 - ``panda``: ``q1..q7,x,y,z,qw,qx,qy,qz`` (joint angles in radians, then the camera pose).
 
-The camera looks along the body z axis of its rotation. Lengths in domain units.
+A point robot with dynamics also has velocities, columns ``vx,vy[,vz]`` after the positions. Step k is
+at time k dt seconds. The camera looks along the body z axis of its rotation. Lengths in domain units.
 """
 
 from __future__ import annotations
@@ -58,10 +59,13 @@ def kind_of(names) -> str:
 
 @dataclass(frozen=True)
 class Trajectory:
-    """``states`` (A, T, w): A agents of T steps; the columns are :func:`columns` of ``kind``."""
+    """``states`` (A, T, w): A agents of T steps; the columns are :func:`columns` of ``kind``; ``dt``
+    seconds per step; ``velocities`` (A, T, d) in length per second, or None (kinematic robots)."""
 
     kind: str
     states: np.ndarray
+    dt: float = 1.0
+    velocities: np.ndarray | None = None
 
     def __post_init__(self):
         if self.kind not in KINDS:
@@ -74,6 +78,11 @@ class Trajectory:
     @property
     def columns(self) -> tuple[str, ...]:
         return columns(self.kind, self.states.shape[-1])
+
+    @property
+    def velocity_columns(self) -> tuple[str, ...]:
+        """``vx,vy[,vz]`` (``v1..vd`` beyond three), or none without velocities."""
+        return () if self.velocities is None else tuple("v" + a for a in axes(self.velocities.shape[-1]))
 
     @property
     def agents(self) -> int:
@@ -117,4 +126,4 @@ class Trajectory:
         norm = np.linalg.norm(q, axis=-1, keepdims=True)
         if np.any(norm == 0):
             raise InputError("some quaternions are zero")
-        return Trajectory(self.kind, np.concatenate([self.states[..., :-4], q / norm], axis=-1))
+        return Trajectory(self.kind, np.concatenate([self.states[..., :-4], q / norm], axis=-1), self.dt)

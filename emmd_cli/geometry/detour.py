@@ -13,6 +13,8 @@ from __future__ import annotations
 import itertools
 
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
 
 from emmd_cli.geometry import polyline
 
@@ -62,9 +64,6 @@ def clear_path(a: np.ndarray, b: np.ndarray, distance, clearance: float) -> np.n
     """The shortest clear polyline (n, d) from a to b through lattice points (shortened afterwards by
     skipping corners while the straight cut stays clear), or None when the lattices of MARGINS hold none.
     a and b must themselves keep the clearance."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import dijkstra
-
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     if clear_segments(a[None], b[None], distance, clearance)[0]:
         return np.stack([a, b])

@@ -145,4 +145,5 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
                **solver_metrics(problem, res, verdict, rounds, seconds)}
     metrics.update(camera.seen_scores(problem, P, R)[0])
     states = np.concatenate([P, lie.quat_from_matrix(R)], axis=1)[None]
-    return Plan(trajectory=Trajectory("drone", states), problem=problem, metrics=metrics, config=problem.config())
+    return Plan(trajectory=Trajectory("drone", states, dt=problem.dt), problem=problem, metrics=metrics,
+                config=problem.config())

@@ -158,11 +158,11 @@ def build(problem: PlanProblem, spec, req) -> PlanProblem:
     if not np.all(np.isfinite(tool[:3, 3])) or np.linalg.norm(tool[:3, 3]) > MAX_CAMERA_OFFSET:
         raise InputError(f"robot.camera_offset {tool[:3, 3].tolist()} is out of range: the camera sits at most "
                          f"{MAX_CAMERA_OFFSET:g} m from the flange")
-    arm = PandaOptions(dt=float(spec.robot.dt or defaults.DT), joint_start=_joints(spec.robot.start, "start", READY),
+    arm = PandaOptions(dt=float(req.dt or spec.robot.dt or defaults.DT), joint_start=_joints(spec.robot.start, "start", READY),
                        joint_end=_joints(spec.robot.end, "end", None), tool=tool)
     given = req.restarts is not None or spec.solver.restarts is not None
     settings = replace(problem.solver, restarts=problem.solver.restarts if given else RESTARTS)
-    return replace(problem, camera=camera.options(problem, spec, req), panda=arm, solver=settings)
+    return replace(problem, camera=camera.options(problem, spec, req), panda=arm, solver=settings, dt=arm.dt)
 
 
 def kernels(problem: PlanProblem) -> tuple[str | None, ...]:
@@ -258,7 +258,8 @@ def _score(problem: PlanProblem, fr: camera.CameraFrame, robot: PandaRobot, z: n
         "seen_share_elsewhere": float(seen[~interest].mean()) if (~interest).any() and interest.any() else None,
         "joint_limit_margin": float(min(np.min(Q - robot.q_min), np.min(robot.q_max - Q))),
         "max_velocity_ratio": float(np.max(np.abs(np.diff(Q, axis=0)) / robot.vstep)),
-        "dt": problem.panda.dt, **metrics,
+        **metrics,
     }
     states = np.concatenate([Q, P, lie.quat_from_matrix(R)], axis=1)[None]
-    return Plan(trajectory=Trajectory("panda", states), problem=problem, metrics=metrics, config=problem.config())
+    return Plan(trajectory=Trajectory("panda", states, dt=problem.dt), problem=problem, metrics=metrics,
+                config=problem.config())

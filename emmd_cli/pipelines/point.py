@@ -16,18 +16,20 @@ import numpy as np
 from emmd_cli import defaults
 
 from emmd_cli.solver import restarts
-from emmd_cli.errors import InputError
+from emmd_cli.errors import InputError, positive
 from emmd_cli.initial import initial_paths
 from emmd_cli.kernels.warmup import warm_up
 from emmd_cli.metrics import trajectory_metrics
 from emmd_cli.objective import EMMD
 from emmd_cli.solver.optimize import OptimizeResult, Stage, emmd_cost
 from emmd_cli.pipelines.report import solver_metrics
-from emmd_cli.pipelines.types import Plan, PlanProblem
+from emmd_cli.pipelines.types import MotionOptions, Plan, PlanProblem
 from emmd_cli.solver.restoration import restore
+from emmd_cli.robots.double_integrator import DoubleIntegratorRobot, control_points, knots
 from emmd_cli.robots.point import PointRobot
 from emmd_cli.trajectory import Trajectory
-from emmd_cli.solver.verdict import Verdict, check_box, check_finite, check_fixed, check_steps, judge
+from emmd_cli.solver.verdict import (Verdict, check_accelerations, check_box, check_finite, check_fixed, check_speeds,
+                                    check_steps, judge)
 
 
 def per_agent(value, agents: int, dim: int, what: str) -> np.ndarray | None:
@@ -50,7 +52,8 @@ def check_request(req, agents: int) -> None:
 
 
 def build(problem: PlanProblem, spec, req) -> PlanProblem:
-    """Start and end positions per agent from the spec, checked against the bounds."""
+    """Start and end positions per agent from the spec, checked against the bounds; the dynamics."""
+    problem = _motion(problem, spec, req)
     dim = problem.domain.dim
     start = per_agent(spec.robot.start, problem.agents, dim, "start")
     end = per_agent(spec.robot.end, problem.agents, dim, "end")
@@ -70,11 +73,44 @@ def build(problem: PlanProblem, spec, req) -> PlanProblem:
     return replace(problem, start=start, end=end)
 
 
+MOTION_KEYS = ("max_speed", "max_accel")
+
+
+def _motion(problem: PlanProblem, spec, req) -> PlanProblem:
+    """The double integrator when asked for: max speed (default: the step bound per dt), max
+    acceleration (default: full speed in ACCEL_STEPS steps); its step bound is max_speed x dt."""
+    dynamics = req.dynamics or spec.robot.dynamics or "kinematic"
+    if dynamics == "kinematic":
+        given = [k for k in MOTION_KEYS if getattr(req, k) is not None or getattr(spec.robot, k) is not None]
+        given += ["end_free"] if spec.robot.end_free is not None else []
+        if given:
+            raise InputError(f"{', '.join(given)} {'needs' if len(given) == 1 else 'need'} the double integrator: "
+                             "add --dynamics double-integrator")
+        return problem
+    if dynamics != "double-integrator":
+        raise InputError(f"--dynamics must be kinematic or double-integrator, not '{dynamics}'")
+    dt = problem.dt
+    speed = positive("max-speed", req.max_speed) or spec.robot.max_speed or problem.step / dt
+    accel = positive("max-accel", req.max_accel) or spec.robot.max_accel or speed / (defaults.ACCEL_STEPS * dt)
+    extent = problem.domain.extent
+    for name, length in (("max-speed", speed * dt), ("max-accel", accel * dt * dt)):
+        if not (np.isfinite(length) and length >= LENGTH_RANGE[0] * extent):
+            raise InputError(f"--{name} x --dt{'^2' if name == 'max-accel' else ''} is {length:.3g}, under "
+                             f"{LENGTH_RANGE[0]:g} x the domain's extent {extent:.3g}: the robot cannot move")
+    speed = min(speed, LENGTH_RANGE[1] * extent / dt)
+    accel = min(accel, LENGTH_RANGE[1] * extent / (dt * dt))
+    return replace(problem, step=float(speed * dt),
+                   motion=MotionOptions(float(speed), float(accel), bool(spec.robot.end_free)))
+
+
+LENGTH_RANGE = (1e-12, 1e6)  # a double integrator's lengths per step, relative to the extent
+
+
 @dataclass(frozen=True)
 class PointSetup:
     """A point robot in internal coordinates (x - centre) / scale, with its initial tour z0."""
 
-    robot: PointRobot
+    robot: PointRobot | DoubleIntegratorRobot
     z0: np.ndarray
     centre: np.ndarray
     scale: float
@@ -82,13 +118,22 @@ class PointSetup:
 
     def to_domain(self, z: np.ndarray) -> np.ndarray:
         """(A, T, d) positions in domain units."""
-        return self.robot.states(z) * self.scale + self.centre
+        P, _ = self.robot.poses(z)
+        return P.reshape(self.robot.agents, self.robot.horizon, -1) * self.scale + self.centre
+
+    def velocities(self, z: np.ndarray) -> np.ndarray | None:
+        """(A, T, d) velocities in domain units per second, or None (kinematic)."""
+        if not isinstance(self.robot, DoubleIntegratorRobot):
+            return None
+        return knots(self.robot.controls(z), self.robot.dt)[1] * self.scale
 
 
 def setup(targets, weights, sigma: float, step: float, horizon: int, agents: int = 1, start=None, end=None,
-          bounds=None, smoothness: float = defaults.SMOOTHNESS, seed: int = 0) -> PointSetup:
+          bounds=None, smoothness: float = defaults.SMOOTHNESS, seed: int = 0,
+          motion: MotionOptions | None = None, dt: float = 1.0) -> PointSetup:
     """The planner's point-robot set-up, shared with the baselines that optimize another metric:
-    internal frame (centre = sample mean, scale = sigma), constraints, initial tour (seed + 1)."""
+    internal frame (centre = sample mean, scale = sigma), constraints, initial tour (seed + 1); a
+    double integrator when ``motion`` is given (its bounds MOTION_MARGIN inside the stated ones)."""
     targets = np.asarray(targets, dtype=float)
     centre, scale = targets.mean(axis=0), float(sigma)
 
@@ -103,7 +148,21 @@ def setup(targets, weights, sigma: float, step: float, horizon: int, agents: int
                        np.random.default_rng(seed + 1), robot.start, robot.end)
     if lo is not None:
         X0 = np.clip(X0, lo, hi)
-    return PointSetup(robot=robot, z0=X0.ravel(), centre=centre, scale=scale, internal_targets=W)
+    if motion is None:
+        return PointSetup(robot=robot, z0=X0.ravel(), centre=centre, scale=scale, internal_targets=W)
+    keep = 1.0 - MOTION_MARGIN
+    di = DoubleIntegratorRobot(agents=agents, horizon=horizon, dim=robot.dim, dt=dt, step=keep * robot.step,
+                               accel=keep * motion.max_accel * dt * dt / scale, start=robot.start, end=robot.end,
+                               end_free=motion.end_free, lo=lo, hi=hi, smoothness=smoothness)
+    C0 = control_points(X0)
+    if lo is not None:
+        C0 = np.clip(C0, lo, hi)
+    return PointSetup(robot=di, z0=C0.ravel(), centre=centre, scale=scale, internal_targets=W)
+
+
+# a double integrator plans 0.2 % inside its speed and acceleration bounds, so that the solver's
+# tolerance (1e-3 relative) leaves the stated bounds unbroken
+MOTION_MARGIN = 2e-3
 
 
 STILL = 0.1            # a whole path shorter than this x sigma is planned as standing still
@@ -145,9 +204,18 @@ def contracted(problem: PlanProblem, paths: np.ndarray) -> np.ndarray:
     return np.clip(out, *problem.bounds) if problem.bounds is not None else out
 
 
-def point_verdict(problem: PlanProblem, paths: np.ndarray) -> Verdict:
-    """The exact verdict of paths (A, T, d) in domain units: steps, bounds, start and end."""
+def point_verdict(problem: PlanProblem, paths: np.ndarray, velocities: np.ndarray | None = None) -> Verdict:
+    """The exact verdict of paths (A, T, d) in domain units: steps, bounds, start and end; with the
+    double integrator's knot velocities (A, T, d), speed, acceleration and rest at the start and end."""
     checks = [check_finite(paths)]
+    m = problem.motion
+    if m is not None and velocities is not None:
+        checks.append(check_finite(velocities))
+        for a, V in enumerate(velocities):
+            checks += [check_speeds(V, m.max_speed, a), check_accelerations(V, problem.dt, m.max_accel, a)]
+            rest = [0] if problem.start is not None else []
+            for t in rest + ([] if m.end_free else [len(V) - 1]):
+                checks.append(check_fixed("at rest", V[t] * problem.dt, np.zeros_like(V[t]), problem.step, t, a))
     for a, P in enumerate(paths):
         checks.append(check_steps(P, problem.step, a))
         if problem.bounds is not None:
@@ -176,28 +244,48 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
 
     def prepare(seed):
         ps = setup(targets, weights, problem.sigma, problem.step, problem.horizon, problem.agents,
-                   problem.start, problem.end, problem.bounds, s.smoothness, seed)
+                   problem.start, problem.end, problem.bounds, s.smoothness, seed, problem.motion, problem.dt)
 
         def cost_for(f):
             return emmd_cost(ps.robot, EMMD(ps.internal_targets, weights, f, time_limit=s.time_limit), n)
 
         return restarts.Start(ps.robot, cost_for, ps.z0, ps)
 
-    if (problem.horizon - 1) * problem.step < STILL * problem.sigma:
+    velocities = None
+    if _reach(problem) < STILL * problem.sigma:
         paths = standing_still(problem)
+        velocities = None if problem.motion is None else np.zeros_like(paths)
         res = restarts.RestartsResult(None, OptimizeResult(paths.ravel(), 0.0, 0, 0, "standing still"), 0, [], [])
-        verdict, rounds = point_verdict(problem, paths), 0
+        verdict, rounds = point_verdict(problem, paths, velocities), 0
     else:
         res = restarts.run(prepare, s, stages, progress, log)
         ps = res.start.context
-        z, verdict, rounds = restore(ps.robot, res.outcome.z, lambda z: point_verdict(problem, ps.to_domain(z)),
-                                     tol=s.tol)
-        paths = ps.to_domain(z)
-        if not verdict.feasible and problem.end is None:
+        z, verdict, rounds = restore(ps.robot, res.outcome.z,
+                                     lambda z: point_verdict(problem, ps.to_domain(z), ps.velocities(z)), tol=s.tol)
+        paths, velocities = ps.to_domain(z), ps.velocities(z)
+        if not verdict.feasible and problem.end is None and problem.motion is None:
             paths = contracted(problem, paths)
             verdict = point_verdict(problem, paths)
     seconds = time.perf_counter() - t0
     metrics = trajectory_metrics(problem.targets, problem.weights, paths, problem.sigma,
                                  compressed=problem.compressed)
     metrics.update(solver_metrics(problem, res, verdict, rounds, seconds))
-    return Plan(trajectory=Trajectory("point", paths), problem=problem, metrics=metrics, config=problem.config())
+    if problem.motion is not None:
+        metrics.update(motion_metrics(velocities, problem.dt))
+    return Plan(trajectory=Trajectory("point", paths, problem.dt, velocities), problem=problem, metrics=metrics,
+                config=problem.config())
+
+
+def _reach(problem: PlanProblem) -> float:
+    """How far a path can go over the horizon: T - 1 steps, and for a double integrator no farther than
+    accelerating for half the time and braking for the other half."""
+    reach = (problem.horizon - 1) * problem.step
+    if problem.motion is not None:
+        reach = min(reach, problem.motion.max_accel * ((problem.horizon - 1) * problem.dt) ** 2 / 4)
+    return reach
+
+
+def motion_metrics(velocities: np.ndarray, dt: float) -> dict:
+    """Largest knot speed (length/s) and step acceleration (length/s^2) over every agent."""
+    return {"max_speed": float(np.max(np.linalg.norm(velocities, axis=2))),
+            "max_accel": float(np.max(np.linalg.norm(np.diff(velocities, axis=1), axis=2) / dt, initial=0.0))}

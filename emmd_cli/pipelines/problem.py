@@ -76,6 +76,8 @@ def build_problem(req: PlanRequest) -> PlanProblem:
         raise InputError(f"robot '{req.robot}' is not available (available: {', '.join(PIPELINES)})")
     camera = req.robot in defaults.CAMERA_ROBOTS
     pipeline(req.robot).check_request(req, agents)
+    if req.robot != "point" and "double-integrator" in (req.dynamics, spec.robot.dynamics):
+        raise InputError(f"--dynamics double-integrator is for the point robot, not --robot {req.robot}")
     check_memory(horizon, agents, req.samples or spec.sampling.count or defaults.SAMPLES, 3)
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
@@ -125,7 +127,8 @@ def build_problem(req: PlanRequest) -> PlanProblem:
                   or default_restarts(horizon * agents * kernel_count)),
         workers=positive("workers", req.workers, True) or spec.solver.workers or defaults.WORKERS,
         rtol=spec.solver.rtol if spec.solver.rtol is not None else defaults.RTOL)
+    dt = float(positive("dt", req.dt) or spec.robot.dt or defaults.STEP_SECONDS)
     problem = PlanProblem(robot=req.robot, samples=samples, sigma=float(sigma), step=float(step), horizon=horizon,
-                          agents=agents, solver=settings, bounds=bounds, compressed=compressed)
+                          agents=agents, solver=settings, bounds=bounds, compressed=compressed, dt=dt)
     problem = pipeline(req.robot).build(problem, spec, req)
     return replace(problem, seconds={"load": t_load - t0, "prepare": time.perf_counter() - t_load})

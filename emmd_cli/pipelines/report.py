@@ -38,4 +38,6 @@ def solver_metrics(problem: PlanProblem, res: RestartsResult, verdict: Verdict, 
         "horizon": problem.horizon,
         "agents": problem.agents,
         "robot": problem.robot,
+        "dt": problem.dt,
+        "duration_s": (problem.horizon - 1) * problem.dt,
     }

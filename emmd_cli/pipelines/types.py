@@ -42,6 +42,10 @@ class PlanRequest:
     compress: bool = True              # point robots: a weighted grid summary of many samples (emmd_cli.compress)
     cache: bool = True                 # meshes from the repaired-mesh cache (emmd_cli.domains.cache)
     time_limit: float | None = None    # seconds the solve may take (default: by problem size, emmd_cli.defaults)
+    dt: float | None = None            # seconds per step (default 1; the panda's 0.1)
+    dynamics: str | None = None        # point robots: kinematic (default) or double-integrator
+    max_speed: float | None = None     # double integrator: length per second
+    max_accel: float | None = None     # double integrator: length per second squared
 
 
 @dataclass(frozen=True)
@@ -80,10 +84,25 @@ class PandaOptions:
 
 
 @dataclass(frozen=True)
+class MotionOptions:
+    """A point robot's double integrator: max_speed (length/s) and max_accel (length/s^2), Euclidean;
+    end_free: no rest at the end (it always starts at rest when a start is given)."""
+
+    max_speed: float
+    max_accel: float
+    end_free: bool = False
+
+    def as_dict(self) -> dict:
+        return {"dynamics": "double-integrator", "max_speed": self.max_speed, "max_accel": self.max_accel,
+                "end_free": self.end_free}
+
+
+@dataclass(frozen=True)
 class PlanProblem:
     """The resolved planning problem, in domain units.
 
-    sigma: position bandwidth (a length); step: the step bound; start / end: (A, d)
+    sigma: position bandwidth (a length); step: the step bound (max_speed x dt for a double integrator);
+    dt: seconds per step; motion: the double integrator of a point robot (None: kinematic); start / end: (A, d)
     fixed first / last positions or None; bounds: (lo, hi) or None; compressed: the weighted
     summary of the samples the objective uses instead of them (point robots), or None;
     seconds: wall-clock seconds of loading the samples and of preparing the rest.
@@ -103,6 +122,8 @@ class PlanProblem:
     panda: PandaOptions | None = None
     compressed: Compressed | None = None
     seconds: dict | None = None
+    dt: float = 1.0
+    motion: MotionOptions | None = None
 
     @property
     def domain(self) -> Domain:
@@ -134,14 +155,15 @@ class PlanProblem:
         """Every resolved setting, JSON-ready (stored in NPZ outputs and printed by ``--json``)."""
         out = {
             "input": self.domain.source, "robot": self.robot, "horizon": self.horizon, "agents": self.agents,
-            "samples": int(len(self.targets)), "bandwidth": self.sigma, "max_step": self.step,
+            "samples": int(len(self.targets)), "bandwidth": self.sigma, "max_step": self.step, "dt": self.dt,
             "standoff": self.standoff, "flip_normals": self.samples.flipped,
             "start": None if self.start is None else self.start.tolist(),
             "end": None if self.end is None else self.end.tolist(),
             "bounds": None if self.bounds is None else [np.asarray(b).tolist() for b in self.bounds],
             **self.solver.as_dict(),
         }
-        for options in (self.camera, self.panda):
+        out["dynamics"] = "kinematic"
+        for options in (self.camera, self.panda, self.motion):
             if options is not None:
                 out.update(options.as_dict())
         return out

@@ -7,6 +7,7 @@ naming the constraint, the time step and the relative amount:
 
 - ``step`` (|x[t+1] - x[t]| / L - 1), ``turn`` (angle / bound - 1), ``velocity`` (joint
   steps against v_max dt), ``joint_limit`` (excess over the range, exact: no tolerance);
+- ``speed`` and ``acceleration`` of a double integrator (|v| / v_max - 1, |dv / dt| / a_max - 1);
 - ``bounds`` (excess over the box side), ``start`` / ``end`` (distance / step bound);
 - ``clearance`` at every waypoint and along every segment (exact segment-to-triangle
   distance, :meth:`emmd_cli.geometry.proximity.MeshQuery.segments`): 1 - d / c; ``inside``: a
@@ -102,6 +103,19 @@ def check_steps(P: np.ndarray, bound: float, agent: int = 0) -> list[Violation]:
     """|x[t+1] - x[t]| <= bound for positions P (T, d)."""
     steps = np.linalg.norm(np.diff(P, axis=0), axis=1)
     return _records("step", steps / bound - 1.0, steps, bound, agent)
+
+
+def check_speeds(V: np.ndarray, bound: float, agent: int = 0) -> list[Violation]:
+    """|v[t]| <= bound (length/s) for knot velocities V (T, d) of a double integrator: the speed is linear
+    in time between knots, so this bounds it at every instant."""
+    speed = np.linalg.norm(V, axis=1)
+    return _records("speed", speed / bound - 1.0, speed, bound, agent)
+
+
+def check_accelerations(V: np.ndarray, dt: float, bound: float, agent: int = 0) -> list[Violation]:
+    """|v[t+1] - v[t]| / dt <= bound (length/s^2): each step's constant acceleration."""
+    accel = np.linalg.norm(np.diff(V, axis=0), axis=1) / dt
+    return _records("acceleration", accel / bound - 1.0, accel, bound, agent)
 
 
 def check_turns(R: np.ndarray, bound: float) -> list[Violation]:

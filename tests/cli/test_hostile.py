@@ -238,7 +238,7 @@ def cube(tmp_path_factory):
     return write(tmp_path_factory.mktemp("cube"), "cube.obj", CUBE_OBJ)
 
 
-@pytest.mark.parametrize("option", ["--bandwidth", "--max-step", "--standoff"])
+@pytest.mark.parametrize("option", ["--bandwidth", "--max-step", "--standoff", "--dt"])
 @settings(max_examples=15, deadline=None)  # plus the 7 explicit examples
 @given(value=HOSTILE_FLOATS)
 @example(value=math.nan)
@@ -257,6 +257,20 @@ def test_hostile_floats_property(cube, option, value):
             bad(r, 2, [option.lstrip("-")], out, before)
         else:
             finite_output(r, out)
+
+
+@pytest.mark.parametrize("option", ["--max-speed", "--max-accel", "--dt"])
+@pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf, 0.0, -1.0, 1e-300, 1e-200, 1e300])
+def test_hostile_dynamics_floats(tmp_path, option, value):
+    """The double integrator's speed, acceleration and time step at the edges of floating point."""
+    box = write(tmp_path, "box.csv", "x,y\n" + "".join(f"{i / 7 % 1},{i / 11 % 1}\n" for i in range(200)))
+    out, before = existing(tmp_path)
+    r = run("plan", box, *TINY, "--dynamics", "double-integrator", option, repr(value), "--json", "-o", out)
+    assert r.exit_code in (0, 2, 3), f"{option} {value!r}: " + info(r)
+    if r.exit_code == 2:
+        bad(r, 2, [option.lstrip("-")], out, before)
+    else:
+        finite_output(r, out)
 
 
 # ----------------------------------------------------------------------------------- 3 tiny steps

@@ -9,6 +9,7 @@ from emmd_cli.geometry import lie
 from emmd_cli.geometry.clearance import SurfaceDistance
 from emmd_cli.diagnostics import check_gradient, check_jacobian
 from emmd_cli.objective import EMMD, SE3EMMD, PoseEMMD
+from emmd_cli.robots.double_integrator import DoubleIntegratorRobot
 from emmd_cli.robots.drone import DroneRobot
 from emmd_cli.robots.panda import READY, PandaRobot
 from emmd_cli.robots.point import PointRobot
@@ -30,6 +31,19 @@ def point(rng):
 def point_free(rng):
     robot = PointRobot(agents=1, horizon=5, dim=2, step=1.0)
     return robot, rng.normal(size=10), np.zeros(10), EMMD(rng.normal(size=(30, 2)), np.full(30, 1 / 30), 0.5)
+
+
+def double_integrator(rng, end_free=False):
+    robot = DoubleIntegratorRobot(agents=2, horizon=6, dim=2, dt=0.5, step=0.4, accel=0.2, start=np.zeros((2, 2)),
+                                  end=None if end_free else np.full((2, 2), 0.3), end_free=end_free,
+                                  lo=-np.ones(2), hi=2 * np.ones(2), smoothness=0.1)
+    still = np.zeros((2, 7, 2))
+    if not end_free:  # rest, one gentle move to the end, rest
+        still[:, 3:] = 0.3
+        still[:, 3] = 0.1
+        still[:, 4] = 0.2
+    return (robot, rng.normal(size=2 * 7 * 2), still.ravel(),
+            EMMD(rng.normal(size=(30, 2)), np.full(30, 1 / 30), 0.6))
 
 
 def _targets(rng, n=40):
@@ -70,7 +84,8 @@ def panda(rng):
     return robot, z, np.tile(READY, 5), PoseEMMD(W * 0.5, V, p, 2.0, 0.5)
 
 
-ROBOTS = {"point": point, "point-free": point_free, "drone": drone, "drone-fixed-start": lambda r: drone(r, True),
+ROBOTS = {"point": point, "point-free": point_free, "double-integrator": double_integrator,
+          "double-integrator-end-free": lambda r: double_integrator(r, True), "drone": drone, "drone-fixed-start": lambda r: drone(r, True),
           "drone-se3": drone_se3, "panda": panda}
 
 
