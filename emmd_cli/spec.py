@@ -76,6 +76,57 @@ class DomainSpec(_Strict):
         return self
 
 
+ZRange = Annotated[list[float], Field(min_length=2, max_length=2)]
+XY = Annotated[list[float], Field(min_length=2, max_length=2)]
+
+
+def _z_increasing(z):
+    if z is not None and not z[0] < z[1]:
+        raise ValueError("z must be [z0, z1] with z0 < z1")
+    return z
+
+
+class CylinderSpec(_Strict):
+    """A vertical cylinder: ``center`` [x, y], ``radius`` (a length), ``z`` [z0, z1]."""
+
+    center: XY
+    radius: float = Field(gt=0)
+    z: ZRange
+
+    @model_validator(mode="after")
+    def _check(self):
+        _z_increasing(self.z)
+        return self
+
+
+class PrismSpec(_Strict):
+    """A simple polygon [[x, y], ...] (not necessarily convex), extruded over ``z`` [z0, z1]; without
+    ``z`` a region of the plane (2-D domains)."""
+
+    polygon: Annotated[list[XY], Field(min_length=3, max_length=10_000)]
+    z: ZRange | None = None
+
+    @model_validator(mode="after")
+    def _check(self):
+        _z_increasing(self.z)
+        return self
+
+
+class KeepOutSpec(_Strict):
+    """One keep-out zone: exactly one of ``box``, ``cylinder`` or ``prism``."""
+
+    box: BoxSpec | None = None
+    cylinder: CylinderSpec | None = None
+    prism: PrismSpec | None = None
+
+    @model_validator(mode="after")
+    def _one(self):
+        given = [k for k in ("box", "cylinder", "prism") if getattr(self, k) is not None]
+        if len(given) != 1:
+            raise ValueError("a keep_out zone needs exactly one of 'box', 'cylinder' or 'prism'")
+        return self
+
+
 class _Term(_Strict):
     weight: float = Field(1.0, ge=0)
 
@@ -182,6 +233,8 @@ class Spec(_Strict):
     sampling: SamplingSpec = SamplingSpec()
     robot: RobotSpec = RobotSpec()
     solver: SolverSpec = SolverSpec()
+    keep_out: Annotated[list[KeepOutSpec], Field(max_length=1000)] = Field(default_factory=list)
+    geofence: PrismSpec | None = None
     bandwidth: Literal["auto", "moments"] | Annotated[float, Field(gt=0)] | None = None
     rotation_bandwidth: float | None = Field(None, gt=0)  # radians, drone pose kernel
     horizon: int | None = Field(None, gt=0, strict=True)

@@ -18,9 +18,12 @@ from scipy.sparse.csgraph import dijkstra
 
 from emmd_cli.geometry import polyline
 
-SPACING = 0.5            # lattice spacing, in clearances
-MARGINS = (6.0, 16.0)    # how far the lattice reaches beyond the two ends, in clearances (tried in turn)
-MAX_NODES = 150_000      # the spacing grows beyond SPACING when the box would hold more lattice points
+# the lattices tried in turn, small and fine first: (how far the box reaches beyond the two ends in
+# clearances, and in distances between them; the lattice spacing in clearances). A finer lattice passes
+# gaps a coarser one cannot (its points must keep the clearance plus half a diagonal).
+LATTICES = ((3.0, 0.0, 0.35), (3.0, 0.0, 0.25), (6.0, 0.0, 0.5), (6.0, 0.0, 0.25), (16.0, 0.0, 0.5),
+            (16.0, 2.0, 0.5))
+MAX_NODES = 150_000      # the spacing grows when the box would hold more lattice points
 CHECK_SPACING = 0.25     # spacing of the points tested on a segment, in clearances
 
 
@@ -37,8 +40,8 @@ def clear_segments(A: np.ndarray, B: np.ndarray, distance, clearance: float) -> 
     return np.all(d >= clearance + 0.5 * gap[:, None], axis=1)
 
 
-def _lattice(lo: np.ndarray, hi: np.ndarray, clearance: float):
-    h = max(SPACING * clearance, float(np.prod(hi - lo) / MAX_NODES) ** (1.0 / len(lo)))
+def _lattice(lo: np.ndarray, hi: np.ndarray, spacing: float):
+    h = max(spacing, float(np.prod(hi - lo) / MAX_NODES) ** (1.0 / len(lo)))
     dims = np.maximum(np.ceil((hi - lo) / h).astype(int) + 1, 2)
     axes = [lo[k] + h * np.arange(dims[k]) for k in range(len(lo))]
     return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(lo)), dims, h
@@ -60,16 +63,23 @@ def _edges(free: np.ndarray, dims: np.ndarray, h: float):
     return np.concatenate(rows), np.concatenate(cols), np.concatenate(lengths)
 
 
-def clear_path(a: np.ndarray, b: np.ndarray, distance, clearance: float) -> np.ndarray | None:
+def clear_path(a: np.ndarray, b: np.ndarray, distance, clearance: float,
+               box: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray | None:
     """The shortest clear polyline (n, d) from a to b through lattice points (shortened afterwards by
-    skipping corners while the straight cut stays clear), or None when the lattices of MARGINS hold none.
+    skipping corners while the straight cut stays clear), or None when no lattice holds one: the boxes
+    and spacings of LATTICES in turn, then ``box`` (lo, hi) if given (the whole region a path may use).
     a and b must themselves keep the clearance."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     if clear_segments(a[None], b[None], distance, clearance)[0]:
         return np.stack([a, b])
-    for margin in MARGINS:
-        lo, hi = np.minimum(a, b) - margin * clearance, np.maximum(a, b) + margin * clearance
-        G, dims, h = _lattice(lo, hi, clearance)
+    span = float(np.linalg.norm(b - a))
+    boxes = [(np.minimum(a, b) - m * clearance - f * span, np.maximum(a, b) + m * clearance + f * span,
+              spacing * clearance) for m, f, spacing in LATTICES]
+    if box is not None:
+        boxes.append((np.minimum(np.asarray(box[0], float), np.minimum(a, b)),
+                      np.maximum(np.asarray(box[1], float), np.maximum(a, b)), LATTICES[-1][2] * clearance))
+    for lo, hi, spacing in boxes:
+        G, dims, h = _lattice(lo, hi, spacing)
         free = distance(G) >= clearance + 0.5 * np.sqrt(len(lo)) * h  # lattice edges between them are clear
         rows, cols, lengths = _edges(free, dims, h)
         n = len(G)
@@ -125,3 +135,37 @@ def reroute(P: np.ndarray, first: int, last: int, detour: np.ndarray, step: floa
         if i == 0 and j == len(P) - 1:
             return None
         i, j = max(i - 1, 0), min(j + 1, len(P) - 1)
+
+
+ANCHOR_CLEARANCE = 1.25  # clearances a waypoint keeps to end a detour
+
+
+def clear_stretches(P: np.ndarray, bad_of, ends_of, lattice_distance, clearance: float, step: float,
+                    box: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    """P (T, d) with each stretch of bad segments replaced by the shortest clear detour between the nearest
+    waypoints on either side that may end one, resampled over as many neighbouring steps as it needs
+    (:func:`reroute`). ``bad_of(P)``: (T - 1,) the segments to replace; ``ends_of(P)``: (T,) the waypoints
+    that may end a detour; ``lattice_distance``: the distance :func:`clear_path` searches with (``box``: its
+    last, widest lattice). A stretch that no detour fits is left as it is."""
+    tried = set()
+    for _ in range(len(P)):
+        ends = ends_of(P)
+        runs = [r for r in (_around(seg, ends) for seg in np.flatnonzero(bad_of(P))) if r not in tried]
+        if not runs:
+            break
+        i, j = runs[0]
+        tried.add((i, j))
+        if i < 0 or j < 0:
+            continue
+        path = clear_path(P[i], P[j], lattice_distance, clearance, box)
+        moved = None if path is None else reroute(P, i, j, path, step)
+        if moved is not None:
+            P = moved
+    return P
+
+
+def _around(segment: int, ends: np.ndarray) -> tuple[int, int]:
+    """The nearest waypoints before and after ``segment`` (its own ends included) in ``ends`` (-1: none)."""
+    before = np.flatnonzero(ends[:segment + 1])
+    after = segment + 1 + np.flatnonzero(ends[segment + 1:])
+    return (int(before[-1]) if len(before) else -1), (int(after[0]) if len(after) else -1)

@@ -17,6 +17,8 @@ from emmd_cli import defaults
 
 from emmd_cli.solver import restarts
 from emmd_cli.errors import InputError, positive
+from emmd_cli.geometry.airspace import Airspace
+from emmd_cli.geometry.zones import lowest_on_segments
 from emmd_cli.initial import initial_paths
 from emmd_cli.kernels.warmup import warm_up
 from emmd_cli.metrics import trajectory_metrics
@@ -28,8 +30,8 @@ from emmd_cli.solver.restoration import restore
 from emmd_cli.robots.double_integrator import DoubleIntegratorRobot, control_points, knots
 from emmd_cli.robots.point import PointRobot
 from emmd_cli.trajectory import Trajectory
-from emmd_cli.solver.verdict import (Verdict, check_accelerations, check_box, check_finite, check_fixed, check_speeds,
-                                    check_steps, judge)
+from emmd_cli.solver.verdict import (Verdict, check_accelerations, check_airspace, check_box, check_finite, check_fixed,
+                                    check_speeds, check_steps, judge)
 
 
 def per_agent(value, agents: int, dim: int, what: str) -> np.ndarray | None:
@@ -62,6 +64,10 @@ def build(problem: PlanProblem, spec, req) -> PlanProblem:
         for what, pts in (("start", start), ("end", end)):
             if pts is not None and (np.any(pts < lo - 1e-12) or np.any(pts > hi + 1e-12)):
                 raise InputError(f"robot.{what} lies outside the robot bounds")
+    space = problem.airspace
+    for what, pts in (("start", start), ("end", end)):
+        if space is not None and pts is not None and not space.allowed(pts).all():
+            raise InputError(f"robot.{what} lies inside a keep-out zone or outside the geofence")
     if start is not None and end is not None:
         reach = (problem.horizon - 1) * problem.step
         gap = np.linalg.norm(end - start, axis=1)
@@ -130,7 +136,7 @@ class PointSetup:
 
 def setup(targets, weights, sigma: float, step: float, horizon: int, agents: int = 1, start=None, end=None,
           bounds=None, smoothness: float = defaults.SMOOTHNESS, seed: int = 0,
-          motion: MotionOptions | None = None, dt: float = 1.0) -> PointSetup:
+          motion: MotionOptions | None = None, dt: float = 1.0, airspace: Airspace | None = None) -> PointSetup:
     """The planner's point-robot set-up, shared with the baselines that optimize another metric:
     internal frame (centre = sample mean, scale = sigma), constraints, initial tour (seed + 1); a
     double integrator when ``motion`` is given (its bounds MOTION_MARGIN inside the stated ones)."""
@@ -141,13 +147,22 @@ def setup(targets, weights, sigma: float, step: float, horizon: int, agents: int
         return None if x is None else (np.asarray(x, dtype=float) - centre) / scale
 
     lo, hi = (internal(bounds[0]), internal(bounds[1])) if bounds is not None else (None, None)
+    room = None
+    if airspace is not None:
+        def room(X):
+            r, g = airspace.room(X * scale + centre)
+            return r / scale, g
+
     robot = PointRobot(agents=agents, horizon=horizon, dim=targets.shape[1], step=step / scale,
-                       start=internal(start), end=internal(end), lo=lo, hi=hi, smoothness=smoothness)
+                       start=internal(start), end=internal(end), lo=lo, hi=hi, smoothness=smoothness,
+                       room=room, room_margin=ROOM_MARGIN * step / scale)
     W = internal(targets)
     X0 = initial_paths(W, np.asarray(weights, dtype=float), agents, horizon, robot.step,
                        np.random.default_rng(seed + 1), robot.start, robot.end)
     if lo is not None:
         X0 = np.clip(X0, lo, hi)
+    if room is not None:  # a tour through the samples may cross a zone: start from one that goes around
+        X0 = robot.states(robot.reroute(X0.ravel()))
     if motion is None:
         return PointSetup(robot=robot, z0=X0.ravel(), centre=centre, scale=scale, internal_targets=W)
     keep = 1.0 - MOTION_MARGIN
@@ -163,6 +178,7 @@ def setup(targets, weights, sigma: float, step: float, horizon: int, agents: int
 # a double integrator plans 0.2 % inside its speed and acceleration bounds, so that the solver's
 # tolerance (1e-3 relative) leaves the stated bounds unbroken
 MOTION_MARGIN = 2e-3
+ROOM_MARGIN = 1.0 / 16 + 2e-3  # room kept at the points of a segment, in steps (PointRobot: l / 16 keeps it clear)
 
 
 STILL = 0.1            # a whole path shorter than this x sigma is planned as standing still
@@ -218,6 +234,8 @@ def point_verdict(problem: PlanProblem, paths: np.ndarray, velocities: np.ndarra
                 checks.append(check_fixed("at rest", V[t] * problem.dt, np.zeros_like(V[t]), problem.step, t, a))
     for a, P in enumerate(paths):
         checks.append(check_steps(P, problem.step, a))
+        if problem.airspace is not None:
+            checks.append(check_airspace(P, problem.airspace, problem.step, a))
         if problem.bounds is not None:
             checks.append(check_box(P, *problem.bounds, a))
         for name, fixed, t in (("start", problem.start, 0), ("end", problem.end, len(P) - 1)):
@@ -244,7 +262,8 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
 
     def prepare(seed):
         ps = setup(targets, weights, problem.sigma, problem.step, problem.horizon, problem.agents,
-                   problem.start, problem.end, problem.bounds, s.smoothness, seed, problem.motion, problem.dt)
+                   problem.start, problem.end, problem.bounds, s.smoothness, seed, problem.motion, problem.dt,
+                   problem.airspace)
 
         def cost_for(f):
             return emmd_cost(ps.robot, EMMD(ps.internal_targets, weights, f, time_limit=s.time_limit), n)
@@ -272,6 +291,8 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     metrics.update(solver_metrics(problem, res, verdict, rounds, seconds))
     if problem.motion is not None:
         metrics.update(motion_metrics(velocities, problem.dt))
+    if problem.airspace is not None:
+        metrics.update(airspace_metrics(problem.airspace, paths), samples_excluded=problem.samples_excluded)
     return Plan(trajectory=Trajectory("point", paths, problem.dt, velocities), problem=problem, metrics=metrics,
                 config=problem.config())
 
@@ -289,3 +310,11 @@ def motion_metrics(velocities: np.ndarray, dt: float) -> dict:
     """Largest knot speed (length/s) and step acceleration (length/s^2) over every agent."""
     return {"max_speed": float(np.max(np.linalg.norm(velocities, axis=2))),
             "max_accel": float(np.max(np.linalg.norm(np.diff(velocities, axis=1), axis=2) / dt, initial=0.0))}
+
+
+def airspace_metrics(space: Airspace, paths: np.ndarray) -> dict:
+    """The nearest approach of the paths to the zones and the fence (the smallest room along every
+    segment, in domain units; negative: inside a zone or outside the fence)."""
+    d = paths.shape[2]
+    r, _, _ = lowest_on_segments(space.room, paths[:, :-1].reshape(-1, d), paths[:, 1:].reshape(-1, d))
+    return {"min_room": float(r.min())}

@@ -20,6 +20,7 @@ import numpy as np
 from emmd_cli import defaults
 from emmd_cli.compress import compress
 from emmd_cli.errors import InputError, positive
+from emmd_cli.geometry.airspace import from_spec
 from emmd_cli.initial import auto_bandwidth, moment_bandwidth
 from emmd_cli.pipelines import PIPELINES, pipeline
 from emmd_cli.pipelines.types import PlanProblem, PlanRequest
@@ -64,6 +65,16 @@ def check_memory(horizon: int, agents: int, samples: int, dim: int) -> None:
                          "--agents or --samples")
 
 
+def exclude(samples, airspace):
+    """The samples with zero weight where the airspace forbids them (inside a keep-out zone, outside the
+    fence), and how many those are; InputError when none is left."""
+    allowed = airspace.allowed(samples.targets)
+    if not np.any(allowed & (samples.weights > 0)):
+        raise InputError("the keep-out zones and the geofence exclude every sample: nothing is left to cover")
+    w = np.where(allowed, samples.weights, 0.0)
+    return replace(samples, weights=w / w.sum()), int(np.sum(~allowed))
+
+
 def build_problem(req: PlanRequest) -> PlanProblem:
     """Load and validate everything; InputError for any bad input."""
     spec = load_spec(req.spec)
@@ -83,6 +94,13 @@ def build_problem(req: PlanRequest) -> PlanProblem:
     rng = np.random.default_rng(seed)
     samples = build_samples(req, spec, rng)
     extent = check_scale(samples)
+    airspace = from_spec(spec, samples.domain.dim)
+    excluded = 0
+    if airspace is not None:
+        if req.robot != "point" or "double-integrator" in (req.dynamics, spec.robot.dynamics):
+            raise InputError("keep_out and geofence are planned for the kinematic point robot only so far "
+                             f"(not --robot {req.robot}{' with the double integrator' if req.robot == 'point' else ''})")
+        samples, excluded = exclude(samples, airspace)
     t_load = time.perf_counter()
     check_memory(horizon, agents, len(samples.targets), samples.domain.dim)
     bw = req.bandwidth if req.bandwidth is not None else spec.bandwidth
@@ -129,6 +147,7 @@ def build_problem(req: PlanRequest) -> PlanProblem:
         rtol=spec.solver.rtol if spec.solver.rtol is not None else defaults.RTOL)
     dt = float(positive("dt", req.dt) or spec.robot.dt or defaults.STEP_SECONDS)
     problem = PlanProblem(robot=req.robot, samples=samples, sigma=float(sigma), step=float(step), horizon=horizon,
-                          agents=agents, solver=settings, bounds=bounds, compressed=compressed, dt=dt)
+                          agents=agents, solver=settings, bounds=bounds, compressed=compressed, dt=dt,
+                          airspace=airspace, samples_excluded=excluded)
     problem = pipeline(req.robot).build(problem, spec, req)
     return replace(problem, seconds={"load": t_load - t0, "prepare": time.perf_counter() - t_load})

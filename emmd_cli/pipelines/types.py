@@ -12,6 +12,7 @@ import numpy as np
 
 from emmd_cli.compress import Compressed
 from emmd_cli.domains import Domain
+from emmd_cli.geometry.airspace import Airspace
 from emmd_cli.sampling import SampleSet
 from emmd_cli.solver.settings import SolverSettings
 from emmd_cli.trajectory import Trajectory
@@ -102,7 +103,8 @@ class PlanProblem:
     """The resolved planning problem, in domain units.
 
     sigma: position bandwidth (a length); step: the step bound (max_speed x dt for a double integrator);
-    dt: seconds per step; motion: the double integrator of a point robot (None: kinematic); start / end: (A, d)
+    dt: seconds per step; motion: the double integrator of a point robot (None: kinematic); airspace: the
+    keep-out zones and geofence (None: none); start / end: (A, d)
     fixed first / last positions or None; bounds: (lo, hi) or None; compressed: the weighted
     summary of the samples the objective uses instead of them (point robots), or None;
     seconds: wall-clock seconds of loading the samples and of preparing the rest.
@@ -124,6 +126,8 @@ class PlanProblem:
     seconds: dict | None = None
     dt: float = 1.0
     motion: MotionOptions | None = None
+    airspace: Airspace | None = None
+    samples_excluded: int = 0
 
     @property
     def domain(self) -> Domain:
@@ -163,7 +167,7 @@ class PlanProblem:
             **self.solver.as_dict(),
         }
         out["dynamics"] = "kinematic"
-        for options in (self.camera, self.panda, self.motion):
+        for options in (self.camera, self.panda, self.motion, self.airspace):
             if options is not None:
                 out.update(options.as_dict())
         return out

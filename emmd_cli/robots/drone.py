@@ -33,7 +33,6 @@ from emmd_cli.solver.problem import no_constraint
 ESCAPE_DIRECTIONS = 32     # candidate directions of DroneRobot.escape (a Fibonacci sphere) ...
 ESCAPE_RADII = 8           # ... at this many radii
 ESCAPE_SEGMENT_POINTS = 9  # points per segment where escape looks for a segment too near the surface
-ANCHOR_CLEARANCE = 1.25    # clearances a waypoint keeps to end a detour (DroneRobot.reroute)
 
 
 def _escape_directions() -> np.ndarray:
@@ -44,13 +43,6 @@ def _escape_directions() -> np.ndarray:
     r = np.sqrt(1.0 - z * z)
     return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
 
-
-def _anchors(segment: int, anchor: np.ndarray) -> tuple[int, int]:
-    """The nearest waypoints before and after ``segment`` (its ends included) that may end a detour
-    (-1 for a side that has none)."""
-    before = np.flatnonzero(anchor[:segment + 1])
-    after = segment + 1 + np.flatnonzero(anchor[segment + 1:])
-    return (int(before[-1]) if len(before) else -1), (int(after[0]) if len(after) else -1)
 
 
 def _vee_skew(W: np.ndarray) -> np.ndarray:
@@ -119,7 +111,8 @@ class DroneRobot:
         to the nearest of a fixed set of candidates (ESCAPE_DIRECTIONS directions at radii from 1/4 to 8
         clearances, about the position and about the midpoint of its neighbours) whose segments to both
         neighbours clear the surface (ESCAPE_SEGMENT_POINTS points on each, ends included), preferring
-        those within a step of both neighbours; a position with no clear candidate stays. For the
+        those within a step of both neighbours; a position whose segments are clear already (its neighbour
+        moved) or that has no clear candidate stays. For the
         restoration when projection stalls: in a gap narrower than twice the clearance, pushing along the
         distance gradient meets the opposite wall, a search does not (and a candidate beyond a step would
         be pulled back into the wall by the projection that follows)."""
@@ -151,6 +144,8 @@ class DroneRobot:
             for nb in nbs:
                 ok &= clear(cand, np.broadcast_to(P[nb], cand.shape))
                 within &= np.sum((cand - P[nb]) ** 2, axis=1) <= self.step ** 2
+            if ok[0]:  # its segments are clear now (a neighbour moved): it stays
+                continue
             if (ok & within).any():
                 P[t] = cand[np.argmax(ok & within)]
             elif ok.any():
@@ -159,7 +154,7 @@ class DroneRobot:
 
     def reroute(self, z: np.ndarray) -> np.ndarray:
         """z with each stretch of segments too near the surface replaced by the shortest clear detour
-        between the nearest waypoints on either side that keep ANCHOR_CLEARANCE clearances
+        between the nearest waypoints on either side that keep 1.25 clearances
         (:mod:`emmd_cli.geometry.detour`), resampled over as many neighbouring steps as it needs at the
         step bound; rotations stay with their step. For the restoration when a path threads a gap
         narrower than twice the clearance: neither projection nor :meth:`escape` leaves it, the detour
@@ -168,24 +163,18 @@ class DroneRobot:
             return z
         P, Phi = self.split(z)
         c, T = self.clearance, len(P)
-        tried = set()
-        for _ in range(T):
-            d = self.surface(clearance_points(P, self.segment_u))[0]  # waypoints, then each segment's nearest point
-            bad = np.flatnonzero((d[T:] < c) | (d[:-1][:T - 1] < c) | (d[1:T] < c))
-            runs = [(i, j) for i, j in (_anchors(seg, d[:T] >= ANCHOR_CLEARANCE * c) for seg in bad)
-                    if (i, j) not in tried]
-            if not runs:
-                break
-            i, j = runs[0]
-            tried.add((i, j))
-            if i < 0 or j < 0:
-                continue
-            # unsigned distances suffice off the path: a clear lattice edge never crosses the surface,
-            # so the lattice points joined to the (outside) ends are all outside
-            path = detour.clear_path(P[i], P[j], self.surface.unsigned, c)
-            moved = None if path is None else detour.reroute(P, i, j, path, self.step)
-            if moved is not None:
-                P = moved
+
+        def distances(P):  # waypoints, then each segment's point nearest the mesh
+            return self.surface(clearance_points(P, self.segment_u))[0]
+
+        def bad_of(P):
+            d = distances(P)
+            return (d[T:] < c) | (d[:T - 1] < c) | (d[1:T] < c)
+
+        # unsigned distances suffice off the path: a clear lattice edge never crosses the surface, so the
+        # lattice points joined to the (outside) ends are all outside
+        P = detour.clear_stretches(P, bad_of, lambda P: distances(P)[:T] >= detour.ANCHOR_CLEARANCE * c,
+                                   self.surface.unsigned, c, self.step)
         return self.pack(P, Phi)
 
     # --- cost ------------------------------------------------------------------------------------

@@ -8,6 +8,11 @@ quantity here is dimensionless. Constraints are scaled by the step bound l:
 - bounds: (lo - x) / l <= 0 and (x - hi) / l <= 0    (inequality, per coordinate)
 - start:  (x_0 - start) / l = 0, end: (x_{T-1} - end) / l = 0   (equalities)
 
+- room:   (margin - r(x_t + u_k (x_{t+1} - x_t))) / l <= 0 at ROOM_POINTS parameters u_k = k / 8 of every
+  segment (inequality): r is the signed room of :class:`emmd_cli.geometry.airspace.Airspace` in internal
+  units (positive outside the keep-out zones and inside the fence). r is 1-Lipschitz and the points are at
+  most l / 8 apart, so a margin of l / 16 keeps each whole segment clear.
+
 Running cost: ``smoothness * sum_t |x_{t+1} - x_t|^2``. Implements :class:`emmd_cli.robots.Robot`
 (no rotations, nothing to re-centre, freeze or finish).
 """
@@ -15,10 +20,16 @@ Running cost: ``smoothness * sum_t |x_{t+1} - x_t|^2``. Implements :class:`emmd_
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
+from emmd_cli.geometry import detour
 from emmd_cli.solver.problem import no_constraint
+
+
+ROOM_POINTS = 9
+ROOM_U = np.linspace(0.0, 1.0, ROOM_POINTS)
 
 
 @dataclass(frozen=True)
@@ -35,10 +46,18 @@ class PointRobot:
     hi: np.ndarray | None = None
     smoothness: float = 0.0
     projection_rounds: int = 1
+    room: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None  # internal X -> (r, grad)
+    room_margin: float = 0.0         # the room kept at each point (internal length; l / 16 keeps segments clear)
 
     @property
     def shape(self) -> tuple[int, int, int]:
         return (self.agents, self.horizon, self.dim)
+
+    def _room(self, X: np.ndarray):
+        """The room (A, T - 1, K) at the ROOM_POINTS points of every segment, and its gradient (..., d)."""
+        on = X[:, :-1, None] + ROOM_U[:, None] * np.diff(X, axis=1)[:, :, None]
+        r, g = self.room(on.reshape(-1, self.dim))
+        return r.reshape(on.shape[:-1]), g.reshape(on.shape)
 
     def states(self, z: np.ndarray) -> np.ndarray:
         return z.reshape(self.shape)
@@ -52,6 +71,25 @@ class PointRobot:
 
     def recentre(self, z: np.ndarray) -> np.ndarray:
         return z
+
+    def reroute(self, z: np.ndarray) -> np.ndarray:
+        """z with every stretch that enters a zone or leaves the fence replaced by a detour that keeps the
+        room margin (:func:`emmd_cli.geometry.detour.clear_stretches`, its widest lattice the bounds): for
+        the initial tour and for the restoration, where a segment across a wall has no gradient that leads
+        around its end."""
+        if self.room is None:
+            return z
+        m = self.room_margin
+
+        def distance(X):
+            return self.room(X)[0]
+
+        box = None if self.lo is None else (self.lo, self.hi)
+        paths = [detour.clear_stretches(P, lambda P: ~detour.clear_segments(P[:-1], P[1:], distance, m),
+                                        lambda P: distance(P) >= detour.ANCHOR_CLEARANCE * m, distance, m,
+                                        self.step, box)
+                 for P in self.states(z)]
+        return np.stack(paths).ravel()
 
     def freeze(self, z) -> None:
         return None
@@ -97,6 +135,9 @@ class PointRobot:
         nb = X.size if self.lo is not None else 0
         if self.lo is not None:
             parts += [((self.lo - X) / self.step).ravel(), ((X - self.hi) / self.step).ravel()]
+        if self.room is not None:
+            r, gr = self._room(X)
+            parts.append(((self.room_margin - r) / self.step).ravel())
 
         def vjp(v):
             vs = v[:nstep].reshape(self.agents, self.horizon - 1, 1)
@@ -106,6 +147,10 @@ class PointRobot:
             out[:, :-1] -= gD
             if nb:
                 out += (v[nstep + nb:nstep + 2 * nb] - v[nstep:nstep + nb]).reshape(self.shape) / self.step
+            if self.room is not None:
+                g = (-v[nstep + 2 * nb:] / self.step).reshape(r.shape)[..., None] * gr
+                out[:, :-1] += np.einsum("atkd,k->atd", g, 1.0 - ROOM_U)
+                out[:, 1:] += np.einsum("atkd,k->atd", g, ROOM_U)
             return out.ravel()
 
         return np.concatenate(parts), vjp
@@ -120,4 +165,6 @@ class PointRobot:
             v.append(np.max(np.linalg.norm(X[:, -1] - self.end, axis=1)) / self.step)
         if self.lo is not None:
             v.append(np.max(np.maximum(self.lo - X, X - self.hi)) / self.step)
+        if self.room is not None:
+            v.append(np.max(self.room_margin - self._room(X)[0]) / self.step)
         return float(max(0.0, *v))

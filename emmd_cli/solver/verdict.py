@@ -8,6 +8,8 @@ naming the constraint, the time step and the relative amount:
 - ``step`` (|x[t+1] - x[t]| / L - 1), ``turn`` (angle / bound - 1), ``velocity`` (joint
   steps against v_max dt), ``joint_limit`` (excess over the range, exact: no tolerance);
 - ``speed`` and ``acceleration`` of a double integrator (|v| / v_max - 1, |dv / dt| / a_max - 1);
+- ``keep_out`` and ``geofence``: a segment that enters a zone or leaves the fence, decided exactly (no
+  tolerance; the amount is the depth in step bounds);
 - ``bounds`` (excess over the box side), ``start`` / ``end`` (distance / step bound);
 - ``clearance`` at every waypoint and along every segment (exact segment-to-triangle
   distance, :meth:`emmd_cli.geometry.proximity.MeshQuery.segments`): 1 - d / c; ``inside``: a
@@ -24,6 +26,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from emmd_cli.geometry import lie
+from emmd_cli.geometry.zones import lowest_on_segments
+
+
+def _apart(value: float, bound: float) -> tuple[str, str]:
+    """Both numbers with the fewest significant digits (at least 4) that tell them apart."""
+    for digits in range(4, 18):
+        a, b = f"{value:.{digits}g}", f"{bound:.{digits}g}"
+        if a != b:
+            return a, b
+    return a, b
 
 
 @dataclass(frozen=True)
@@ -40,13 +52,16 @@ class Violation:
     where: str = ""     # clearance: "waypoint" or "segment"
 
     def describe(self) -> str:
-        at = f"step {self.step}" if self.where != "segment" and self.constraint not in ("step", "turn", "velocity") \
-            else f"segment {self.step}-{self.step + 1}"
+        segment = self.where == "segment" or self.constraint in ("step", "turn", "velocity", "keep_out", "geofence")
+        at = f"segment {self.step}-{self.step + 1}" if segment else f"step {self.step}"
         who = f"agent {self.agent}, " if self.agent else ""
-        what = {"clearance": f"clearance {self.value:.4g} < {self.bound:.4g}",
+        value, bound = _apart(self.value, self.bound)
+        what = {"clearance": f"clearance {value} < {bound}",
                 "bounds": f"{self.value:.4g} outside the bounds",
                 "inside": f"inside the body ({self.value:.4g} deep)",
-                "finite": "non-finite value"}.get(self.constraint, f"{self.constraint} {self.value:.4g} > {self.bound:.4g}")
+                "keep_out": f"{self.where} entered ({-self.value:.4g} deep)",
+                "geofence": f"geofence left ({-self.value:.4g} beyond)",
+                "finite": "non-finite value"}.get(self.constraint, f"{self.constraint} {value} > {bound}")
         return f"{what} at {who}{at} (by {self.amount:.3g})"
 
     def as_dict(self) -> dict:
@@ -75,10 +90,13 @@ class Verdict:
         return f"{len(self.violations)} constraint violation{'s' if len(self.violations) != 1 else ''}: {shown}{more}"
 
 
+EXACT = ("finite", "inside", "joint_limit", "keep_out", "geofence")  # violations at any amount
+
+
 def judge(checks: list[list[Violation]], tol: float, min_clearance: float | None = None) -> Verdict:
     """The verdict over the results of the checks below (every record, within tolerance or not)."""
     records = [v for block in checks for v in block]
-    beyond = sorted((v for v in records if v.amount > tol or v.constraint in ("finite", "inside", "joint_limit")),
+    beyond = sorted((v for v in records if v.amount > tol or v.constraint in EXACT),
                     key=lambda v: -v.amount)
     worst = max((v.amount for v in records), default=0.0)
     return Verdict(violations=tuple(beyond), worst=float(max(worst, 0.0)), tol=tol, min_clearance=min_clearance)
@@ -116,6 +134,17 @@ def check_accelerations(V: np.ndarray, dt: float, bound: float, agent: int = 0) 
     """|v[t+1] - v[t]| / dt <= bound (length/s^2): each step's constant acceleration."""
     accel = np.linalg.norm(np.diff(V, axis=0), axis=1) / dt
     return _records("acceleration", accel / bound - 1.0, accel, bound, agent)
+
+
+def check_airspace(P: np.ndarray, space, scale: float, agent: int = 0) -> list[Violation]:
+    """Every segment of the positions P (T, d) outside every keep-out zone and inside the fence, decided
+    exactly (:meth:`emmd_cli.geometry.airspace.Airspace.breaches`; no tolerance); the amount is the depth
+    (the lowest room along the segment) relative to ``scale`` (the step bound)."""
+    A, B = P[:-1], P[1:]
+    depth = -lowest_on_segments(space.room, A, B)[0]
+    return [Violation("keep_out" if name != "geofence" else "geofence", int(t), float(max(depth[t] / scale, 1e-12)),
+                      float(-depth[t]), 0.0, agent, name)
+            for name, hit in space.breaches(A, B) for t in np.flatnonzero(hit)]
 
 
 def check_turns(R: np.ndarray, bound: float) -> list[Violation]:

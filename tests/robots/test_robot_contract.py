@@ -33,6 +33,22 @@ def point_free(rng):
     return robot, rng.normal(size=10), np.zeros(10), EMMD(rng.normal(size=(30, 2)), np.full(30, 1 / 30), 0.5)
 
 
+def point_zones(rng):
+    """A point robot kept out of a box and inside an L-shaped fence (the signed room is piecewise smooth:
+    finite differences hold away from its kinks, which random points miss)."""
+    from emmd_cli.geometry.airspace import Airspace
+    from emmd_cli.geometry.zones import Box, Prism
+
+    space = Airspace(zones=(Box(np.array([0.4, 0.4]), np.array([0.8, 0.9])),),
+                     fence=Prism(np.array([[-3, -3], [3, -3], [3, 0.5], [0.5, 0.5], [0.5, 3], [-3, 3]], float)))
+    robot = PointRobot(agents=2, horizon=6, dim=2, step=0.1, room=space.room, room_margin=0.01, smoothness=0.1)
+    feasible = np.stack([np.linspace([-1.0, -1.0], [-0.6, -1.0], 6)] * 2).ravel()
+    # steps too long, every segment well clear of the kinks of the room (the box's and the fence's
+    # boundaries and medial axes), where finite differences hold
+    z = feasible + 0.15 * rng.normal(size=feasible.shape)
+    return robot, z, feasible, EMMD(rng.normal(size=(30, 2)), np.full(30, 1 / 30), 0.5)
+
+
 def double_integrator(rng, end_free=False):
     robot = DoubleIntegratorRobot(agents=2, horizon=6, dim=2, dt=0.5, step=0.4, accel=0.2, start=np.zeros((2, 2)),
                                   end=None if end_free else np.full((2, 2), 0.3), end_free=end_free,
@@ -84,7 +100,7 @@ def panda(rng):
     return robot, z, np.tile(READY, 5), PoseEMMD(W * 0.5, V, p, 2.0, 0.5)
 
 
-ROBOTS = {"point": point, "point-free": point_free, "double-integrator": double_integrator,
+ROBOTS = {"point": point, "point-free": point_free, "point-zones": point_zones, "double-integrator": double_integrator,
           "double-integrator-end-free": lambda r: double_integrator(r, True), "drone": drone, "drone-fixed-start": lambda r: drone(r, True),
           "drone-se3": drone_se3, "panda": panda}
 

@@ -1,0 +1,88 @@
+"""Where a robot may be: outside every keep-out zone and inside the geofence (:mod:`emmd_cli.geometry.zones`).
+
+:func:`from_spec` builds it from a spec's ``keep_out`` and ``geofence`` (InputError for a shape that does not
+fit the domain's dimension or a polygon that is not simple).
+
+``room(X) -> (r, grad)``: the smallest of the signed distances to the zones (positive outside) and to the
+fence (positive inside), so a point is allowed where r >= 0. Lengths in domain units.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from emmd_cli.errors import InputError
+from emmd_cli.geometry.zones import Box, Cylinder, Prism, Zone, check_polygon, polygon_leaves
+
+
+@dataclass(frozen=True)
+class Airspace:
+    zones: tuple[Zone, ...] = ()
+    fence: Prism | None = None
+
+    def room(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        parts = [z.signed(X) for z in self.zones]
+        if self.fence is not None:
+            d, g = self.fence.signed(X)
+            parts.append((-d, -g))
+        D = np.stack([d for d, _ in parts], axis=1)
+        k = np.argmin(D, axis=1)
+        rows = np.arange(len(X))
+        return D[rows, k], np.stack([g for _, g in parts], axis=1)[rows, k]
+
+    def as_dict(self) -> dict:
+        return {"keep_out_zones": len(self.zones), "geofence": self.fence is not None}
+
+    def allowed(self, X: np.ndarray) -> np.ndarray:
+        """Whether each point is outside every zone's interior and not outside the fence."""
+        return self.room(X)[0] >= 0
+
+    def breaches(self, A: np.ndarray, B: np.ndarray) -> list[tuple[str, np.ndarray]]:
+        """For each zone (``keep_out[i]``) and the fence (``geofence``): which segments A_j B_j enter the zone's
+        interior or leave the fence, decided exactly."""
+        out = [(f"keep_out[{i}]", z.segments_meet(A, B)) for i, z in enumerate(self.zones)]
+        if self.fence is not None:
+            out.append(("geofence", self._leaves_fence(A, B)))
+        return out
+
+    def _leaves_fence(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
+        """Whether a segment has a part outside the (closed) fence: an end beyond its z range (z is linear
+        along the segment), or a part outside its polygon."""
+        f = self.fence
+        leaves = polygon_leaves(A[:, :2], B[:, :2], f.polygon)
+        if f.z is not None:
+            for P in (A, B):
+                leaves |= (P[:, 2] < f.z[0]) | (P[:, 2] > f.z[1])
+        return leaves
+
+
+def from_spec(spec, dim: int) -> Airspace | None:
+    """The spec's zones and fence for a domain of ``dim`` dimensions (None when it has neither)."""
+    if not spec.keep_out and spec.geofence is None:
+        return None
+    if dim not in (2, 3):
+        raise InputError(f"keep_out and geofence need a 2-D or 3-D domain, not {dim}-D")
+    zones = []
+    for i, z in enumerate(spec.keep_out):
+        what = f"keep_out[{i}]"
+        if z.box is not None:
+            if len(z.box.lo) != dim:
+                raise InputError(f"{what}.box: expected {dim} coordinates, got {len(z.box.lo)}")
+            zones.append(Box(np.asarray(z.box.lo, float), np.asarray(z.box.hi, float)))
+        elif z.cylinder is not None:
+            if dim != 3:
+                raise InputError(f"{what}.cylinder: a cylinder needs a 3-D domain (use a prism in the plane)")
+            zones.append(Cylinder(np.asarray(z.cylinder.center, float), float(z.cylinder.radius), tuple(z.cylinder.z)))
+        else:
+            zones.append(_prism(z.prism, dim, f"{what}.prism"))
+    fence = None if spec.geofence is None else _prism(spec.geofence, dim, "geofence")
+    return Airspace(tuple(zones), fence)
+
+
+def _prism(p, dim: int, what: str) -> Prism:
+    if (p.z is None) != (dim == 2):
+        raise InputError(f"{what}: " + ("z [z0, z1] is needed in a 3-D domain" if dim == 3 else
+                                        "a 2-D domain takes no z"))
+    return Prism(check_polygon(p.polygon, what), None if p.z is None else tuple(p.z))

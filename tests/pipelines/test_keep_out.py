@@ -1,0 +1,90 @@
+"""Keep-out zones and a geofence for the point robot: a wall between two hot spots that a plan without it
+cuts through; every segment checked by shapely (GEOS), a reader we did not write; bad zones exit 2."""
+
+import numpy as np
+import pytest
+import shapely
+import yaml
+from typer.testing import CliRunner
+
+from emmd_cli.cli.app import app
+from emmd_cli.planner import PlanRequest, plan
+
+WALL = [[0.45, 0.1], [0.55, 0.1], [0.55, 0.9], [0.45, 0.9]]
+ROOF = [[0.3, 0.9], [0.7, 0.9], [0.5, 1.0]]
+FENCE = [[0.02, 0.02], [0.98, 0.02], [0.98, 0.98], [0.6, 0.98], [0.5, 0.6], [0.4, 0.98], [0.02, 0.98]]  # non-convex
+BASE = {"domain": {"box": {"lo": [0, 0], "hi": [1, 1]}},
+        "utility": [{"type": "gaussian", "center": [0.2, 0.5], "sigma": 0.08},
+                    {"type": "gaussian", "center": [0.8, 0.5], "sigma": 0.08}]}
+
+
+def _spec(tmp_path, extra, name="spec.yaml"):
+    p = tmp_path / name
+    p.write_text(yaml.safe_dump({**BASE, **extra}))
+    return str(p)
+
+
+def _segments(P):
+    return [shapely.LineString([a, b]) for a, b in zip(P[:-1], P[1:])]
+
+
+@pytest.fixture(scope="module")
+def plans(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("zones")
+    free = plan(PlanRequest(spec=_spec(tmp, {}, "free.yaml"), horizon=80, samples=1000, max_iter=200))
+    zoned = plan(PlanRequest(spec=_spec(tmp, {"keep_out": [{"box": {"lo": [0.45, 0.1], "hi": [0.55, 0.9]}},
+                                                           {"prism": {"polygon": ROOF}}],
+                                              "geofence": {"polygon": FENCE}}, "zoned.yaml"),
+                             horizon=80, samples=1000, max_iter=200))
+    return free, zoned
+
+
+def test_without_the_wall_the_plan_cuts_through_it(plans):
+    free, _ = plans
+    wall = shapely.Polygon(WALL)
+    assert any(s.intersection(wall).length > 0 for s in _segments(free.trajectory.states[0]))
+
+
+def test_with_the_wall_every_segment_keeps_out_by_shapely(plans):
+    _, zoned = plans
+    assert zoned.feasible, zoned.metrics["verdict"]
+    P = zoned.trajectory.states[0]
+    for zone in (shapely.Polygon(WALL), shapely.Polygon(ROOF)):
+        assert all(s.intersection(zone).length == 0 for s in _segments(P))
+    fence = shapely.Polygon(FENCE)
+    assert all(fence.covers(s) for s in _segments(P))
+    assert zoned.metrics["min_room"] >= 0
+    assert zoned.metrics["samples_excluded"] > 0
+    inside = np.array([shapely.Polygon(WALL).contains(shapely.Point(x)) for x in zoned.problem.targets])
+    assert inside.any() and np.all(zoned.problem.weights[inside] == 0)
+
+
+def test_the_wall_costs_little_coverage(plans):
+    free, zoned = plans
+    assert zoned.metrics["coverage"] >= 0.8 * free.metrics["coverage"]
+
+
+@pytest.mark.parametrize("extra,needle", [
+    ({"keep_out": [{"prism": {"polygon": [[0, 0], [1, 1], [1, 0], [0, 1]]}}]}, "crosses itself"),
+    ({"keep_out": [{"cylinder": {"center": [0.5, 0.5], "radius": 0.1, "z": [0, 1]}}]}, "3-D"),
+    ({"keep_out": [{"prism": {"polygon": ROOF, "z": [0, 1]}}]}, "no z"),
+    ({"keep_out": [{"box": {"lo": [0, 0, 0], "hi": [1, 1, 1]}}]}, "coordinates"),
+    ({"keep_out": [{"box": {"lo": [0.4, 0.4], "hi": [0.6, 0.6]}, "prism": {"polygon": ROOF}}]}, "exactly one"),
+    ({"keep_out": [{"sphere": {"r": 1}}]}, "unknown key"),
+    ({"geofence": {"polygon": [[2, 2], [3, 2], [3, 3]]}}, "exclude every sample"),
+    ({"keep_out": [{"box": {"lo": [0.0, 0.0], "hi": [0.3, 0.3]}}], "robot": {"start": [0.1, 0.1]}}, "robot.start"),
+])
+def test_bad_zones_exit_2(tmp_path, extra, needle):
+    out = tmp_path / "out.csv"
+    r = CliRunner().invoke(app, ["plan", "--spec", _spec(tmp_path, extra), "-T", "10", "-q", "-o", str(out)])
+    assert r.exit_code == 2, r.output
+    assert needle in r.output and "Traceback" not in r.output
+    assert not out.exists()
+
+
+def test_zones_for_other_robots_are_refused_for_now(tmp_path):
+    spec = tmp_path / "s.yaml"
+    spec.write_text(yaml.safe_dump({"keep_out": [{"box": {"lo": [0, 0, 0], "hi": [0.1, 0.1, 0.1]}}]}))
+    r = CliRunner().invoke(app, ["plan", "bunny", "--robot", "drone", "--spec", str(spec), "-T", "10", "-q",
+                                 "-o", str(tmp_path / "o.csv")])
+    assert r.exit_code == 2 and "kinematic point robot" in r.output
