@@ -16,7 +16,7 @@ def test_example_parses(path):
     assert spec.domain is not None
 
 
-@pytest.mark.parametrize("name", ["box_hotspots.yaml", "bunny_inspect.yaml", "two_agents.yaml"])
+@pytest.mark.parametrize("name", ["box_hotspots.yaml", "bunny_inspect.yaml", "two_agents.yaml", "obstacles_2d.yaml"])
 def test_example_plans(name):
     path = next(p for p in EXAMPLES if p.name == name)
     res = plan(PlanRequest(spec=str(path), horizon=30, samples=300, max_iter=30))

@@ -300,7 +300,8 @@ def _plan(req, out: str | None, fmt: str | None, preview: str | None, json_out: 
 
             render_preview(prob.targets, prob.weights, result.trajectory, preview,
                            f"{prob.domain.source}: T={m['horizon']}, MMD^2={m['mmd2']:.4g}, coverage={m['coverage']:.0%}",
-                           mesh=prob.domain.mesh, frustum_size=0.5 * prob.standoff, surface=prob.domain.surface)
+                           mesh=prob.domain.mesh, frustum_size=0.5 * prob.standoff, surface=prob.domain.surface,
+                           outlines=None if prob.airspace is None else prob.airspace.outlines())
         if out is not None:
             write_plan(result, out, fmt)
         t_write = time.perf_counter()

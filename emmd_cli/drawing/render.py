@@ -15,6 +15,7 @@ Every file is written atomically.
 from __future__ import annotations
 
 import textwrap
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -68,12 +69,13 @@ def render_file(scene: RenderScene, path: str, dpi: int = 110) -> None:
 
 def render_preview(samples: np.ndarray, weights: np.ndarray, traj: Trajectory, path: str, title: str = "",
                    mesh: tuple[np.ndarray, np.ndarray] | None = None, frustum_size: float | None = None,
-                   surface: np.ndarray | None = None) -> None:
+                   surface: np.ndarray | None = None, outlines: list | None = None) -> None:
     """Draw the samples' utility (on the mesh if given; ``surface``: the samples' points before the
     stand-off), the trajectory by time and camera frusta of depth ``frustum_size`` into ``path``
-    (any of :data:`RENDER_SUFFIXES`). Boxes of more than three dimensions: their first two coordinates."""
-    render_file(build_scene(samples, weights, traj, title, mesh=mesh, frustum_size=frustum_size, surface=surface),
-                path)
+    (any of :data:`RENDER_SUFFIXES`); ``outlines``: keep-out zones and the fence (2-D pictures). Boxes of
+    more than three dimensions: their first two coordinates."""
+    scene = build_scene(samples, weights, traj, title, mesh=mesh, frustum_size=frustum_size, surface=surface)
+    render_file(replace(scene, outlines=list(outlines or [])), path)
 
 
 def render_panels(samples: np.ndarray, weights: np.ndarray, paths_by_name: dict, path: str,
@@ -176,6 +178,13 @@ def _draw_2d(ax, scene: RenderScene) -> None:
     ax.add_collection(LineCollection(segs, colors=cols, linewidths=1.8, zorder=3))
     starts = scene.paths[:, 0]
     ax.scatter(starts[:, 0], starts[:, 1], s=40, facecolors="white", edgecolors="black", linewidths=1.2, zorder=4)
+    for kind, ring in scene.outlines:
+        closed = np.vstack([ring, ring[:1]])
+        if kind == "geofence":
+            ax.plot(closed[:, 0], closed[:, 1], "--", color="tab:blue", linewidth=1.2, zorder=2)
+        else:
+            ax.fill(ring[:, 0], ring[:, 1], facecolor="tab:red", alpha=0.25, edgecolor="tab:red", hatch="//",
+                    zorder=2)
     lo, hi = scene.bounds()
     pad = 0.03 * scene.extent
     ax.set_xlim(lo[0] - pad, hi[0] + pad)

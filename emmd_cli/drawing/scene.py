@@ -85,6 +85,7 @@ class RenderScene:
     title: str = ""
     note: str = ""  # e.g. "first two of 5 coordinates"
     notes: list[str] = field(default_factory=list)  # what loading noticed, for stderr
+    outlines: list = field(default_factory=list)    # (kind, (n, 2) ring): keep-out zones and the fence, x-y
 
     @property
     def dim(self) -> int:

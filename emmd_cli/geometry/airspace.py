@@ -35,6 +35,24 @@ class Airspace:
     def as_dict(self) -> dict:
         return {"keep_out_zones": len(self.zones), "geofence": self.fence is not None}
 
+    def outlines(self) -> list[tuple[str, np.ndarray]]:
+        """Each zone's and the fence's outline in the x-y plane, (kind, (n, 2) closed-ring vertices): for
+        drawing."""
+        out = []
+        for z in self.zones:
+            if isinstance(z, Box):
+                (x0, y0), (x1, y1) = z.lo[:2], z.hi[:2]
+                ring = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
+            elif isinstance(z, Cylinder):
+                a = np.linspace(0.0, 2.0 * np.pi, 64, endpoint=False)
+                ring = z.center + z.radius * np.stack([np.cos(a), np.sin(a)], axis=1)
+            else:
+                ring = z.polygon
+            out.append(("keep_out", ring))
+        if self.fence is not None:
+            out.append(("geofence", self.fence.polygon))
+        return out
+
     def allowed(self, X: np.ndarray) -> np.ndarray:
         """Whether each point is outside every zone's interior and not outside the fence."""
         return self.room(X)[0] >= 0
