@@ -3,7 +3,7 @@
 Point trajectories get :func:`emmd_cli.metrics.trajectory_metrics` (against the samples compressed
 as ``emmd plan`` compresses them, 50,000 or more: MMD^2 with its reported bound); camera trajectories
 (drone, panda) the camera scores of :func:`camera_evaluation`, and a panda's joints
-their limit margin.
+their limit margin. Every trajectory gets :func:`motion_report` (time, speed, acceleration, keep-out).
 """
 
 from __future__ import annotations
@@ -13,6 +13,8 @@ import numpy as np
 from emmd_cli import defaults
 
 from emmd_cli.geometry import polyline
+from emmd_cli.geometry.airspace import from_spec
+from emmd_cli.geometry.zones import lowest_on_segments
 from emmd_cli.compress import compress
 from emmd_cli.errors import InputError
 from emmd_cli.initial import auto_bandwidth
@@ -27,6 +29,7 @@ from emmd_cli.solver.verdict import check_clearance
 from emmd_cli.robots.panda import Q_MAX, Q_MIN
 from emmd_cli.pipelines.problem import check_memory
 from emmd_cli.sampling import SampleSet, build_samples
+from emmd_cli.spec import load_spec
 from emmd_cli.trajectory import Trajectory
 
 
@@ -47,12 +50,14 @@ def evaluate_trajectory(trajectory: str, input: str | None = None, samples_file:
         ss = build_samples(PlanRequest(input=input, spec=spec, samples=count, standoff=standoff, seed=seed,
                                        robot=robot))
     sigma = bandwidth or stored_bw
+    motion = motion_report(traj, load_spec(spec))
     if traj.is_camera:
         m = camera_evaluation(traj, ss, sigma, occlusion)
         if traj.kind == "panda":
             Q = traj.joints[0]
             m["joint_limit_margin"] = float(min(np.min(Q - Q_MIN), np.min(Q_MAX - Q)))
-        return m
+        m["max_turn_rate"] = m["max_turn"] / traj.dt
+        return {**m, **motion}
     paths = traj.states
     if ss.targets.shape[1] != paths.shape[2]:
         raise InputError(f"the trajectory is {paths.shape[2]}-D but the samples are {ss.targets.shape[1]}-D")
@@ -61,8 +66,29 @@ def evaluate_trajectory(trajectory: str, input: str | None = None, samples_file:
     m = trajectory_metrics(ss.targets, ss.weights, paths, sigma, radius,
                            compressed=compress(ss.targets, ss.weights, sigma))  # as plan does: no O(M^2) sums
     m.update({"bandwidth": float(sigma), "samples": int(len(ss.targets)),
-              "horizon": traj.horizon, "agents": traj.agents, "robot": traj.kind})
+              "horizon": traj.horizon, "agents": traj.agents, "robot": traj.kind, **motion})
     return m
+
+
+def motion_report(traj: Trajectory, spec) -> dict:
+    """Time and motion of any trajectory from its positions alone: dt (from the ``t`` column), duration,
+    the largest speed |dx| / dt and acceleration |d^2 x| / dt^2 (with the spec's bounds when it gives
+    them), and against the spec's keep-out zones and fence: the smallest room along every segment and how
+    many segments enter a zone or leave the fence (decided exactly)."""
+    P, dt = traj.positions, traj.dt
+    A, T, d = P.shape
+    out = {"dt": dt, "duration_s": (T - 1) * dt,
+           "max_speed": float(np.max(np.linalg.norm(np.diff(P, axis=1), axis=2), initial=0.0) / dt),
+           "max_accel": float(np.max(np.linalg.norm(np.diff(P, n=2, axis=1), axis=2), initial=0.0) / dt ** 2)}
+    for key in ("max_speed", "max_accel"):
+        if getattr(spec.robot, key) is not None:
+            out[f"{key}_bound"] = float(getattr(spec.robot, key))
+    space = from_spec(spec, d)
+    if space is not None and T > 1:
+        A_, B_ = P[:, :-1].reshape(-1, d), P[:, 1:].reshape(-1, d)
+        out["min_room"] = float(lowest_on_segments(space.room, A_, B_)[0].min())
+        out["breaches"] = {name: int(hit.sum()) for name, hit in space.breaches(A_, B_)}
+    return out
 
 
 def camera_evaluation(traj: Trajectory, ss: SampleSet, sigma: float | None, occlusion: bool = True) -> dict:

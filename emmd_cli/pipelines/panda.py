@@ -232,7 +232,7 @@ def _finisher(problem: PlanProblem, fr: camera.CameraFrame):
 
         def verdict_of(z):
             Q = r.joints(z)
-            checks = [check_finite(Q[None]), check_joints(Q, r.q_min, r.q_max, r.vstep),
+            checks = [check_finite(Q[None]), check_joints(Q, r.q_min, r.q_max, r.vstep, r.astep),
                       check_fixed("start", Q[0], arm.joint_start, float(np.min(r.vstep)), 0)]
             if arm.joint_end is not None:
                 checks.append(check_fixed("end", Q[-1], arm.joint_end, float(np.min(r.vstep)), T - 1))
@@ -258,6 +258,7 @@ def _score(problem: PlanProblem, fr: camera.CameraFrame, robot: PandaRobot, z: n
         "seen_share_elsewhere": float(seen[~interest].mean()) if (~interest).any() and interest.any() else None,
         "joint_limit_margin": float(min(np.min(Q - robot.q_min), np.min(robot.q_max - Q))),
         "max_velocity_ratio": float(np.max(np.abs(np.diff(Q, axis=0)) / robot.vstep)),
+        "max_acceleration_ratio": float(np.max(np.abs(np.diff(Q, n=2, axis=0)) / robot.astep, initial=0.0)),
         **metrics,
     }
     states = np.concatenate([Q, P, lie.quat_from_matrix(R)], axis=1)[None]

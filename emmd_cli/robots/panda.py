@@ -5,6 +5,8 @@ times a fixed tool transform (see :mod:`kernels.kinematics`); positions enter th
 objective in the solver's internal units ((x - centre) / scale). Constraints:
 - joint limits:     (q - q_max) / range <= 0, (q_min - q) / range <= 0
 - joint velocities: (+-(q_{t+1} - q_t) - v_max dt) / (v_max dt) <= 0 (linear)
+- joint accelerations: (+-(q_{t+1} - 2 q_t + q_{t-1}) - a_max dt^2) / (a_max dt^2) <= 0 (linear; Franka's
+  limits, A_MAX)
 - clearance:        (c - d(x)) / c <= 0 at every camera position and one point per step (see the drone)
 A given start configuration is held fixed; an end configuration is an equality.
 Running cost: ``smoothness * sum |q_{t+1} - 2 q_t + q_{t-1}|^2`` (joint accelerations).
@@ -25,6 +27,7 @@ from emmd_cli.solver.problem import no_constraint
 Q_MIN = np.array([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973])
 Q_MAX = np.array([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973])
 V_MAX = np.array([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61])      # rad/s
+A_MAX = np.array([15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0])          # rad/s^2 (Franka's joint-space limits)
 READY = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
 
 
@@ -47,6 +50,7 @@ class PandaRobot:
 
     def __post_init__(self):
         self.vstep = V_MAX * self.dt
+        self.astep = A_MAX * self.dt * self.dt
         self.range = self.q_max - self.q_min
         mask = np.ones((self.horizon, 7))
         mask[0] = 0.0
@@ -103,23 +107,30 @@ class PandaRobot:
     def inequality(self, z):
         Q = self.joints(z)
         T = self.horizon
-        D = np.diff(Q, axis=0)
+        D, D2 = np.diff(Q, axis=0), np.diff(Q, n=2, axis=0)
         parts = [((Q - self.q_max) / self.range).ravel(), ((self.q_min - Q) / self.range).ravel(),
-                 ((D - self.vstep) / self.vstep).ravel(), ((-D - self.vstep) / self.vstep).ravel()]
+                 ((D - self.vstep) / self.vstep).ravel(), ((-D - self.vstep) / self.vstep).ravel(),
+                 ((D2 - self.astep) / self.astep).ravel(), ((-D2 - self.astep) / self.astep).ravel()]
         if self.clearance is not None:
             d, dgrad = self.surface(clearance_points(self.poses(z)[0], self.segment_u))
             parts.append((self.clearance - d) / self.clearance)
         n = T * 7
         m = (T - 1) * 7
+        k = 2 * n + 2 * m
+        a = (T - 2) * 7
 
         def vjp(v):
             g = (v[:n] - v[n:2 * n]).reshape(T, 7) / self.range
-            gv = (v[2 * n:2 * n + m] - v[2 * n + m:2 * n + 2 * m]).reshape(T - 1, 7) / self.vstep
+            gv = (v[2 * n:2 * n + m] - v[2 * n + m:k]).reshape(T - 1, 7) / self.vstep
             g[1:] += gv
             g[:-1] -= gv
+            ga = (v[k:k + a] - v[k + a:k + 2 * a]).reshape(T - 2, 7) / self.astep
+            g[2:] += ga
+            g[1:-1] -= 2.0 * ga
+            g[:-2] += ga
             out = g.ravel() * self._mask
             if self.clearance is not None:
-                gc = -dgrad * (v[2 * n + 2 * m:] / self.clearance)[:, None]
+                gc = -dgrad * (v[k + 2 * a:] / self.clearance)[:, None]
                 out = out + self.chain(z, waypoint_gradient(gc, T, self.segment_u), None)
             return out
 
@@ -133,7 +144,8 @@ class PandaRobot:
         Q = self.joints(z)
         D = np.diff(Q, axis=0)
         v = [np.max((Q - self.q_max) / self.range), np.max((self.q_min - Q) / self.range),
-             np.max(np.abs(D) / self.vstep - 1.0)]
+             np.max(np.abs(D) / self.vstep - 1.0), np.max(np.abs(np.diff(Q, n=2, axis=0)) / self.astep - 1.0,
+                                                         initial=-1.0)]
         if self.clearance is not None:
             d, _ = self.surface(clearance_points(self.poses(z)[0], self.segment_u))
             v.append(np.max(1.0 - d / self.clearance))

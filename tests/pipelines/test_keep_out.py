@@ -88,3 +88,21 @@ def test_zones_for_other_robots_are_refused_for_now(tmp_path):
     r = CliRunner().invoke(app, ["plan", "bunny", "--robot", "drone", "--spec", str(spec), "-T", "10", "-q",
                                  "-o", str(tmp_path / "o.csv")])
     assert r.exit_code == 2 and "kinematic point robot" in r.output
+
+
+def test_evaluate_reports_breaches_and_motion(plans, tmp_path):
+    from emmd_cli.cli.evaluate import evaluate_trajectory
+    from emmd_cli.io import trajectory_csv
+
+    free, zoned = plans
+    spec = _spec(tmp_path, {"keep_out": [{"box": {"lo": [0.45, 0.1], "hi": [0.55, 0.9]}}],
+                            "robot": {"max_speed": 1.0}})
+    for p, crosses in ((free, True), (zoned, False)):
+        f = tmp_path / "p.csv"
+        f.write_text(trajectory_csv(p.trajectory))
+        m = evaluate_trajectory(str(f), spec=spec)
+        assert (m["breaches"]["keep_out[0]"] > 0) == crosses
+        assert (m["min_room"] < 0) == crosses
+        steps = np.linalg.norm(np.diff(p.trajectory.states[0], axis=0), axis=1)
+        assert m["max_speed"] == pytest.approx(steps.max()) and m["max_speed_bound"] == 1.0
+        assert m["dt"] == 1.0 and m["duration_s"] == 79
