@@ -162,8 +162,9 @@ def trajectory_csv(traj: Trajectory) -> str:
     with several agents)."""
     A, T, _ = traj.states.shape
     t = np.arange(T, dtype=float) * traj.dt
-    states = traj.states if traj.velocities is None else np.concatenate([traj.states, traj.velocities], axis=2)
-    header = ["t", *traj.columns, *traj.velocity_columns]
+    names, extra = traj.extra_columns()
+    states = traj.states if extra is None else np.concatenate([traj.states, extra], axis=2)
+    header = ["t", *traj.columns, *names]
     if A == 1:
         return _csv_text(header, np.column_stack([t, states[0]]))
     rows = np.vstack([np.column_stack([np.full(T, a), t, states[a]]) for a in range(A)])
@@ -182,12 +183,13 @@ def _emit(path: str, text: str | None = None, arrays: dict | None = None) -> Non
 
 def plan_npz(plan) -> bytes:
     """A :class:`emmd_cli.pipelines.types.Plan` as NPZ bytes: ``kind``, ``trajectory``, ``samples``, ``weights``,
-    ``normals`` (meshes), ``velocities`` (dynamics), ``bandwidth``, ``dt`` (seconds per step), ``metrics_json``,
-    ``config_json``."""
+    ``normals`` (meshes), ``velocities`` and ``headings`` (dynamics), ``bandwidth``, ``dt`` (seconds per step),
+    ``metrics_json``, ``config_json``."""
     traj, prob = plan.trajectory, plan.problem
     extra = {"normals": prob.normals} if prob.normals is not None else {}
-    if traj.velocities is not None:
-        extra["velocities"] = traj.velocities[0] if traj.agents == 1 else traj.velocities
+    for key in ("velocities", "headings"):
+        if getattr(traj, key) is not None:
+            extra[key] = getattr(traj, key)[0] if traj.agents == 1 else getattr(traj, key)
     buf = io.BytesIO()
     np.savez_compressed(buf, **extra, kind=np.array(traj.kind),
                         trajectory=traj.states[0] if traj.agents == 1 else traj.states,

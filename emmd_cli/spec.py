@@ -196,7 +196,8 @@ class RobotSpec(_Strict):
     (radians), ``object_pose`` places the mesh in the robot base frame and ``camera_offset`` puts
     the camera in the flange frame. A point robot's ``dynamics`` is ``kinematic`` (a bound on each
     step) or ``double-integrator`` (``max_speed`` in length/s, ``max_accel`` in length/s^2; at rest at
-    the start when one is given, and at the end unless ``end_free``).
+    the start when one is given, and at the end unless ``end_free``) or ``unicycle`` (2-D: ``max_speed``,
+    ``max_turn_rate`` in rad/s, ``min_turn_radius``, ``reverse``; ``start`` may be [x, y, heading]).
     """
 
     start: list[float] | list[list[float]] | None = None
@@ -206,10 +207,13 @@ class RobotSpec(_Strict):
     clearance: float | None = Field(None, ge=0)
     flip_normals: bool | None = None
     dt: float | None = Field(None, gt=0)                 # seconds per step
-    dynamics: Literal["kinematic", "double-integrator"] | None = None
+    dynamics: Literal["kinematic", "double-integrator", "unicycle"] | None = None
     max_speed: float | None = Field(None, gt=0)          # double integrator: length per second
     max_accel: float | None = Field(None, gt=0)          # double integrator: length per second squared
     end_free: bool | None = None                         # double integrator: no rest at the end
+    max_turn_rate: float | None = Field(None, gt=0)      # unicycle: radians per second
+    min_turn_radius: float | None = Field(None, ge=0)    # unicycle: a length
+    reverse: bool | None = None                          # unicycle: may drive backwards
     object_pose: Annotated[list[float], Field(min_length=7, max_length=7)] | None = None  # x,y,z,qw,qx,qy,qz
     camera_offset: Annotated[list[float], Field(min_length=3, max_length=3)] | None = None  # flange frame, metres
     bounds: BoxSpec | None = None

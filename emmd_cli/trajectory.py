@@ -7,7 +7,8 @@ several agents):
 - ``drone``: ``x,y,z,qw,qx,qy,qz`` (camera position and unit quaternion, w first);
 - ``panda``: ``q1..q7,x,y,z,qw,qx,qy,qz`` (joint angles in radians, then the camera pose).
 
-A point robot with dynamics also has velocities, columns ``vx,vy[,vz]`` after the positions. Step k is
+A double integrator also has velocities, columns ``vx,vy[,vz]`` after the positions, and a unicycle its
+heading (radians, counter-clockwise from +x), column ``heading``. Step k is
 at time k dt seconds. The camera looks along the body z axis of its rotation. Lengths in domain units.
 """
 
@@ -60,12 +61,14 @@ def kind_of(names) -> str:
 @dataclass(frozen=True)
 class Trajectory:
     """``states`` (A, T, w): A agents of T steps; the columns are :func:`columns` of ``kind``; ``dt``
-    seconds per step; ``velocities`` (A, T, d) in length per second, or None (kinematic robots)."""
+    seconds per step; ``velocities`` (A, T, d) in length per second, or None (kinematic robots);
+    ``headings`` (A, T) in radians (a unicycle), or None."""
 
     kind: str
     states: np.ndarray
     dt: float = 1.0
     velocities: np.ndarray | None = None
+    headings: np.ndarray | None = None
 
     def __post_init__(self):
         if self.kind not in KINDS:
@@ -79,10 +82,16 @@ class Trajectory:
     def columns(self) -> tuple[str, ...]:
         return columns(self.kind, self.states.shape[-1])
 
-    @property
-    def velocity_columns(self) -> tuple[str, ...]:
-        """``vx,vy[,vz]`` (``v1..vd`` beyond three), or none without velocities."""
-        return () if self.velocities is None else tuple("v" + a for a in axes(self.velocities.shape[-1]))
+    def extra_columns(self) -> tuple[tuple[str, ...], np.ndarray | None]:
+        """The columns after the states (``vx,vy[,vz]``, ``heading``) and their values (A, T, k), or none."""
+        names, parts = [], []
+        if self.velocities is not None:
+            names += ["v" + a for a in axes(self.velocities.shape[-1])]
+            parts.append(self.velocities)
+        if self.headings is not None:
+            names.append("heading")
+            parts.append(self.headings[..., None])
+        return tuple(names), (np.concatenate(parts, axis=2) if parts else None)
 
     @property
     def agents(self) -> int:

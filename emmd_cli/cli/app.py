@@ -72,7 +72,7 @@ EXTRAS = {"matplotlib": "plot", "mpl_toolkits": "plot", "fast_tsp": "baselines",
 
 
 RobotName = Enum("RobotName", {name: name for name in defaults.ROBOTS}, type=str)    # choices in --help
-DynamicsName = Enum("DynamicsName", {name: name for name in ("kinematic", "double-integrator")}, type=str)
+DynamicsName = Enum("DynamicsName", {name: name for name in ("kinematic", "double-integrator", "unicycle")}, type=str)
 KernelName = Enum("KernelName", {name: name for name in defaults.KERNELS}, type=str)
 OutputFormat = Enum("OutputFormat", {"csv": "csv", "npz": "npz"}, type=str)
 
@@ -227,9 +227,12 @@ def plan(
     standoff: Optional[float] = typer.Option(None, "--standoff", help="Push samples along normals by D [default: 10% of the mesh extent; 0 otherwise]."),
     max_step: Optional[float] = typer.Option(None, "--max-step", help="Step bound L: |x[t+1]-x[t]| <= L [default: 2 sigma]."),
     dt: Optional[float] = typer.Option(None, "--dt", help="Seconds per time step: the CSV's t column is k x dt [default: 1; panda 0.1]."),
-    dynamics: Optional[DynamicsName] = typer.Option(None, "--dynamics", help="Point robot's motion model: kinematic (a bound on each step) or double-integrator (position and velocity, a constant acceleration over each step; CSV adds vx,vy[,vz]) [default: kinematic]."),
-    max_speed: Optional[float] = typer.Option(None, "--max-speed", help="Double integrator: max speed |v|, length per second, at every instant [default: max-step / dt]."),
+    dynamics: Optional[DynamicsName] = typer.Option(None, "--dynamics", help="Point robot's motion model: kinematic (a bound on each step), double-integrator (position and velocity, a constant acceleration over each step; CSV adds vx,vy[,vz]) or unicycle (2-D: x, y, heading; constant speed and turn rate over each step, so every step is an arc; CSV adds heading) [default: kinematic]."),
+    max_speed: Optional[float] = typer.Option(None, "--max-speed", help="Double integrator, unicycle: max speed, length per second, at every instant [default: max-step / dt]."),
     max_accel: Optional[float] = typer.Option(None, "--max-accel", help="Double integrator: max acceleration |a|, length per second squared [default: max-speed / (2 dt): full speed in two steps]."),
+    max_turn_rate: Optional[float] = typer.Option(None, "--max-turn-rate", help="Unicycle: max turn rate, radians per second [default: a quarter turn per step]."),
+    min_turn_radius: Optional[float] = typer.Option(None, "--min-turn-radius", help="Unicycle: least turning radius, a length [default: 0, none]."),
+    reverse: Optional[bool] = typer.Option(None, "--reverse/--no-reverse", help="Unicycle: may drive backwards [default: no]."),
     agents: Optional[int] = typer.Option(None, "--agents", min=1, help="Number of robots sharing one time average [default: 1]."),
     seed: Optional[int] = typer.Option(None, "--seed", min=0, max=2**63 - 1, help="Random seed (sampling, initialization) [default: 0]."),
     max_iter: Optional[int] = typer.Option(None, "--max-iter", min=1, help="Cap on conjugate-gradient iterations per restart (the solver stops earlier when converged) [default: 1000; 600 for drone and panda]."),
@@ -269,7 +272,8 @@ def plan(
                           flip_normals=flip_normals or None, restarts=restarts, workers=workers, compress=compress,
                           cache=cache, time_limit=time_limit, sigma_roll=sigma_roll, dt=dt,
                           dynamics=None if dynamics is None else dynamics.value, max_speed=max_speed,
-                          max_accel=max_accel)
+                          max_accel=max_accel, max_turn_rate=max_turn_rate, min_turn_radius=min_turn_radius,
+                          reverse=reverse)
         _plan(req, out, fmt.value if fmt is not None else None, preview, json_out, quiet, verbose)
 
     _guard(body, debug)

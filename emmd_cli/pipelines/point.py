@@ -29,9 +29,11 @@ from emmd_cli.pipelines.types import MotionOptions, Plan, PlanProblem
 from emmd_cli.solver.restoration import restore
 from emmd_cli.robots.double_integrator import DoubleIntegratorRobot, control_points, knots
 from emmd_cli.robots.point import PointRobot
+from emmd_cli.geometry.arcs import arcs
+from emmd_cli.robots.unicycle import UnicycleRobot
 from emmd_cli.trajectory import Trajectory
-from emmd_cli.solver.verdict import (Verdict, check_accelerations, check_airspace, check_box, check_finite, check_fixed,
-                                    check_speeds, check_steps, judge)
+from emmd_cli.solver.verdict import (Verdict, check_accelerations, check_airspace, check_arcs, check_box, check_finite,
+                                    check_fixed, check_speeds, check_steps, judge)
 
 
 def per_agent(value, agents: int, dim: int, what: str) -> np.ndarray | None:
@@ -57,7 +59,12 @@ def build(problem: PlanProblem, spec, req) -> PlanProblem:
     """Start and end positions per agent from the spec, checked against the bounds; the dynamics."""
     problem = _motion(problem, spec, req)
     dim = problem.domain.dim
-    start = per_agent(spec.robot.start, problem.agents, dim, "start")
+    start_value = spec.robot.start
+    m = problem.motion
+    if m is not None and m.kind == "unicycle" and start_value is not None and np.size(start_value) == 3:
+        start_value, heading = list(start_value[:2]), float(start_value[2])  # [x, y, heading]
+        problem = replace(problem, motion=replace(m, start_heading=heading))
+    start = per_agent(start_value, problem.agents, dim, "start")
     end = per_agent(spec.robot.end, problem.agents, dim, "end")
     if problem.bounds is not None:
         lo, hi = problem.bounds
@@ -79,34 +86,58 @@ def build(problem: PlanProblem, spec, req) -> PlanProblem:
     return replace(problem, start=start, end=end)
 
 
-MOTION_KEYS = ("max_speed", "max_accel")
+MOTION_KEYS = {"double-integrator": ("max_speed", "max_accel", "end_free"),
+               "unicycle": ("max_speed", "max_turn_rate", "min_turn_radius", "reverse")}
+UNICYCLE_TURN = 0.5 * np.pi  # radians per step a unicycle may turn by default (--max-turn-rate: per second)
+MAX_TURN_STEP = 0.9 * np.pi  # and at most (an arc's length formula is singular at a full turn)
 
 
 def _motion(problem: PlanProblem, spec, req) -> PlanProblem:
-    """The double integrator when asked for: max speed (default: the step bound per dt), max
-    acceleration (default: full speed in ACCEL_STEPS steps); its step bound is max_speed x dt."""
+    """The dynamics asked for: a double integrator (max speed, default the step bound per dt; max
+    acceleration, default full speed in ACCEL_STEPS steps) or a unicycle (max speed; max turn rate, default
+    a quarter turn per step; least turn radius, default none; reverse, default no). The step bound becomes
+    max_speed x dt."""
     dynamics = req.dynamics or spec.robot.dynamics or "kinematic"
+    if dynamics not in ("kinematic", *MOTION_KEYS):
+        raise InputError(f"--dynamics must be kinematic, double-integrator or unicycle, not '{dynamics}'")
+    given = [k for keys in MOTION_KEYS.values() for k in keys
+             if getattr(req, k, None) is not None or getattr(spec.robot, k) is not None]
+    stray = sorted({k for k in given if k not in MOTION_KEYS.get(dynamics, ())})
+    if stray:
+        need = " or ".join(f"--dynamics {d}" for d, keys in MOTION_KEYS.items() if set(stray) <= set(keys))
+        raise InputError(f"{', '.join(stray)} {'needs' if len(stray) == 1 else 'need'} other dynamics: "
+                         f"{need or 'see --help'}")
     if dynamics == "kinematic":
-        given = [k for k in MOTION_KEYS if getattr(req, k) is not None or getattr(spec.robot, k) is not None]
-        given += ["end_free"] if spec.robot.end_free is not None else []
-        if given:
-            raise InputError(f"{', '.join(given)} {'needs' if len(given) == 1 else 'need'} the double integrator: "
-                             "add --dynamics double-integrator")
         return problem
-    if dynamics != "double-integrator":
-        raise InputError(f"--dynamics must be kinematic or double-integrator, not '{dynamics}'")
-    dt = problem.dt
+    dt, extent = problem.dt, problem.domain.extent
     speed = positive("max-speed", req.max_speed) or spec.robot.max_speed or problem.step / dt
-    accel = positive("max-accel", req.max_accel) or spec.robot.max_accel or speed / (defaults.ACCEL_STEPS * dt)
-    extent = problem.domain.extent
-    for name, length in (("max-speed", speed * dt), ("max-accel", accel * dt * dt)):
+    lengths = [("max-speed", speed * dt)]
+    if dynamics == "double-integrator":
+        accel = positive("max-accel", req.max_accel) or spec.robot.max_accel or speed / (defaults.ACCEL_STEPS * dt)
+        lengths.append(("max-accel", accel * dt * dt))
+    for name, length in lengths:
         if not (np.isfinite(length) and length >= LENGTH_RANGE[0] * extent):
             raise InputError(f"--{name} x --dt{'^2' if name == 'max-accel' else ''} is {length:.3g}, under "
                              f"{LENGTH_RANGE[0]:g} x the domain's extent {extent:.3g}: the robot cannot move")
     speed = min(speed, LENGTH_RANGE[1] * extent / dt)
-    accel = min(accel, LENGTH_RANGE[1] * extent / (dt * dt))
-    return replace(problem, step=float(speed * dt),
-                   motion=MotionOptions(float(speed), float(accel), bool(spec.robot.end_free)))
+    if dynamics == "double-integrator":
+        motion = MotionOptions("double-integrator", float(speed), float(min(accel, LENGTH_RANGE[1] * extent / dt**2)),
+                               end_free=bool(spec.robot.end_free))
+    else:
+        if problem.domain.dim != 2:
+            raise InputError(f"the unicycle drives in the plane: the domain is {problem.domain.dim}-D")
+        rate = positive("max-turn-rate", req.max_turn_rate) or spec.robot.max_turn_rate or UNICYCLE_TURN / dt
+        radius = req.min_turn_radius if req.min_turn_radius is not None else (spec.robot.min_turn_radius or 0.0)
+        if not (np.isfinite(radius) and 0 <= radius <= LENGTH_RANGE[1] * extent):
+            raise InputError(f"--min-turn-radius must be a length from 0 to {LENGTH_RANGE[1]:g} x the extent, "
+                             f"got {radius}")
+        if radius > 0 and speed * dt / radius < LENGTH_RANGE[0]:
+            raise InputError(f"--min-turn-radius {radius:g} is so large against a step of {speed * dt:.3g} that "
+                             "the robot cannot turn")
+        reverse = req.reverse if req.reverse is not None else bool(spec.robot.reverse)
+        motion = MotionOptions("unicycle", float(speed), max_turn_rate=float(min(rate, MAX_TURN_STEP / dt)),
+                               min_turn_radius=float(radius), reverse=bool(reverse))
+    return replace(problem, step=float(speed * dt), motion=motion)
 
 
 LENGTH_RANGE = (1e-12, 1e6)  # a double integrator's lengths per step, relative to the extent
@@ -116,7 +147,7 @@ LENGTH_RANGE = (1e-12, 1e6)  # a double integrator's lengths per step, relative 
 class PointSetup:
     """A point robot in internal coordinates (x - centre) / scale, with its initial tour z0."""
 
-    robot: PointRobot | DoubleIntegratorRobot
+    robot: PointRobot | DoubleIntegratorRobot | UnicycleRobot
     z0: np.ndarray
     centre: np.ndarray
     scale: float
@@ -132,6 +163,10 @@ class PointSetup:
         if not isinstance(self.robot, DoubleIntegratorRobot):
             return None
         return knots(self.robot.controls(z), self.robot.dt)[1] * self.scale
+
+    def headings(self, z: np.ndarray) -> np.ndarray | None:
+        """(A, T) a unicycle's headings (radians), or None."""
+        return self.robot.states(z)[..., 2].copy() if isinstance(self.robot, UnicycleRobot) else None
 
 
 def setup(targets, weights, sigma: float, step: float, horizon: int, agents: int = 1, start=None, end=None,
@@ -152,6 +187,9 @@ def setup(targets, weights, sigma: float, step: float, horizon: int, agents: int
         def room(X):
             r, g = airspace.room(X * scale + centre)
             return r / scale, g
+    unicycle = motion is not None and motion.kind == "unicycle"
+    if unicycle and lo is not None:  # the box too, as room: an arc bulges beyond its chord
+        room = _with_box(room, lo, hi)
 
     robot = PointRobot(agents=agents, horizon=horizon, dim=targets.shape[1], step=step / scale,
                        start=internal(start), end=internal(end), lo=lo, hi=hi, smoothness=smoothness,
@@ -166,6 +204,14 @@ def setup(targets, weights, sigma: float, step: float, horizon: int, agents: int
     if motion is None:
         return PointSetup(robot=robot, z0=X0.ravel(), centre=centre, scale=scale, internal_targets=W)
     keep = 1.0 - MOTION_MARGIN
+    if unicycle:
+        uni = UnicycleRobot(agents=agents, horizon=horizon, step=keep * robot.step,
+                            turn=keep * motion.max_turn_rate * dt, radius=motion.min_turn_radius / scale / keep,
+                            reverse=motion.reverse, start=robot.start,
+                            start_heading=None if motion.start_heading is None else np.full(agents, motion.start_heading),
+                            room=room, room_margin=robot.room_margin, smoothness=smoothness)
+        return PointSetup(robot=uni, z0=_with_headings(X0, motion.start_heading).ravel(), centre=centre, scale=scale,
+                          internal_targets=W)
     di = DoubleIntegratorRobot(agents=agents, horizon=horizon, dim=robot.dim, dt=dt, step=keep * robot.step,
                                accel=keep * motion.max_accel * dt * dt / scale, start=robot.start, end=robot.end,
                                end_free=motion.end_free, lo=lo, hi=hi, smoothness=smoothness)
@@ -173,6 +219,35 @@ def setup(targets, weights, sigma: float, step: float, horizon: int, agents: int
     if lo is not None:
         C0 = np.clip(C0, lo, hi)
     return PointSetup(robot=di, z0=C0.ravel(), centre=centre, scale=scale, internal_targets=W)
+
+
+def _with_box(room, lo: np.ndarray, hi: np.ndarray):
+    """``room`` (None: none) and the room inside the box [lo, hi], whichever is less."""
+    def boxed(X):
+        inside = np.concatenate([X - lo, hi - X], axis=1)
+        k = np.argmin(inside, axis=1)
+        r = inside[np.arange(len(X)), k]
+        g = np.zeros_like(X)
+        d = X.shape[1]
+        g[np.arange(len(X)), k % d] = np.where(k < d, 1.0, -1.0)
+        if room is None:
+            return r, g
+        r2, g2 = room(X)
+        less = r2 < r
+        return np.where(less, r2, r), np.where(less[:, None], g2, g)
+
+    return boxed
+
+
+def _with_headings(X0: np.ndarray, start_heading: float | None) -> np.ndarray:
+    """Unicycle states (A, T, 3) from positions: each heading along the next step (the last repeats)."""
+    D = np.diff(X0, axis=1)
+    th = np.arctan2(D[..., 1], D[..., 0])
+    th = np.unwrap(np.concatenate([th, th[:, -1:]], axis=1), axis=1)
+    if start_heading is not None:
+        th[:, 0] = start_heading
+        th = np.unwrap(th, axis=1)
+    return np.concatenate([X0, th[..., None]], axis=2)
 
 
 # a double integrator plans 0.2 % inside its speed and acceleration bounds, so that the solver's
@@ -220,11 +295,19 @@ def contracted(problem: PlanProblem, paths: np.ndarray) -> np.ndarray:
     return np.clip(out, *problem.bounds) if problem.bounds is not None else out
 
 
-def point_verdict(problem: PlanProblem, paths: np.ndarray, velocities: np.ndarray | None = None) -> Verdict:
+def point_verdict(problem: PlanProblem, paths: np.ndarray, velocities: np.ndarray | None = None,
+                  headings: np.ndarray | None = None) -> Verdict:
     """The exact verdict of paths (A, T, d) in domain units: steps, bounds, start and end; with the
-    double integrator's knot velocities (A, T, d), speed, acceleration and rest at the start and end."""
+    double integrator's knot velocities (A, T, d), speed, acceleration and rest at the start and end; with
+    a unicycle's headings (A, T), its arcs (:func:`emmd_cli.solver.verdict.check_arcs`)."""
     checks = [check_finite(paths)]
     m = problem.motion
+    if m is not None and headings is not None:
+        room = problem.airspace.room if problem.airspace is not None else None
+        if problem.bounds is not None:
+            room = _with_box(room, *problem.bounds)
+        for a, (P, th) in enumerate(zip(paths, headings)):
+            checks.append(check_arcs(P, th, problem.dt, m, problem.step, room, a))
     if m is not None and velocities is not None:
         checks.append(check_finite(velocities))
         for a, V in enumerate(velocities):
@@ -270,18 +353,22 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
 
         return restarts.Start(ps.robot, cost_for, ps.z0, ps)
 
-    velocities = None
+    velocities = headings = None
     if _reach(problem) < STILL * problem.sigma:
         paths = standing_still(problem)
-        velocities = None if problem.motion is None else np.zeros_like(paths)
+        if problem.motion is not None and problem.motion.kind == "unicycle":
+            headings = np.full(paths.shape[:2], problem.motion.start_heading or 0.0)
+        elif problem.motion is not None:
+            velocities = np.zeros_like(paths)
         res = restarts.RestartsResult(None, OptimizeResult(paths.ravel(), 0.0, 0, 0, "standing still"), 0, [], [])
-        verdict, rounds = point_verdict(problem, paths, velocities), 0
+        verdict, rounds = point_verdict(problem, paths, velocities, headings), 0
     else:
         res = restarts.run(prepare, s, stages, progress, log)
         ps = res.start.context
         z, verdict, rounds = restore(ps.robot, res.outcome.z,
-                                     lambda z: point_verdict(problem, ps.to_domain(z), ps.velocities(z)), tol=s.tol)
-        paths, velocities = ps.to_domain(z), ps.velocities(z)
+                                     lambda z: point_verdict(problem, ps.to_domain(z), ps.velocities(z),
+                                                             ps.headings(z)), tol=s.tol)
+        paths, velocities, headings = ps.to_domain(z), ps.velocities(z), ps.headings(z)
         if not verdict.feasible and problem.end is None and problem.motion is None:
             paths = contracted(problem, paths)
             verdict = point_verdict(problem, paths)
@@ -289,11 +376,13 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     metrics = trajectory_metrics(problem.targets, problem.weights, paths, problem.sigma,
                                  compressed=problem.compressed)
     metrics.update(solver_metrics(problem, res, verdict, rounds, seconds))
-    if problem.motion is not None:
+    if velocities is not None:
         metrics.update(motion_metrics(velocities, problem.dt))
+    if headings is not None:
+        metrics.update(arc_metrics(paths, headings, problem.dt))
     if problem.airspace is not None:
         metrics.update(airspace_metrics(problem.airspace, paths), samples_excluded=problem.samples_excluded)
-    return Plan(trajectory=Trajectory("point", paths, problem.dt, velocities), problem=problem, metrics=metrics,
+    return Plan(trajectory=Trajectory("point", paths, problem.dt, velocities, headings), problem=problem, metrics=metrics,
                 config=problem.config())
 
 
@@ -301,7 +390,7 @@ def _reach(problem: PlanProblem) -> float:
     """How far a path can go over the horizon: T - 1 steps, and for a double integrator no farther than
     accelerating for half the time and braking for the other half."""
     reach = (problem.horizon - 1) * problem.step
-    if problem.motion is not None:
+    if problem.motion is not None and problem.motion.kind == "double-integrator":
         reach = min(reach, problem.motion.max_accel * ((problem.horizon - 1) * problem.dt) ** 2 / 4)
     return reach
 
@@ -318,3 +407,12 @@ def airspace_metrics(space: Airspace, paths: np.ndarray) -> dict:
     d = paths.shape[2]
     r, _, _ = lowest_on_segments(space.room, paths[:, :-1].reshape(-1, d), paths[:, 1:].reshape(-1, d))
     return {"min_room": float(r.min())}
+
+
+def arc_metrics(paths: np.ndarray, headings: np.ndarray, dt: float) -> dict:
+    """A unicycle's largest arc speed (length/s), turn rate (rad/s) and its least turn radius (a length;
+    infinite when it never turns)."""
+    s, D = arcs(paths, headings)
+    turning = np.abs(D) > 1e-12
+    return {"max_speed": float(np.max(s) / dt), "max_turn_rate": float(np.max(np.abs(D)) / dt),
+            "min_turn_radius": float(np.min(s[turning] / np.abs(D[turning]))) if turning.any() else float("inf")}

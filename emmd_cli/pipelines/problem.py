@@ -87,8 +87,9 @@ def build_problem(req: PlanRequest) -> PlanProblem:
         raise InputError(f"robot '{req.robot}' is not available (available: {', '.join(PIPELINES)})")
     camera = req.robot in defaults.CAMERA_ROBOTS
     pipeline(req.robot).check_request(req, agents)
-    if req.robot != "point" and "double-integrator" in (req.dynamics, spec.robot.dynamics):
-        raise InputError(f"--dynamics double-integrator is for the point robot, not --robot {req.robot}")
+    dynamics = req.dynamics or spec.robot.dynamics
+    if req.robot != "point" and dynamics not in (None, "kinematic"):
+        raise InputError(f"--dynamics {dynamics} is for the point robot, not --robot {req.robot}")
     check_memory(horizon, agents, req.samples or spec.sampling.count or defaults.SAMPLES, 3)
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
@@ -97,9 +98,9 @@ def build_problem(req: PlanRequest) -> PlanProblem:
     airspace = from_spec(spec, samples.domain.dim)
     excluded = 0
     if airspace is not None:
-        if req.robot != "point" or "double-integrator" in (req.dynamics, spec.robot.dynamics):
-            raise InputError("keep_out and geofence are planned for the kinematic point robot only so far "
-                             f"(not --robot {req.robot}{' with the double integrator' if req.robot == 'point' else ''})")
+        if req.robot != "point" or dynamics == "double-integrator":
+            raise InputError("keep_out and geofence are planned for the point robot (kinematic or unicycle) only "
+                             f"so far (not --robot {req.robot}{' with the double integrator' if req.robot == 'point' else ''})")
         samples, excluded = exclude(samples, airspace)
     t_load = time.perf_counter()
     check_memory(horizon, agents, len(samples.targets), samples.domain.dim)

@@ -44,9 +44,12 @@ class PlanRequest:
     cache: bool = True                 # meshes from the repaired-mesh cache (emmd_cli.domains.cache)
     time_limit: float | None = None    # seconds the solve may take (default: by problem size, emmd_cli.defaults)
     dt: float | None = None            # seconds per step (default 1; the panda's 0.1)
-    dynamics: str | None = None        # point robots: kinematic (default) or double-integrator
-    max_speed: float | None = None     # double integrator: length per second
+    dynamics: str | None = None        # point robots: kinematic (default), double-integrator or unicycle
+    max_speed: float | None = None     # double integrator, unicycle: length per second
     max_accel: float | None = None     # double integrator: length per second squared
+    max_turn_rate: float | None = None  # unicycle: radians per second
+    min_turn_radius: float | None = None  # unicycle: a length
+    reverse: bool | None = None        # unicycle: may drive backwards
 
 
 @dataclass(frozen=True)
@@ -86,14 +89,25 @@ class PandaOptions:
 
 @dataclass(frozen=True)
 class MotionOptions:
-    """A point robot's double integrator: max_speed (length/s) and max_accel (length/s^2), Euclidean;
-    end_free: no rest at the end (it always starts at rest when a start is given)."""
+    """A point robot's dynamics: ``kind`` double-integrator or unicycle; max_speed (length/s); the double
+    integrator's max_accel (length/s^2, Euclidean) and end_free (no rest at the end; it always starts at
+    rest when a start is given); the unicycle's max_turn_rate (rad/s), min_turn_radius (a length; 0: none),
+    reverse (may drive backwards) and start_heading (radians, or None: free)."""
 
+    kind: str
     max_speed: float
-    max_accel: float
+    max_accel: float = 0.0
     end_free: bool = False
+    max_turn_rate: float = 0.0
+    min_turn_radius: float = 0.0
+    reverse: bool = False
+    start_heading: float | None = None
 
     def as_dict(self) -> dict:
+        if self.kind == "unicycle":
+            return {"dynamics": "unicycle", "max_speed": self.max_speed, "max_turn_rate": self.max_turn_rate,
+                    "min_turn_radius": self.min_turn_radius, "reverse": self.reverse,
+                    "start_heading": self.start_heading}
         return {"dynamics": "double-integrator", "max_speed": self.max_speed, "max_accel": self.max_accel,
                 "end_free": self.end_free}
 

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from emmd_cli.geometry import lie
+from emmd_cli.geometry.arcs import arcs, sagitta
 from emmd_cli.geometry.zones import lowest_on_segments
 
 
@@ -145,6 +146,39 @@ def check_airspace(P: np.ndarray, space, scale: float, agent: int = 0) -> list[V
     return [Violation("keep_out" if name != "geofence" else "geofence", int(t), float(max(depth[t] / scale, 1e-12)),
                       float(-depth[t]), 0.0, agent, name)
             for name, hit in space.breaches(A, B) for t in np.flatnonzero(hit)]
+
+
+def check_arcs(P: np.ndarray, th: np.ndarray, dt: float, motion, scale: float, room=None,
+               agent: int = 0) -> list[Violation]:
+    """A unicycle's positions P (T, 2) and headings th (T,): every step an arc (the chord along the mean
+    heading, within tolerance in step bounds ``scale``), its speed, turn rate and radius, no reverse unless
+    allowed, a fixed start heading, and (``room``: X -> (r, grad), the zones, fence and box) every arc
+    certified clear: the lowest room on its chord at least its sagitta (the arc stays that close to the
+    chord), so a breach is never missed."""
+    C, D = np.diff(P, axis=0), np.diff(th)
+    phi = 0.5 * (th[:-1] + th[1:])
+    lateral = np.abs(C[:, 0] * -np.sin(phi) + C[:, 1] * np.cos(phi)) / scale
+    s, _ = arcs(P, th)
+    out = _records("arc", lateral, lateral * scale, 0.0, agent)
+    speed = s / dt
+    out += _records("speed", speed / motion.max_speed - 1.0, speed, motion.max_speed, agent)
+    rate = np.abs(D) / dt
+    out += _records("turn_rate", rate / motion.max_turn_rate - 1.0, rate, motion.max_turn_rate, agent)
+    if motion.min_turn_radius > 0:
+        short = motion.min_turn_radius * np.abs(D) - s  # > 0: tighter than the least radius
+        out += _records("turn_radius", short / scale, short, motion.min_turn_radius, agent)
+    if not motion.reverse:
+        back = -(C[:, 0] * np.cos(phi) + C[:, 1] * np.sin(phi)) / scale
+        out += _records("reverse", back, back * scale, 0.0, agent)
+    if motion.start_heading is not None:
+        out += _records("start_heading", np.array([abs(th[0] - motion.start_heading)]), th[:1], motion.start_heading,
+                        agent)
+    if room is not None:
+        r = lowest_on_segments(room, P[:-1], P[1:])[0]
+        short = sagitta(C, D) - r
+        out += [Violation("keep_out", int(t), float(max(short[t] / scale, 1e-12)), float(r[t]), 0.0, agent,
+                          "arc") for t in np.flatnonzero(short > 0)]
+    return out
 
 
 def check_turns(R: np.ndarray, bound: float) -> list[Violation]:

@@ -83,8 +83,8 @@ def test_csv_round_trip_keeps_dt(di_plan, tmp_path):
 
 
 @pytest.mark.parametrize("args,needle", [
-    (["--max-speed", "1"], "double integrator"),
-    (["--max-accel", "1"], "double integrator"),
+    (["--max-speed", "1"], "double-integrator"),
+    (["--max-accel", "1"], "double-integrator"),
     (["--dynamics", "double-integrator", "--dt", "0"], "dt"),
     (["--dynamics", "double-integrator", "--max-speed", "-1"], "max-speed"),
     (["--dynamics", "double-integrator", "--max-accel", "1e-300"], "cannot move"),

@@ -87,7 +87,7 @@ def test_zones_for_other_robots_are_refused_for_now(tmp_path):
     spec.write_text(yaml.safe_dump({"keep_out": [{"box": {"lo": [0, 0, 0], "hi": [0.1, 0.1, 0.1]}}]}))
     r = CliRunner().invoke(app, ["plan", "bunny", "--robot", "drone", "--spec", str(spec), "-T", "10", "-q",
                                  "-o", str(tmp_path / "o.csv")])
-    assert r.exit_code == 2 and "kinematic point robot" in r.output
+    assert r.exit_code == 2 and "point robot" in r.output
 
 
 def test_evaluate_reports_breaches_and_motion(plans, tmp_path):

@@ -49,6 +49,20 @@ def point_zones(rng):
     return robot, z, feasible, EMMD(rng.normal(size=(30, 2)), np.full(30, 1 / 30), 0.5)
 
 
+def unicycle(rng, radius=0.3):
+    from emmd_cli.geometry.airspace import Airspace
+    from emmd_cli.geometry.zones import Box
+    from emmd_cli.robots.unicycle import UnicycleRobot
+
+    space = Airspace(zones=(Box(np.array([2.0, 2.0]), np.array([3.0, 3.0])),))
+    robot = UnicycleRobot(agents=2, horizon=6, step=0.3, turn=0.6, radius=radius, start=np.zeros((2, 2)),
+                          start_heading=np.zeros(2), room=space.room, room_margin=0.02, smoothness=0.1)
+    feasible = np.zeros((2, 6, 3))
+    feasible[..., 0] = np.linspace(0.0, 1.0, 6)  # straight along x at heading 0
+    z = feasible + 0.1 * rng.normal(size=feasible.shape)
+    return robot, z.ravel(), feasible.ravel(), EMMD(rng.normal(size=(30, 2)), np.full(30, 1 / 30), 0.5)
+
+
 def double_integrator(rng, end_free=False):
     robot = DoubleIntegratorRobot(agents=2, horizon=6, dim=2, dt=0.5, step=0.4, accel=0.2, start=np.zeros((2, 2)),
                                   end=None if end_free else np.full((2, 2), 0.3), end_free=end_free,
@@ -100,7 +114,8 @@ def panda(rng):
     return robot, z, np.tile(READY, 5), PoseEMMD(W * 0.5, V, p, 2.0, 0.5)
 
 
-ROBOTS = {"point": point, "point-free": point_free, "point-zones": point_zones, "double-integrator": double_integrator,
+ROBOTS = {"point": point, "point-free": point_free, "point-zones": point_zones, "unicycle": unicycle,
+          "unicycle-no-radius": lambda r: unicycle(r, 0.0), "double-integrator": double_integrator,
           "double-integrator-end-free": lambda r: double_integrator(r, True), "drone": drone, "drone-fixed-start": lambda r: drone(r, True),
           "drone-se3": drone_se3, "panda": panda}
 
@@ -111,7 +126,10 @@ def case(request, rng):
 
 
 def _free(robot, z, rng):
-    """Decision variables that move: the chain rule gives them a gradient."""
+    """Decision variables that move: the chain rule gives them a gradient (all of a unicycle's: its headings
+    are no part of the poses, and none of its variables is held fixed)."""
+    if type(robot).__name__ == "UnicycleRobot":
+        return np.ones(z.shape, dtype=bool)
     P, R = robot.poses(z)
     g = robot.chain(z, rng.normal(size=P.shape), None if R is None else rng.normal(size=(len(P), 3)))
     return g != 0
