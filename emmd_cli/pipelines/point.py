@@ -27,13 +27,14 @@ from emmd_cli.solver.optimize import OptimizeResult, Stage, emmd_cost
 from emmd_cli.pipelines.report import solver_metrics
 from emmd_cli.pipelines.types import MotionOptions, Plan, PlanProblem
 from emmd_cli.solver.restoration import restore
+from emmd_cli.geometry.spline import curve_points
 from emmd_cli.robots.double_integrator import DoubleIntegratorRobot, control_points, knots
 from emmd_cli.robots.point import PointRobot
 from emmd_cli.geometry.arcs import arcs
 from emmd_cli.robots.unicycle import UnicycleRobot
 from emmd_cli.trajectory import Trajectory
-from emmd_cli.solver.verdict import (Verdict, check_accelerations, check_airspace, check_arcs, check_box, check_finite,
-                                    check_fixed, check_speeds, check_steps, judge)
+from emmd_cli.solver.verdict import (Verdict, check_accelerations, check_airspace, check_arcs, check_box,
+                                    check_curve_room, check_finite, check_fixed, check_speeds, check_steps, judge)
 
 
 def per_agent(value, agents: int, dim: int, what: str) -> np.ndarray | None:
@@ -214,7 +215,8 @@ def setup(targets, weights, sigma: float, step: float, horizon: int, agents: int
                           internal_targets=W)
     di = DoubleIntegratorRobot(agents=agents, horizon=horizon, dim=robot.dim, dt=dt, step=keep * robot.step,
                                accel=keep * motion.max_accel * dt * dt / scale, start=robot.start, end=robot.end,
-                               end_free=motion.end_free, lo=lo, hi=hi, smoothness=smoothness)
+                               end_free=motion.end_free, lo=lo, hi=hi, smoothness=smoothness, room=room,
+                               room_margin=robot.room_margin)
     C0 = control_points(X0)
     if lo is not None:
         C0 = np.clip(C0, lo, hi)
@@ -317,7 +319,9 @@ def point_verdict(problem: PlanProblem, paths: np.ndarray, velocities: np.ndarra
                 checks.append(check_fixed("at rest", V[t] * problem.dt, np.zeros_like(V[t]), problem.step, t, a))
     for a, P in enumerate(paths):
         checks.append(check_steps(P, problem.step, a))
-        if problem.airspace is not None:
+        if problem.airspace is not None and velocities is not None:  # the curve between the knots
+            checks.append(check_curve_room(P, velocities[a], problem.dt, problem.airspace.room, problem.step, a))
+        elif problem.airspace is not None and headings is None:      # straight segments (arcs: check_arcs)
             checks.append(check_airspace(P, problem.airspace, problem.step, a))
         if problem.bounds is not None:
             checks.append(check_box(P, *problem.bounds, a))
@@ -381,7 +385,8 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     if headings is not None:
         metrics.update(arc_metrics(paths, headings, problem.dt))
     if problem.airspace is not None:
-        metrics.update(airspace_metrics(problem.airspace, paths), samples_excluded=problem.samples_excluded)
+        metrics.update(airspace_metrics(problem.airspace, paths, velocities, problem.dt),
+                       samples_excluded=problem.samples_excluded)
     return Plan(trajectory=Trajectory("point", paths, problem.dt, velocities, headings), problem=problem, metrics=metrics,
                 config=problem.config())
 
@@ -401,10 +406,16 @@ def motion_metrics(velocities: np.ndarray, dt: float) -> dict:
             "max_accel": float(np.max(np.linalg.norm(np.diff(velocities, axis=1), axis=2) / dt, initial=0.0))}
 
 
-def airspace_metrics(space: Airspace, paths: np.ndarray) -> dict:
+def airspace_metrics(space: Airspace, paths: np.ndarray, velocities: np.ndarray | None = None,
+                     dt: float = 1.0) -> dict:
     """The nearest approach of the paths to the zones and the fence (the smallest room along every
-    segment, in domain units; negative: inside a zone or outside the fence)."""
+    segment, or at 17 points of every step of a double integrator's curve; in domain units; negative:
+    inside a zone or outside the fence)."""
     d = paths.shape[2]
+    if velocities is not None:
+        C = np.concatenate([paths[:, :1] - 0.5 * dt * velocities[:, :1], paths + 0.5 * dt * velocities], axis=1)
+        on = curve_points(C, np.linspace(0.0, 1.0, 17))
+        return {"min_room": float(space.room(on.reshape(-1, d))[0].min())}
     r, _, _ = lowest_on_segments(space.room, paths[:, :-1].reshape(-1, d), paths[:, 1:].reshape(-1, d))
     return {"min_room": float(r.min())}
 

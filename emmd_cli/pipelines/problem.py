@@ -98,9 +98,9 @@ def build_problem(req: PlanRequest) -> PlanProblem:
     airspace = from_spec(spec, samples.domain.dim)
     excluded = 0
     if airspace is not None:
-        if req.robot != "point" or dynamics == "double-integrator":
-            raise InputError("keep_out and geofence are planned for the point robot (kinematic or unicycle) only "
-                             f"so far (not --robot {req.robot}{' with the double integrator' if req.robot == 'point' else ''})")
+        if req.robot != "point":
+            raise InputError(f"keep_out and geofence are planned for the point robot only so far (not --robot "
+                             f"{req.robot})")
         samples, excluded = exclude(samples, airspace)
     t_load = time.perf_counter()
     check_memory(horizon, agents, len(samples.targets), samples.domain.dim)

@@ -18,15 +18,22 @@ whole curve in the box. Constraints, scaled by their bounds (l = vmax dt, alpha 
 - start at rest: (c_0 - start) / l = (c_1 - start) / l = 0; end at rest: (c_T - c_{T-1}) / l = 0 unless
   ``end_free``; end position: (p_{T-1} - end) / l = 0.
 
+- room (zones, fence): the room at ROOM_POINTS points of each step's piece of curve at least l / 16: the
+  speed is at most vmax, so the points are at most l / 8 apart along the curve and the Lipschitz bound
+  keeps the whole curve clear (as :class:`emmd_cli.robots.point.PointRobot` does for segments).
+
 Running cost: ``smoothness * sum_k |c_{k+1} - c_k|^2``. Implements :class:`emmd_cli.robots.Robot`.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
+from emmd_cli.geometry.spline import curve_points, curve_weights
+from emmd_cli.robots.point import ROOM_U
 from emmd_cli.solver.problem import no_constraint
 
 
@@ -70,10 +77,17 @@ class DoubleIntegratorRobot:
     hi: np.ndarray | None = None
     smoothness: float = 0.0
     projection_rounds: int = 1
+    room: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None  # internal X -> (r, grad)
+    room_margin: float = 0.0
 
     @property
     def shape(self) -> tuple[int, int, int]:
         return (self.agents, self.horizon + 1, self.dim)
+
+    def _room(self, C: np.ndarray):
+        on = curve_points(C, ROOM_U)
+        r, g = self.room(on.reshape(-1, self.dim))
+        return r.reshape(on.shape[:-1]), g.reshape(on.shape)
 
     def controls(self, z: np.ndarray) -> np.ndarray:
         return z.reshape(self.shape)
@@ -157,6 +171,9 @@ class DoubleIntegratorRobot:
         nb = C.size if self.lo is not None else 0
         if nb:
             parts += [((self.lo - C) / self.step).ravel(), ((C - self.hi) / self.step).ravel()]
+        if self.room is not None:
+            r, gr = self._room(C)
+            parts.append(((self.room_margin - r) / self.step).ravel())
 
         def vjp(v):
             out = np.zeros(self.shape)
@@ -170,6 +187,11 @@ class DoubleIntegratorRobot:
             if nb:
                 k = ns + na
                 out += (v[k + nb:k + 2 * nb] - v[k:k + nb]).reshape(self.shape) / self.step
+            if self.room is not None:
+                g = (-v[ns + na + 2 * nb:] / self.step).reshape(r.shape)[..., None] * gr  # (A, T - 1, K, d)
+                B = curve_weights(ROOM_U)
+                for j in range(3):
+                    out[:, j:self.horizon - 1 + j] += np.einsum("atkd,k->atd", g, B[:, j])
             return out.ravel()
 
         return np.concatenate(parts), vjp
@@ -184,4 +206,6 @@ class DoubleIntegratorRobot:
         v += [np.max(np.linalg.norm(r, axis=1)) / self.step for r, _ in self._fixed(C)]
         if self.lo is not None:
             v.append(np.max(np.maximum(self.lo - C, C - self.hi)) / self.step)
+        if self.room is not None:
+            v.append(np.max(self.room_margin - self._room(C)[0]) / self.step)
         return float(max(0.0, *v))

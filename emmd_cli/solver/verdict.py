@@ -27,6 +27,7 @@ import numpy as np
 
 from emmd_cli.geometry import lie
 from emmd_cli.geometry.arcs import arcs, sagitta
+from emmd_cli.geometry.spline import curve_points
 from emmd_cli.geometry.zones import lowest_on_segments
 
 
@@ -179,6 +180,26 @@ def check_arcs(P: np.ndarray, th: np.ndarray, dt: float, motion, scale: float, r
         out += [Violation("keep_out", int(t), float(max(short[t] / scale, 1e-12)), float(r[t]), 0.0, agent,
                           "arc") for t in np.flatnonzero(short > 0)]
     return out
+
+
+CURVE_POINTS = 17  # points per step where a double integrator's curve is certified clear
+
+
+def check_curve_room(P: np.ndarray, V: np.ndarray, dt: float, room, scale: float, agent: int = 0) -> list[Violation]:
+    """A double integrator's curve (knot positions P (T, d), velocities V (T, d)) kept out of the zones and in
+    the fence: its pieces rebuilt from the control points c_k = p_k - v_k dt / 2, c_{k+1} = p_k + v_k dt / 2,
+    and each certified clear when the room at CURVE_POINTS points is at least half their greatest spacing
+    along the curve (the speed is linear in time, so at most dt max(|v_k|, |v_k+1|) / 16 apart): the
+    Lipschitz bound, which never passes a breach."""
+    C = np.vstack([P[:1] - 0.5 * dt * V[:1], P + 0.5 * dt * V])[None]
+    u = np.linspace(0.0, 1.0, CURVE_POINTS)
+    on = curve_points(C, u)[0]                                         # (T - 1, K, d)
+    r = room(on.reshape(-1, P.shape[1]))[0].reshape(on.shape[:-1]).min(axis=1)
+    speed = np.linalg.norm(V, axis=1)
+    need = 0.5 * dt * np.maximum(speed[:-1], speed[1:]) / (CURVE_POINTS - 1)
+    short = need - r
+    return [Violation("keep_out", int(t), float(max(short[t] / scale, 1e-12)), float(r[t]), 0.0, agent, "curve")
+            for t in np.flatnonzero(short > 0)]
 
 
 def check_turns(R: np.ndarray, bound: float) -> list[Violation]:

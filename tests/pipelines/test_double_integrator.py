@@ -97,3 +97,28 @@ def test_bad_dynamics_options_exit_2(spec, tmp_path, args, needle):
     assert r.exit_code == 2, r.output
     assert needle in r.output and "Traceback" not in r.output
     assert not out.exists()
+
+
+def test_zones_keep_the_whole_curve_clear():
+    """The double integrator in the yard: the curve between the knots (rebuilt from the CSV's positions and
+    velocities) stays out of every zone and inside the fence by shapely, on 64 points per step."""
+    import shapely
+
+    from emmd_cli.spec import load_spec
+
+    p = plan(PlanRequest(spec="obstacles_2d", horizon=150, samples=800, max_iter=400, dynamics="double-integrator",
+                         max_speed=1.0, max_accel=0.5))
+    assert p.feasible, p.metrics["verdict"]
+    data = np.loadtxt(io.StringIO(trajectory_csv(p.trajectory)), delimiter=",", skiprows=1)
+    P, V = data[:, 1:3], data[:, 3:5]
+    C = np.vstack([P[:1] - 0.5 * V[:1], P + 0.5 * V])  # dt = 1
+    u = np.linspace(0, 1, 64)[:, None]
+    spec = load_spec("obstacles_2d")
+    zones = [shapely.box(*z.box.lo, *z.box.hi) if z.box is not None else shapely.Polygon(z.prism.polygon)
+             for z in spec.keep_out]
+    fence = shapely.Polygon(spec.geofence.polygon)
+    for k in range(len(P) - 1):
+        pts = 0.5 * (1 - u) ** 2 * C[k] + 0.5 * (1 + 2 * u - 2 * u * u) * C[k + 1] + 0.5 * u * u * C[k + 2]
+        line = shapely.LineString(pts)
+        assert all(line.intersection(z).length == 0 for z in zones) and fence.covers(line), k
+    assert np.linalg.norm(np.diff(V, axis=0), axis=1).max() <= 0.5 * (1 + 1e-6)

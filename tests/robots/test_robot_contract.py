@@ -64,9 +64,14 @@ def unicycle(rng, radius=0.3):
 
 
 def double_integrator(rng, end_free=False):
+    from emmd_cli.geometry.airspace import Airspace
+    from emmd_cli.geometry.zones import Box
+
+    space = Airspace(zones=(Box(np.array([3.0, 3.0]), np.array([4.0, 4.0])),))
     robot = DoubleIntegratorRobot(agents=2, horizon=6, dim=2, dt=0.5, step=0.4, accel=0.2, start=np.zeros((2, 2)),
                                   end=None if end_free else np.full((2, 2), 0.3), end_free=end_free,
-                                  lo=-np.ones(2), hi=2 * np.ones(2), smoothness=0.1)
+                                  lo=-np.ones(2), hi=2 * np.ones(2), smoothness=0.1, room=space.room,
+                                  room_margin=0.02)
     still = np.zeros((2, 7, 2))
     if not end_free:  # rest, one gentle move to the end, rest
         still[:, 3:] = 0.3
