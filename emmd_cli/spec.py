@@ -112,18 +112,26 @@ class PrismSpec(_Strict):
         return self
 
 
+class MeshZoneSpec(_Strict):
+    """A mesh file (relative to the spec) whose body, grown by ``clearance`` (a length), is kept out of."""
+
+    file: str
+    clearance: float = Field(0.0, ge=0)
+
+
 class KeepOutSpec(_Strict):
-    """One keep-out zone: exactly one of ``box``, ``cylinder`` or ``prism``."""
+    """One keep-out zone: exactly one of ``box``, ``cylinder``, ``prism`` or ``mesh``."""
 
     box: BoxSpec | None = None
     cylinder: CylinderSpec | None = None
     prism: PrismSpec | None = None
+    mesh: MeshZoneSpec | None = None
 
     @model_validator(mode="after")
     def _one(self):
-        given = [k for k in ("box", "cylinder", "prism") if getattr(self, k) is not None]
+        given = [k for k in ("box", "cylinder", "prism", "mesh") if getattr(self, k) is not None]
         if len(given) != 1:
-            raise ValueError("a keep_out zone needs exactly one of 'box', 'cylinder' or 'prism'")
+            raise ValueError("a keep_out zone needs exactly one of 'box', 'cylinder', 'prism' or 'mesh'")
         return self
 
 

@@ -14,7 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from emmd_cli.errors import InputError
-from emmd_cli.geometry.zones import Box, Cylinder, Prism, Zone, check_polygon, polygon_leaves
+from emmd_cli.geometry.proximity import MeshQuery
+from emmd_cli.geometry.zones import Box, Cylinder, MeshZone, Prism, Zone, check_polygon, polygon_leaves
 
 
 @dataclass(frozen=True)
@@ -46,6 +47,9 @@ class Airspace:
             elif isinstance(z, Cylinder):
                 a = np.linspace(0.0, 2.0 * np.pi, 64, endpoint=False)
                 ring = z.center + z.radius * np.stack([np.cos(a), np.sin(a)], axis=1)
+            elif isinstance(z, MeshZone):  # its footprint's bounding box, grown by the clearance
+                lo, hi = z.query.V[:, :2].min(axis=0) - z.clearance, z.query.V[:, :2].max(axis=0) + z.clearance
+                ring = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
             else:
                 ring = z.polygon
             out.append(("keep_out", ring))
@@ -76,8 +80,9 @@ class Airspace:
         return leaves
 
 
-def from_spec(spec, dim: int) -> Airspace | None:
-    """The spec's zones and fence for a domain of ``dim`` dimensions (None when it has neither)."""
+def from_spec(spec, dim: int, load_mesh=None) -> Airspace | None:
+    """The spec's zones and fence for a domain of ``dim`` dimensions (None when it has neither);
+    ``load_mesh(path) -> (vertices, faces)`` reads a mesh zone's file (a path relative to the spec)."""
     if not spec.keep_out and spec.geofence is None:
         return None
     if dim not in (2, 3):
@@ -89,6 +94,11 @@ def from_spec(spec, dim: int) -> Airspace | None:
             if len(z.box.lo) != dim:
                 raise InputError(f"{what}.box: expected {dim} coordinates, got {len(z.box.lo)}")
             zones.append(Box(np.asarray(z.box.lo, float), np.asarray(z.box.hi, float)))
+        elif z.mesh is not None:
+            if dim != 3 or load_mesh is None:
+                raise InputError(f"{what}.mesh: a mesh zone needs a 3-D domain")
+            V, F = load_mesh(spec.resolve(z.mesh.file))
+            zones.append(MeshZone(MeshQuery(V, F), float(z.mesh.clearance)))
         elif z.cylinder is not None:
             if dim != 3:
                 raise InputError(f"{what}.cylinder: a cylinder needs a 3-D domain (use a prism in the plane)")

@@ -6,7 +6,8 @@ Shapes (each a closed set; a path keeps out of a zone's interior and inside the 
 - :class:`Box` ``lo, hi`` (d,): axis-aligned;
 - :class:`Cylinder` ``center`` (2,), ``radius``, ``z = (z0, z1)``: vertical, 3-D;
 - :class:`Prism` ``polygon`` (n, 2) (simple, either orientation, not necessarily convex), ``z = (z0, z1)``
-  or None: a vertical extrusion in 3-D, or the polygon itself in the plane.
+  or None: a vertical extrusion in 3-D, or the polygon itself in the plane;
+- :class:`MeshZone` a mesh's body grown by a clearance (3-D; exact triangle distances and winding numbers).
 
 ``signed(X) -> (d, grad)``: the signed distance (positive outside, negative inside; exact for boxes
 and prisms, and for cylinders away from their rims, where it is the usual box-like combination of the
@@ -197,7 +198,27 @@ class Cylinder:
         return np.maximum(t0, lo) < np.minimum(t1, hi)
 
 
-Zone = Box | Cylinder | Prism
+@dataclass(frozen=True)
+class MeshZone:
+    """A mesh's body and everything within ``clearance`` of its surface (3-D): ``query`` a
+    :class:`emmd_cli.geometry.proximity.MeshQuery` (exact distances to the triangles, winding numbers)."""
+
+    query: object
+    clearance: float = 0.0
+
+    @property
+    def dim(self) -> int:
+        return 3
+
+    def signed(self, X):
+        d, g = self.query.signed(X)
+        return d - self.clearance, g
+
+    def segments_meet(self, A, B):
+        return (self.query.segments(A, B)[0] < self.clearance) | self.query.inside(A)
+
+
+Zone = Box | Cylinder | Prism | MeshZone
 
 
 def check_polygon(poly, what: str) -> np.ndarray:

@@ -19,6 +19,7 @@ import numpy as np
 
 from emmd_cli import defaults
 from emmd_cli.compress import compress
+from emmd_cli.domains.load import load_input
 from emmd_cli.errors import InputError, positive
 from emmd_cli.geometry.airspace import from_spec
 from emmd_cli.initial import auto_bandwidth, moment_bandwidth
@@ -65,6 +66,14 @@ def check_memory(horizon: int, agents: int, samples: int, dim: int) -> None:
                          "--agents or --samples")
 
 
+def _zone_mesh(path: str) -> tuple[np.ndarray, np.ndarray]:
+    """A keep-out zone's mesh, loaded and repaired as an input mesh is (InputError if it is not one)."""
+    dom = load_input(path, 1, np.random.default_rng(0))
+    if dom.mesh is None:
+        raise InputError(f"{path}: a keep_out mesh must be a surface mesh with faces")
+    return dom.mesh
+
+
 def exclude(samples, airspace):
     """The samples with zero weight where the airspace forbids them (inside a keep-out zone, outside the
     fence), and how many those are; InputError when none is left."""
@@ -95,7 +104,7 @@ def build_problem(req: PlanRequest) -> PlanProblem:
     rng = np.random.default_rng(seed)
     samples = build_samples(req, spec, rng)
     extent = check_scale(samples)
-    airspace = from_spec(spec, samples.domain.dim)
+    airspace = from_spec(spec, samples.domain.dim, _zone_mesh)
     excluded = 0
     if airspace is not None:
         if req.robot != "point":

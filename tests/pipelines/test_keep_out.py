@@ -106,3 +106,45 @@ def test_evaluate_reports_breaches_and_motion(plans, tmp_path):
         steps = np.linalg.norm(np.diff(p.trajectory.states[0], axis=0), axis=1)
         assert m["max_speed"] == pytest.approx(steps.max()) and m["max_speed_bound"] == 1.0
         assert m["dt"] == 1.0 and m["duration_s"] == 79
+
+
+def test_a_mesh_zone_in_3d_is_kept_by_exact_triangle_distances(tmp_path):
+    """A cube mesh grown by a clearance between two hot spots in a 3-D box: every segment stays at least the
+    clearance from the cube's triangles by benchmarks/independent_check.py (brute force, no planner code)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / "independent_check.py"
+    spec_ = importlib.util.spec_from_file_location("independent_check", path)
+    ic = importlib.util.module_from_spec(spec_)
+    spec_.loader.exec_module(ic)
+    V = np.array([[x, y, z] for x in (0.4, 0.6) for y in (0.0, 1.0) for z in (0.0, 1.0)], float)
+    F = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1], [2, 3, 7], [2, 7, 6],
+                  [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]])
+    obj = tmp_path / "slab.obj"
+    obj.write_text("".join(f"v {x} {y} {z}\n" for x, y, z in V) + "".join(f"f {a+1} {b+1} {c+1}\n" for a, b, c in F))
+    spec = _spec(tmp_path, {"domain": {"box": {"lo": [0, 0, 0], "hi": [1, 1, 1.5]}},
+                            "utility": [{"type": "gaussian", "center": [0.2, 0.5, 0.5], "sigma": 0.08},
+                                        {"type": "gaussian", "center": [0.8, 0.5, 0.5], "sigma": 0.08}],
+                            "keep_out": [{"mesh": {"file": "slab.obj", "clearance": 0.03}}]})
+    p = plan(PlanRequest(spec=spec, horizon=80, samples=1000, max_iter=300))
+    assert p.feasible, p.metrics["verdict"]
+    P = p.trajectory.states[0]
+    d = ic.segments_mesh_distance(P[:-1], P[1:], V, F)
+    assert d.min() >= 0.03 * (1 - 1e-9)
+    assert not np.any(ic.winding_number(P, V, F) > 0.5)
+    crosses = P[:, 0] > 0.6
+    assert crosses.any() and (~crosses).any()  # it visits both hot spots: over or around the slab
+
+
+@pytest.mark.parametrize("extra,needle", [
+    ({"keep_out": [{"mesh": {"file": "missing.stl"}}]}, "missing.stl"),
+    ({"keep_out": [{"mesh": {"file": "cloud.csv"}}]}, "surface mesh"),
+])
+def test_bad_mesh_zones_exit_2(tmp_path, extra, needle):
+    (tmp_path / "cloud.csv").write_text("x,y,z\n0,0,0\n1,0,0\n0,1,0\n0,0,1\n")
+    spec = _spec(tmp_path, {"domain": {"box": {"lo": [0, 0, 0], "hi": [1, 1, 1]}}, "utility": [], **extra})
+    out = tmp_path / "out.csv"
+    r = CliRunner().invoke(app, ["plan", "--spec", spec, "-T", "10", "-q", "-o", str(out)])
+    assert r.exit_code == 2, r.output
+    assert needle in r.output and "Traceback" not in r.output and not out.exists()
