@@ -13,7 +13,9 @@ OPTIONAL = ("matplotlib", "mpl_toolkits", "fast_tsp", "robust_laplacian", "distr
             "emmd_cli.baselines.tsp",
             "scipy.stats",  # not optional, but 0.3 s to import: only box domains pay it, not every start-up
             "emmd_cli.domains.mesh")  # trimesh, 0.6-1.7 s to import: only a mesh missing from the cache pays it
-LAZY_MODULES = {"emmd_cli.cli.app"}  # the CLI layer imports lazily so that `emmd --help` stays fast
+# the CLI layer imports lazily so that `emmd --help` stays fast; the airspace imports the exact mesh
+# geometry (libigl) only for a spec with a mesh zone, so that a point robot's plan does not pay for it
+LAZY_MODULES = {"emmd_cli.cli.app", "emmd_cli.geometry.airspace"}
 
 
 def modules() -> dict[str, Path]:

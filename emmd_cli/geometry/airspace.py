@@ -14,7 +14,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from emmd_cli.errors import InputError
-from emmd_cli.geometry.proximity import MeshQuery
 from emmd_cli.geometry.zones import Box, Cylinder, MeshZone, Prism, Zone, check_polygon, polygon_leaves
 
 
@@ -97,6 +96,8 @@ def from_spec(spec, dim: int, load_mesh=None) -> Airspace | None:
         elif z.mesh is not None:
             if dim != 3 or load_mesh is None:
                 raise InputError(f"{what}.mesh: a mesh zone needs a 3-D domain")
+            from emmd_cli.geometry.proximity import MeshQuery  # libigl: only when a spec has a mesh zone
+
             V, F = load_mesh(spec.resolve(z.mesh.file))
             zones.append(MeshZone(MeshQuery(V, F), float(z.mesh.clearance)))
         elif z.cylinder is not None:
