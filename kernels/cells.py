@@ -41,6 +41,8 @@ def grid(X3: np.ndarray, h: float) -> Grid:
     than CELLS_PER_POINT x N cells)."""
     lo = X3.min(axis=0)
     span = X3.max(axis=0) - lo
+    if not np.all(np.isfinite(span)):  # no cell side would ever fit (the loop below would not end)
+        raise FloatingPointError("the points are not all finite")
     cap = max(CELLS_PER_POINT * len(X3), 1)
     while True:
         fdims = np.floor(span / h) + 1.0

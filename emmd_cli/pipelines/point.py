@@ -90,7 +90,8 @@ def build(problem: PlanProblem, spec, req) -> PlanProblem:
 MOTION_KEYS = {"double-integrator": ("max_speed", "max_accel", "end_free"),
                "unicycle": ("max_speed", "max_turn_rate", "min_turn_radius", "reverse")}
 UNICYCLE_TURN = 0.5 * np.pi  # radians per step a unicycle may turn by default (--max-turn-rate: per second)
-MAX_TURN_STEP = 0.9 * np.pi  # and at most (an arc's length formula is singular at a full turn)
+MAX_TURN_STEP = 0.9 * np.pi  # and at most (an arc's length formula is singular at a full turn) ...
+MIN_TURN_STEP = 1e-9         # ... and at least (its squared bound scales a constraint)
 
 
 def _motion(problem: PlanProblem, spec, req) -> PlanProblem:
@@ -128,6 +129,9 @@ def _motion(problem: PlanProblem, spec, req) -> PlanProblem:
         if problem.domain.dim != 2:
             raise InputError(f"the unicycle drives in the plane: the domain is {problem.domain.dim}-D")
         rate = positive("max-turn-rate", req.max_turn_rate) or spec.robot.max_turn_rate or UNICYCLE_TURN / dt
+        if not rate * dt >= MIN_TURN_STEP:
+            raise InputError(f"--max-turn-rate x --dt is {rate * dt:.3g} rad per step, under {MIN_TURN_STEP:g}: the "
+                             "unicycle could not turn; raise --max-turn-rate")
         radius = req.min_turn_radius if req.min_turn_radius is not None else (spec.robot.min_turn_radius or 0.0)
         if not (np.isfinite(radius) and 0 <= radius <= LENGTH_RANGE[1] * extent):
             raise InputError(f"--min-turn-radius must be a length from 0 to {LENGTH_RANGE[1]:g} x the extent, "

@@ -53,6 +53,8 @@ def emmd_cost(robot: Robot, objective, n: int) -> Cost:
     n2 = float(n * n)
 
     def cost(z):
+        if not np.all(np.isfinite(z)):  # a line search's trial past overflow: no kernel sum can take it
+            return float("inf"), np.zeros_like(z)
         P, R = robot.poses(z)
         e, gP, gD = objective.value_grad_poses(P, R)
         r, gr = robot.running_cost(z)

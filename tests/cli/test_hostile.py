@@ -259,13 +259,16 @@ def test_hostile_floats_property(cube, option, value):
             finite_output(r, out)
 
 
-@pytest.mark.parametrize("option", ["--max-speed", "--max-accel", "--dt"])
+@pytest.mark.parametrize("dynamics,option", [("double-integrator", "--max-speed"), ("double-integrator", "--max-accel"),
+                                              ("double-integrator", "--dt"), ("unicycle", "--max-speed"),
+                                              ("unicycle", "--max-turn-rate"), ("unicycle", "--min-turn-radius")])
 @pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf, 0.0, -1.0, 1e-300, 1e-200, 1e300])
-def test_hostile_dynamics_floats(tmp_path, option, value):
-    """The double integrator's speed, acceleration and time step at the edges of floating point."""
+def test_hostile_dynamics_floats(tmp_path, dynamics, option, value):
+    """The dynamics' speeds, acceleration, turn rate, radius and time step at the edges of floating point
+    (a turn rate of 1e-300 once made a kernel's grid loop for ever on overflowed points)."""
     box = write(tmp_path, "box.csv", "x,y\n" + "".join(f"{i / 7 % 1},{i / 11 % 1}\n" for i in range(200)))
     out, before = existing(tmp_path)
-    r = run("plan", box, *TINY, "--dynamics", "double-integrator", option, repr(value), "--json", "-o", out)
+    r = run("plan", box, *TINY, "--dynamics", dynamics, option, repr(value), "--json", "-o", out)
     assert r.exit_code in (0, 2, 3), f"{option} {value!r}: " + info(r)
     if r.exit_code == 2:
         bad(r, 2, [option.lstrip("-")], out, before)
