@@ -246,7 +246,8 @@ def check_polygon(poly, what: str) -> np.ndarray:
 def _edges_cross(a, b, C, D) -> np.ndarray:
     """Whether segment ab touches or crosses each segment C_j D_j (closed segments)."""
     def orient(p, q, r):
-        return np.sign((q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1]) - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0]))
+        return np.sign((q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1])
+                       - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0]))
 
     o1, o2 = orient(a, b, C), orient(a, b, D)
     o3, o4 = orient(C, D, a), orient(C, D, b)
@@ -268,7 +269,8 @@ def lowest_on_segments(signed, A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray
     of the segment), a local one in that bracket for a non-convex one."""
     n, dim = A.shape
     u = np.linspace(0.0, 1.0, SEGMENT_SAMPLES)
-    d0 = signed((A[:, None] + u[None, :, None] * (B - A)[:, None]).reshape(-1, dim))[0].reshape(n, SEGMENT_SAMPLES)
+    on = (A[:, None] + u[None, :, None] * (B - A)[:, None]).reshape(-1, dim)
+    d0 = signed(on)[0].reshape(n, SEGMENT_SAMPLES)
     best = np.argmin(d0, axis=1)
     lo, hi = u[np.maximum(best - 1, 0)], u[np.minimum(best + 1, SEGMENT_SAMPLES - 1)]
     r = 0.5 * (np.sqrt(5.0) - 1.0)

@@ -145,7 +145,7 @@ def _motion(problem: PlanProblem, spec, req) -> PlanProblem:
     return replace(problem, step=float(speed * dt), motion=motion)
 
 
-LENGTH_RANGE = (1e-12, 1e6)  # a double integrator's lengths per step, relative to the extent
+LENGTH_RANGE = (1e-12, 1e6)  # the dynamics' lengths per step, relative to the extent
 
 
 @dataclass(frozen=True)
@@ -213,7 +213,8 @@ def setup(targets, weights, sigma: float, step: float, horizon: int, agents: int
         uni = UnicycleRobot(agents=agents, horizon=horizon, step=keep * robot.step,
                             turn=keep * motion.max_turn_rate * dt, radius=motion.min_turn_radius / scale / keep,
                             reverse=motion.reverse, start=robot.start,
-                            start_heading=None if motion.start_heading is None else np.full(agents, motion.start_heading),
+                            start_heading=(None if motion.start_heading is None
+                                           else np.full(agents, motion.start_heading)),
                             room=room, room_margin=robot.room_margin, smoothness=smoothness)
         return PointSetup(robot=uni, z0=_with_headings(X0, motion.start_heading).ravel(), centre=centre, scale=scale,
                           internal_targets=W)
@@ -391,8 +392,8 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     if problem.airspace is not None:
         metrics.update(airspace_metrics(problem.airspace, paths, velocities, problem.dt),
                        samples_excluded=problem.samples_excluded)
-    return Plan(trajectory=Trajectory("point", paths, problem.dt, velocities, headings), problem=problem, metrics=metrics,
-                config=problem.config())
+    return Plan(trajectory=Trajectory("point", paths, problem.dt, velocities, headings), problem=problem,
+                metrics=metrics, config=problem.config())
 
 
 def _reach(problem: PlanProblem) -> float:

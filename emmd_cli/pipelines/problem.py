@@ -94,15 +94,13 @@ def build_problem(req: PlanRequest) -> PlanProblem:
     seed = req.seed if req.seed is not None else (spec.sampling.seed or 0)
     if req.robot not in PIPELINES:
         raise InputError(f"robot '{req.robot}' is not available (available: {', '.join(PIPELINES)})")
-    camera = req.robot in defaults.CAMERA_ROBOTS
     pipeline(req.robot).check_request(req, agents)
     dynamics = req.dynamics or spec.robot.dynamics
     if req.robot != "point" and dynamics not in (None, "kinematic"):
         raise InputError(f"--dynamics {dynamics} is for the point robot, not --robot {req.robot}")
     check_memory(horizon, agents, req.samples or spec.sampling.count or defaults.SAMPLES, 3)
     t0 = time.perf_counter()
-    rng = np.random.default_rng(seed)
-    samples = build_samples(req, spec, rng)
+    samples = build_samples(req, spec, np.random.default_rng(seed))
     extent = check_scale(samples)
     airspace = from_spec(spec, samples.domain.dim, _zone_mesh)
     excluded = 0
@@ -113,38 +111,58 @@ def build_problem(req: PlanRequest) -> PlanProblem:
         samples, excluded = exclude(samples, airspace)
     t_load = time.perf_counter()
     check_memory(horizon, agents, len(samples.targets), samples.domain.dim)
-    bw = req.bandwidth if req.bandwidth is not None else spec.bandwidth
-    if bw is None or bw in ("auto", "moments"):  # from reference samples: the same for every seed
-        ref_targets, ref_weights = reference(samples, spec, len(samples.targets))
-        if bw == "moments":
-            sigma = moment_bandwidth(ref_targets, ref_weights, agents * horizon,
-                                     2 if samples.domain.mesh is not None else samples.domain.dim)
-        else:
-            sigma = auto_bandwidth(ref_targets, ref_weights, agents * horizon, np.random.default_rng(REFERENCE_SEED))
-        if not (np.isfinite(sigma) and sigma > BANDWIDTH_RANGE[0] * extent):
-            raise InputError(f"the {'moment-matched' if bw == 'moments' else 'automatic'} bandwidth is "
-                             f"{sigma:.3g}: the samples have (almost) no spread for {agents * horizon} points; "
-                             "give --bandwidth")
-    else:
-        sigma = float(positive("bandwidth", float(bw)))
-        if not BANDWIDTH_RANGE[0] * extent <= sigma <= BANDWIDTH_RANGE[1] * extent:
-            raise InputError(f"bandwidth {sigma:g} is out of range for a domain of extent {extent:.3g} "
-                             f"(from {BANDWIDTH_RANGE[0]:g} to {BANDWIDTH_RANGE[1]:g} times the extent)")
+    sigma = _bandwidth(req, spec, samples, extent, agents * horizon)
     step = positive("max-step", req.max_step) or spec.robot.max_step or defaults.STEP_FACTOR * sigma
     step = min(step, STEP_CAP * extent)  # a longer step bound binds nothing (and would overflow when squared)
-    dim = samples.domain.dim
-    bounds = samples.domain.bounds
-    if spec.robot.bounds is not None:
-        lo, hi = np.asarray(spec.robot.bounds.lo, float), np.asarray(spec.robot.bounds.hi, float)
-        if lo.size != dim:
-            raise InputError(f"robot.bounds: expected {dim} coordinates, got {lo.size}")
-        bounds = (lo, hi)
     compressed = compress(samples.targets, samples.weights, sigma) if req.compress and req.robot == "point" else None
     kernel_count = len(samples.targets) if compressed is None else len(compressed.points)
+    problem = PlanProblem(robot=req.robot, samples=samples, sigma=float(sigma), step=float(step), horizon=horizon,
+                          agents=agents, solver=_settings(req, spec, seed, agents * horizon, kernel_count),
+                          bounds=_bounds(spec, samples), compressed=compressed,
+                          dt=float(positive("dt", req.dt) or spec.robot.dt or defaults.STEP_SECONDS),
+                          airspace=airspace, samples_excluded=excluded)
+    problem = pipeline(req.robot).build(problem, spec, req)
+    return replace(problem, seconds={"load": t_load - t0, "prepare": time.perf_counter() - t_load})
+
+
+def _bandwidth(req: PlanRequest, spec, samples, extent: float, n: int) -> float:
+    """The bandwidth asked for, or the auto / moment-matched one from reference samples (the same for
+    every seed), checked against the domain's extent."""
+    bw = req.bandwidth if req.bandwidth is not None else spec.bandwidth
+    if bw is None or bw in ("auto", "moments"):
+        ref_targets, ref_weights = reference(samples, spec, len(samples.targets))
+        if bw == "moments":
+            dim = 2 if samples.domain.mesh is not None else samples.domain.dim  # a surface is 2-D
+            sigma = moment_bandwidth(ref_targets, ref_weights, n, dim)
+        else:
+            sigma = auto_bandwidth(ref_targets, ref_weights, n, np.random.default_rng(REFERENCE_SEED))
+        if not (np.isfinite(sigma) and sigma > BANDWIDTH_RANGE[0] * extent):
+            raise InputError(f"the {'moment-matched' if bw == 'moments' else 'automatic'} bandwidth is "
+                             f"{sigma:.3g}: the samples have (almost) no spread for {n} points; give --bandwidth")
+        return float(sigma)
+    sigma = float(positive("bandwidth", float(bw)))
+    if not BANDWIDTH_RANGE[0] * extent <= sigma <= BANDWIDTH_RANGE[1] * extent:
+        raise InputError(f"bandwidth {sigma:g} is out of range for a domain of extent {extent:.3g} "
+                         f"(from {BANDWIDTH_RANGE[0]:g} to {BANDWIDTH_RANGE[1]:g} times the extent)")
+    return sigma
+
+
+def _bounds(spec, samples):
+    """The spec's robot.bounds, else those of a box domain (None for other domains)."""
+    if spec.robot.bounds is None:
+        return samples.domain.bounds
+    lo, hi = np.asarray(spec.robot.bounds.lo, float), np.asarray(spec.robot.bounds.hi, float)
+    if lo.size != samples.domain.dim:
+        raise InputError(f"robot.bounds: expected {samples.domain.dim} coordinates, got {lo.size}")
+    return lo, hi
+
+
+def _settings(req: PlanRequest, spec, seed: int, n: int, kernel_count: int) -> SolverSettings:
+    """The solver's settings from the request, the spec and the defaults (the time limit by problem size)."""
+    camera = req.robot in defaults.CAMERA_ROBOTS
     max_iter = (positive("max-iter", req.max_iter, True) or spec.solver.max_iter
                 or (defaults.MAX_ITER_CAMERA if camera else defaults.MAX_ITER))
-    n = horizon * agents
-    settings = SolverSettings(
+    return SolverSettings(
         max_iter=max_iter,
         time_limit=(positive("time-limit", req.time_limit) or min(defaults.TIME_LIMIT_MAX, defaults.TIME_LIMIT_BASE
                     + defaults.TIME_LIMIT_PER_PAIR * max_iter * (n * n + n * kernel_count))),
@@ -152,12 +170,6 @@ def build_problem(req: PlanRequest) -> PlanProblem:
         smoothness=spec.solver.smoothness if spec.solver.smoothness is not None else defaults.SMOOTHNESS,
         beta=spec.solver.beta or defaults.BETA, schedule=bool(spec.solver.schedule), seed=seed,
         restarts=(positive("restarts", req.restarts, True) or spec.solver.restarts
-                  or default_restarts(horizon * agents * kernel_count)),
+                  or default_restarts(n * kernel_count)),
         workers=positive("workers", req.workers, True) or spec.solver.workers or defaults.WORKERS,
         rtol=spec.solver.rtol if spec.solver.rtol is not None else defaults.RTOL)
-    dt = float(positive("dt", req.dt) or spec.robot.dt or defaults.STEP_SECONDS)
-    problem = PlanProblem(robot=req.robot, samples=samples, sigma=float(sigma), step=float(step), horizon=horizon,
-                          agents=agents, solver=settings, bounds=bounds, compressed=compressed, dt=dt,
-                          airspace=airspace, samples_excluded=excluded)
-    problem = pipeline(req.robot).build(problem, spec, req)
-    return replace(problem, seconds={"load": t_load - t0, "prepare": time.perf_counter() - t_load})
