@@ -24,7 +24,7 @@ from emmd_cli.metrics import max_step
 from emmd_cli.objective import SE3EMMD, PoseEMMD
 from emmd_cli.pipelines.types import CameraOptions, PlanProblem, PlanRequest
 from emmd_cli.geometry.proximity import MeshQuery, SampleQuery
-from emmd_cli.solver.verdict import Verdict, check_clearance, check_finite, judge
+from emmd_cli.solver.verdict import Verdict, check_airspace, check_clearance, check_finite, judge
 
 CLEARANCE_SAMPLES = 20_000  # dense surface samples (at least) for the clearance k-d tree
 DENSE_SEED = 2              # their seed: the same surface for every --seed
@@ -161,14 +161,29 @@ def objective(targets: np.ndarray, views: np.ndarray, weights: np.ndarray, sigma
 
 
 def verdict(problem: PlanProblem, fr: CameraFrame, P: np.ndarray, checks: list) -> Verdict:
-    """The exact verdict of camera positions P (domain units): the robot's own ``checks`` and the
-    clearance at every waypoint and along every segment."""
+    """The exact verdict of camera positions P (domain units): the robot's own ``checks``, the
+    clearance at every waypoint and along every segment, and the keep-out zones and fence."""
     checks = [check_finite(P[None]), *checks]
     low = None
     if problem.camera.clearance > 0 and np.all(np.isfinite(P)):
         records, low = check_clearance(P, fr.query, problem.camera.clearance)
         checks.append(records)
+    if problem.airspace is not None and np.all(np.isfinite(P)):
+        checks.append(check_airspace(P, problem.airspace, problem.step))
     return judge(checks, problem.solver.tol, low)
+
+
+def room(problem: PlanProblem, fr: CameraFrame):
+    """The keep-out zones and fence as a robot's room in internal units (X -> (r, grad)), or None."""
+    space = problem.airspace
+    if space is None:
+        return None
+
+    def internal_room(X):
+        r, g = space.room(X * fr.scale + fr.centre)
+        return r / fr.scale, g
+
+    return internal_room
 
 
 def scores(problem: PlanProblem, fr: CameraFrame, P: np.ndarray, R: np.ndarray) -> dict:

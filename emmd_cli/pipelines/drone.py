@@ -26,7 +26,7 @@ from emmd_cli.initial import initial_paths
 from emmd_cli.kernels.warmup import warm_up
 from emmd_cli.solver.optimize import emmd_cost
 from emmd_cli.pipelines import camera
-from emmd_cli.pipelines.point import per_agent
+from emmd_cli.pipelines.point import ROOM_MARGIN, airspace_metrics, per_agent
 from emmd_cli.pipelines.report import solver_metrics
 from emmd_cli.pipelines.types import Plan, PlanProblem
 from emmd_cli.solver.restoration import restore
@@ -117,7 +117,8 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
         robot = DroneRobot(horizon=T, step=problem.step / fr.scale, turn=cam.turn, Rbar=R0, fixed_position=start_p,
                            fixed_rotation=cam.start_rotation is not None, clearance=fr.clearance,
                            surface=fr.surface.copy(), smooth_p=problem.solver.smoothness,
-                           smooth_r=problem.solver.smoothness)
+                           smooth_r=problem.solver.smoothness, room=camera.room(problem, fr),
+                           room_margin=ROOM_MARGIN * problem.step / fr.scale)
         obj = camera.objective(targets, views, weights, 1.0, cam, problem.solver.time_limit)
         return restarts.Start(robot, lambda f: emmd_cost(robot, obj, T), robot.pack(P0, np.zeros_like(P0)))
 
@@ -144,6 +145,8 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
                "mmd2_viewpoints": float(mmd2_views), **seen_from.report(), "viewpoint_seconds": t_view,
                **solver_metrics(problem, res, verdict, rounds, seconds)}
     metrics.update(camera.seen_scores(problem, P, R)[0])
+    if problem.airspace is not None:
+        metrics.update(airspace_metrics(problem.airspace, P[None]), samples_excluded=problem.samples_excluded)
     states = np.concatenate([P, lie.quat_from_matrix(R)], axis=1)[None]
     return Plan(trajectory=Trajectory("drone", states, dt=problem.dt), problem=problem, metrics=metrics,
                 config=problem.config())

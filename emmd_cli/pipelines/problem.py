@@ -105,9 +105,9 @@ def build_problem(req: PlanRequest) -> PlanProblem:
     airspace = from_spec(spec, samples.domain.dim, _zone_mesh)
     excluded = 0
     if airspace is not None:
-        if req.robot != "point":
-            raise InputError(f"keep_out and geofence are planned for the point robot only so far (not --robot "
-                             f"{req.robot})")
+        if req.robot not in ("point", "drone"):
+            raise InputError(f"keep_out and geofence are planned for the point robot and the drone so far (not "
+                             f"--robot {req.robot})")
         samples, excluded = exclude(samples, airspace)
     t_load = time.perf_counter()
     check_memory(horizon, agents, len(samples.targets), samples.domain.dim)

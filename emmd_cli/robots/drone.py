@@ -13,6 +13,7 @@ Constraints (inequalities, scaled to be dimensionless):
 - clearance: (c - d(x)) / c <= 0 at every position and one point per step (the midpoint, or
              ``segment_u``), d the smooth signed distance of :mod:`emmd_cli.geometry.clearance` (the exact
              one during the restoration)
+- room:      keep-out zones and the fence as for :class:`emmd_cli.robots.point.PointRobot` (``room``)
 A given start pose is held fixed (its variables never move). Running cost:
 ``smooth_p * sum |p_{t+1} - 2 p_t + p_{t-1}|^2 + smooth_r * sum (3 - <R_t, R_{t+1}>_F)``.
 """
@@ -27,6 +28,7 @@ from emmd_cli.geometry import detour, lie
 from emmd_cli.geometry.clearance import clearance_points, waypoint_gradient
 
 from emmd_cli.robots import acceleration_cost
+from emmd_cli.robots.point import ROOM_U
 from emmd_cli.solver.problem import no_constraint
 
 
@@ -61,6 +63,8 @@ class DroneRobot:
     clearance: float | None = None
     surface: object = None                    # emmd_cli.geometry.clearance.SurfaceDistance or ExactSurface (internal units)
     segment_u: np.ndarray | None = None       # where on each segment clearance is taken (None: midpoints)
+    room: object = None                       # keep-out zones and fence: internal X -> (r, grad), or None
+    room_margin: float = 0.0                  # the room kept at 9 points of each segment (l / 16 keeps it clear)
     smooth_p: float = 1e-3
     smooth_r: float = 1e-3
     projection_rounds: int = 3
@@ -211,6 +215,12 @@ class DroneRobot:
         if self.clearance is not None:
             d, dgrad = self.surface(clearance_points(P, self.segment_u))
             parts.append((self.clearance - d) / self.clearance)
+        nc = len(parts[-1]) if self.clearance is not None else 0
+        if self.room is not None:
+            on = P[:-1, None] + ROOM_U[:, None] * D[:, None]
+            r, gr = self.room(on.reshape(-1, 3))
+            r, gr = r.reshape(on.shape[:-1]), gr.reshape(on.shape)
+            parts.append(((self.room_margin - r) / self.step).ravel())
 
         def vjp(v):
             vs, vr = v[:T - 1], v[T - 1:2 * (T - 1)]
@@ -221,8 +231,13 @@ class DroneRobot:
             gP[:-1] -= g
             gD[:-1] -= _vee_skew(W) * (vr / scale_r)[:, None]
             gD[1:] -= _vee_skew(np.transpose(W, (0, 2, 1))) * (vr / scale_r)[:, None]
+            k = 2 * (T - 1)
             if self.clearance is not None:
-                gP -= waypoint_gradient(dgrad * (v[2 * (T - 1):] / self.clearance)[:, None], T, self.segment_u)
+                gP -= waypoint_gradient(dgrad * (v[k:k + nc] / self.clearance)[:, None], T, self.segment_u)
+            if self.room is not None:
+                g = (-v[k + nc:] / self.step).reshape(r.shape)[..., None] * gr
+                gP[:-1] += np.einsum("tkd,k->td", g, 1.0 - ROOM_U)
+                gP[1:] += np.einsum("tkd,k->td", g, ROOM_U)
             return self.chain(z, gP, gD)
 
         return np.concatenate(parts), vjp
@@ -239,4 +254,7 @@ class DroneRobot:
             v.append(np.max(1.0 - d / self.clearance))
         if self.fixed_position is not None:
             v.append(np.linalg.norm(P[0] - self.fixed_position) / self.step)
+        if self.room is not None:
+            on = P[:-1, None] + ROOM_U[:, None] * np.diff(P, axis=0)[:, None]
+            v.append(np.max(self.room_margin - self.room(on.reshape(-1, 3))[0]) / self.step)
         return float(max(0.0, *v))

@@ -82,12 +82,13 @@ def test_bad_zones_exit_2(tmp_path, extra, needle):
     assert not out.exists()
 
 
-def test_zones_for_other_robots_are_refused_for_now(tmp_path):
+def test_zones_for_the_panda_are_refused_for_now(tmp_path):
     spec = tmp_path / "s.yaml"
-    spec.write_text(yaml.safe_dump({"keep_out": [{"box": {"lo": [0, 0, 0], "hi": [0.1, 0.1, 0.1]}}]}))
-    r = CliRunner().invoke(app, ["plan", "bunny", "--robot", "drone", "--spec", str(spec), "-T", "10", "-q",
+    spec.write_text(yaml.safe_dump({"domain": {"mesh": "bunny"},
+                                    "keep_out": [{"box": {"lo": [0, 0, 0], "hi": [0.1, 0.1, 0.1]}}]}))
+    r = CliRunner().invoke(app, ["plan", "--robot", "panda", "--spec", str(spec), "-T", "10", "-q",
                                  "-o", str(tmp_path / "o.csv")])
-    assert r.exit_code == 2 and "point robot" in r.output
+    assert r.exit_code == 2 and "the point robot and the drone" in r.output
 
 
 def test_evaluate_reports_breaches_and_motion(plans, tmp_path):
@@ -148,3 +149,26 @@ def test_bad_mesh_zones_exit_2(tmp_path, extra, needle):
     r = CliRunner().invoke(app, ["plan", "--spec", spec, "-T", "10", "-q", "-o", str(out)])
     assert r.exit_code == 2, r.output
     assert needle in r.output and "Traceback" not in r.output and not out.exists()
+
+
+def test_the_drone_keeps_out_of_a_cylinder_and_above_an_altitude_floor(tmp_path):
+    """The drone around the bundled wind turbine with a keep-out cylinder round the tower base and a
+    geofence with an altitude floor: feasible, and every segment clear by dense sampling (the plan keeps a
+    sixteenth of a step of room, so 400 points per segment see any breach)."""
+    spec = _spec(tmp_path, {"keep_out": [{"cylinder": {"center": [3.75, 0], "radius": 10, "z": [-10, 30]}}],
+                            "geofence": {"polygon": [[-60, -80], [80, -80], [80, 80], [-60, 80]], "z": [8, 190]}},
+                 "turbine.yaml")
+    spec_data = yaml.safe_load(open(spec))
+    spec_data.pop("domain"), spec_data.pop("utility")
+    open(spec, "w").write(yaml.safe_dump(spec_data))
+    p = plan(PlanRequest(input="wind_turbine", spec=spec, robot="drone", horizon=40, samples=2000, max_iter=200))
+    assert p.feasible, p.metrics["verdict"]
+    P = p.trajectory.positions[0]
+    u = np.linspace(0, 1, 400)[:, None]
+    for a, b in zip(P[:-1], P[1:]):
+        X = a + u * (b - a)
+        in_cylinder = (np.linalg.norm(X[:, :2] - [3.75, 0], axis=1) < 10) & (X[:, 2] < 30)
+        assert not in_cylinder.any()
+        assert X[:, 2].min() >= 8 and X[:, 2].max() <= 190
+        assert shapely.Polygon([[-60, -80], [80, -80], [80, 80], [-60, 80]]).covers(shapely.LineString(X[:, :2]))
+    assert p.metrics["min_room"] >= 0 and p.metrics["samples_excluded"] > 0

@@ -101,6 +101,17 @@ def drone(rng, fixed=False):
     return robot, z, feasible, PoseEMMD(W, V, p, 1.0, 0.5)
 
 
+def drone_zones(rng):
+    """The drone with a keep-out box far from its waypoints (finite differences hold away from the kinks)."""
+    from emmd_cli.geometry.airspace import Airspace
+    from emmd_cli.geometry.zones import Box
+
+    robot, z, feasible, obj = drone(rng)
+    robot.room = Airspace(zones=(Box(np.array([30.0, 30.0, 30.0]), np.array([31.0, 31.0, 31.0])),)).room
+    robot.room_margin = 0.05
+    return robot, z, feasible, obj
+
+
 def drone_se3(rng):
     robot, z, feasible, _ = drone(rng, fixed=True)
     W, V, p = _targets(rng)
@@ -119,7 +130,7 @@ def panda(rng):
     return robot, z, np.tile(READY, 5), PoseEMMD(W * 0.5, V, p, 2.0, 0.5)
 
 
-ROBOTS = {"point": point, "point-free": point_free, "point-zones": point_zones, "unicycle": unicycle,
+ROBOTS = {"drone-zones": drone_zones, "point": point, "point-free": point_free, "point-zones": point_zones, "unicycle": unicycle,
           "unicycle-no-radius": lambda r: unicycle(r, 0.0), "double-integrator": double_integrator,
           "double-integrator-end-free": lambda r: double_integrator(r, True), "drone": drone, "drone-fixed-start": lambda r: drone(r, True),
           "drone-se3": drone_se3, "panda": panda}
