@@ -107,7 +107,14 @@ def from_spec(spec, dim: int, load_mesh=None) -> Airspace | None:
         else:
             zones.append(_prism(z.prism, dim, f"{what}.prism"))
     fence = None if spec.geofence is None else _prism(spec.geofence, dim, "geofence")
+    vertices = sum(len(z.polygon) for z in (*zones, fence) if isinstance(z, Prism))
+    if vertices > MAX_POLYGON_VERTICES:
+        raise InputError(f"keep_out and geofence: {vertices} polygon vertices in all; at most {MAX_POLYGON_VERTICES} "
+                         "(every point of a plan is tested against every edge)")
     return Airspace(tuple(zones), fence)
+
+
+MAX_POLYGON_VERTICES = 2_000
 
 
 def _prism(p, dim: int, what: str) -> Prism:

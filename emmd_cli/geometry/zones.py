@@ -77,8 +77,20 @@ class Box:
         return t0 < t1
 
 
+POINT_EDGE_PAIRS = 1 << 22  # (point, edge) pairs held at once by the polygon tests: bounds their memory
+
+
 def _polygon_signed(P: np.ndarray, poly: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Signed distance (n,) of 2-D points to a simple polygon (negative inside) and its gradient (n, 2)."""
+    """Signed distance (n,) of 2-D points to a simple polygon (negative inside) and its gradient (n, 2),
+    in chunks of points of at most POINT_EDGE_PAIRS pairs."""
+    step = max(1, POINT_EDGE_PAIRS // len(poly))
+    if len(P) <= step:
+        return _polygon_signed_chunk(P, poly)
+    parts = [_polygon_signed_chunk(P[i:i + step], poly) for i in range(0, len(P), step)]
+    return np.concatenate([d for d, _ in parts]), np.concatenate([g for _, g in parts])
+
+
+def _polygon_signed_chunk(P: np.ndarray, poly: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     a, e = poly, np.roll(poly, -1, axis=0) - poly
     rel = P[:, None, :] - a[None]
     t = np.clip(np.sum(rel * e, axis=2) / np.sum(e * e, axis=1), 0.0, 1.0)
@@ -107,7 +119,12 @@ def _inside(P: np.ndarray, poly: np.ndarray) -> np.ndarray:
 
 def _pieces(A: np.ndarray, B: np.ndarray, poly: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Each 2-D segment A_i B_i split at its crossings with the polygon's edges: the signed distance of
-    the middle of every piece (n, pieces) and which pieces have a length (the rest are padding)."""
+    the middle of every piece (n, pieces) and which pieces have a length (the rest are padding); in chunks
+    of segments (each chunk's pieces hold n x edges points)."""
+    step = max(1, POINT_EDGE_PAIRS // (len(poly) * len(poly)))
+    if len(A) > step:
+        parts = [_pieces(A[i:i + step], B[i:i + step], poly) for i in range(0, len(A), step)]
+        return np.concatenate([d for d, _ in parts]), np.concatenate([r for _, r in parts])
     e0, e = poly, np.roll(poly, -1, axis=0) - poly
     u = B - A
     den = u[:, None, 0] * e[None, :, 1] - u[:, None, 1] * e[None, :, 0]

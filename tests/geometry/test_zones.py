@@ -114,3 +114,26 @@ def test_fence_leaves_matches_shapely(rng):
     (_, leaves), = fence.breaches(A, B)
     ref = np.array([not poly.covers(shapely.LineString([a, b])) for a, b in zip(A, B)])
     np.testing.assert_array_equal(leaves, ref)
+
+
+def test_chunked_polygon_tests_give_the_same_answers(rng, monkeypatch):
+    import emmd_cli.geometry.zones as zones
+
+    P = rng.uniform(-1, 5, size=(300, 2))
+    A, B = rng.uniform(-1, 5, size=(200, 2)), rng.uniform(-1, 5, size=(200, 2))
+    whole = Prism(L_SHAPE).signed(P), Prism(L_SHAPE).segments_meet(A, B), zones.polygon_leaves(A, B, L_SHAPE)
+    monkeypatch.setattr(zones, "POINT_EDGE_PAIRS", 50)
+    chunked = Prism(L_SHAPE).signed(P), Prism(L_SHAPE).segments_meet(A, B), zones.polygon_leaves(A, B, L_SHAPE)
+    np.testing.assert_array_equal(whole[0][0], chunked[0][0])
+    np.testing.assert_array_equal(whole[0][1], chunked[0][1])
+    np.testing.assert_array_equal(whole[1], chunked[1])
+    np.testing.assert_array_equal(whole[2], chunked[2])
+
+
+def test_too_many_polygon_vertices_are_refused():
+    from emmd_cli.geometry.airspace import from_spec
+    from emmd_cli.spec import parse_spec
+
+    ring = [[np.cos(a), np.sin(a)] for a in np.linspace(0, 2 * np.pi, 2500, endpoint=False)]
+    with pytest.raises(InputError, match="polygon vertices"):
+        from_spec(parse_spec({"geofence": {"polygon": ring}}), 2)
