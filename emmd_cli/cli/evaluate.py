@@ -14,7 +14,6 @@ from emmd_cli import defaults
 
 from emmd_cli.geometry import polyline
 from emmd_cli.geometry.airspace import from_spec
-from emmd_cli.geometry.zones import lowest_on_segments
 from emmd_cli.compress import compress
 from emmd_cli.errors import InputError
 from emmd_cli.initial import auto_bandwidth
@@ -23,6 +22,7 @@ from emmd_cli.geometry.lie import so3_log
 from emmd_cli.metrics import max_step, trajectory_metrics
 from emmd_cli.geometry.sensor import DEFAULT_RANGE_FACTOR, camera_metrics
 from emmd_cli.objective import PoseEMMD
+from emmd_cli.pipelines.point import airspace_metrics
 from emmd_cli.pipelines.types import PlanRequest
 from emmd_cli.geometry.proximity import MeshQuery
 from emmd_cli.solver.verdict import check_clearance
@@ -85,9 +85,9 @@ def motion_report(traj: Trajectory, spec) -> dict:
             out[f"{key}_bound"] = float(getattr(spec.robot, key))
     space = from_spec(spec, d)
     if space is not None and T > 1:
-        A_, B_ = P[:, :-1].reshape(-1, d), P[:, 1:].reshape(-1, d)
-        out["min_room"] = float(lowest_on_segments(space.room, A_, B_)[0].min())
-        out["breaches"] = {name: int(hit.sum()) for name, hit in space.breaches(A_, B_)}
+        out.update(airspace_metrics(space, P))
+        out["breaches"] = {name: int(hit.sum()) for name, hit in space.breaches(P[:, :-1].reshape(-1, d),
+                                                                             P[:, 1:].reshape(-1, d))}
     return out
 
 

@@ -32,6 +32,14 @@ class Airspace:
         rows = np.arange(len(X))
         return D[rows, k], np.stack([g for _, g in parts], axis=1)[rows, k]
 
+    def internal_room(self, centre: np.ndarray, scale: float):
+        """``room`` for internal points x = (X - centre) / scale, in internal units (a robot's view)."""
+        def room(X):
+            r, g = self.room(X * scale + centre)
+            return r / scale, g
+
+        return room
+
     def as_dict(self) -> dict:
         return {"keep_out_zones": len(self.zones), "geofence": self.fence is not None}
 

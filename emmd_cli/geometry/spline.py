@@ -13,6 +13,12 @@ def curve_weights(u: np.ndarray) -> np.ndarray:
     return np.stack([0.5 * (1 - u) ** 2, 0.5 * (1 + 2 * u - 2 * u * u), 0.5 * u * u], axis=1)
 
 
+def from_knots(P: np.ndarray, V: np.ndarray, dt: float) -> np.ndarray:
+    """The control points (..., T + 1, d) of knot positions P and velocities V (..., T, d) dt seconds apart:
+    c_k = p_k - v_k dt / 2, c_{k+1} = p_k + v_k dt / 2."""
+    return np.concatenate([P[..., :1, :] - 0.5 * dt * V[..., :1, :], P + 0.5 * dt * V], axis=-2)
+
+
 def curve_points(C: np.ndarray, u: np.ndarray) -> np.ndarray:
     """Points (A, T - 1, len(u), d) of every step's piece of the curve of control points C (A, T + 1, d)."""
     B = curve_weights(u)

@@ -175,15 +175,7 @@ def verdict(problem: PlanProblem, fr: CameraFrame, P: np.ndarray, checks: list) 
 
 def room(problem: PlanProblem, fr: CameraFrame):
     """The keep-out zones and fence as a robot's room in internal units (X -> (r, grad)), or None."""
-    space = problem.airspace
-    if space is None:
-        return None
-
-    def internal_room(X):
-        r, g = space.room(X * fr.scale + fr.centre)
-        return r / fr.scale, g
-
-    return internal_room
+    return None if problem.airspace is None else problem.airspace.internal_room(fr.centre, fr.scale)
 
 
 def scores(problem: PlanProblem, fr: CameraFrame, P: np.ndarray, R: np.ndarray) -> dict:

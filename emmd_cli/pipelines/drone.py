@@ -26,11 +26,12 @@ from emmd_cli.initial import initial_paths
 from emmd_cli.kernels.warmup import warm_up
 from emmd_cli.solver.optimize import emmd_cost
 from emmd_cli.pipelines import camera
-from emmd_cli.pipelines.point import ROOM_MARGIN, airspace_metrics, per_agent
+from emmd_cli.pipelines.point import airspace_metrics, per_agent
 from emmd_cli.pipelines.report import solver_metrics
 from emmd_cli.pipelines.types import Plan, PlanProblem
 from emmd_cli.solver.restoration import restore
 from emmd_cli.robots.drone import DroneRobot
+from emmd_cli.robots.room import ROOM_MARGIN
 from emmd_cli.trajectory import Trajectory
 from emmd_cli.solver.verdict import check_fixed, check_steps, check_turns
 from emmd_cli.geometry.viewpoints import viewpoints

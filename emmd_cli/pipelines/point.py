@@ -27,13 +27,14 @@ from emmd_cli.solver.optimize import OptimizeResult, Stage, emmd_cost
 from emmd_cli.pipelines.report import solver_metrics
 from emmd_cli.pipelines.types import MotionOptions, Plan, PlanProblem
 from emmd_cli.solver.restoration import restore
-from emmd_cli.geometry.spline import curve_points
+from emmd_cli.geometry.spline import curve_points, from_knots
 from emmd_cli.robots.double_integrator import DoubleIntegratorRobot, control_points, knots
 from emmd_cli.robots.point import PointRobot
+from emmd_cli.robots.room import ROOM_MARGIN
 from emmd_cli.geometry.arcs import arcs
 from emmd_cli.robots.unicycle import UnicycleRobot
 from emmd_cli.trajectory import Trajectory
-from emmd_cli.solver.verdict import (Verdict, check_accelerations, check_airspace, check_arcs, check_box,
+from emmd_cli.solver.verdict import (CURVE_POINTS, Verdict, check_accelerations, check_airspace, check_arcs, check_box,
                                     check_curve_room, check_finite, check_fixed, check_speeds, check_steps, judge)
 
 
@@ -187,11 +188,7 @@ def setup(targets, weights, sigma: float, step: float, horizon: int, agents: int
         return None if x is None else (np.asarray(x, dtype=float) - centre) / scale
 
     lo, hi = (internal(bounds[0]), internal(bounds[1])) if bounds is not None else (None, None)
-    room = None
-    if airspace is not None:
-        def room(X):
-            r, g = airspace.room(X * scale + centre)
-            return r / scale, g
+    room = None if airspace is None else airspace.internal_room(centre, scale)
     unicycle = motion is not None and motion.kind == "unicycle"
     if unicycle and lo is not None:  # the box too, as room: an arc bulges beyond its chord
         room = _with_box(room, lo, hi)
@@ -260,7 +257,6 @@ def _with_headings(X0: np.ndarray, start_heading: float | None) -> np.ndarray:
 # a double integrator plans 0.2 % inside its speed and acceleration bounds, so that the solver's
 # tolerance (1e-3 relative) leaves the stated bounds unbroken
 MOTION_MARGIN = 2e-3
-ROOM_MARGIN = 1.0 / 16 + 2e-3  # room kept at the points of a segment, in steps (PointRobot: l / 16 keeps it clear)
 
 
 STILL = 0.1            # a whole path shorter than this x sigma is planned as standing still
@@ -418,8 +414,7 @@ def airspace_metrics(space: Airspace, paths: np.ndarray, velocities: np.ndarray 
     inside a zone or outside the fence)."""
     d = paths.shape[2]
     if velocities is not None:
-        C = np.concatenate([paths[:, :1] - 0.5 * dt * velocities[:, :1], paths + 0.5 * dt * velocities], axis=1)
-        on = curve_points(C, np.linspace(0.0, 1.0, 17))
+        on = curve_points(from_knots(paths, velocities, dt), np.linspace(0.0, 1.0, CURVE_POINTS))
         return {"min_room": float(space.room(on.reshape(-1, d))[0].min())}
     r, _, _ = lowest_on_segments(space.room, paths[:, :-1].reshape(-1, d), paths[:, 1:].reshape(-1, d))
     return {"min_room": float(r.min())}

@@ -33,7 +33,7 @@ from typing import Callable
 import numpy as np
 
 from emmd_cli.geometry.spline import curve_points, curve_weights
-from emmd_cli.robots.point import ROOM_U
+from emmd_cli.robots.room import ROOM_U
 from emmd_cli.solver.problem import no_constraint
 
 

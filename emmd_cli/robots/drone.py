@@ -28,7 +28,7 @@ from emmd_cli.geometry import detour, lie
 from emmd_cli.geometry.clearance import clearance_points, waypoint_gradient
 
 from emmd_cli.robots import acceleration_cost
-from emmd_cli.robots.point import ROOM_U
+from emmd_cli.robots.room import add_room_gradient, room_on_segments
 from emmd_cli.solver.problem import no_constraint
 
 
@@ -217,9 +217,7 @@ class DroneRobot:
             parts.append((self.clearance - d) / self.clearance)
         nc = len(parts[-1]) if self.clearance is not None else 0
         if self.room is not None:
-            on = P[:-1, None] + ROOM_U[:, None] * D[:, None]
-            r, gr = self.room(on.reshape(-1, 3))
-            r, gr = r.reshape(on.shape[:-1]), gr.reshape(on.shape)
+            r, gr = room_on_segments(self.room, P)
             parts.append(((self.room_margin - r) / self.step).ravel())
 
         def vjp(v):
@@ -235,9 +233,7 @@ class DroneRobot:
             if self.clearance is not None:
                 gP -= waypoint_gradient(dgrad * (v[k:k + nc] / self.clearance)[:, None], T, self.segment_u)
             if self.room is not None:
-                g = (-v[k + nc:] / self.step).reshape(r.shape)[..., None] * gr
-                gP[:-1] += np.einsum("tkd,k->td", g, 1.0 - ROOM_U)
-                gP[1:] += np.einsum("tkd,k->td", g, ROOM_U)
+                add_room_gradient(gP, (-v[k + nc:] / self.step).reshape(r.shape)[..., None] * gr)
             return self.chain(z, gP, gD)
 
         return np.concatenate(parts), vjp
@@ -255,6 +251,5 @@ class DroneRobot:
         if self.fixed_position is not None:
             v.append(np.linalg.norm(P[0] - self.fixed_position) / self.step)
         if self.room is not None:
-            on = P[:-1, None] + ROOM_U[:, None] * np.diff(P, axis=0)[:, None]
-            v.append(np.max(self.room_margin - self.room(on.reshape(-1, 3))[0]) / self.step)
+            v.append(np.max(self.room_margin - room_on_segments(self.room, P)[0]) / self.step)
         return float(max(0.0, *v))

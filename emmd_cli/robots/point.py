@@ -8,10 +8,10 @@ quantity here is dimensionless. Constraints are scaled by the step bound l:
 - bounds: (lo - x) / l <= 0 and (x - hi) / l <= 0    (inequality, per coordinate)
 - start:  (x_0 - start) / l = 0, end: (x_{T-1} - end) / l = 0   (equalities)
 
-- room:   (margin - r(x_t + u_k (x_{t+1} - x_t))) / l <= 0 at ROOM_POINTS parameters u_k = k / 8 of every
+- room:   (margin - r(x_t + u_k (x_{t+1} - x_t))) / l <= 0 at the 9 parameters u_k = k / 8 of every
   segment (inequality): r is the signed room of :class:`emmd_cli.geometry.airspace.Airspace` in internal
   units (positive outside the keep-out zones and inside the fence). r is 1-Lipschitz and the points are at
-  most l / 8 apart, so a margin of l / 16 keeps each whole segment clear.
+  most l / 8 apart, so a margin of l / 16 keeps each whole segment clear (:mod:`emmd_cli.robots.room`).
 
 Running cost: ``smoothness * sum_t |x_{t+1} - x_t|^2``. Implements :class:`emmd_cli.robots.Robot`
 (no rotations, nothing to re-centre, freeze or finish).
@@ -25,11 +25,8 @@ from typing import Callable
 import numpy as np
 
 from emmd_cli.geometry import detour
+from emmd_cli.robots.room import add_room_gradient, room_on_segments
 from emmd_cli.solver.problem import no_constraint
-
-
-ROOM_POINTS = 9
-ROOM_U = np.linspace(0.0, 1.0, ROOM_POINTS)
 
 
 @dataclass(frozen=True)
@@ -52,12 +49,6 @@ class PointRobot:
     @property
     def shape(self) -> tuple[int, int, int]:
         return (self.agents, self.horizon, self.dim)
-
-    def _room(self, X: np.ndarray):
-        """The room (A, T - 1, K) at the ROOM_POINTS points of every segment, and its gradient (..., d)."""
-        on = X[:, :-1, None] + ROOM_U[:, None] * np.diff(X, axis=1)[:, :, None]
-        r, g = self.room(on.reshape(-1, self.dim))
-        return r.reshape(on.shape[:-1]), g.reshape(on.shape)
 
     def states(self, z: np.ndarray) -> np.ndarray:
         return z.reshape(self.shape)
@@ -136,7 +127,7 @@ class PointRobot:
         if self.lo is not None:
             parts += [((self.lo - X) / self.step).ravel(), ((X - self.hi) / self.step).ravel()]
         if self.room is not None:
-            r, gr = self._room(X)
+            r, gr = room_on_segments(self.room, X)
             parts.append(((self.room_margin - r) / self.step).ravel())
 
         def vjp(v):
@@ -148,9 +139,7 @@ class PointRobot:
             if nb:
                 out += (v[nstep + nb:nstep + 2 * nb] - v[nstep:nstep + nb]).reshape(self.shape) / self.step
             if self.room is not None:
-                g = (-v[nstep + 2 * nb:] / self.step).reshape(r.shape)[..., None] * gr
-                out[:, :-1] += np.einsum("atkd,k->atd", g, 1.0 - ROOM_U)
-                out[:, 1:] += np.einsum("atkd,k->atd", g, ROOM_U)
+                add_room_gradient(out, (-v[nstep + 2 * nb:] / self.step).reshape(r.shape)[..., None] * gr)
             return out.ravel()
 
         return np.concatenate(parts), vjp
@@ -166,5 +155,5 @@ class PointRobot:
         if self.lo is not None:
             v.append(np.max(np.maximum(self.lo - X, X - self.hi)) / self.step)
         if self.room is not None:
-            v.append(np.max(self.room_margin - self._room(X)[0]) / self.step)
+            v.append(np.max(self.room_margin - room_on_segments(self.room, X)[0]) / self.step)
         return float(max(0.0, *v))

@@ -29,7 +29,7 @@ from typing import Callable
 import numpy as np
 
 from emmd_cli.geometry.arcs import arc_factor, sagitta_grad
-from emmd_cli.robots.point import ROOM_U
+from emmd_cli.robots.room import add_room_gradient, room_on_segments
 from emmd_cli.solver.problem import no_constraint
 
 @dataclass(frozen=True)
@@ -137,9 +137,7 @@ class UnicycleRobot:
         if not self.reverse:
             parts.append((-np.sum(C * n, axis=-1) / self.step).ravel())
         if self.room is not None:
-            on = X[:, :-1, None] + ROOM_U[:, None] * C[:, :, None]
-            r, gr = self.room(on.reshape(-1, 2))
-            r, gr = r.reshape(on.shape[:-1]), gr.reshape(on.shape)
+            r, gr = room_on_segments(self.room, X)
             h, h_c, h_D = sagitta_grad(C, D)
             parts.append(((self.room_margin + h[..., None] - r) / self.step).ravel())
         sizes = [p.size for p in parts]
@@ -165,9 +163,7 @@ class UnicycleRobot:
                 out[:, :-1, 2] += 0.5 * dphi
             if self.room is not None:
                 vr = next(pieces).reshape(r.shape) / self.step
-                gp = -vr[..., None] * gr                                   # at each chord point
-                out[:, :-1, :2] += np.einsum("atkd,k->atd", gp, 1.0 - ROOM_U)
-                out[:, 1:, :2] += np.einsum("atkd,k->atd", gp, ROOM_U)
+                add_room_gradient(out[..., :2], -vr[..., None] * gr)  # from each chord point to its ends
                 total = vr.sum(axis=-1)
                 gC += total[..., None] * h_c
                 gD += total * h_D

@@ -27,7 +27,7 @@ import numpy as np
 
 from emmd_cli.geometry import lie
 from emmd_cli.geometry.arcs import arcs, sagitta
-from emmd_cli.geometry.spline import curve_points
+from emmd_cli.geometry.spline import curve_points, from_knots
 from emmd_cli.geometry.zones import lowest_on_segments
 
 
@@ -143,10 +143,14 @@ def check_airspace(P: np.ndarray, space, scale: float, agent: int = 0) -> list[V
     exactly (:meth:`emmd_cli.geometry.airspace.Airspace.breaches`; no tolerance); the amount is the depth
     (the lowest room along the segment) relative to ``scale`` (the step bound)."""
     A, B = P[:-1], P[1:]
-    depth = -lowest_on_segments(space.room, A, B)[0]
-    return [Violation("keep_out" if name != "geofence" else "geofence", int(t), float(max(depth[t] / scale, 1e-12)),
-                      float(-depth[t]), 0.0, agent, name)
-            for name, hit in space.breaches(A, B) for t in np.flatnonzero(hit)]
+    out = []
+    for name, hit in space.breaches(A, B):
+        t = np.flatnonzero(hit)
+        if len(t):  # the depth (a search along each segment) only where there is a breach
+            depth = -lowest_on_segments(space.room, A[t], B[t])[0]
+            out += [Violation("keep_out" if name != "geofence" else "geofence", int(k), float(max(d / scale, 1e-12)),
+                              float(-d), 0.0, agent, name) for k, d in zip(t, depth)]
+    return out
 
 
 def check_arcs(P: np.ndarray, th: np.ndarray, dt: float, motion, scale: float, room=None,
@@ -191,7 +195,7 @@ def check_curve_room(P: np.ndarray, V: np.ndarray, dt: float, room, scale: float
     and each certified clear when the room at CURVE_POINTS points is at least half their greatest spacing
     along the curve (the speed is linear in time, so at most dt max(|v_k|, |v_k+1|) / 16 apart): the
     Lipschitz bound, which never passes a breach."""
-    C = np.vstack([P[:1] - 0.5 * dt * V[:1], P + 0.5 * dt * V])[None]
+    C = from_knots(P, V, dt)[None]
     u = np.linspace(0.0, 1.0, CURVE_POINTS)
     on = curve_points(C, u)[0]                                         # (T - 1, K, d)
     r = room(on.reshape(-1, P.shape[1]))[0].reshape(on.shape[:-1]).min(axis=1)
