@@ -9,14 +9,14 @@ from __future__ import annotations
 
 import os
 
-ROBOTS = ("point", "drone", "panda")   # --robot (emmd_cli.pipelines.PIPELINES has one pipeline each)
-CAMERA_ROBOTS = ("drone", "panda")
+ROBOTS = ("point", "drone", "multirotor", "panda")  # --robot (emmd_cli.pipelines.PIPELINES has one pipeline each)
+CAMERA_ROBOTS = ("drone", "multirotor", "panda")
 KERNELS = ("pose", "se3")              # camera robots' --kernel
 
 SAMPLES = 2000                 # surface / box samples M (sample files use all their rows)
 HORIZON = 100                  # time steps T per agent
 MAX_ITER = 1000                # cap on NCG iterations (point robots); solves stop when converged (RTOL)
-MAX_ITER_CAMERA = 600          # drone and panda cap
+MAX_ITER_CAMERA = 600          # camera robots' cap
 TOL = 1e-3                     # feasibility tolerance, relative to the bound broken most
 BETA = "polak-ribiere"         # conjugate-gradient beta rule (see emmd_cli.solver.ncg.BETA_RULES)
 WORKERS = 1                    # threads solving the restarts side by side (2 were slower here: see README)
@@ -33,7 +33,9 @@ CLEARANCE_FRACTION = 0.5       # camera robots: clearance = half the stand-off
 ROTATION_BANDWIDTH = 0.5       # camera robots: sigma_r of the pose kernels, radians
 DT = 0.1                       # panda: seconds per step
 STEP_SECONDS = 1.0             # every other robot: seconds per step (CSV t = step number)
-ACCEL_STEPS = 2                # double integrator: max_accel = max_speed / (2 dt) unless given
+ACCEL_STEPS = 2                # double integrator, multirotor: max_accel = max_speed / (2 dt) unless given
+CLIMB_SHARE = 0.5              # multirotor: max climb rate = half the max (horizontal) speed unless given
+GIMBAL_PITCH = (-90.0, 30.0)   # multirotor: gimbal pitch range, degrees (0 level, -90 straight down)
 CAMERA_OFFSET = (0.0, 0.0, 0.05)  # panda: camera 5 cm beyond the flange, looking along its z axis
 COARSE_FACTOR = 2.0            # optional coarse-to-fine schedule (solver.schedule: true): 2 sigma ...
 COARSE_SHARE = 0.3             # ... for 30 % of the iteration budget

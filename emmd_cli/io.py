@@ -183,11 +183,11 @@ def _emit(path: str, text: str | None = None, arrays: dict | None = None) -> Non
 
 def plan_npz(plan) -> bytes:
     """A :class:`emmd_cli.pipelines.types.Plan` as NPZ bytes: ``kind``, ``trajectory``, ``samples``, ``weights``,
-    ``normals`` (meshes), ``velocities`` and ``headings`` (dynamics), ``bandwidth``, ``dt`` (seconds per step),
+    ``normals`` (meshes), ``velocities``, ``headings`` and ``gimbal`` (dynamics), ``bandwidth``, ``dt`` (seconds per step),
     ``metrics_json``, ``config_json``."""
     traj, prob = plan.trajectory, plan.problem
     extra = {"normals": prob.normals} if prob.normals is not None else {}
-    for key in ("velocities", "headings"):
+    for key in ("velocities", "headings", "gimbal"):
         if getattr(traj, key) is not None:
             extra[key] = getattr(traj, key)[0] if traj.agents == 1 else getattr(traj, key)
     buf = io.BytesIO()

@@ -205,7 +205,10 @@ class RobotSpec(_Strict):
     the camera in the flange frame. A point robot's ``dynamics`` is ``kinematic`` (a bound on each
     step) or ``double-integrator`` (``max_speed`` in length/s, ``max_accel`` in length/s^2; at rest at
     the start when one is given, and at the end unless ``end_free``) or ``unicycle`` (2-D: ``max_speed``,
-    ``max_turn_rate`` in rad/s, ``min_turn_radius``, ``reverse``; ``start`` may be [x, y, heading]).
+    ``max_turn_rate`` in rad/s, ``min_turn_radius``, ``reverse``; ``start`` may be [x, y, heading]). A
+    multirotor takes ``max_speed`` (horizontal), ``max_climb_rate``, ``max_accel``, ``end_free``,
+    ``max_yaw_rate`` and ``max_pitch_rate`` (rad/s) and ``gimbal_pitch`` [min, max] in degrees; its
+    ``start`` is x, y, z or x, y, z, yaw, pitch (radians).
     """
 
     start: list[float] | list[list[float]] | None = None
@@ -222,6 +225,10 @@ class RobotSpec(_Strict):
     max_turn_rate: float | None = Field(None, gt=0)      # unicycle: radians per second
     min_turn_radius: float | None = Field(None, ge=0)    # unicycle: a length
     reverse: bool | None = None                          # unicycle: may drive backwards
+    max_climb_rate: float | None = Field(None, gt=0)     # multirotor: length per second
+    max_yaw_rate: float | None = Field(None, gt=0)       # multirotor: radians per second
+    max_pitch_rate: float | None = Field(None, gt=0)     # multirotor: gimbal pitch, radians per second
+    gimbal_pitch: Annotated[list[float], Field(min_length=2, max_length=2)] | None = None  # multirotor: degrees
     object_pose: Annotated[list[float], Field(min_length=7, max_length=7)] | None = None  # x,y,z,qw,qx,qy,qz
     camera_offset: Annotated[list[float], Field(min_length=3, max_length=3)] | None = None  # flange frame, metres
     bounds: BoxSpec | None = None

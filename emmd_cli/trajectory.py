@@ -5,6 +5,8 @@ several agents):
 
 - ``point``: ``x,y`` or ``x,y,z`` (positions), or ``x1..xd`` in a box of d = 4 to 100 dimensions;
 - ``drone``: ``x,y,z,qw,qx,qy,qz`` (camera position and unit quaternion, w first);
+- ``multirotor``: the same, then ``yaw,gimbal_pitch`` (radians, :mod:`emmd_cli.geometry.gimbal`) and the
+  velocities ``vx,vy,vz``;
 - ``panda``: ``q1..q7,x,y,z,qw,qx,qy,qz`` (joint angles in radians, then the camera pose).
 
 A double integrator also has velocities, columns ``vx,vy[,vz]`` after the positions, and a unicycle its
@@ -25,7 +27,7 @@ AXES = ("x", "y", "z")
 MAX_DIM = 100  # boxes of up to 100 dimensions
 QUATERNION = ("qw", "qx", "qy", "qz")
 JOINTS = tuple(f"q{i}" for i in range(1, 8))
-WIDTHS = {"point": tuple(range(2, MAX_DIM + 1)), "drone": (7,), "panda": (14,)}  # state columns per kind
+WIDTHS = {"point": tuple(range(2, MAX_DIM + 1)), "drone": (7,), "multirotor": (7,), "panda": (14,)}  # state columns per kind
 KINDS = tuple(WIDTHS)
 
 
@@ -38,7 +40,7 @@ def columns(kind: str, width: int) -> tuple[str, ...]:
     """State column names of a kind (``width`` tells the points' dimension)."""
     if kind == "point":
         return axes(width)
-    if kind == "drone":
+    if kind in ("drone", "multirotor"):
         return (*AXES, *QUATERNION)
     return (*JOINTS, *AXES, *QUATERNION)
 
@@ -49,10 +51,13 @@ def kind_of_width(width: int) -> str | None:
 
 
 def kind_of(names) -> str:
-    """The kind whose columns ``names`` holds (joints -> panda, quaternions -> drone, else point)."""
+    """The kind whose columns ``names`` holds (joints -> panda, gimbal pitch -> multirotor, quaternions ->
+    drone, else point)."""
     names = set(names)
     if set(JOINTS) <= names:
         return "panda"
+    if "gimbal_pitch" in names:
+        return "multirotor"
     if set(QUATERNION) & names:
         return "drone"
     return "point"
@@ -62,13 +67,15 @@ def kind_of(names) -> str:
 class Trajectory:
     """``states`` (A, T, w): A agents of T steps; the columns are :func:`columns` of ``kind``; ``dt``
     seconds per step; ``velocities`` (A, T, d) in length per second, or None (kinematic robots);
-    ``headings`` (A, T) in radians (a unicycle), or None."""
+    ``headings`` (A, T) in radians (a unicycle), or None; ``gimbal`` (A, T, 2) yaw and gimbal pitch in
+    radians (a multirotor), or None."""
 
     kind: str
     states: np.ndarray
     dt: float = 1.0
     velocities: np.ndarray | None = None
     headings: np.ndarray | None = None
+    gimbal: np.ndarray | None = None
 
     def __post_init__(self):
         if self.kind not in KINDS:
@@ -83,8 +90,12 @@ class Trajectory:
         return columns(self.kind, self.states.shape[-1])
 
     def extra_columns(self) -> tuple[tuple[str, ...], np.ndarray | None]:
-        """The columns after the states (``vx,vy[,vz]``, ``heading``) and their values (A, T, k), or none."""
+        """The columns after the states (``yaw,gimbal_pitch``, ``vx,vy[,vz]``, ``heading``) and their values
+        (A, T, k), or none."""
         names, parts = [], []
+        if self.gimbal is not None:
+            names += ["yaw", "gimbal_pitch"]
+            parts.append(self.gimbal)
         if self.velocities is not None:
             names += ["v" + a for a in axes(self.velocities.shape[-1])]
             parts.append(self.velocities)

@@ -86,6 +86,6 @@ def test_imports_at_module_top():
 def test_pipelines_registry_matches_robots():
     from emmd_cli.pipelines import PIPELINES, pipeline
 
-    assert set(PIPELINES) == {"point", "drone", "panda"}
+    assert set(PIPELINES) == {"point", "drone", "multirotor", "panda"}
     for name in PIPELINES:
         assert callable(pipeline(name).build) and callable(pipeline(name).solve)

@@ -173,6 +173,17 @@ def _bandwidth(value: Optional[str]):
     return bw
 
 
+def _pair(name: str, value: Optional[str]):
+    """Two comma-separated numbers ``A,B`` as floats, or None."""
+    if value is None:
+        return None
+    try:
+        a, b = (float(v) for v in value.split(","))
+    except ValueError:
+        raise InputError(f"--{name} takes two numbers MIN,MAX, got {value!r}") from None
+    return a, b
+
+
 class _Progress:
     """A rich progress bar on stderr for runs over a second; only when stderr is a terminal and not --quiet."""
 
@@ -218,7 +229,7 @@ def plan(
     horizon: Optional[int] = typer.Option(None, "--horizon", "-T", min=2, help="Time steps T per agent [default: 100]."),
     samples: Optional[int] = typer.Option(None, "--samples", "-M", min=1, help="Surface/box samples M [default: 2000]."),
     bandwidth: Optional[str] = typer.Option(None, "--bandwidth", help="RBF bandwidth sigma (a length), 'auto' (0.6 x the spacing of N spread samples) or 'moments' (moment-matched: the AMISE-optimal width for N points of the Gaussian with the utility's moments) [default: auto]."),
-    robot: RobotName = typer.Option(RobotName("point"), "--robot", help="Robot model: point, drone (camera poses) or panda (arm with a wrist camera)."),
+    robot: RobotName = typer.Option(RobotName("point"), "--robot", help="Robot model: point, drone (free camera poses), multirotor (a double integrator with a yaw-and-pitch gimbal: no camera roll; CSV adds yaw,gimbal_pitch,vx,vy,vz) or panda (arm with a wrist camera)."),
     kernel: KernelName = typer.Option(KernelName("pose"), "--kernel", help="Camera robots' kernel: pose (RBF x von Mises-Fisher on the view, fast) or se3 (SE(3) kernel on rotation matrices; roll about the optical axis free unless --sigma-roll)."),
     sigma_roll: Optional[float] = typer.Option(None, "--sigma-roll", help="With --kernel se3: the log-map SE(3) kernel with this roll bandwidth (radians), so poses rolled about the optical axis differ [default: roll free]."),
     max_turn: Optional[float] = typer.Option(None, "--max-turn", help="Drone: max rotation per step, radians [default: 0.5]."),
@@ -228,8 +239,12 @@ def plan(
     max_step: Optional[float] = typer.Option(None, "--max-step", help="Step bound L: |x[t+1]-x[t]| <= L [default: 2 sigma]."),
     dt: Optional[float] = typer.Option(None, "--dt", help="Seconds per time step: the CSV's t column is k x dt [default: 1; panda 0.1]."),
     dynamics: Optional[DynamicsName] = typer.Option(None, "--dynamics", help="Point robot's motion model: kinematic (a bound on each step), double-integrator (position and velocity, a constant acceleration over each step; CSV adds vx,vy[,vz]) or unicycle (2-D: x, y, heading; constant speed and turn rate over each step, so every step is an arc; CSV adds heading) [default: kinematic]."),
-    max_speed: Optional[float] = typer.Option(None, "--max-speed", help="Double integrator, unicycle: max speed, length per second, at every instant [default: max-step / dt]."),
-    max_accel: Optional[float] = typer.Option(None, "--max-accel", help="Double integrator: max acceleration |a|, length per second squared [default: max-speed / (2 dt): full speed in two steps]."),
+    max_speed: Optional[float] = typer.Option(None, "--max-speed", help="Double integrator, unicycle, multirotor (horizontal): max speed, length per second, at every instant [default: max-step / dt]."),
+    max_accel: Optional[float] = typer.Option(None, "--max-accel", help="Double integrator, multirotor: max acceleration |a|, length per second squared [default: max-speed / (2 dt): full speed in two steps]."),
+    max_climb_rate: Optional[float] = typer.Option(None, "--max-climb-rate", help="Multirotor: max vertical speed, length per second [default: max-speed / 2]."),
+    max_yaw_rate: Optional[float] = typer.Option(None, "--max-yaw-rate", help="Multirotor: max yaw rate, radians per second [default: 0.5 / dt]."),
+    max_pitch_rate: Optional[float] = typer.Option(None, "--max-pitch-rate", help="Multirotor: max gimbal pitch rate, radians per second [default: 0.5 / dt]."),
+    gimbal_pitch: Optional[str] = typer.Option(None, "--gimbal-pitch", help="Multirotor: gimbal pitch range MIN,MAX in degrees, 0 level, -90 straight down [default: -90,30]."),
     max_turn_rate: Optional[float] = typer.Option(None, "--max-turn-rate", help="Unicycle: max turn rate, radians per second [default: a quarter turn per step]."),
     min_turn_radius: Optional[float] = typer.Option(None, "--min-turn-radius", help="Unicycle: least turning radius, a length [default: 0, none]."),
     reverse: Optional[bool] = typer.Option(None, "--reverse/--no-reverse", help="Unicycle: may drive backwards [default: no]."),
@@ -273,7 +288,8 @@ def plan(
                           cache=cache, time_limit=time_limit, sigma_roll=sigma_roll, dt=dt,
                           dynamics=None if dynamics is None else dynamics.value, max_speed=max_speed,
                           max_accel=max_accel, max_turn_rate=max_turn_rate, min_turn_radius=min_turn_radius,
-                          reverse=reverse)
+                          reverse=reverse, max_climb_rate=max_climb_rate, max_yaw_rate=max_yaw_rate,
+                          max_pitch_rate=max_pitch_rate, gimbal_pitch=_pair("gimbal-pitch", gimbal_pitch))
         _plan(req, out, fmt.value if fmt is not None else None, preview, json_out, quiet, verbose)
 
     _guard(body, debug)

@@ -66,12 +66,14 @@ def perpendiculars(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def viewpoints(surface: np.ndarray, normals: np.ndarray, standoff: float, clearance: float, query,
-               occluder: Occluder | None, tol: float = 0.0, tilts=TILTS, azimuths: int = AZIMUTHS) -> Viewpoints:
+               occluder: Occluder | None, tol: float = 0.0, tilts=TILTS, azimuths: int = AZIMUTHS,
+               admits=None) -> Viewpoints:
     """The target viewpoints of ``surface`` samples (M, 3) with unit ``normals`` (M, 3) at ``standoff``
     (a length), kept at least ``clearance`` (a length) times (1 + ``tol``) from the surface by the exact
     ``query`` (:class:`~emmd_cli.geometry.proximity.MeshQuery` or ``SampleQuery``), seen through ``occluder``
-    (None: nothing occludes). ``tilts`` in radians, each below ``DEFAULT_MAX_INCIDENCE``. See the
-    module docstring."""
+    (None: nothing occludes), and admitted by ``admits(positions, views) -> bool`` (n,) when given (the
+    keep-out zones and fence, a gimbal's pitch range). ``tilts`` in radians, each below
+    ``DEFAULT_MAX_INCIDENCE``. See the module docstring."""
     if not all(0 < t < DEFAULT_MAX_INCIDENCE for t in tilts):
         raise ValueError(f"tilts must lie in (0, {DEFAULT_MAX_INCIDENCE}) radians, got {tilts}")
     S = np.asarray(surface, dtype=float)
@@ -83,6 +85,8 @@ def viewpoints(surface: np.ndarray, normals: np.ndarray, standoff: float, cleara
 
     targets, views = S + standoff * N, -N.copy()
     clear = query.signed(targets)[0] >= floor
+    if admits is not None:
+        clear &= admits(targets, views)
     ok = clear.copy()
     ok[clear] = sees(np.flatnonzero(clear), targets[clear])
     blocked = clear & ~ok
@@ -100,6 +104,8 @@ def viewpoints(surface: np.ndarray, normals: np.ndarray, standoff: float, cleara
             V = S[todo[left], None] + standoff * U
             dist = query.signed(V.reshape(-1, 3))[0].reshape(V.shape[:2])
             good = dist >= floor
+            if admits is not None:
+                good &= admits(V.reshape(-1, 3), -U.reshape(-1, 3)).reshape(good.shape)
             r, a = np.nonzero(good)
             good[r, a] = sees(todo[left[r]], V[r, a])
             found = good.any(axis=1)

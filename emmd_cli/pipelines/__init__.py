@@ -14,6 +14,7 @@ import importlib
 PIPELINES = {
     "point": "emmd_cli.pipelines.point",    # positions of A agents (2-D or 3-D)
     "drone": "emmd_cli.pipelines.drone",    # camera poses in free flight
+    "multirotor": "emmd_cli.pipelines.multirotor",  # a double-integrator multirotor with a yaw-and-pitch gimbal
     "panda": "emmd_cli.pipelines.panda",    # a Franka Panda's joint angles, its wrist camera's poses by forward kinematics
 }
 

@@ -24,6 +24,8 @@ from emmd_cli.metrics import max_step
 from emmd_cli.objective import SE3EMMD, PoseEMMD
 from emmd_cli.pipelines.types import CameraOptions, PlanProblem, PlanRequest
 from emmd_cli.geometry.proximity import MeshQuery, SampleQuery
+from emmd_cli.geometry.viewpoints import viewpoints
+from emmd_cli.geometry.visibility import as_occluder
 from emmd_cli.solver.verdict import Verdict, check_airspace, check_clearance, check_finite, judge
 
 CLEARANCE_SAMPLES = 20_000  # dense surface samples (at least) for the clearance k-d tree
@@ -44,14 +46,19 @@ def check_request(req: PlanRequest, agents: int) -> None:
                          f"got {req.standoff}")
 
 
-def options(problem: PlanProblem, spec, req: PlanRequest, start_rotation: np.ndarray | None = None) -> CameraOptions:
-    """Kernel, turn bound, clearance (default half the stand-off, below it) and rotation bandwidth."""
+def options(problem: PlanProblem, spec, req: PlanRequest, start_rotation: np.ndarray | None = None,
+            turns: bool = True) -> CameraOptions:
+    """Kernel, turn bound (``turns``: a robot that bounds its turn per step), clearance (default half the
+    stand-off, below it) and rotation bandwidth."""
     dom = problem.domain
     if dom.dim != 3 or dom.normals is None:
         raise InputError(f"--robot {req.robot} needs a 3-D surface with normals (a mesh, or samples with nx,ny,nz)")
     if problem.standoff <= 0:
         raise InputError(f"--robot {req.robot} needs a positive stand-off (sampling.standoff or --standoff)")
     turn = positive("max-turn", req.max_turn) or spec.robot.max_turn or defaults.MAX_TURN
+    if not turns and (req.max_turn is not None or spec.robot.max_turn is not None):
+        raise InputError(f"--robot {req.robot} has no --max-turn: it turns by its yaw and pitch rates "
+                         "(--max-yaw-rate, --max-pitch-rate, radians per second)")
     if not SMALLEST_TURN <= turn <= np.pi:
         raise InputError(f"--max-turn {turn:g} is out of range: a turn per step is an angle from {SMALLEST_TURN:g} "
                          "to pi radians")
@@ -77,7 +84,7 @@ def options(problem: PlanProblem, spec, req: PlanRequest, start_rotation: np.nda
     if clearance >= problem.standoff:
         raise InputError(f"clearance {clearance:g} must be below the stand-off {problem.standoff:g} "
                          "(targets sit at the stand-off)")
-    return CameraOptions(kernel=req.kernel, turn=float(turn), clearance=clearance, sigma_r=sigma_r,
+    return CameraOptions(kernel=req.kernel, turn=float(turn) if turns else None, clearance=clearance, sigma_r=sigma_r,
                          start_rotation=start_rotation, sigma_roll=None if sigma_roll is None else float(sigma_roll))
 
 
@@ -138,8 +145,9 @@ def usable_weights(problem: PlanProblem, fr: CameraFrame, allowed: np.ndarray | 
 
 
 def check_start(problem: PlanProblem, fr: CameraFrame, position: np.ndarray, what: str) -> None:
-    """A fixed start camera position must be outside every body and at least the clearance from the
-    surface: otherwise no plan can be feasible (InputError, exit 2, before any solving)."""
+    """A fixed start camera position must be outside every body, at least the clearance from the surface,
+    outside the keep-out zones and inside the fence: otherwise no plan can be feasible (InputError, exit 2,
+    before any solving)."""
     c = problem.camera.clearance
     d = float(fr.query.signed(np.reshape(position, (1, 3)))[0][0])
     if d < 0:
@@ -148,6 +156,8 @@ def check_start(problem: PlanProblem, fr: CameraFrame, position: np.ndarray, wha
     if d < c:
         raise InputError(f"{what} {np.round(position, 6).tolist()} is {d:.4g} from the surface, closer than the "
                          f"clearance {c:.4g}; lower --clearance or move the start")
+    if problem.airspace is not None and not problem.airspace.allowed(np.reshape(position, (1, 3)))[0]:
+        raise InputError(f"{what} {np.round(position, 6).tolist()} lies inside a keep-out zone or outside the geofence")
 
 
 def objective(targets: np.ndarray, views: np.ndarray, weights: np.ndarray, sigma_p: float, cam: CameraOptions,
@@ -171,6 +181,28 @@ def verdict(problem: PlanProblem, fr: CameraFrame, P: np.ndarray, checks: list) 
     if problem.airspace is not None and np.all(np.isfinite(P)):
         checks.append(check_airspace(P, problem.airspace, problem.step))
     return judge(checks, problem.solver.tol, low)
+
+
+def seen_targets(problem: PlanProblem, fr: CameraFrame, pointable=None):
+    """The occlusion-aware viewpoints (:func:`emmd_cli.geometry.viewpoints.viewpoints`) of every sample,
+    admitted only outside the keep-out zones and inside the fence and, with ``pointable(views) -> bool``,
+    along views the camera can point; their weights (zero for samples without one, normalized) and
+    internal target positions. InputError when no sample has a viewpoint."""
+    space = problem.airspace
+
+    def admits(X, V):
+        ok = np.ones(len(X), dtype=bool) if space is None else space.allowed(X)
+        return ok if pointable is None else ok & pointable(V)
+
+    seen_from = viewpoints(problem.domain.surface, problem.normals, problem.standoff, problem.camera.clearance,
+                           fr.query, as_occluder(problem.domain.mesh), problem.solver.tol,
+                           admits=None if space is None and pointable is None else admits)
+    if not seen_from.usable.any():
+        raise InputError("every target pose is closer than the clearance to the surface, hidden from its sample, "
+                         "in a keep-out zone or outside the fence, or out of the gimbal's reach (no viewpoint at "
+                         "the stand-off sees it); lower --clearance or --standoff")
+    weights = np.where(seen_from.usable, problem.weights, 0.0)
+    return seen_from, weights / weights.sum(), fr.internal(seen_from.targets)
 
 
 def room(problem: PlanProblem, fr: CameraFrame):

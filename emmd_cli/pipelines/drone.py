@@ -34,8 +34,6 @@ from emmd_cli.robots.drone import DroneRobot
 from emmd_cli.robots.room import ROOM_MARGIN
 from emmd_cli.trajectory import Trajectory
 from emmd_cli.solver.verdict import check_fixed, check_steps, check_turns
-from emmd_cli.geometry.viewpoints import viewpoints
-from emmd_cli.geometry.visibility import as_occluder
 
 check_request = camera.check_request  # what a camera robot needs of the request
 
@@ -100,14 +98,8 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     t0 = time.perf_counter()
     fr = camera.frame(problem)
     t_view = time.perf_counter()
-    seen_from = viewpoints(problem.domain.surface, problem.normals, problem.standoff, cam.clearance, fr.query,
-                           as_occluder(problem.domain.mesh), problem.solver.tol)
-    if not seen_from.usable.any():
-        raise InputError("every target pose is closer than the clearance to the surface or hidden from its "
-                         "sample (no viewpoint at the stand-off sees it); lower --clearance or --standoff")
-    weights = np.where(seen_from.usable, problem.weights, 0.0)
-    weights = weights / weights.sum()
-    targets, views = fr.internal(seen_from.targets), seen_from.views
+    seen_from, weights, targets = camera.seen_targets(problem, fr)
+    views = seen_from.views
     t_view = time.perf_counter() - t_view
     if problem.start is not None:
         camera.check_start(problem, fr, problem.start[0], "robot.start")

@@ -105,8 +105,8 @@ def build_problem(req: PlanRequest) -> PlanProblem:
     airspace = from_spec(spec, samples.domain.dim, _zone_mesh)
     excluded = 0
     if airspace is not None:
-        if req.robot not in ("point", "drone"):
-            raise InputError(f"keep_out and geofence are planned for the point robot and the drone so far (not "
+        if req.robot not in ("point", "drone", "multirotor"):
+            raise InputError(f"keep_out and geofence are planned for the point robot, the drone and the multirotor so far (not "
                              f"--robot {req.robot})")
         samples, excluded = exclude(samples, airspace)
     t_load = time.perf_counter()

@@ -50,6 +50,10 @@ class PlanRequest:
     max_turn_rate: float | None = None  # unicycle: radians per second
     min_turn_radius: float | None = None  # unicycle: a length
     reverse: bool | None = None        # unicycle: may drive backwards
+    max_climb_rate: float | None = None  # multirotor: vertical speed, length per second
+    max_yaw_rate: float | None = None  # multirotor: radians per second
+    max_pitch_rate: float | None = None  # multirotor: gimbal pitch, radians per second
+    gimbal_pitch: tuple[float, float] | None = None  # multirotor: gimbal pitch range, degrees
 
 
 @dataclass(frozen=True)
@@ -60,15 +64,16 @@ class CameraOptions:
     start_rotation: (3, 3) fixed first rotation of a drone, or None."""
 
     kernel: str
-    turn: float
+    turn: float | None  # None: the robot bounds its turns otherwise (a multirotor's yaw and pitch rates)
     clearance: float
     sigma_r: float
     start_rotation: np.ndarray | None = None
     sigma_roll: float | None = None
 
     def as_dict(self) -> dict:
-        return {"kernel": self.kernel, "max_turn": self.turn, "clearance": self.clearance,
-                "rotation_bandwidth": self.sigma_r, "roll_bandwidth": self.sigma_roll}
+        out = {"kernel": self.kernel, "clearance": self.clearance, "rotation_bandwidth": self.sigma_r,
+               "roll_bandwidth": self.sigma_roll}
+        return out if self.turn is None else {**out, "max_turn": self.turn}
 
 
 @dataclass(frozen=True)
@@ -113,6 +118,29 @@ class MotionOptions:
 
 
 @dataclass(frozen=True)
+class GimbalOptions:
+    """A gimballed multirotor: max_speed (horizontal) and max_climb_rate (vertical), length/s; max_accel
+    (Euclidean), length/s^2; max_yaw_rate and max_pitch_rate, rad/s; pitch_range (min, max) radians, 0 level
+    and negative down; end_free (no rest at the end; it always starts at rest); start_angles (yaw, pitch)
+    radians held at the first step, or None."""
+
+    max_speed: float
+    max_climb_rate: float
+    max_accel: float
+    max_yaw_rate: float
+    max_pitch_rate: float
+    pitch_range: tuple[float, float]
+    end_free: bool = False
+    start_angles: tuple[float, float] | None = None
+
+    def as_dict(self) -> dict:
+        return {"dynamics": "multirotor", "max_speed": self.max_speed, "max_climb_rate": self.max_climb_rate,
+                "max_accel": self.max_accel, "max_yaw_rate": self.max_yaw_rate, "max_pitch_rate": self.max_pitch_rate,
+                "gimbal_pitch": [float(np.degrees(a)) for a in self.pitch_range], "end_free": self.end_free,
+                "start_angles": None if self.start_angles is None else list(self.start_angles)}
+
+
+@dataclass(frozen=True)
 class PlanProblem:
     """The resolved planning problem, in domain units.
 
@@ -140,6 +168,7 @@ class PlanProblem:
     seconds: dict | None = None
     dt: float = 1.0
     motion: MotionOptions | None = None
+    gimbal: GimbalOptions | None = None
     airspace: Airspace | None = None
     samples_excluded: int = 0
 
@@ -181,7 +210,7 @@ class PlanProblem:
             **self.solver.as_dict(),
         }
         out["dynamics"] = "kinematic"
-        for options in (self.camera, self.panda, self.motion, self.airspace):
+        for options in (self.camera, self.panda, self.motion, self.gimbal, self.airspace):
             if options is not None:
                 out.update(options.as_dict())
         return out

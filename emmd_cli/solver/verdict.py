@@ -92,7 +92,7 @@ class Verdict:
         return f"{len(self.violations)} constraint violation{'s' if len(self.violations) != 1 else ''}: {shown}{more}"
 
 
-EXACT = ("finite", "inside", "joint_limit", "keep_out", "geofence")  # violations at any amount
+EXACT = ("finite", "inside", "joint_limit", "keep_out", "geofence", "gimbal_pitch")  # violations at any amount
 
 
 def judge(checks: list[list[Violation]], tol: float, min_clearance: float | None = None) -> Verdict:
@@ -204,6 +204,29 @@ def check_curve_room(P: np.ndarray, V: np.ndarray, dt: float, room, scale: float
     short = need - r
     return [Violation("keep_out", int(t), float(max(short[t] / scale, 1e-12)), float(r[t]), 0.0, agent, "curve")
             for t in np.flatnonzero(short > 0)]
+
+
+def check_curve_clearance(P: np.ndarray, V: np.ndarray, dt: float, query, clearance: float) -> list[Violation]:
+    """A double integrator's curve (knot positions P (T, 3), velocities V (T, 3)) at least ``clearance`` from
+    the mesh of ``query``: each step's piece strays at most |a| dt^2 / 8 from its chord (a the step's
+    constant acceleration), so the exact distance of the chord less that bound is a lower bound on the
+    piece's distance (the amount relative to the clearance; 1-Lipschitz: never passes a breach)."""
+    d = query.segments(P[:-1], P[1:])[0]
+    low = d - np.linalg.norm(np.diff(V, axis=0), axis=1) * dt / 8.0
+    return _records("clearance", 1.0 - low / clearance, low, clearance, where="curve")
+
+
+def check_rates(name: str, angles: np.ndarray, bound: float) -> list[Violation]:
+    """|angle[t+1] - angle[t]| <= bound (radians per step) for unwrapped angles (T,)."""
+    change = np.abs(np.diff(angles))
+    return _records(name, change / bound - 1.0, change, bound)
+
+
+def check_range(name: str, angles: np.ndarray, lo: float, hi: float) -> list[Violation]:
+    """lo <= angle[t] <= hi (radians), exact (a record for each angle outside; the amount is the excess over
+    the range's width)."""
+    excess = np.maximum(lo - angles, angles - hi)
+    return [Violation(name, int(t), float(excess[t] / (hi - lo)), float(excess[t]), 0.0) for t in np.flatnonzero(excess > 0)]
 
 
 def check_turns(R: np.ndarray, bound: float) -> list[Violation]:

@@ -38,7 +38,7 @@ def test_version_and_short_help():
 
 def test_choices_listed_in_help():
     out = ok(run("plan", "--help")).stdout
-    assert "point|drone|panda" in out and "pose|se3" in out
+    assert "point|drone|multirotor|panda" in out and "pose|se3" in out
     r = run("plan", "bunny", "--robot", "tank")
     assert r.exit_code == 2 and "tank" in r.output
 

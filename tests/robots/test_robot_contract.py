@@ -112,6 +112,27 @@ def drone_zones(rng):
     return robot, z, feasible, obj
 
 
+def multirotor(rng, fixed=False, end_free=False):
+    """The gimballed multirotor near a sphere, with a keep-out box far from its path; feasible: hovering
+    still above the sphere, looking level."""
+    from emmd_cli.geometry.airspace import Airspace
+    from emmd_cli.geometry.zones import Box
+    from emmd_cli.robots.multirotor import MultirotorRobot
+
+    T = 6
+    hover = np.array([0.0, 0.0, 8.0])
+    robot = MultirotorRobot(horizon=T, dt=0.5, step=0.8, climb=0.4, accel=0.5, yaw_step=0.4, pitch_step=0.3,
+                            pitch_range=(-1.5, 0.5), start=hover if fixed else None,
+                            start_angles=np.array([0.2, -0.3]) if fixed else None, end_free=end_free,
+                            clearance=0.7, surface=_sphere(rng), smoothness=0.2,
+                            room=Airspace(zones=(Box(np.full(3, 30.0), np.full(3, 31.0)),)).room, room_margin=0.05)
+    C = np.tile(hover, (T + 1, 1))
+    feasible = robot.pack(C, np.full(T, 0.2), np.full(T, -0.3))
+    z = robot.pack(C + rng.normal(size=C.shape) * 2, rng.normal(size=T), 0.8 * rng.normal(size=T))
+    W, V, p = _targets(rng)
+    return robot, np.where(robot._mask > 0, z, feasible), feasible, PoseEMMD(W, V, p, 1.0, 0.5)
+
+
 def drone_se3(rng):
     robot, z, feasible, _ = drone(rng, fixed=True)
     W, V, p = _targets(rng)
@@ -133,7 +154,8 @@ def panda(rng):
 ROBOTS = {"drone-zones": drone_zones, "point": point, "point-free": point_free, "point-zones": point_zones, "unicycle": unicycle,
           "unicycle-no-radius": lambda r: unicycle(r, 0.0), "double-integrator": double_integrator,
           "double-integrator-end-free": lambda r: double_integrator(r, True), "drone": drone, "drone-fixed-start": lambda r: drone(r, True),
-          "drone-se3": drone_se3, "panda": panda}
+          "drone-se3": drone_se3, "panda": panda, "multirotor": multirotor,
+          "multirotor-fixed-start": lambda r: multirotor(r, True), "multirotor-end-free": lambda r: multirotor(r, end_free=True)}
 
 
 @pytest.fixture(params=list(ROBOTS))

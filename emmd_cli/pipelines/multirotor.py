@@ -1,0 +1,236 @@
+"""Gimballed multirotors: camera poses a two-axis gimbal can point, flown by a double integrator.
+
+The same camera targets as the drone (:mod:`.drone`: occlusion-aware viewpoints at the stand-off, the
+same kernels, clearance and zones), planned with :class:`emmd_cli.robots.multirotor.MultirotorRobot`:
+horizontal speed, climb rate and acceleration bounds on a B-spline position, yaw and gimbal pitch rates,
+the gimbal's pitch range, and no camera roll. Viewpoints the gimbal cannot point (a view steeper up
+than the range allows) are tilted as occluded ones are. Lengths in the mesh's units, times in seconds,
+angles in radians (``--gimbal-pitch`` in degrees, as gimbal datasheets give it).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from emmd_cli import defaults
+from emmd_cli.errors import InputError, positive
+from emmd_cli.geometry import gimbal, lie
+from emmd_cli.initial import initial_paths
+from emmd_cli.kernels.warmup import warm_up
+from emmd_cli.pipelines import camera
+from emmd_cli.pipelines.point import LENGTH_RANGE, MOTION_MARGIN, airspace_metrics, per_agent
+from emmd_cli.pipelines.report import solver_metrics
+from emmd_cli.pipelines.types import GimbalOptions, Plan, PlanProblem
+from emmd_cli.robots.double_integrator import control_points
+from emmd_cli.robots.multirotor import MultirotorRobot
+from emmd_cli.robots.room import ROOM_MARGIN
+from emmd_cli.solver import restarts
+from emmd_cli.solver.optimize import emmd_cost
+from emmd_cli.solver.restoration import restore
+from emmd_cli.solver.verdict import (check_accelerations, check_curve_clearance, check_curve_room, check_fixed,
+                                     check_range, check_rates, check_speeds)
+from emmd_cli.trajectory import Trajectory
+
+check_request = camera.check_request
+SMALLEST_RATE_STEP = 1e-9  # radians per step: a smaller yaw or pitch rate x dt is refused
+INITIAL_RATE_SHARE = 0.9   # the initial angles turn by at most this share of the rate bounds per step
+
+
+def _gimbal_range(value) -> tuple[float, float]:
+    """The gimbal pitch range in radians from [min, max] degrees (each from -90 to 90, min below max)."""
+    lo, hi = (float(v) for v in value)
+    if not (np.isfinite(lo) and np.isfinite(hi) and -90.0 <= lo < hi <= 90.0):
+        raise InputError(f"--gimbal-pitch {lo:g},{hi:g}: give MIN,MAX degrees with -90 <= MIN < MAX <= 90 "
+                         "(0 level, -90 straight down)")
+    return float(np.radians(lo)), float(np.radians(hi))
+
+
+def _options(problem: PlanProblem, spec, req) -> GimbalOptions:
+    """Speeds, acceleration, rates and the gimbal range from the request, the spec and the defaults: max
+    speed the step bound per dt, climb rate CLIMB_SHARE of it, acceleration full speed in ACCEL_STEPS steps,
+    yaw and pitch rates the drone's turn per step per dt, the gimbal -90 to 30 degrees."""
+    r, dt, extent = spec.robot, problem.dt, problem.domain.extent
+    speed = positive("max-speed", req.max_speed) or r.max_speed or problem.step / dt
+    climb = positive("max-climb-rate", req.max_climb_rate) or r.max_climb_rate or defaults.CLIMB_SHARE * speed
+    accel = positive("max-accel", req.max_accel) or r.max_accel or speed / (defaults.ACCEL_STEPS * dt)
+    for name, length in (("max-speed", speed * dt), ("max-climb-rate", climb * dt), ("max-accel", accel * dt * dt)):
+        if not (np.isfinite(length) and length >= LENGTH_RANGE[0] * extent):
+            raise InputError(f"--{name} x --dt{'^2' if name == 'max-accel' else ''} is {length:.3g}, under "
+                             f"{LENGTH_RANGE[0]:g} x the domain's extent {extent:.3g}: the multirotor cannot move")
+    cap = LENGTH_RANGE[1] * extent
+    rates = []
+    for name, value in (("max-yaw-rate", positive("max-yaw-rate", req.max_yaw_rate) or r.max_yaw_rate),
+                        ("max-pitch-rate", positive("max-pitch-rate", req.max_pitch_rate) or r.max_pitch_rate)):
+        rate = value or defaults.MAX_TURN / dt
+        if not rate * dt >= SMALLEST_RATE_STEP:
+            raise InputError(f"--{name} x --dt is {rate * dt:.3g} rad per step, under {SMALLEST_RATE_STEP:g}: the "
+                             "camera could not turn")
+        rates.append(float(min(rate, np.pi / dt)))
+    pitch = req.gimbal_pitch if req.gimbal_pitch is not None else r.gimbal_pitch
+    return GimbalOptions(max_speed=float(min(speed, cap / dt)), max_climb_rate=float(min(climb, cap / dt)),
+                         max_accel=float(min(accel, cap / dt ** 2)), max_yaw_rate=rates[0], max_pitch_rate=rates[1],
+                         pitch_range=_gimbal_range(defaults.GIMBAL_PITCH if pitch is None else pitch),
+                         end_free=bool(r.end_free))
+
+
+def build(problem: PlanProblem, spec, req) -> PlanProblem:
+    """Camera options, the dynamics and the start (x, y, z or x, y, z, yaw, pitch in radians)."""
+    start_value, angles = spec.robot.start, None
+    if start_value is not None and np.size(start_value) == 5 and np.ndim(start_value) == 1:
+        start_value, angles = list(start_value[:3]), (float(start_value[3]), float(start_value[4]))
+    start = per_agent(start_value, 1, problem.domain.dim, "start")
+    if spec.robot.end is not None:
+        raise InputError("robot.end: a multirotor plan has no fixed end pose")
+    options = _options(problem, spec, req)
+    if angles is not None:
+        lo, hi = options.pitch_range
+        if not (np.all(np.isfinite(angles)) and lo <= angles[1] <= hi):
+            raise InputError(f"robot.start: the pitch {angles[1]:g} rad is outside the gimbal's range "
+                             f"{np.degrees(lo):g} to {np.degrees(hi):g} degrees")
+        options = replace(options, start_angles=angles)
+    cam = camera.options(problem, spec, req, turns=False)
+    return replace(problem, start=start, camera=cam, gimbal=options, step=options.max_speed * problem.dt)
+
+
+def kernels(problem: PlanProblem) -> tuple[str | None, ...]:
+    """The kernel families :func:`solve` runs (:func:`emmd_cli.kernels.warmup.warm_up` names)."""
+    cam = problem.camera
+    return "pose", "tours", "segments", "softmin", "se3" if cam.kernel == "se3" and cam.sigma_roll is not None else None
+
+
+def initial_angles(views: np.ndarray, g: GimbalOptions, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Yaw and pitch (T,) along ``views`` (T, 3): the pitch clipped to the gimbal's range, both turned by at
+    most INITIAL_RATE_SHARE of their rate bounds per step (the start angles first when given)."""
+    yaw, pitch = gimbal.yaw_pitch(views)
+    yaw, pitch = np.unwrap(yaw), np.clip(pitch, *g.pitch_range)
+    if g.start_angles is not None:
+        yaw = np.unwrap(np.concatenate([[g.start_angles[0]], yaw[1:]]))
+        pitch[0] = g.start_angles[1]
+    for angle, rate in ((yaw, g.max_yaw_rate), (pitch, g.max_pitch_rate)):
+        b = INITIAL_RATE_SHARE * rate * dt
+        for t in range(1, len(angle)):
+            angle[t] = angle[t - 1] + np.clip(angle[t] - angle[t - 1], -b, b)
+    return yaw, pitch
+
+
+def _robot(problem: PlanProblem, fr: camera.CameraFrame, start_p) -> MultirotorRobot:
+    """The robot in internal units, its bounds MOTION_MARGIN inside the stated ones."""
+    g, dt, s = problem.gimbal, problem.dt, fr.scale
+    keep = 1.0 - MOTION_MARGIN
+    step, climb, accel = (keep * v for v in (g.max_speed * dt / s, g.max_climb_rate * dt / s, g.max_accel * dt * dt / s))
+    lo, hi = g.pitch_range
+    return MultirotorRobot(horizon=problem.horizon, dt=dt, step=step, climb=climb, accel=accel,
+                           yaw_step=keep * g.max_yaw_rate * dt, pitch_step=keep * g.max_pitch_rate * dt,
+                           pitch_range=(lo, hi), start=start_p,
+                           start_angles=None if g.start_angles is None else np.asarray(g.start_angles),
+                           end_free=g.end_free, clearance=fr.clearance, surface=fr.surface.copy(),
+                           room=camera.room(problem, fr),
+                           room_margin=ROOM_MARGIN * float(np.hypot(step, climb)) + accel / 8.0,
+                           smoothness=problem.solver.smoothness)
+
+
+def _initial(problem: PlanProblem, fr: camera.CameraFrame, robot: MultirotorRobot, targets, views, weights, start_p,
+             seed: int) -> np.ndarray:
+    """Initial variables from tour seed ``seed`` through the targets (internal units) at the smaller of
+    the horizontal and vertical step bounds, looking as the nearest target does."""
+    rng = np.random.default_rng(seed + 1)
+    P0 = initial_paths(targets, weights, 1, problem.horizon, min(robot.step, robot.climb), rng,
+                       None if start_p is None else start_p[None], blocked=camera.chord_blocker(fr))[0]
+    C0 = control_points(P0[None])[0]
+    if start_p is not None:
+        C0[0] = C0[1] = start_p
+    usable = np.flatnonzero(weights > 0)
+    nearest = usable[cKDTree(targets[usable]).query(P0)[1]]
+    yaw, pitch = initial_angles(views[nearest], problem.gimbal, problem.dt)
+    return robot.pack(C0, yaw, pitch)
+
+
+def verdict_of(problem: PlanProblem, fr: camera.CameraFrame, robot: MultirotorRobot, z: np.ndarray):
+    """The exact verdict: speeds (horizontal, climb) and accelerations at their stated bounds, the rests,
+    the start, yaw and pitch rates, the gimbal range, and (:func:`camera.verdict`) clearance along every
+    chord and zones; the curve between the knots kept clear too."""
+    g, dt = problem.gimbal, problem.dt
+    P, V, yaw, pitch = states(robot, fr, z)
+    checks = [check_speeds(V[:, :2], g.max_speed), check_speeds(V[:, 2:], g.max_climb_rate),
+              check_accelerations(V, dt, g.max_accel), check_rates("yaw_rate", yaw, g.max_yaw_rate * dt),
+              check_rates("pitch_rate", pitch, g.max_pitch_rate * dt),
+              check_range("gimbal_pitch", pitch, *g.pitch_range),
+              check_fixed("at rest", V[0] * dt, np.zeros(3), problem.step, 0)]
+    checks[1] = [replace(v, constraint="climb_rate") for v in checks[1]]
+    if not g.end_free:
+        checks.append(check_fixed("at rest", V[-1] * dt, np.zeros(3), problem.step, len(V) - 1))
+    if problem.start is not None:
+        checks.append(check_fixed("start", P[0], problem.start[0], problem.step, 0))
+    if np.all(np.isfinite(P)) and np.all(np.isfinite(V)):
+        if problem.camera.clearance > 0:
+            checks.append(check_curve_clearance(P, V, dt, fr.query, problem.camera.clearance))
+        if problem.airspace is not None:
+            checks.append(check_curve_room(P, V, dt, problem.airspace.room, problem.step))
+    return camera.verdict(problem, fr, P, checks)
+
+
+def states(robot: MultirotorRobot, fr: camera.CameraFrame, z: np.ndarray):
+    """Knot positions and velocities (T, 3) in domain units, yaw and pitch (T,) radians."""
+    P, V = robot.knots(z)
+    _, yaw, pitch = robot.split(z)
+    return P * fr.scale + fr.centre, V * fr.scale, yaw, pitch
+
+
+def motion_metrics(P: np.ndarray, V: np.ndarray, R: np.ndarray, yaw: np.ndarray, pitch: np.ndarray,
+                   g: GimbalOptions, dt: float) -> dict:
+    """The largest horizontal speed, climb rate (length/s), acceleration (length/s^2), yaw and pitch
+    rates (rad/s), the pitch range used and the largest camera roll (radians), with their bounds."""
+    return {"max_speed": float(np.max(np.linalg.norm(V[:, :2], axis=1))), "max_speed_bound": g.max_speed,
+            "max_climb_rate": float(np.max(np.abs(V[:, 2]))), "max_climb_rate_bound": g.max_climb_rate,
+            "max_accel": float(np.max(np.linalg.norm(np.diff(V, axis=0), axis=1)) / dt), "max_accel_bound": g.max_accel,
+            "max_yaw_rate": float(np.max(np.abs(np.diff(yaw))) / dt), "max_yaw_rate_bound": g.max_yaw_rate,
+            "max_pitch_rate": float(np.max(np.abs(np.diff(pitch))) / dt), "max_pitch_rate_bound": g.max_pitch_rate,
+            "gimbal_pitch_range": [float(pitch.min()), float(pitch.max())], "gimbal_pitch_bounds": list(g.pitch_range),
+            "max_roll": float(np.max(np.abs(gimbal.roll(R))))}
+
+
+def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
+    """AL-NCG over control points, yaw and pitch; seen share, exact clearance and the motion in the metrics."""
+    warm_up(*kernels(problem))
+    T, g = problem.horizon, problem.gimbal
+    t0 = time.perf_counter()
+    fr = camera.frame(problem)
+    t_view = time.perf_counter()
+    lo, hi = g.pitch_range
+    seen_from, weights, targets = camera.seen_targets(
+        problem, fr, lambda V: (lambda p: (p >= lo) & (p <= hi))(gimbal.yaw_pitch(V)[1]))
+    views = seen_from.views
+    t_view = time.perf_counter() - t_view
+    if problem.start is not None:
+        camera.check_start(problem, fr, problem.start[0], "robot.start")
+    start_p = None if problem.start is None else fr.internal(problem.start[0])
+
+    def prepare(seed):
+        robot = _robot(problem, fr, start_p)
+        obj = camera.objective(targets, views, weights, 1.0, problem.camera, problem.solver.time_limit)
+        z0 = _initial(problem, fr, robot, targets, views, weights, start_p, seed)
+        return restarts.Start(robot, lambda f: emmd_cost(robot, obj, T), z0)
+
+    res = restarts.run(prepare, problem.solver, progress=progress, log=log)
+    robot = res.start.robot
+    z, verdict, rounds = restore(robot, res.outcome.z, lambda z: verdict_of(problem, fr, robot, z), fr.exact(),
+                                 lambda z: fr.segment_u(robot.knots(z)[0]), problem.solver.tol)
+    seconds = time.perf_counter() - t0
+
+    P, V, yaw, pitch = states(robot, fr, z)
+    R = gimbal.camera_rotation(yaw, pitch)
+    mmd2_views = camera.objective(seen_from.targets, views, weights, problem.sigma, problem.camera).mmd2_poses(P, R)
+    metrics = {**camera.scores(problem, fr, P, R), **motion_metrics(P, V, R, yaw, pitch, g, problem.dt),
+               "mmd2_viewpoints": float(mmd2_views), **seen_from.report(), "viewpoint_seconds": t_view,
+               **solver_metrics(problem, res, verdict, rounds, seconds)}
+    metrics.update(camera.seen_scores(problem, P, R)[0])
+    if problem.airspace is not None:
+        metrics.update(airspace_metrics(problem.airspace, P[None], V[None], problem.dt),
+                       samples_excluded=problem.samples_excluded)
+    traj = Trajectory("multirotor", np.concatenate([P, lie.quat_from_matrix(R)], axis=1)[None], dt=problem.dt, velocities=V[None],
+                      gimbal=np.stack([gimbal.wrap(yaw), pitch], axis=1)[None])
+    return Plan(trajectory=traj, problem=problem, metrics=metrics, config=problem.config())
