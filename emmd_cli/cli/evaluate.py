@@ -12,7 +12,8 @@ import numpy as np
 
 from emmd_cli import defaults
 
-from emmd_cli.geometry import polyline
+from emmd_cli.geometry import gimbal, polyline
+from emmd_cli.geometry.zones import lowest_on_segments
 from emmd_cli.geometry.airspace import from_spec
 from emmd_cli.compress import compress
 from emmd_cli.errors import InputError
@@ -71,24 +72,64 @@ def evaluate_trajectory(trajectory: str, input: str | None = None, samples_file:
 
 
 def motion_report(traj: Trajectory, spec) -> dict:
-    """Time and motion of any trajectory from its positions alone: dt (from the ``t`` column), duration,
-    the largest speed |dx| / dt and acceleration |d^2 x| / dt^2 (with the spec's bounds when it gives
-    them), and against the spec's keep-out zones and fence: the smallest room along every segment and how
-    many segments enter a zone or leave the fence (decided exactly)."""
-    P, dt = traj.positions, traj.dt
+    """Time and motion of any trajectory from its states alone, each with the spec's bound when it gives
+    one: dt (from the ``t`` column), duration, the largest speed |dx| / dt and acceleration |d^2 x| / dt^2;
+    in 3-D the largest climb rate; in 2-D the largest turn rate (heading change between segments / dt) and
+    the least turning radius (circumradius of consecutive waypoints); for cameras the gimbal pitch range
+    (the optical axis's elevation), the largest yaw rate (its heading's change / dt) and camera roll
+    (:func:`emmd_cli.geometry.gimbal.roll`); against the spec's keep-out zones and fence, the smallest room
+    along every segment, the nearest approach to each zone and to the fence (negative: inside a zone or
+    outside the fence), and how many segments enter a zone or leave the fence (decided exactly)."""
+    P, dt, r = traj.positions, traj.dt, spec.robot
     A, T, d = P.shape
+    D = np.diff(P, axis=1)
     out = {"dt": dt, "duration_s": (T - 1) * dt,
-           "max_speed": float(np.max(np.linalg.norm(np.diff(P, axis=1), axis=2), initial=0.0) / dt),
+           "max_speed": float(np.max(np.linalg.norm(D, axis=2), initial=0.0) / dt),
            "max_accel": float(np.max(np.linalg.norm(np.diff(P, n=2, axis=1), axis=2), initial=0.0) / dt ** 2)}
-    for key in ("max_speed", "max_accel"):
-        if getattr(spec.robot, key) is not None:
-            out[f"{key}_bound"] = float(getattr(spec.robot, key))
+    if d == 3 and T > 1:
+        out["max_climb_rate"] = float(np.max(np.abs(D[..., 2])) / dt)
+    if d == 2 and T > 2 and not traj.is_camera:
+        out.update(turn_report(P, dt))
+    if traj.is_camera and T > 0:
+        R = traj.rotations()
+        yaw, pitch = gimbal.yaw_pitch(R[..., 2])
+        out["gimbal_pitch_range"] = [float(pitch.min()), float(pitch.max())]
+        out["max_yaw_rate"] = float(np.max(np.abs(gimbal.wrap(np.diff(yaw, axis=1))), initial=0.0) / dt)
+        out["max_roll"] = float(np.max(np.abs(gimbal.roll(R))))
+    for key in ("max_speed", "max_accel", "max_climb_rate", "max_turn_rate", "min_turn_radius", "max_yaw_rate"):
+        if key in out and getattr(r, key) is not None:
+            out[f"{key}_bound"] = float(getattr(r, key))
+    if "gimbal_pitch_range" in out and r.gimbal_pitch is not None:
+        out["gimbal_pitch_bounds"] = [float(np.radians(a)) for a in r.gimbal_pitch]
     space = from_spec(spec, d)
     if space is not None and T > 1:
+        A_, B_ = P[:, :-1].reshape(-1, d), P[:, 1:].reshape(-1, d)
         out.update(airspace_metrics(space, P))
-        out["breaches"] = {name: int(hit.sum()) for name, hit in space.breaches(P[:, :-1].reshape(-1, d),
-                                                                             P[:, 1:].reshape(-1, d))}
+        out["nearest_approach"] = {name: float(lowest_on_segments(signed, A_, B_)[0].min())
+                                   for name, signed in space.parts()}
+        out["breaches"] = {name: int(hit.sum()) for name, hit in space.breaches(A_, B_)}
     return out
+
+
+def turn_report(P: np.ndarray, dt: float) -> dict:
+    """Planar paths (A, T, 2): the largest heading change between consecutive segments per second (radians;
+    zero-length segments skipped) and the least circumradius of three consecutive waypoints (a length;
+    inf on straight stretches)."""
+    rates, radii = [0.0], [np.inf]
+    for X in P:
+        D = np.diff(X, axis=0)
+        keep = np.linalg.norm(D, axis=1) > 0
+        X, D = X[np.concatenate([[True], keep])], D[keep]
+        if len(D) < 2:
+            continue
+        th = np.arctan2(D[:, 1], D[:, 0])
+        rates.append(float(np.max(np.abs(gimbal.wrap(np.diff(th))))) / dt)
+        a, b, c = (np.linalg.norm(X[2:] - X[1:-1], axis=1), np.linalg.norm(X[2:] - X[:-2], axis=1),
+                   np.linalg.norm(X[1:-1] - X[:-2], axis=1))
+        cross = np.abs(D[:-1, 0] * D[1:, 1] - D[:-1, 1] * D[1:, 0])  # twice the triangle's area
+        with np.errstate(divide="ignore"):
+            radii.append(float(np.min(np.where(cross > 0, a * b * c / (2.0 * cross), np.inf))))
+    return {"max_turn_rate": max(rates), "min_turn_radius": min(radii)}
 
 
 def camera_evaluation(traj: Trajectory, ss: SampleSet, sigma: float | None, occlusion: bool = True) -> dict:

@@ -22,11 +22,19 @@ class Airspace:
     zones: tuple[Zone, ...] = ()
     fence: Prism | None = None
 
-    def room(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        parts = [z.signed(X) for z in self.zones]
+    def parts(self) -> list[tuple[str, object]]:
+        """Each zone's room (``keep_out[i]``, its signed distance) and the fence's (``geofence``, minus its
+        signed distance): (name, X -> (r, grad)), positive where a point is free of that part."""
+        out = [(f"keep_out[{i}]", z.signed) for i, z in enumerate(self.zones)]
         if self.fence is not None:
-            d, g = self.fence.signed(X)
-            parts.append((-d, -g))
+            def inside(X, f=self.fence):
+                d, g = f.signed(X)
+                return -d, -g
+            out.append(("geofence", inside))
+        return out
+
+    def room(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        parts = [signed(X) for _, signed in self.parts()]
         D = np.stack([d for d, _ in parts], axis=1)
         k = np.argmin(D, axis=1)
         rows = np.arange(len(X))

@@ -276,6 +276,27 @@ def test_hostile_dynamics_floats(tmp_path, dynamics, option, value):
         finite_output(r, out)
 
 
+@pytest.mark.parametrize("option", ["--max-speed", "--max-climb-rate", "--max-accel", "--max-yaw-rate",
+                                    "--max-pitch-rate", "--dt"])
+@pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf, 0.0, -1.0, 1e-300, 1e-200, 1e300])
+def test_hostile_multirotor_floats(cube, tmp_path, option, value):
+    """The multirotor's speeds, acceleration, rates and time step at the edges of floating point."""
+    out, before = existing(tmp_path)
+    r = run("plan", cube, *TINY, "--robot", "multirotor", option, repr(value), "--json", "-o", out)
+    assert r.exit_code in (0, 2, 3), f"{option} {value!r}: " + info(r)
+    if r.exit_code == 2:
+        bad(r, 2, [option.lstrip("-")], out, before)
+    else:
+        finite_output(r, out)
+
+
+@pytest.mark.parametrize("value", ["nan,0", "0,inf", "-91,0", "0,91", "10,-10", "5,5", "abc", "1,2,3", ""])
+def test_hostile_gimbal_pitch(cube, tmp_path, value):
+    out, before = existing(tmp_path)
+    bad(run("plan", cube, *TINY, "--robot", "multirotor", "--gimbal-pitch", value, "-o", out), 2,
+        ["gimbal-pitch"], out, before)
+
+
 # ----------------------------------------------------------------------------------- 3 tiny steps
 
 
