@@ -54,6 +54,10 @@ def describe(input: str | None, spec: str | None = None, robot: str = "point", h
                 "max_iter": problem.solver.max_iter, "restarts": problem.solver.restarts,
                 "seed": problem.solver.seed}
     if problem.camera is not None:
-        defaults.update(clearance=problem.camera.clearance, max_turn=problem.camera.turn)
+        defaults.update(clearance=problem.camera.clearance)
+        if problem.camera.turn is not None:
+            defaults["max_turn"] = problem.camera.turn
+    if problem.gimbal is not None:
+        defaults.update({k: v for k, v in problem.gimbal.as_dict().items() if k != "start_angles"})
     out["plan_defaults"] = defaults
     return out

@@ -35,10 +35,12 @@ from emmd_cli.kernels.kinematics import forward
 from emmd_cli.kernels.warmup import warm_up
 from emmd_cli.solver.optimize import Stage, emmd_cost
 from emmd_cli.pipelines import camera
+from emmd_cli.pipelines.point import airspace_metrics
 from emmd_cli.pipelines.report import solver_metrics
 from emmd_cli.pipelines.types import PandaOptions, Plan, PlanProblem
 from emmd_cli.solver.restoration import restore
 from emmd_cli.robots.panda import Q_MAX, Q_MIN, READY, PandaRobot
+from emmd_cli.robots.room import ROOM_MARGIN
 from emmd_cli.trajectory import Trajectory
 from emmd_cli.solver.verdict import check_finite, check_fixed, check_joints
 
@@ -182,6 +184,8 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     if not reachable.any():
         raise InputError(f"the object lies out of the arm's reach (every target is more than {REACH} m from "
                          "the shoulder); move it closer with robot.object_pose")
+    if problem.airspace is not None:  # no target whose viewpoint lies in a zone or outside the fence
+        reachable &= problem.airspace.allowed(problem.targets)
     weights = camera.usable_weights(problem, fr, reachable, "reachable target pose")
     prepare, stages = _starts(problem, fr, weights)
     kept, (z, verdict, rounds) = restarts.solve_each(prepare, problem.solver, stages, _finisher(problem, fr),
@@ -193,10 +197,14 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
 
 
 def _robot(problem: PlanProblem, fr: camera.CameraFrame) -> PandaRobot:
+    """The arm in internal units; the zones' room scaled by the step bound (a camera step is seldom longer,
+    so a sixteenth of it at 9 points of a segment keeps the segment clear; the verdict decides exactly)."""
     arm = problem.panda
+    step = problem.step / fr.scale
     return PandaRobot(horizon=problem.horizon, dt=arm.dt, tool=arm.tool, centre=fr.centre, scale=fr.scale,
                       start=arm.joint_start, end=arm.joint_end, clearance=fr.clearance, surface=fr.surface.copy(),
-                      smoothness=problem.solver.smoothness)
+                      smoothness=problem.solver.smoothness, room=camera.room(problem, fr),
+                      room_margin=ROOM_MARGIN * step, room_scale=step)
 
 
 def _starts(problem: PlanProblem, fr: camera.CameraFrame, weights: np.ndarray):
@@ -261,6 +269,8 @@ def _score(problem: PlanProblem, fr: camera.CameraFrame, robot: PandaRobot, z: n
         "max_acceleration_ratio": float(np.max(np.abs(np.diff(Q, n=2, axis=0)) / robot.astep, initial=0.0)),
         **metrics,
     }
+    if problem.airspace is not None:
+        metrics.update(airspace_metrics(problem.airspace, P[None]), samples_excluded=problem.samples_excluded)
     states = np.concatenate([Q, P, lie.quat_from_matrix(R)], axis=1)[None]
     return Plan(trajectory=Trajectory("panda", states, dt=problem.dt), problem=problem, metrics=metrics,
                 config=problem.config())

@@ -105,9 +105,6 @@ def build_problem(req: PlanRequest) -> PlanProblem:
     airspace = from_spec(spec, samples.domain.dim, _zone_mesh)
     excluded = 0
     if airspace is not None:
-        if req.robot not in ("point", "drone", "multirotor"):
-            raise InputError(f"keep_out and geofence are planned for the point robot, the drone and the multirotor so far (not "
-                             f"--robot {req.robot})")
         samples, excluded = exclude(samples, airspace)
     t_load = time.perf_counter()
     check_memory(horizon, agents, len(samples.targets), samples.domain.dim)

@@ -8,6 +8,8 @@ objective in the solver's internal units ((x - centre) / scale). Constraints:
 - joint accelerations: (+-(q_{t+1} - 2 q_t + q_{t-1}) - a_max dt^2) / (a_max dt^2) <= 0 (linear; Franka's
   limits, A_MAX)
 - clearance:        (c - d(x)) / c <= 0 at every camera position and one point per step (see the drone)
+- room:             keep-out zones and fence at 9 points of every segment between camera positions at least
+                    ``room_margin`` (in units of ``room_scale``), as for the drone
 A given start configuration is held fixed; an end configuration is an equality.
 Running cost: ``smoothness * sum |q_{t+1} - 2 q_t + q_{t-1}|^2`` (joint accelerations).
 After the final projection :meth:`PandaRobot.finish` enforces the joint and velocity limits exactly.
@@ -22,6 +24,7 @@ import numpy as np
 from emmd_cli.geometry.clearance import clearance_points, waypoint_gradient
 from emmd_cli.kernels.kinematics import forward
 from emmd_cli.robots import acceleration_cost
+from emmd_cli.robots.room import add_room_gradient, room_on_segments
 from emmd_cli.solver.problem import no_constraint
 
 Q_MIN = np.array([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973])
@@ -47,6 +50,9 @@ class PandaRobot:
     q_min: np.ndarray = field(default_factory=lambda: Q_MIN.copy())
     q_max: np.ndarray = field(default_factory=lambda: Q_MAX.copy())
     projection_rounds: int = 1
+    room: object = None                # keep-out zones and fence: internal X -> (r, grad), or None
+    room_margin: float = 0.0           # internal units
+    room_scale: float = 1.0            # the internal length the room constraint is scaled by
 
     def __post_init__(self):
         self.vstep = V_MAX * self.dt
@@ -111,9 +117,14 @@ class PandaRobot:
         parts = [((Q - self.q_max) / self.range).ravel(), ((self.q_min - Q) / self.range).ravel(),
                  ((D - self.vstep) / self.vstep).ravel(), ((-D - self.vstep) / self.vstep).ravel(),
                  ((D2 - self.astep) / self.astep).ravel(), ((-D2 - self.astep) / self.astep).ravel()]
+        nc = 0
         if self.clearance is not None:
             d, dgrad = self.surface(clearance_points(self.poses(z)[0], self.segment_u))
             parts.append((self.clearance - d) / self.clearance)
+            nc = len(d)
+        if self.room is not None:
+            r, gr = room_on_segments(self.room, self.poses(z)[0])
+            parts.append(((self.room_margin - r) / self.room_scale).ravel())
         n = T * 7
         m = (T - 1) * 7
         k = 2 * n + 2 * m
@@ -129,9 +140,14 @@ class PandaRobot:
             g[1:-1] -= 2.0 * ga
             g[:-2] += ga
             out = g.ravel() * self._mask
+            gP = np.zeros((T, 3))
             if self.clearance is not None:
-                gc = -dgrad * (v[k + 2 * a:] / self.clearance)[:, None]
-                out = out + self.chain(z, waypoint_gradient(gc, T, self.segment_u), None)
+                gc = -dgrad * (v[k + 2 * a:k + 2 * a + nc] / self.clearance)[:, None]
+                gP += waypoint_gradient(gc, T, self.segment_u)
+            if self.room is not None:
+                add_room_gradient(gP, (-v[k + 2 * a + nc:] / self.room_scale).reshape(r.shape)[..., None] * gr)
+            if nc or self.room is not None:
+                out = out + self.chain(z, gP, None)
             return out
 
         return np.concatenate(parts), vjp
@@ -151,6 +167,8 @@ class PandaRobot:
             v.append(np.max(1.0 - d / self.clearance))
         if self.end is not None:
             v.append(np.max(np.abs(Q[-1] - self.end) / self.range))
+        if self.room is not None:
+            v.append(np.max(self.room_margin - room_on_segments(self.room, self.poses(z)[0])[0]) / self.room_scale)
         return float(max(0.0, *v))
 
     def finish(self, z):

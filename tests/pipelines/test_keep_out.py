@@ -82,15 +82,6 @@ def test_bad_zones_exit_2(tmp_path, extra, needle):
     assert not out.exists()
 
 
-def test_zones_for_the_panda_are_refused_for_now(tmp_path):
-    spec = tmp_path / "s.yaml"
-    spec.write_text(yaml.safe_dump({"domain": {"mesh": "bunny"},
-                                    "keep_out": [{"box": {"lo": [0, 0, 0], "hi": [0.1, 0.1, 0.1]}}]}))
-    r = CliRunner().invoke(app, ["plan", "--robot", "panda", "--spec", str(spec), "-T", "10", "-q",
-                                 "-o", str(tmp_path / "o.csv")])
-    assert r.exit_code == 2 and "the point robot and the drone" in r.output
-
-
 def test_evaluate_reports_breaches_and_motion(plans, tmp_path):
     from emmd_cli.cli.evaluate import evaluate_trajectory
     from emmd_cli.io import trajectory_csv

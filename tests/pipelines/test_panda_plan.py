@@ -66,3 +66,31 @@ def test_bunny_seen_share_does_not_hinge_on_the_seed():
     shares = [m["seen_area_share"] for m in runs]
     assert all(m["feasible"] for m in runs) and all(m["restarts"] == 4 for m in runs), runs
     assert min(shares) >= 0.95 and max(shares) - min(shares) <= 0.05, shares
+
+
+ZONE = {"lo": [0.2, 0.12, 0.0], "hi": [0.9, 0.6, 0.7]}  # beside the box, over its +y face (base frame, metres)
+
+
+def _zone_points(traj):
+    """Points every 1/200 of each camera segment that lie strictly inside ZONE (a plain inequality test)."""
+    P = traj[:, 7:10]
+    u = np.linspace(0.0, 1.0, 201)[:, None, None]
+    X = (P[None, :-1] + u * np.diff(P, axis=0)[None]).reshape(-1, 3)
+    return int(np.all((X > ZONE["lo"]) & (X < ZONE["hi"]), axis=1).sum())
+
+
+def test_keep_out_box_beside_the_object(tmp_path):
+    """The camera path stays out of a box beside the object, checked along every segment; the same plan
+    without the zone flies through it (so the check can fail)."""
+    spec = yaml.safe_load(EXAMPLE.read_text())
+    spec["domain"]["mesh"] = str(EXAMPLE.parent / "box_025.stl")
+    free = tmp_path / "free.yaml"
+    free.write_text(yaml.safe_dump(spec))
+    zoned = tmp_path / "zoned.yaml"
+    zoned.write_text(yaml.safe_dump({**spec, "keep_out": [{"box": ZONE}]}))
+    runs = {name: plan(PlanRequest(spec=str(p), robot="panda", horizon=40, samples=800, max_iter=80))
+            for name, p in (("free", free), ("zoned", zoned))}
+    assert _zone_points(runs["free"].trajectory.states[0]) > 0
+    m = runs["zoned"].metrics
+    assert m["feasible"] and m["min_room"] > 0 and m["samples_excluded"] > 0
+    assert _zone_points(runs["zoned"].trajectory.states[0]) == 0

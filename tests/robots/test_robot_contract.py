@@ -151,7 +151,18 @@ def panda(rng):
     return robot, z, np.tile(READY, 5), PoseEMMD(W * 0.5, V, p, 2.0, 0.5)
 
 
-ROBOTS = {"drone-zones": drone_zones, "point": point, "point-free": point_free, "point-zones": point_zones, "unicycle": unicycle,
+def panda_zones(rng):
+    """The arm with a keep-out box its camera path passes far from (finite differences hold off the kinks)."""
+    from emmd_cli.geometry.airspace import Airspace
+    from emmd_cli.geometry.zones import Box
+
+    robot, z, feasible, obj = panda(rng)
+    robot.room = Airspace(zones=(Box(np.full(3, 40.0), np.full(3, 41.0)),)).room
+    robot.room_margin, robot.room_scale = 0.05, 0.5
+    return robot, z, feasible, obj
+
+
+ROBOTS = {"panda-zones": panda_zones, "drone-zones": drone_zones, "point": point, "point-free": point_free, "point-zones": point_zones, "unicycle": unicycle,
           "unicycle-no-radius": lambda r: unicycle(r, 0.0), "double-integrator": double_integrator,
           "double-integrator-end-free": lambda r: double_integrator(r, True), "drone": drone, "drone-fixed-start": lambda r: drone(r, True),
           "drone-se3": drone_se3, "panda": panda, "multirotor": multirotor,
