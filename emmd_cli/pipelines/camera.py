@@ -9,6 +9,7 @@ units of the mesh. Targets that sit closer than the clearance to the surface
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,9 +23,10 @@ from emmd_cli.geometry import polyline
 from emmd_cli.geometry.sensor import DEFAULT_RANGE_FACTOR, camera_visibility, seen_shares, sensor_model
 from emmd_cli.metrics import max_step
 from emmd_cli.objective import SE3EMMD, PoseEMMD
+from emmd_cli.pipelines.point import airspace_metrics
 from emmd_cli.pipelines.types import CameraOptions, PlanProblem, PlanRequest
 from emmd_cli.geometry.proximity import MeshQuery, SampleQuery
-from emmd_cli.geometry.viewpoints import viewpoints
+from emmd_cli.geometry.viewpoints import Viewpoints, viewpoints
 from emmd_cli.geometry.visibility import as_occluder
 from emmd_cli.solver.verdict import Verdict, check_airspace, check_clearance, check_finite, judge
 
@@ -183,11 +185,26 @@ def verdict(problem: PlanProblem, fr: CameraFrame, P: np.ndarray, checks: list) 
     return judge(checks, problem.solver.tol, low)
 
 
-def seen_targets(problem: PlanProblem, fr: CameraFrame, pointable=None):
-    """The occlusion-aware viewpoints (:func:`emmd_cli.geometry.viewpoints.viewpoints`) of every sample,
-    admitted only outside the keep-out zones and inside the fence and, with ``pointable(views) -> bool``,
-    along views the camera can point; their weights (zero for samples without one, normalized) and
-    internal target positions. InputError when no sample has a viewpoint."""
+@dataclass(frozen=True)
+class Flight:
+    """What a flying camera robot (drone, multirotor) plans against: the internal frame, the occlusion-aware
+    viewpoints, their weights (zero for samples without one, normalized) and internal positions, the
+    internal start position (or None) and the seconds the viewpoints took."""
+
+    frame: CameraFrame
+    seen_from: Viewpoints
+    weights: np.ndarray
+    targets: np.ndarray
+    start: np.ndarray | None
+    seconds: float
+
+
+def flight(problem: PlanProblem, pointable=None) -> Flight:
+    """The frame, the viewpoints of every sample (:func:`emmd_cli.geometry.viewpoints.viewpoints`) admitted
+    only outside the keep-out zones and inside the fence and, with ``pointable(views) -> bool``, along views
+    the camera can point, and the checked start. InputError when no sample has a viewpoint."""
+    fr = frame(problem)
+    t0 = time.perf_counter()
     space = problem.airspace
 
     def admits(X, V):
@@ -202,7 +219,27 @@ def seen_targets(problem: PlanProblem, fr: CameraFrame, pointable=None):
                          "in a keep-out zone or outside the fence, or out of the gimbal's reach (no viewpoint at "
                          "the stand-off sees it); lower --clearance or --standoff")
     weights = np.where(seen_from.usable, problem.weights, 0.0)
-    return seen_from, weights / weights.sum(), fr.internal(seen_from.targets)
+    seconds = time.perf_counter() - t0
+    start = None
+    if problem.start is not None:
+        check_start(problem, fr, problem.start[0], "robot.start")
+        start = fr.internal(problem.start[0])
+    return Flight(fr, seen_from, weights / weights.sum(), fr.internal(seen_from.targets), start, seconds)
+
+
+def flight_metrics(problem: PlanProblem, fl: Flight, P: np.ndarray, R: np.ndarray,
+                   velocities: np.ndarray | None = None) -> dict:
+    """The scores of a flight's poses (positions P in domain units, rotations R): :func:`scores`, the MMD^2
+    against the viewpoints planned for, the viewpoints' report, the seen shares and, with zones, the
+    nearest approach (along the curve of a double integrator's ``velocities``)."""
+    mmd2_views = objective(fl.seen_from.targets, fl.seen_from.views, fl.weights, problem.sigma,
+                           problem.camera).mmd2_poses(P, R)
+    out = {**scores(problem, fl.frame, P, R), "mmd2_viewpoints": float(mmd2_views), **fl.seen_from.report(),
+           "viewpoint_seconds": fl.seconds, **seen_scores(problem, P, R)[0]}
+    if problem.airspace is not None:
+        out.update(airspace_metrics(problem.airspace, P[None], None if velocities is None else velocities[None],
+                                    problem.dt), samples_excluded=problem.samples_excluded)
+    return out
 
 
 def room(problem: PlanProblem, fr: CameraFrame):

@@ -26,7 +26,7 @@ from emmd_cli.initial import initial_paths
 from emmd_cli.kernels.warmup import warm_up
 from emmd_cli.solver.optimize import emmd_cost
 from emmd_cli.pipelines import camera
-from emmd_cli.pipelines.point import airspace_metrics, per_agent
+from emmd_cli.pipelines.point import per_agent
 from emmd_cli.pipelines.report import solver_metrics
 from emmd_cli.pipelines.types import Plan, PlanProblem
 from emmd_cli.solver.restoration import restore
@@ -96,14 +96,8 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     warm_up(*kernels(problem))
     T = problem.horizon
     t0 = time.perf_counter()
-    fr = camera.frame(problem)
-    t_view = time.perf_counter()
-    seen_from, weights, targets = camera.seen_targets(problem, fr)
-    views = seen_from.views
-    t_view = time.perf_counter() - t_view
-    if problem.start is not None:
-        camera.check_start(problem, fr, problem.start[0], "robot.start")
-    start_p = None if problem.start is None else fr.internal(problem.start[0])
+    fl = camera.flight(problem)
+    fr, weights, targets, views, start_p = fl.frame, fl.weights, fl.targets, fl.seen_from.views, fl.start
 
     def prepare(seed):
         P0, R0 = _initial(problem, fr, targets, views, weights, start_p, seed)
@@ -133,13 +127,8 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     P_int, R = robot.poses(z)
     P = P_int * fr.scale + fr.centre
     turns = np.linalg.norm(lie.so3_log(np.einsum("tji,tjk->tik", R[:-1], R[1:])), axis=1)
-    mmd2_views = camera.objective(seen_from.targets, views, weights, problem.sigma, cam).mmd2_poses(P, R)
-    metrics = {**camera.scores(problem, fr, P, R), "max_turn": float(turns.max()), "max_turn_bound": cam.turn,
-               "mmd2_viewpoints": float(mmd2_views), **seen_from.report(), "viewpoint_seconds": t_view,
+    metrics = {**camera.flight_metrics(problem, fl, P, R), "max_turn": float(turns.max()), "max_turn_bound": cam.turn,
                **solver_metrics(problem, res, verdict, rounds, seconds)}
-    metrics.update(camera.seen_scores(problem, P, R)[0])
-    if problem.airspace is not None:
-        metrics.update(airspace_metrics(problem.airspace, P[None]), samples_excluded=problem.samples_excluded)
     states = np.concatenate([P, lie.quat_from_matrix(R)], axis=1)[None]
     return Plan(trajectory=Trajectory("drone", states, dt=problem.dt), problem=problem, metrics=metrics,
                 config=problem.config())

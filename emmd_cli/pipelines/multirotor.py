@@ -22,7 +22,7 @@ from emmd_cli.geometry import gimbal, lie
 from emmd_cli.initial import initial_paths
 from emmd_cli.kernels.warmup import warm_up
 from emmd_cli.pipelines import camera
-from emmd_cli.pipelines.point import LENGTH_RANGE, MOTION_MARGIN, airspace_metrics, per_agent
+from emmd_cli.pipelines.point import LENGTH_RANGE, MOTION_MARGIN, per_agent
 from emmd_cli.pipelines.report import solver_metrics
 from emmd_cli.pipelines.types import GimbalOptions, Plan, PlanProblem
 from emmd_cli.robots.double_integrator import control_points
@@ -198,16 +198,14 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     warm_up(*kernels(problem))
     T, g = problem.horizon, problem.gimbal
     t0 = time.perf_counter()
-    fr = camera.frame(problem)
-    t_view = time.perf_counter()
     lo, hi = g.pitch_range
-    seen_from, weights, targets = camera.seen_targets(
-        problem, fr, lambda V: (lambda p: (p >= lo) & (p <= hi))(gimbal.yaw_pitch(V)[1]))
-    views = seen_from.views
-    t_view = time.perf_counter() - t_view
-    if problem.start is not None:
-        camera.check_start(problem, fr, problem.start[0], "robot.start")
-    start_p = None if problem.start is None else fr.internal(problem.start[0])
+
+    def pointable(V):
+        pitch = gimbal.yaw_pitch(V)[1]
+        return (pitch >= lo) & (pitch <= hi)
+
+    fl = camera.flight(problem, pointable)
+    fr, weights, targets, views, start_p = fl.frame, fl.weights, fl.targets, fl.seen_from.views, fl.start
 
     def prepare(seed):
         robot = _robot(problem, fr, start_p)
@@ -223,14 +221,8 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
 
     P, V, yaw, pitch = states(robot, fr, z)
     R = gimbal.camera_rotation(yaw, pitch)
-    mmd2_views = camera.objective(seen_from.targets, views, weights, problem.sigma, problem.camera).mmd2_poses(P, R)
-    metrics = {**camera.scores(problem, fr, P, R), **motion_metrics(P, V, R, yaw, pitch, g, problem.dt),
-               "mmd2_viewpoints": float(mmd2_views), **seen_from.report(), "viewpoint_seconds": t_view,
+    metrics = {**camera.flight_metrics(problem, fl, P, R, V), **motion_metrics(P, V, R, yaw, pitch, g, problem.dt),
                **solver_metrics(problem, res, verdict, rounds, seconds)}
-    metrics.update(camera.seen_scores(problem, P, R)[0])
-    if problem.airspace is not None:
-        metrics.update(airspace_metrics(problem.airspace, P[None], V[None], problem.dt),
-                       samples_excluded=problem.samples_excluded)
-    traj = Trajectory("multirotor", np.concatenate([P, lie.quat_from_matrix(R)], axis=1)[None], dt=problem.dt, velocities=V[None],
-                      gimbal=np.stack([gimbal.wrap(yaw), pitch], axis=1)[None])
+    traj = Trajectory("multirotor", np.concatenate([P, lie.quat_from_matrix(R)], axis=1)[None], dt=problem.dt,
+                      velocities=V[None], gimbal=np.stack([gimbal.wrap(yaw), pitch], axis=1)[None])
     return Plan(trajectory=traj, problem=problem, metrics=metrics, config=problem.config())
