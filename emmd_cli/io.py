@@ -24,6 +24,7 @@ from emmd_cli import signals
 from emmd_cli.errors import InputError
 from emmd_cli.text import (csv_lines, decode_text, header_names, input_file, read_bytes, read_text, source_name,
                            strict_json)
+from emmd_cli.pipelines.sorties import sortie_trajectory
 from emmd_cli.trajectory import AXES, QUATERNION, Trajectory, axes, columns, kind_of, kind_of_width
 
 OUTPUT_SUFFIXES = (".csv", ".npz")
@@ -190,6 +191,9 @@ def plan_npz(plan) -> bytes:
     for key in ("velocities", "headings", "gimbal"):
         if getattr(traj, key) is not None:
             extra[key] = getattr(traj, key)[0] if traj.agents == 1 else getattr(traj, key)
+    if plan.sorties:
+        extra["sorties"] = np.array([[s.first, s.last, s.steps_out, s.steps_back] for s in plan.sorties])
+        extra["home"] = np.asarray(plan.problem.sorties[1], dtype=float)
     buf = io.BytesIO()
     np.savez_compressed(buf, **extra, kind=np.array(traj.kind),
                         trajectory=traj.states[0] if traj.agents == 1 else traj.states,
@@ -201,8 +205,12 @@ def plan_npz(plan) -> bytes:
 
 def write_plan(plan, path: str, fmt: str | None = None) -> None:
     """Write a :class:`emmd_cli.pipelines.types.Plan` as CSV or NPZ: ``fmt`` if given, else by extension
-    (``-``: standard output, CSV unless ``fmt`` is ``npz``)."""
+    (``-``: standard output, CSV unless ``fmt`` is ``npz``). A plan split into sorties also writes each
+    sortie's trajectory as ``OUT.sortie<k>.csv`` and the index ``OUT.sorties.csv`` (sortie, first and last
+    waypoint, duration and transit seconds) beside a file output."""
     fmt = fmt or ("npz" if path != "-" and Path(path).suffix.lower() == ".npz" else "csv")
+    if plan.sorties and path != "-":
+        _write_sorties(plan, path)
     if fmt == "npz":
         data = plan_npz(plan)
         if path == "-":
@@ -212,6 +220,23 @@ def write_plan(plan, path: str, fmt: str | None = None) -> None:
             atomic_write(path, lambda fh: fh.write(data))
     else:
         _emit(path, trajectory_csv(plan.trajectory))
+
+
+def sortie_paths(path: str, count: int) -> tuple[list[str], str]:
+    """The sortie files and the index file written beside ``path``."""
+    stem = str(Path(path).with_suffix(""))
+    return [f"{stem}.sortie{k}.csv" for k in range(count)], f"{stem}.sorties.csv"
+
+
+def _write_sorties(plan, path: str) -> None:
+    home = plan.problem.sorties[1]
+    files, index = sortie_paths(path, len(plan.sorties))
+    texts = [trajectory_csv(sortie_trajectory(plan.trajectory, home, s)) for s in plan.sorties]
+    rows = np.array([[k, s.first, s.last, s.duration(plan.trajectory.dt), s.transit_seconds(plan.trajectory.dt)]
+                     for k, s in enumerate(plan.sorties)])
+    for f, text in zip(files, texts):
+        _emit(f, text)
+    _emit(index, _csv_text(["sortie", "first", "last", "duration_s", "transit_s"], rows, int_cols=3))
 
 
 def write_samples(targets: np.ndarray, normals: np.ndarray | None, weights: np.ndarray, path: str) -> None:
@@ -270,21 +295,40 @@ def read_trajectory(path: str) -> tuple[Trajectory, float | None]:
         kind = kind or kind_of_width(states.shape[2])
         if kind is None:
             raise InputError(f"{path}: {states.shape[2]} columns per step: not a point, drone or panda trajectory")
+        try:
+            extras = {key: _real(z[key], path, key) for key in EXTRAS if key in z.files}
+        except InputError:
+            raise
+        except Exception as err:
+            raise InputError(f"{path}: not a trajectory NPZ ({type(err).__name__}: {err})") from None
     else:
-        kind, states, dt = _read_trajectory_csv(path, None if data is None else decode_text(data, path))
+        kind, states, dt, extras = _read_trajectory_csv(path, None if data is None else decode_text(data, path))
     if not np.all(np.isfinite(states)):
         raise InputError(f"{path}: the trajectory has NaN or infinite values")
     if not (np.isfinite(dt) and dt > 0):
         raise InputError(f"{path}: the time step is {dt:g} s, not a positive number of seconds")
+    A, T = states.shape[:2]
+    for key, want in (("velocities", None), ("headings", 1), ("gimbal", 2)):
+        v = extras.get(key)
+        if v is not None and (v.size == 0 or v.size % (A * T) or not np.all(np.isfinite(v))
+                              or (want is not None and v.size != A * T * want)):
+            raise InputError(f"{path}: '{key}' does not hold finite values for each of the {T} steps")
+    extras = {k: v.reshape(A, T, -1) for k, v in extras.items()}
+    if "headings" in extras:
+        extras["headings"] = extras["headings"][..., 0]
     try:
-        return Trajectory(kind, states, dt).normalized(), bw
+        return Trajectory(kind, states, dt, **extras).normalized(), bw
     except InputError as err:
         raise InputError(f"{path}: {err}") from None
 
 
-def _read_trajectory_csv(path: str, text: str | None = None) -> tuple[str, np.ndarray, float]:
-    """Kind, states (A, T, w) and seconds per step (from ``t``; 1 without) of a trajectory CSV: one header
-    name per column, each once; every value finite; ``agent`` (when there) whole numbers."""
+EXTRAS = ("velocities", "headings", "gimbal")  # a trajectory's optional arrays beside its states
+
+
+def _read_trajectory_csv(path: str, text: str | None = None) -> tuple[str, np.ndarray, float, dict]:
+    """Kind, states (A, T, w), seconds per step (from ``t``; 1 without) and the extra arrays (velocities
+    from ``vx,vy[,vz]``, headings from ``heading``, gimbal from ``yaw,gimbal_pitch``) of a trajectory CSV:
+    one header name per column, each once; every value finite; ``agent`` (when there) whole numbers."""
     source = source_name(path)
     lines = csv_lines(read_text(path) if text is None else text, source)
     if not lines:
@@ -312,13 +356,17 @@ def _read_trajectory_csv(path: str, text: str | None = None) -> tuple[str, np.nd
         raise InputError(f"{source}: NaN or infinite values in column(s) {', '.join(bad)}")
     states = data[:, [header.index(c) for c in columns(kind, width)]]
     dt = float(data[1, header.index("t")] - data[0, header.index("t")]) if "t" in header and len(data) > 1 else 1.0
+    groups = {"velocities": ["v" + a for a in axes(states.shape[1] if kind == "point" else 3)],
+              "headings": ["heading"], "gimbal": ["yaw", "gimbal_pitch"]}
+    extra = {key: data[:, [header.index(c) for c in cols]] for key, cols in groups.items() if set(cols) <= set(header)}
     if "agent" not in header:
-        return kind, states[None], dt
+        return kind, states[None], dt, {k: v[None] for k, v in extra.items()}
     agent = data[:, header.index("agent")]
     if np.any(agent != np.round(agent)) or np.any(agent < 0):
         raise InputError(f"{source}: the agent column must hold whole numbers 0, 1, 2, ...")
     agent = agent.astype(np.int64)
-    groups = [states[agent == a] for a in np.unique(agent)]
+    ids = np.unique(agent)
+    groups = [states[agent == a] for a in ids]
     if len({len(g) for g in groups}) != 1:
         raise InputError(f"{source}: agents have different numbers of steps")
-    return kind, np.stack(groups), dt
+    return kind, np.stack(groups), dt, {k: np.stack([v[agent == a] for a in ids]) for k, v in extra.items()}

@@ -16,6 +16,7 @@ from threadpoolctl import threadpool_limits
 from emmd_cli.kernels.warmup import warm_up
 from emmd_cli.pipelines import pipeline
 from emmd_cli.pipelines.problem import build_problem
+from emmd_cli.pipelines.sorties import with_sorties
 from emmd_cli.pipelines.types import Plan, PlanProblem, PlanRequest
 from emmd_cli.solver.lagrangian import Record
 
@@ -37,7 +38,8 @@ def solve(problem: PlanProblem, progress: Callable[[int, int], None] | None = No
     if limit is not None:  # the clock starts now: NCG stops at the deadline, then restoration and the verdict
         problem = replace(problem, solver=replace(problem.solver, deadline=time.monotonic() + limit))
     with threadpool_limits(limits=1, user_api="blas"):
-        return robot.solve(problem, progress, log)
+        result = robot.solve(problem, progress, log)
+    return result if problem.sorties is None else with_sorties(result)
 
 
 def plan(req: PlanRequest, progress: Callable[[int, int], None] | None = None) -> Plan:

@@ -16,7 +16,7 @@ at time k dt seconds. The camera looks along the body z axis of its rotation. Le
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -146,4 +146,4 @@ class Trajectory:
         norm = np.linalg.norm(q, axis=-1, keepdims=True)
         if np.any(norm == 0):
             raise InputError("some quaternions are zero")
-        return Trajectory(self.kind, np.concatenate([self.states[..., :-4], q / norm], axis=-1), self.dt)
+        return replace(self, states=np.concatenate([self.states[..., :-4], q / norm], axis=-1))

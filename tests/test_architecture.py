@@ -12,7 +12,8 @@ FOLDERS = {"emmd_cli": ROOT / "emmd_cli", "emmd_cli.kernels": ROOT / "kernels"}
 OPTIONAL = ("matplotlib", "mpl_toolkits", "fast_tsp", "robust_laplacian", "distributed", "embreex", "emmd_cli.baselines.lb_spectral",
             "emmd_cli.baselines.tsp",
             "scipy.stats",  # not optional, but 0.3 s to import: only box domains pay it, not every start-up
-            "emmd_cli.domains.mesh")  # trimesh, 0.6-1.7 s to import: only a mesh missing from the cache pays it
+            "emmd_cli.domains.mesh",  # trimesh, 0.6-1.7 s to import: only a mesh missing from the cache pays it
+            "emmd_cli.geometry.proximity")  # libigl and the segment kernels, 0.66 s: sorties import it for a mesh only
 # the CLI layer imports lazily so that `emmd --help` stays fast; the airspace imports the exact mesh
 # geometry (libigl) only for a spec with a mesh zone, so that a point robot's plan does not pay for it
 LAZY_MODULES = {"emmd_cli.cli.app", "emmd_cli.geometry.airspace"}

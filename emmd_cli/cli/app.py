@@ -184,6 +184,36 @@ def _pair(name: str, value: Optional[str]):
     return a, b
 
 
+def _numbers(name: str, value: Optional[str]):
+    """Comma-separated numbers as a tuple of floats, or None."""
+    if value is None:
+        return None
+    try:
+        return tuple(float(v) for v in value.split(","))
+    except ValueError:
+        raise InputError(f"--{name} takes comma-separated numbers, got {value!r}") from None
+
+
+def _georef(origin: Optional[str], crs: Optional[str]):
+    """The frame of --origin LAT,LON,ALT or --crs EPSG:CODE (not both), or None."""
+    if origin is not None and crs is not None:
+        raise InputError("give --origin or --crs, not both")
+    if origin is not None:
+        from emmd_cli.exchange.georef import parse_origin
+
+        return parse_origin(origin)
+    if crs is not None:
+        from emmd_cli.exchange.georef import Projected
+
+        return Projected(crs)
+    return None
+
+
+_ORIGIN_HELP = ("The plan's frame as a local tangent plane: x east, y north, z up, metres, origin at LAT,LON "
+                "(degrees, WGS84) and ALT metres.")
+_CRS_HELP = "The plan's frame is this projected CRS (easting, northing, height; e.g. EPSG:32632, UTM 32N)."
+
+
 class _Progress:
     """A rich progress bar on stderr for runs over a second; only when stderr is a terminal and not --quiet."""
 
@@ -245,6 +275,8 @@ def plan(
     max_yaw_rate: Optional[float] = typer.Option(None, "--max-yaw-rate", help="Multirotor: max yaw rate, radians per second [default: 0.5 / dt]."),
     max_pitch_rate: Optional[float] = typer.Option(None, "--max-pitch-rate", help="Multirotor: max gimbal pitch rate, radians per second [default: 0.5 / dt]."),
     gimbal_pitch: Optional[str] = typer.Option(None, "--gimbal-pitch", help="Multirotor: gimbal pitch range MIN,MAX in degrees, 0 level, -90 straight down [default: -90,30]."),
+    max_flight_time: Optional[float] = typer.Option(None, "--max-flight-time", help="Split the mission into sorties of at most S seconds each, transits from and to --home included (straight, clear, at top speed), with the least total transit time; writes OUT.sortie<k>.csv and the index OUT.sorties.csv beside -o."),
+    home: Optional[str] = typer.Option(None, "--home", help="With --max-flight-time: where every sortie starts and ends, X,Y[,Z] in the plan's frame."),
     max_turn_rate: Optional[float] = typer.Option(None, "--max-turn-rate", help="Unicycle: max turn rate, radians per second [default: a quarter turn per step]."),
     min_turn_radius: Optional[float] = typer.Option(None, "--min-turn-radius", help="Unicycle: least turning radius, a length [default: 0, none]."),
     reverse: Optional[bool] = typer.Option(None, "--reverse/--no-reverse", help="Unicycle: may drive backwards [default: no]."),
@@ -289,7 +321,10 @@ def plan(
                           dynamics=None if dynamics is None else dynamics.value, max_speed=max_speed,
                           max_accel=max_accel, max_turn_rate=max_turn_rate, min_turn_radius=min_turn_radius,
                           reverse=reverse, max_climb_rate=max_climb_rate, max_yaw_rate=max_yaw_rate,
-                          max_pitch_rate=max_pitch_rate, gimbal_pitch=_pair("gimbal-pitch", gimbal_pitch))
+                          max_pitch_rate=max_pitch_rate, gimbal_pitch=_pair("gimbal-pitch", gimbal_pitch),
+                          max_flight_time=max_flight_time, home=_numbers("home", home))
+        if max_flight_time is not None and out in (None, "-"):
+            raise InputError("--max-flight-time writes one file per sortie beside -o: give -o OUT.csv or OUT.npz")
         _plan(req, out, fmt.value if fmt is not None else None, preview, json_out, quiet, verbose)
 
     _guard(body, debug)
@@ -373,7 +408,7 @@ def sample(
 
 @app.command()
 def evaluate(
-    trajectory: str = typer.Argument(..., help="Trajectory CSV or NPZ written by emmd plan (any robot), or - (CSV on stdin)."),
+    trajectory: str = typer.Argument(..., help="Trajectory CSV or NPZ written by emmd plan (any robot), a mission (.plan, .waypoints with --origin or --crs; a ROS 2 bag directory), or - (CSV on stdin)."),
     input: Optional[str] = typer.Argument(None, help=_INPUT_HELP + " Sampled as emmd plan would."),
     samples_file: Optional[str] = typer.Option(None, "--samples", help="Sample file to score against (CSV/NPY/NPZ)."),
     spec: Optional[str] = typer.Option(None, "--spec", help="YAML utility spec (with INPUT)."),
@@ -383,6 +418,8 @@ def evaluate(
     radius: Optional[float] = typer.Option(None, "--radius", help="Coverage radius R [default: sigma]."),
     seed: Optional[int] = typer.Option(None, "--seed", min=0, max=2**63 - 1, help="Random seed for sampling INPUT [default: 0]."),
     occlusion: bool = typer.Option(True, "--occlusion/--no-occlusion", help="Camera trajectories: the mesh hides what lies behind it (the unoccluded shares are reported too)."),
+    origin: Optional[str] = typer.Option(None, "--origin", help="A .plan or .waypoints mission: " + _ORIGIN_HELP),
+    crs: Optional[str] = typer.Option(None, "--crs", help="A .plan or .waypoints mission: " + _CRS_HELP),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object."),
     debug: bool = typer.Option(False, "--debug", help=DEBUG_HELP),
 ):
@@ -401,7 +438,8 @@ def evaluate(
             if val is not None and not (0 < val < float("inf")):
                 raise InputError(f"--{name} must be positive, got {val}")
         m = evaluate_trajectory(trajectory, input=input, samples_file=samples_file, spec=spec, count=count,
-                                standoff=standoff, bandwidth=bandwidth, radius=radius, seed=seed, occlusion=occlusion)
+                                standoff=standoff, bandwidth=bandwidth, radius=radius, seed=seed, occlusion=occlusion,
+                                georef=_georef(origin, crs))
         if json_out:
             print(strict_json(m, sort_keys=True))
         else:
@@ -457,12 +495,43 @@ def compare(
 
 
 @app.command()
+def export(
+    plan_file: str = typer.Argument(..., metavar="PLAN", help="A plan NPZ from emmd plan -o PLAN.npz (its zones and sorties come with it), or its CSV."),
+    output: str = typer.Option(..., "--output", "-o", help="OUT.plan (QGroundControl), OUT.waypoints (MAVLink QGC WPL 110), OUT.kmz (DJI WPML), OUT.kml (Google Earth), OUT.geojson, OUT.csv with --format litchi, or DIR with --format ros2 (a ROS 2 bag, MCAP)."),
+    fmt: Optional[str] = typer.Option(None, "--format", help="plan, waypoints, kmz, kml, geojson, litchi or ros2 [default: from the suffix of -o]."),
+    origin: Optional[str] = typer.Option(None, "--origin", help=_ORIGIN_HELP),
+    crs: Optional[str] = typer.Option(None, "--crs", help=_CRS_HELP),
+    units: str = typer.Option("m", "--units", help="The plan's length unit: m, mm, cm, ft or in (missions are in metres)."),
+    altitude_mode: str = typer.Option("relative", "--altitude-mode", help="relative (heights above home, which is on the ground below the planned start, or --home of the sorties) or amsl (the heights of the frame: ALT + z)."),
+    split: bool = typer.Option(False, "--split", help="One mission per sortie of a plan made with --max-flight-time: OUT.sortie<k>.<suffix>."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No summary on stderr."),
+    debug: bool = typer.Option(False, "--debug", help=DEBUG_HELP),
+):
+    """Write a plan as a mission an autopilot, a GIS or ROS reads (georeferenced with --origin or --crs)."""
+
+    def body():
+        from emmd_cli.exchange.export import export as export_plan
+        from emmd_cli.io import check_not_input
+
+        if output == "-":
+            raise InputError("-o -: export writes files, not stdout")
+        check_not_input([output], [plan_file])
+        written = export_plan(plan_file, output, fmt, _georef(origin, crs), units, altitude_mode, split)
+        if not quiet:
+            _err(f"wrote {', '.join(written)}")
+
+    _guard(body, debug)
+
+
+@app.command()
 def render(
-    trajectory: str = typer.Argument(..., help="Trajectory CSV or NPZ written by emmd plan (point, drone or panda), or - (CSV on stdin)."),
+    trajectory: str = typer.Argument(..., help="Trajectory CSV or NPZ written by emmd plan (any robot), a mission (.plan, .waypoints with --origin or --crs; a ROS 2 bag directory), or - (CSV on stdin)."),
     input: Optional[str] = typer.Argument(None, help=_INPUT_HELP + " The domain the plan was made on [default for an NPZ: its stored samples and weights, on the mesh of its stored input when that is a bundled mesh or an existing file]."),
     output: str = typer.Option(..., "--output", "-o", help="OUT.png (or .pdf, .svg, .jpg): two shaded views; OUT.html: an interactive page that works offline; OUT.glb: a 3-D scene."),
     spec: Optional[str] = typer.Option(None, "--spec", help="YAML spec of the plan: its domain and utility (and a Panda's robot.object_pose, which places the object)."),
     title: Optional[str] = typer.Option(None, "--title", help="Title [default: input, robot, steps, and an NPZ's MMD^2 and coverage]."),
+    origin: Optional[str] = typer.Option(None, "--origin", help="A .plan or .waypoints mission: " + _ORIGIN_HELP),
+    crs: Optional[str] = typer.Option(None, "--crs", help="A .plan or .waypoints mission: " + _CRS_HELP),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No notes or summary on stderr."),
     debug: bool = typer.Option(False, "--debug", help=DEBUG_HELP),
 ):
@@ -480,7 +549,7 @@ def render(
             raise InputError("-o -: render writes a file (.png, .html, .glb, ...), not stdout")
         check_output(output, RENDER_SUFFIXES, "output")
         check_not_input([output], _inputs(spec, trajectory, input))
-        scene = load_scene(trajectory, input, spec, title)
+        scene = load_scene(trajectory, input, spec, title, _georef(origin, crs))
         if not quiet:
             for note in scene.notes:
                 _err(note)

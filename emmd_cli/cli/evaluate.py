@@ -18,7 +18,7 @@ from emmd_cli.geometry.airspace import from_spec
 from emmd_cli.compress import compress
 from emmd_cli.errors import InputError
 from emmd_cli.initial import auto_bandwidth
-from emmd_cli.io import read_trajectory
+from emmd_cli.exchange.readers import load_trajectory
 from emmd_cli.geometry.lie import so3_log
 from emmd_cli.metrics import max_step, trajectory_metrics
 from emmd_cli.geometry.sensor import DEFAULT_RANGE_FACTOR, camera_metrics
@@ -37,11 +37,11 @@ from emmd_cli.trajectory import Trajectory
 def evaluate_trajectory(trajectory: str, input: str | None = None, samples_file: str | None = None,
                         spec: str | None = None, count: int | None = None, standoff: float | None = None,
                         bandwidth: float | None = None, radius: float | None = None,
-                        seed: int | None = None, occlusion: bool = True) -> dict:
+                        seed: int | None = None, occlusion: bool = True, georef=None) -> dict:
     """Metrics dict (see :mod:`emmd_cli.metrics`) plus the bandwidth and sample count used; ``occlusion``
     (camera trajectories on a mesh) lets the mesh hide what lies behind it.
     ``trajectory`` ``-`` reads a trajectory CSV from standard input."""
-    traj, stored_bw = read_trajectory(trajectory)
+    traj, stored_bw = load_trajectory(trajectory, georef)
     robot = traj.kind
     A, T, d = traj.states.shape
     check_memory(T, A, count or defaults.SAMPLES, d)  # before any sample is drawn

@@ -26,7 +26,7 @@ from scipy.spatial import cKDTree
 from emmd_cli.domains.load import bundled_meshes
 from emmd_cli.domains.surface import MESH_SUFFIXES
 from emmd_cli.errors import InputError
-from emmd_cli.io import read_trajectory
+from emmd_cli.exchange.readers import load_trajectory
 from emmd_cli.geometry.lie import matrix_from_quat
 from emmd_cli.geometry.sensor import DEFAULT_HALF_FOV
 from emmd_cli.pipelines.types import PlanRequest
@@ -332,14 +332,14 @@ def _lines_up(mesh: tuple[np.ndarray, np.ndarray], points: np.ndarray, margin: f
 
 
 def load_scene(trajectory: str, input: str | None = None, spec: str | None = None,
-               title: str | None = None) -> RenderScene:
+               title: str | None = None, georef=None) -> RenderScene:
     """The scene of ``emmd render``: the trajectory file, and the domain from INPUT (or the spec's
     domain), else from the NPZ's stored samples and weights (and the mesh of its stored input when that
     is a bundled mesh or an existing file). An NPZ's samples and weights are what the plan used, so they
     are kept even when INPUT gives the mesh."""
     if trajectory == "-" and input == "-":
         raise InputError("the trajectory and INPUT cannot both come from stdin")
-    traj, _ = read_trajectory(trajectory)
+    traj, _ = load_trajectory(trajectory, georef)
     stored = _stored(trajectory) or {}
     config, metrics = stored.get("config") or {}, stored.get("metrics") or {}
     notes: list[str] = []

@@ -49,7 +49,10 @@ class Airspace:
         return room
 
     def as_dict(self) -> dict:
-        return {"keep_out_zones": len(self.zones), "geofence": self.fence is not None}
+        """The zones and the fence, JSON-ready (as the spec writes them; a mesh zone as its clearance)."""
+        return {"keep_out_zones": len(self.zones), "geofence": self.fence is not None,
+                "airspace": {"keep_out": [zone_dict(z) for z in self.zones],
+                             "geofence": None if self.fence is None else zone_dict(self.fence)["prism"]}}
 
     def outlines(self) -> list[tuple[str, np.ndarray]]:
         """Each zone's and the fence's outline in the x-y plane, (kind, (n, 2) closed-ring vertices): for
@@ -93,6 +96,17 @@ class Airspace:
             for P in (A, B):
                 leaves |= (P[:, 2] < f.z[0]) | (P[:, 2] > f.z[1])
         return leaves
+
+
+def zone_dict(z) -> dict:
+    """One zone as the spec writes it (``box``, ``cylinder``, ``prism``; ``mesh`` with its clearance only)."""
+    if isinstance(z, Box):
+        return {"box": {"lo": z.lo.tolist(), "hi": z.hi.tolist()}}
+    if isinstance(z, Cylinder):
+        return {"cylinder": {"center": z.center.tolist(), "radius": z.radius, "z": list(z.z)}}
+    if isinstance(z, Prism):
+        return {"prism": {"polygon": z.polygon.tolist(), "z": None if z.z is None else list(z.z)}}
+    return {"mesh": {"clearance": z.clearance}}
 
 
 def from_spec(spec, dim: int, load_mesh=None) -> Airspace | None:

@@ -119,6 +119,7 @@ def build_problem(req: PlanRequest) -> PlanProblem:
                           dt=float(positive("dt", req.dt) or spec.robot.dt or defaults.STEP_SECONDS),
                           airspace=airspace, samples_excluded=excluded)
     problem = pipeline(req.robot).build(problem, spec, req)
+    problem = replace(problem, sorties=_sorties(req, problem))
     return replace(problem, seconds={"load": t_load - t0, "prepare": time.perf_counter() - t_load})
 
 
@@ -142,6 +143,21 @@ def _bandwidth(req: PlanRequest, spec, samples, extent: float, n: int) -> float:
         raise InputError(f"bandwidth {sigma:g} is out of range for a domain of extent {extent:.3g} "
                          f"(from {BANDWIDTH_RANGE[0]:g} to {BANDWIDTH_RANGE[1]:g} times the extent)")
     return sigma
+
+
+def _sorties(req: PlanRequest, problem: PlanProblem):
+    """(budget seconds, home) when --max-flight-time and --home are given (both or neither), else None."""
+    if req.max_flight_time is None and req.home is None:
+        return None
+    if req.max_flight_time is None or req.home is None:
+        raise InputError("sorties need both --max-flight-time S and --home X,Y[,Z]")
+    budget = positive("max-flight-time", req.max_flight_time)
+    if problem.robot == "panda" or problem.agents != 1:
+        raise InputError("sorties are for one flying or driving vehicle (not a Panda, one agent)")
+    home = np.asarray(req.home, dtype=float)
+    if home.shape != (problem.domain.dim,) or not np.all(np.isfinite(home)):
+        raise InputError(f"--home takes {problem.domain.dim} finite coordinates, got {list(req.home)}")
+    return float(budget), home
 
 
 def _bounds(spec, samples):

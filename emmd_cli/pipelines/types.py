@@ -54,6 +54,8 @@ class PlanRequest:
     max_yaw_rate: float | None = None  # multirotor: radians per second
     max_pitch_rate: float | None = None  # multirotor: gimbal pitch, radians per second
     gimbal_pitch: tuple[float, float] | None = None  # multirotor: gimbal pitch range, degrees
+    max_flight_time: float | None = None  # sorties: seconds per flight, transits included
+    home: tuple[float, ...] | None = None  # sorties: where each flight starts and ends
 
 
 @dataclass(frozen=True)
@@ -171,6 +173,7 @@ class PlanProblem:
     gimbal: GimbalOptions | None = None
     airspace: Airspace | None = None
     samples_excluded: int = 0
+    sorties: tuple[float, np.ndarray] | None = None  # (flight-time budget in seconds, home (d,)), or None
 
     @property
     def domain(self) -> Domain:
@@ -224,6 +227,7 @@ class Plan:
     problem: PlanProblem
     metrics: dict
     config: dict
+    sorties: tuple = ()  # emmd_cli.pipelines.sorties.Sortie, when the plan was split
 
     @property
     def feasible(self) -> bool:

@@ -1,0 +1,150 @@
+"""A plan as a mission: what every export format writes, in metres, seconds and radians.
+
+Frames: the plan's frame, x east, y north, z up (ENU), scaled to metres by ``--units``; a 2-D plan flies
+at z = 0 (relative to home). Angles: ``yaw`` counter-clockwise from east (ENU, radians; exporters convert
+to compass headings, 0 north, clockwise, with :func:`emmd_cli.exchange.georef.compass_heading`),
+``pitch`` the camera's elevation, positive up (-pi/2 straight down). Times in seconds from the start.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from emmd_cli.errors import InputError
+from emmd_cli.geometry import gimbal
+from emmd_cli.io import read_trajectory
+from emmd_cli.pipelines.sorties import Sortie, sortie_trajectory
+from emmd_cli.trajectory import Trajectory
+
+UNITS = {"m": 1.0, "mm": 1e-3, "cm": 1e-2, "ft": 0.3048, "in": 0.0254}  # metres per unit
+
+
+@dataclass(frozen=True)
+class Mission:
+    """``kind`` (point, drone, multirotor, panda); ``t`` (T,) seconds; ``positions`` (T, 3) metres;
+    ``quaternions`` (T, 4) the camera's, wxyz, or None; ``yaw`` and ``pitch`` (T,) radians or None (no
+    camera: yaw the direction of travel, pitch None); ``speeds`` (T,) m/s, the mean speed of the leg into
+    each waypoint (its length over dt, so a waypoint autopilot keeps the plan's timing; the first: the
+    first leg's); ``joints`` and ``joint_velocities`` (T, 7) radians and rad/s of a panda;
+    ``zones`` and ``fence`` the spec's keep-out zones and geofence in metres (as :func:`zone_dict` writes
+    them); ``home`` (3,) metres: the take-off point, by default on the ground (z = 0) below the planned
+    start, so relative altitudes are heights above z = 0."""
+
+    kind: str
+    t: np.ndarray
+    positions: np.ndarray
+    speeds: np.ndarray
+    quaternions: np.ndarray | None = None
+    yaw: np.ndarray | None = None
+    pitch: np.ndarray | None = None
+    joints: np.ndarray | None = None
+    joint_velocities: np.ndarray | None = None
+    zones: tuple = ()
+    fence: dict | None = None
+    home: np.ndarray = field(default=None)
+
+    def __post_init__(self):
+        if self.home is None:
+            object.__setattr__(self, "home", np.array([self.positions[0, 0], self.positions[0, 1], 0.0]))
+
+    @property
+    def is_camera(self) -> bool:
+        return self.quaternions is not None
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1] - self.t[0])
+
+    def part(self, first: int, last: int) -> "Mission":
+        """Waypoints first..last (inclusive), times from the first."""
+        k = slice(first, last + 1)
+        cut = {name: None if getattr(self, name) is None else getattr(self, name)[k]
+               for name in ("quaternions", "yaw", "pitch", "joints", "joint_velocities")}
+        return replace(self, t=self.t[k] - self.t[first], positions=self.positions[k], speeds=self.speeds[k], **cut)
+
+
+def from_trajectory(traj: Trajectory, config: dict | None = None, units: str = "m") -> Mission:
+    """The mission of a one-agent trajectory (``config``: the plan's resolved settings, for its zones)."""
+    if traj.agents != 1:
+        raise InputError(f"a mission is one vehicle's: this trajectory has {traj.agents} agents")
+    if units not in UNITS:
+        raise InputError(f"--units must be one of {', '.join(UNITS)}, got {units!r}")
+    s = UNITS[units]
+    P = np.asarray(traj.positions[0], dtype=float)
+    if P.shape[1] not in (2, 3):
+        raise InputError(f"a {P.shape[1]}-D trajectory cannot be flown: missions are 2-D or 3-D")
+    P = s * (np.column_stack([P, np.zeros(len(P))]) if P.shape[1] == 2 else P)
+    T, dt = len(P), traj.dt
+    t = np.arange(T) * dt
+    legs = np.linalg.norm(np.diff(P, axis=0), axis=1) / dt  # each leg flown in dt seconds
+    speeds = np.concatenate([legs[:1], legs]) if T > 1 else np.zeros(1)
+    quats = yaw = pitch = joints = qdot = None
+    if traj.is_camera:
+        quats = traj.quaternions[0]
+        R = traj.rotations()[0]
+        yaw, pitch = gimbal.yaw_pitch(R[:, :, 2])
+        if traj.gimbal is not None:
+            yaw, pitch = traj.gimbal[0, :, 0], traj.gimbal[0, :, 1]
+    elif traj.headings is not None:
+        yaw = gimbal.wrap(traj.headings[0])
+    elif T > 1:
+        D = np.diff(P[:, :2], axis=0)
+        yaw = np.arctan2(D[:, 1], D[:, 0])
+        yaw = np.concatenate([yaw, yaw[-1:]])
+    if traj.kind == "panda":
+        joints = traj.joints[0]
+        qdot = np.gradient(joints, dt, axis=0) if T > 1 else np.zeros_like(joints)
+    space = (config or {}).get("airspace") or {}
+    zones = tuple(_scaled(z, s) for z in space.get("keep_out", []) if "mesh" not in z)
+    fence = None if space.get("geofence") is None else _scaled({"prism": space["geofence"]}, s)["prism"]
+    return Mission(kind=traj.kind, t=t, positions=P, speeds=speeds, quaternions=quats, yaw=yaw, pitch=pitch,
+                   joints=joints, joint_velocities=qdot, zones=zones, fence=fence)
+
+
+def _scaled(zone: dict, s: float) -> dict:
+    """A zone dict (``box``, ``cylinder``, ``prism``) with its lengths times s."""
+    (kind, z), = zone.items()
+    out = {}
+    for key, value in z.items():
+        out[key] = value if value is None else (np.asarray(value, float) * s).tolist() if key != "radius" else value * s
+    return {kind: out}
+
+
+def sorties_of(path: str, units: str = "m") -> list[Mission]:
+    """The missions of the sorties a plan NPZ was split into (``emmd plan --max-flight-time``), each
+    from and to its home."""
+    if not path.lower().endswith(".npz"):
+        raise InputError(f"{path}: --split needs the plan's NPZ (emmd plan --max-flight-time S --home X,Y,Z "
+                         "-o PLAN.npz): a CSV does not hold the split")
+    traj, _ = read_trajectory(path)
+    with np.load(path, allow_pickle=False) as z:
+        if "sorties" not in z.files:
+            raise InputError(f"{path}: the plan was not split into sorties: plan it with --max-flight-time S "
+                             "--home X,Y,Z")
+        rows, home = np.asarray(z["sorties"], int), np.asarray(z["home"], float)
+        config = json.loads(str(z["config_json"])) if "config_json" in z.files else {}
+    s = UNITS[units] if units in UNITS else None
+    out = []
+    for first, last, n_out, n_back in rows:
+        m = from_trajectory(sortie_trajectory(traj, home, Sortie(int(first), int(last), int(n_out), int(n_back))),
+                            config, units)
+        h = np.append(home, 0.0) if len(home) == 2 else home
+        out.append(replace(m, home=h * s))
+    return out
+
+
+def read_plan_npz(path: str, units: str = "m") -> Mission:
+    """The mission of a plan NPZ written by ``emmd plan -o PLAN.npz`` (its zones from the stored config)."""
+    traj, _ = read_trajectory(path)
+    config = {}
+    if path.lower().endswith(".npz"):
+        with np.load(path, allow_pickle=False) as z:
+            if "config_json" in z.files:
+                try:
+                    config = json.loads(str(z["config_json"]))
+                except json.JSONDecodeError:
+                    raise InputError(f"{path}: its config_json is not JSON") from None
+    return from_trajectory(traj, config, units)
