@@ -114,8 +114,8 @@ def _scaled(zone: dict, s: float) -> dict:
 
 
 def sorties_of(path: str, units: str = "m") -> list[Mission]:
-    """The missions of the sorties a plan NPZ was split into (``emmd plan --max-flight-time``), each
-    from and to its home."""
+    """The missions of the sorties a plan NPZ was split into (``emmd plan --max-flight-time``), each from
+    and to ``--home`` (their take-off point the ground below it, as for a whole plan)."""
     if not path.lower().endswith(".npz"):
         raise InputError(f"{path}: --split needs the plan's NPZ (emmd plan --max-flight-time S --home X,Y,Z "
                          "-o PLAN.npz): a CSV does not hold the split")
@@ -126,14 +126,7 @@ def sorties_of(path: str, units: str = "m") -> list[Mission]:
                              "--home X,Y,Z")
         rows, home = np.asarray(z["sorties"], int), np.asarray(z["home"], float)
         config = json.loads(str(z["config_json"])) if "config_json" in z.files else {}
-    s = UNITS[units] if units in UNITS else None
-    out = []
-    for first, last, n_out, n_back in rows:
-        m = from_trajectory(sortie_trajectory(traj, home, Sortie(int(first), int(last), int(n_out), int(n_back))),
-                            config, units)
-        h = np.append(home, 0.0) if len(home) == 2 else home
-        out.append(replace(m, home=h * s))
-    return out
+    return [from_trajectory(sortie_trajectory(traj, home, Sortie(*map(int, row))), config, units) for row in rows]
 
 
 def read_plan_npz(path: str, units: str = "m") -> Mission:

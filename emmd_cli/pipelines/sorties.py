@@ -56,9 +56,24 @@ def transit_steps(home: np.ndarray, P: np.ndarray, dt: float, speed: float, clim
 def split(P: np.ndarray, dt: float, budget: float, steps: np.ndarray, reachable: np.ndarray) -> list[Sortie]:
     """The split of waypoints P (T, d) into sorties of at most ``budget`` seconds with the least total transit
     time; ``steps`` (T,) the transit steps to each waypoint, ``reachable`` (T,) whose transit is clear.
-    InputError when no split fits."""
-    T = len(P)
-    limit = int(math.floor(budget / dt + 1e-9))
+    InputError when no split fits (naming the least budget that would)."""
+    out = _split(len(P), int(math.floor(budget / dt + 1e-9)), steps, reachable)
+    if out is None:
+        lo, hi = 1, 2 * int(steps.max()) + len(P)
+        if _split(len(P), hi, steps, reachable) is None:
+            raise InputError("no split into sorties fits any budget: the start or the end of the plan cannot be "
+                             "reached from home along a clear straight line; move --home")
+        while lo < hi:  # the least whole number of steps that fits
+            mid = (lo + hi) // 2
+            lo, hi = (lo, mid) if _split(len(P), mid, steps, reachable) is not None else (mid + 1, hi)
+        raise InputError(f"no split into sorties of at most {budget:g} s fits: the least budget that does is "
+                         f"{lo * dt:g} s (transits straight from and to home at top speed, clear of the structure "
+                         "and the zones); raise --max-flight-time or move --home")
+    return out
+
+
+def _split(T: int, limit: int, steps: np.ndarray, reachable: np.ndarray) -> list[Sortie] | None:
+    """The least-transit split into sorties of at most ``limit`` steps, or None."""
     cost = np.where(reachable, steps, np.iinfo(np.int64).max // 4).astype(np.int64)
     best = np.full(T, np.iinfo(np.int64).max // 2, dtype=np.int64)
     prev = np.full(T, -1)
@@ -72,9 +87,7 @@ def split(P: np.ndarray, dt: float, budget: float, steps: np.ndarray, reachable:
         if total[k] < np.iinfo(np.int64).max // 2:
             best[j], prev[j] = total[k], k
     if prev[T - 1] < 0:
-        raise InputError(f"no split into sorties of at most {budget:g} s fits: some stretch of the plan cannot be "
-                         "reached from home, flown and returned from within the budget (or home cannot see it "
-                         "along a clear straight line); raise --max-flight-time or move --home")
+        return None
     cuts, j = [], T - 1
     while j > 0:
         cuts.append((int(prev[j]), j))
