@@ -13,8 +13,9 @@ planner code:
   exact distance to the turbine at least the clearance, none inside the keep-out cylinder, all inside the
   fence polygon (shapely) and its altitude range;
 - the total transit time against 100 random valid splits: turn-back waypoints drawn one after another,
-  uniformly among those that keep the sortie within the budget and whose straight transit is clear (the
-  same independent test), with transit times from the speeds (straight at top speed, whole steps).
+  uniformly among those that keep the sortie within the budget, with the plan's transit time to each waypoint
+  (``transit_steps`` in its --json: straight, or around the structure where the straight line is blocked);
+  the straight ones are recomputed here from the speeds and the independent clearance test and must agree.
 
 Reported: exits, sorties, total transit seconds, the shortest random split's, and their ratio.
 """
@@ -121,19 +122,26 @@ def main() -> None:
                 transits_ok.append(bool(clear(A, B, mesh, m["clearance_bound"], spec).all()))
             horizontal = np.linalg.norm(P[:, :2] - HOME[:2], axis=1) / m["max_speed_bound"]
             vertical = np.abs(P[:, 2] - HOME[2]) / m["max_climb_rate_bound"]
-            steps = np.maximum(1, np.ceil(np.maximum(horizontal, vertical) / dt - 1e-9)).astype(int)
-            reachable = clear(np.tile(HOME, (len(P), 1)), P, mesh, m["clearance_bound"], spec)
+            straight = np.maximum(1, np.ceil(np.maximum(horizontal, vertical) / dt - 1e-9)).astype(int)
+            in_sight = clear(np.tile(HOME, (len(P), 1)), P, mesh, m["clearance_bound"], spec)
+            reported = m["transit_steps"]
+            reachable = np.array([s is not None for s in reported])
+            steps = np.array([0 if s is None else s for s in reported])
+            agree = bool(np.all(steps[in_sight] == straight[in_sight]) and reachable[in_sight].all())
             totals = random_splits(steps, reachable, int(math.floor(BUDGET / dt + 1e-9)), args.random,
                                    np.random.default_rng(seed))
             runs.append({"seed": seed, "exit": p.returncode, "feasible": m["feasible"], "sorties": len(index),
                          "max_duration_s": max(durations), "budget_s": BUDGET, "mission_s": float(plan[-1, 0]),
                          "all_fit": all(d <= BUDGET + 1e-9 for d in durations), "transits_clear": all(transits_ok),
                          "transit_s": m["transit_seconds"], "random_splits": len(totals),
+                         "straight_transits_agree": agree, "waypoints_in_sight": int(in_sight.sum()),
+                         "waypoints_reached_around": int((reachable & ~in_sight).sum()),
                          "shortest_random_transit_s": min(totals) * dt if totals else None,
                          "median_random_transit_s": statistics.median(totals) * dt if totals else None})
     done = [r for r in runs if "transit_s" in r and r["shortest_random_transit_s"]]
     summary = {"exits": [r["exit"] for r in runs],
                "all_fit": all(r.get("all_fit") for r in runs), "transits_clear": all(r.get("transits_clear") for r in runs),
+               "straight_transits_agree": all(r.get("straight_transits_agree") for r in runs),
                "median_ratio_to_shortest_random": statistics.median(r["transit_s"] / r["shortest_random_transit_s"]
                                                                    for r in done) if done else None,
                "max_ratio_to_shortest_random": max(r["transit_s"] / r["shortest_random_transit_s"] for r in done)

@@ -24,7 +24,7 @@ from emmd_cli import signals
 from emmd_cli.errors import InputError
 from emmd_cli.text import (csv_lines, decode_text, header_names, input_file, read_bytes, read_text, source_name,
                            strict_json)
-from emmd_cli.pipelines.sorties import sortie_trajectory
+from emmd_cli.pipelines.sorties import Sortie, sortie_trajectory, vehicle_speeds
 from emmd_cli.trajectory import AXES, QUATERNION, Trajectory, axes, columns, kind_of, kind_of_width
 
 OUTPUT_SUFFIXES = (".csv", ".npz")
@@ -192,8 +192,7 @@ def plan_npz(plan) -> bytes:
         if getattr(traj, key) is not None:
             extra[key] = getattr(traj, key)[0] if traj.agents == 1 else getattr(traj, key)
     if plan.sorties:
-        extra["sorties"] = np.array([[s.first, s.last, s.steps_out, s.steps_back] for s in plan.sorties])
-        extra["home"] = np.asarray(plan.problem.sorties[1], dtype=float)
+        extra.update(sorties_arrays(plan))
     buf = io.BytesIO()
     np.savez_compressed(buf, **extra, kind=np.array(traj.kind),
                         trajectory=traj.states[0] if traj.agents == 1 else traj.states,
@@ -228,10 +227,37 @@ def sortie_paths(path: str, count: int) -> tuple[list[str], str]:
     return [f"{stem}.sortie{k}.csv" for k in range(count)], f"{stem}.sorties.csv"
 
 
+def sorties_arrays(plan) -> dict:
+    """A split plan's sorties as NPZ members: ``sorties`` (k, 6) first, last, transit steps out and back and
+    the point counts of the transit polylines, ``sortie_transits`` their points in order, ``home``, and
+    ``sortie_speeds`` (the top speed and climb rate the transits fly at; NaN: no climb limit)."""
+    speed, climb = vehicle_speeds(plan.problem)
+    rows = [[s.first, s.last, s.steps_out, s.steps_back, len(s.out), len(s.back)] for s in plan.sorties]
+    return {"sorties": np.array(rows), "sortie_transits": np.vstack([np.vstack([s.out, s.back]) for s in plan.sorties]),
+            "home": np.asarray(plan.problem.sorties[1], dtype=float),
+            "sortie_speeds": np.array([speed, np.nan if climb is None else climb])}
+
+
+def read_sorties(path: str) -> tuple[list, np.ndarray, float, float | None]:
+    """The sorties stored in a plan NPZ (:func:`sorties_arrays`), home, and the transits' speed and climb."""
+    with np.load(path, allow_pickle=False) as z:
+        if "sorties" not in z.files:
+            raise InputError(f"{path}: the plan was not split into sorties: plan it with --max-flight-time S "
+                             "--home X,Y,Z")
+        rows, points = np.asarray(z["sorties"], int), np.asarray(z["sortie_transits"], float)
+        home, (speed, climb) = np.asarray(z["home"], float), np.asarray(z["sortie_speeds"], float)
+    out, k = [], 0
+    for first, last, n_out, n_back, a, b in rows:
+        out.append(Sortie(int(first), int(last), points[k:k + a], points[k + a:k + a + b], int(n_out), int(n_back)))
+        k += a + b
+    return out, home, float(speed), None if np.isnan(climb) else float(climb)
+
+
 def _write_sorties(plan, path: str) -> None:
     home = plan.problem.sorties[1]
+    speed, climb = vehicle_speeds(plan.problem)
     files, index = sortie_paths(path, len(plan.sorties))
-    texts = [trajectory_csv(sortie_trajectory(plan.trajectory, home, s)) for s in plan.sorties]
+    texts = [trajectory_csv(sortie_trajectory(plan.trajectory, home, s, speed, climb)) for s in plan.sorties]
     rows = np.array([[k, s.first, s.last, s.duration(plan.trajectory.dt), s.transit_seconds(plan.trajectory.dt)]
                      for k, s in enumerate(plan.sorties)])
     for f, text in zip(files, texts):

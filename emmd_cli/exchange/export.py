@@ -76,6 +76,9 @@ def export(plan: str, out: str, fmt: str | None = None, georef=None, units: str 
     if altitude_mode not in ("relative", "amsl"):
         raise InputError(f"--altitude-mode must be relative or amsl, got {altitude_mode!r}")
     parts = [(out, read_plan_npz(plan, units))]
+    if parts[0][1].kind == "panda" and fmt != "ros2":
+        raise InputError("a Panda's plan is joint angles in the robot's base frame, not a flight: export it with "
+                         "--format ros2 (a JointTrajectory)")
     if split:
         p = Path(out)
         stem, suffix = (str(p.with_suffix("")), p.suffix) if fmt != "ros2" else (str(p), "")

@@ -15,8 +15,8 @@ import numpy as np
 
 from emmd_cli.errors import InputError
 from emmd_cli.geometry import gimbal
-from emmd_cli.io import read_trajectory
-from emmd_cli.pipelines.sorties import Sortie, sortie_trajectory
+from emmd_cli.io import read_sorties, read_trajectory
+from emmd_cli.pipelines.sorties import sortie_trajectory
 from emmd_cli.trajectory import Trajectory
 
 UNITS = {"m": 1.0, "mm": 1e-3, "cm": 1e-2, "ft": 0.3048, "in": 0.0254}  # metres per unit
@@ -120,13 +120,10 @@ def sorties_of(path: str, units: str = "m") -> list[Mission]:
         raise InputError(f"{path}: --split needs the plan's NPZ (emmd plan --max-flight-time S --home X,Y,Z "
                          "-o PLAN.npz): a CSV does not hold the split")
     traj, _ = read_trajectory(path)
+    sorties, home, speed, climb = read_sorties(path)
     with np.load(path, allow_pickle=False) as z:
-        if "sorties" not in z.files:
-            raise InputError(f"{path}: the plan was not split into sorties: plan it with --max-flight-time S "
-                             "--home X,Y,Z")
-        rows, home = np.asarray(z["sorties"], int), np.asarray(z["home"], float)
         config = json.loads(str(z["config_json"])) if "config_json" in z.files else {}
-    return [from_trajectory(sortie_trajectory(traj, home, Sortie(*map(int, row))), config, units) for row in rows]
+    return [from_trajectory(sortie_trajectory(traj, home, s, speed, climb), config, units) for s in sorties]
 
 
 def read_plan_npz(path: str, units: str = "m") -> Mission:

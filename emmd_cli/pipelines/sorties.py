@@ -1,14 +1,16 @@
 """Sorties: a mission split into flights that each start and end at home and fit a flight-time budget.
 
-Sortie k flies from home straight to waypoint ``first``, the plan from ``first`` to ``last``, and straight
-back home; consecutive sorties share their end waypoint (sortie k + 1 starts where sortie k turned back), so
-every leg of the plan is flown once. A transit is flown at the vehicle's top speed (horizontal speed and
-climb rate, whichever takes longer) and resampled at the plan's time step, so a sortie's duration is a whole
-number of steps; its velocity changes where it meets the plan are not acceleration-limited (an autopilot's
-waypoint controller rounds them). A transit is allowed only when its straight segment is clear: at least
-the clearance from the mesh (exact segment-to-triangle distances) and clear of every keep-out zone and
-inside the fence (exact segment tests). The split minimizes the total transit time over all valid splits
-by dynamic programming over the turn-back waypoints (O(T^2)).
+Sortie k flies from home to waypoint ``first``, the plan from ``first`` to ``last``, and back home;
+consecutive sorties share their end waypoint (sortie k + 1 starts where sortie k turned back), so every leg
+of the plan is flown once. A transit is the straight segment between home and the waypoint when that is
+clear, else the shortest clear detour on a lattice of free points (:func:`emmd_cli.geometry.detour.clear_path`,
+the search the drone's restoration uses); clear means at least the clearance from the mesh and clear of
+every keep-out zone and inside the fence, and each transit is certified by the exact tests (segment-to-
+triangle distances, exact zone tests) before it is used. A transit is flown at the vehicle's top speed (on
+each of its segments the horizontal speed or the climb rate, whichever takes longer) and resampled at the
+plan's time step, so a sortie's duration is a whole number of steps; its velocity changes where it meets the
+plan are not acceleration-limited (an autopilot's waypoint controller rounds them). The split minimizes the
+total transit time over all valid splits by dynamic programming over the turn-back waypoints (O(T^2)).
 """
 
 from __future__ import annotations
@@ -19,15 +21,23 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from emmd_cli.errors import InputError
+from emmd_cli.geometry.detour import clear_path
+from emmd_cli.robots.room import ROOM_MARGIN
 from emmd_cli.solver.verdict import check_airspace, check_clearance, judge
+
+UNREACHABLE = np.iinfo(np.int64).max // 4  # transit steps of a waypoint no clear transit reaches
 
 
 @dataclass(frozen=True)
 class Sortie:
-    """Waypoints ``first``..``last`` of the plan, ``steps_out`` and ``steps_back`` transit steps of dt seconds."""
+    """Waypoints ``first``..``last`` of the plan; ``out`` the transit polyline from home to the first
+    waypoint, ``back`` from the last waypoint home ((n, d), ends included); ``steps_out`` and ``steps_back``
+    their whole steps of dt seconds."""
 
     first: int
     last: int
+    out: np.ndarray
+    back: np.ndarray
     steps_out: int
     steps_back: int
 
@@ -38,53 +48,60 @@ class Sortie:
         return (self.steps_out + self.steps_back) * dt
 
 
-def transit(A: np.ndarray, B: np.ndarray, steps: int) -> np.ndarray:
-    """The ``steps - 1`` points strictly between A and B on the straight segment, evenly in time."""
-    u = np.arange(1, steps)[:, None] / steps
-    return A + u * (B - A)
+def flight_seconds(path: np.ndarray, speed: float, climb: float | None) -> np.ndarray:
+    """Seconds (n - 1,) each segment of a polyline (n, d) takes at top speed (3-D: the horizontal speed or the
+    climb rate, whichever takes longer; ``climb`` None: as fast as horizontally)."""
+    D = np.abs(np.diff(path, axis=0))
+    if path.shape[1] != 3:
+        return np.linalg.norm(D, axis=1) / speed
+    seconds = np.linalg.norm(D[:, :2], axis=1) / speed
+    return seconds if climb is None else np.maximum(seconds, D[:, 2] / climb)
 
 
-def transit_steps(home: np.ndarray, P: np.ndarray, dt: float, speed: float, climb: float | None) -> np.ndarray:
-    """Whole steps (T,) a straight flight between home and each waypoint takes at top speed (at least 1)."""
-    D = np.abs(P - home)
-    seconds = np.linalg.norm(D[:, :2], axis=1) / speed if P.shape[1] == 3 else np.linalg.norm(D, axis=1) / speed
-    if P.shape[1] == 3 and climb is not None:
-        seconds = np.maximum(seconds, D[:, 2] / climb)
-    return np.maximum(1, np.ceil(seconds / dt - 1e-9)).astype(int)
+def resample(path: np.ndarray, steps: int, speed: float, climb: float | None) -> np.ndarray:
+    """The ``steps - 1`` points strictly inside the polyline at equal times along it (at top speed)."""
+    if len(path) < 2:
+        return np.zeros((0, path.shape[1]))
+    tau = np.concatenate([[0.0], np.cumsum(flight_seconds(path, speed, climb))])
+    if tau[-1] <= 0:
+        return np.repeat(path[:1], steps - 1, axis=0)
+    t = tau[-1] * np.arange(1, steps) / steps
+    k = np.clip(np.searchsorted(tau, t, side="right") - 1, 0, len(path) - 2)
+    u = ((t - tau[k]) / np.maximum(tau[k + 1] - tau[k], 1e-300))[:, None]
+    return path[k] + u * (path[k + 1] - path[k])
 
 
-def split(P: np.ndarray, dt: float, budget: float, steps: np.ndarray, reachable: np.ndarray) -> list[Sortie]:
-    """The split of waypoints P (T, d) into sorties of at most ``budget`` seconds with the least total transit
-    time; ``steps`` (T,) the transit steps to each waypoint, ``reachable`` (T,) whose transit is clear.
+def split(T: int, dt: float, budget: float, steps: np.ndarray) -> list[tuple[int, int]]:
+    """The (first, last) waypoints of the split of T waypoints into sorties of at most ``budget`` seconds with
+    the least total transit time; ``steps`` (T,) the transit steps to each waypoint (UNREACHABLE: none).
     InputError when no split fits (naming the least budget that would)."""
-    out = _split(len(P), int(math.floor(budget / dt + 1e-9)), steps, reachable)
+    out = _split(T, int(math.floor(budget / dt + 1e-9)), steps)
     if out is None:
-        lo, hi = 1, 2 * int(steps.max()) + len(P)
-        if _split(len(P), hi, steps, reachable) is None:
-            raise InputError("no split into sorties fits any budget: the start or the end of the plan cannot be "
-                             "reached from home along a clear straight line; move --home")
+        lo, hi = 1, 2 * int(steps[steps < UNREACHABLE].max(initial=1)) + T
+        if _split(T, hi, steps) is None:
+            raise InputError("no split into sorties fits any budget: no clear transit reaches the start or the end "
+                             "of the plan from home; move --home")
         while lo < hi:  # the least whole number of steps that fits
             mid = (lo + hi) // 2
-            lo, hi = (lo, mid) if _split(len(P), mid, steps, reachable) is not None else (mid + 1, hi)
+            lo, hi = (lo, mid) if _split(T, mid, steps) is not None else (mid + 1, hi)
         raise InputError(f"no split into sorties of at most {budget:g} s fits: the least budget that does is "
-                         f"{lo * dt:g} s (transits straight from and to home at top speed, clear of the structure "
-                         "and the zones); raise --max-flight-time or move --home")
+                         f"{lo * dt:g} s (transits from and to home at top speed, clear of the structure and the "
+                         "zones); raise --max-flight-time or move --home")
     return out
 
 
-def _split(T: int, limit: int, steps: np.ndarray, reachable: np.ndarray) -> list[Sortie] | None:
+def _split(T: int, limit: int, steps: np.ndarray) -> list[tuple[int, int]] | None:
     """The least-transit split into sorties of at most ``limit`` steps, or None."""
-    cost = np.where(reachable, steps, np.iinfo(np.int64).max // 4).astype(np.int64)
-    best = np.full(T, np.iinfo(np.int64).max // 2, dtype=np.int64)
+    cost = np.asarray(steps, dtype=np.int64)
+    best = np.full(T, UNREACHABLE, dtype=np.int64)
     prev = np.full(T, -1)
     best[0] = 0
     for j in range(1, T):
         i = np.arange(j)
-        fits = cost[i] + (j - i) + cost[j] <= limit
-        total = np.where(fits & (best[i] < np.iinfo(np.int64).max // 2), best[i] + cost[i] + cost[j],
-                         np.iinfo(np.int64).max // 2)
+        fits = (cost[i] + (j - i) + cost[j] <= limit) & (best[i] < UNREACHABLE)
+        total = np.where(fits, best[i] + cost[i] + cost[j], UNREACHABLE)
         k = int(np.argmin(total))
-        if total[k] < np.iinfo(np.int64).max // 2:
+        if total[k] < UNREACHABLE:
             best[j], prev[j] = total[k], k
     if prev[T - 1] < 0:
         return None
@@ -92,64 +109,102 @@ def _split(T: int, limit: int, steps: np.ndarray, reachable: np.ndarray) -> list
     while j > 0:
         cuts.append((int(prev[j]), j))
         j = int(prev[j])
-    return [Sortie(i, j, int(steps[i]), int(steps[j])) for i, j in reversed(cuts)]
+    return cuts[::-1]
 
 
-def clear_transits(home: np.ndarray, P: np.ndarray, query=None, clearance: float = 0.0, airspace=None) -> np.ndarray:
-    """Whether the straight segment from home to each waypoint keeps the clearance from the mesh of ``query``
-    and is clear of the zones and inside the fence (exact)."""
-    A = np.broadcast_to(home, P.shape).copy()
-    ok = np.ones(len(P), dtype=bool)
-    if query is not None and clearance > 0:
-        ok &= query.segments(A, P)[0] >= clearance
-    if airspace is not None:
-        for _, hit in airspace.breaches(A, P):
-            ok &= ~hit
-    return ok
+class Transits:
+    """Clear transits from home to the waypoints of a plan (lengths in the plan's units): ``query`` the exact
+    mesh geometry or None, ``clearance`` from it, ``airspace`` the zones and fence or None, ``margin`` the
+    length a detour keeps from the zones when there is no mesh clearance."""
+
+    def __init__(self, home: np.ndarray, query=None, clearance: float = 0.0, airspace=None, margin: float = 0.0):
+        self.home, self.query, self.airspace = home, query, airspace
+        self.clearance = clearance if query is not None and clearance > 0 else 0.0
+        self.keep = self.clearance if self.clearance > 0 else margin  # what a detour's lattice keeps
+
+    def clear(self, path: np.ndarray) -> bool:
+        """Whether every segment of the polyline keeps the clearance and the zones (exact)."""
+        checks = []
+        if self.clearance > 0:
+            checks.append(check_clearance(path, self.query, self.clearance)[0])
+        if self.airspace is not None:
+            checks.append(check_airspace(path, self.airspace, 1.0))
+        return judge(checks, 0.0).feasible
+
+    def _distance(self, X: np.ndarray) -> np.ndarray:
+        """The lattice search's distance: at least ``keep`` exactly where a point is clear of both."""
+        d = np.full(len(X), np.inf)
+        if self.clearance > 0:
+            d = self.query.signed(X)[0]
+        if self.airspace is not None:
+            d = np.minimum(d, self.airspace.room(X)[0] + self.keep)
+        return d
+
+    def path(self, target: np.ndarray) -> np.ndarray | None:
+        """The straight transit from home to ``target`` when clear, else the shortest clear detour, else None."""
+        straight = np.stack([self.home, target])
+        if self.clear(straight):
+            return straight
+        if self.keep <= 0:
+            return None
+        detour = clear_path(self.home, target, self._distance, self.keep)
+        return detour if detour is not None and self.clear(detour) else None
 
 
-def check_home(home: np.ndarray, dim: int, query=None, clearance: float = 0.0, airspace=None) -> None:
+def check_home(home: np.ndarray, dim: int, transits: Transits) -> None:
     """Home must be a point of the plan's dimension, clear of the mesh by the clearance, out of every zone
     and inside the fence (InputError otherwise)."""
     if home.shape != (dim,) or not np.all(np.isfinite(home)):
         raise InputError(f"--home takes {dim} finite coordinates X,Y{',Z' if dim == 3 else ''}, got {home.tolist()}")
-    if query is not None and clearance > 0:
-        d = float(query.signed(home[None])[0][0])
-        if d < clearance:
-            raise InputError(f"--home {home.tolist()} is {d:.4g} from the surface, closer than the clearance {clearance:g}")
-    if airspace is not None and not airspace.allowed(home[None])[0]:
+    if transits.clearance > 0:
+        d = float(transits.query.signed(home[None])[0][0])
+        if d < transits.clearance:
+            raise InputError(f"--home {home.tolist()} is {d:.4g} from the surface, closer than the clearance "
+                             f"{transits.clearance:g}")
+    if transits.airspace is not None and not transits.airspace.allowed(home[None])[0]:
         raise InputError(f"--home {home.tolist()} lies inside a keep-out zone or outside the geofence")
 
 
-def sortie_trajectory(traj, home: np.ndarray, s: Sortie):
-    """The trajectory of one sortie of a one-agent trajectory: the transit out, the plan's waypoints
-    first..last, the transit back; orientations, gimbal angles and headings held from the nearest plan
-    waypoint over a transit, velocities the transit's own (constant)."""
+def plan_sorties(P: np.ndarray, dt: float, budget: float, transits: Transits, speed: float,
+                 climb: float | None) -> tuple[list[Sortie], np.ndarray]:
+    """The sorties of waypoints P (T, d) and the transit steps (T,) to each waypoint (UNREACHABLE: none):
+    transits to every waypoint (straight or around), then the split."""
+    paths = [transits.path(p) for p in P]
+    steps = np.array([UNREACHABLE if q is None else
+                      max(1, int(math.ceil(flight_seconds(q, speed, climb).sum() / dt - 1e-9))) for q in paths])
+    return [Sortie(i, j, paths[i], paths[j][::-1], int(steps[i]), int(steps[j]))
+            for i, j in split(len(P), dt, budget, steps)], steps
+
+
+def sortie_trajectory(traj, home: np.ndarray, s: Sortie, speed: float, climb: float | None):
+    """The trajectory of one sortie of a one-agent trajectory: home, the transit out, the plan's waypoints
+    first..last, the transit back, home; orientations, gimbal angles and headings held from the nearest plan
+    waypoint over a transit, velocities the transit's own."""
     dt = traj.dt
     X = traj.positions[0]
-    a, b = X[s.first], X[s.last]
-    out, back = transit(home, a, s.steps_out), transit(b, home, s.steps_back)
+    out = resample(s.out, s.steps_out, speed, climb)
+    back = resample(s.back, s.steps_back, speed, climb)
     P = np.vstack([home[None], out, X[s.first:s.last + 1], back, home[None]])
     n0, n1 = 1 + len(out), 1 + len(back)
     k = slice(s.first, s.last + 1)
+    if traj.kind == "panda":
+        raise InputError("a Panda does not fly sorties")
 
     def held(values):  # (T, ...) per-step values of the plan, held over the transits
         v = values[k]
         return np.concatenate([np.repeat(v[:1], n0, axis=0), v, np.repeat(v[-1:], n1, axis=0)])
 
     states = P if traj.kind == "point" else np.concatenate([P, held(traj.quaternions[0])], axis=1)
-    if traj.kind == "panda":
-        raise InputError("a Panda does not fly sorties")
-    extra = {}
+    extra = {"velocities": None, "headings": None, "gimbal": None}
     if traj.velocities is not None:
-        v_out, v_back = (a - home) / (s.steps_out * dt), (home - b) / (s.steps_back * dt)
-        extra["velocities"] = np.concatenate([np.repeat(v_out[None], n0, axis=0), traj.velocities[0][k],
-                                              np.repeat(v_back[None], n1, axis=0)])[None]
+        V = np.diff(P, axis=0) / dt  # the transits' own; the plan's as planned
+        V = np.vstack([V[:n0], traj.velocities[0][k], V[-n1:]])
+        extra["velocities"] = V[None]
     if traj.headings is not None:
         extra["headings"] = held(traj.headings[0])[None]
     if traj.gimbal is not None:
         extra["gimbal"] = held(traj.gimbal[0])[None]
-    return replace(traj, states=states[None], **{"velocities": None, "headings": None, "gimbal": None, **extra})
+    return replace(traj, states=states[None], **extra)
 
 
 def vehicle_speeds(problem) -> tuple[float, float | None]:
@@ -171,25 +226,20 @@ def with_sorties(plan):
     traj = plan.trajectory
     P = traj.positions[0]
     camera = prob.camera is not None and prob.domain.mesh is not None
-    query = MeshQuery(*prob.domain.mesh) if camera else None
-    clearance = prob.camera.clearance if camera else 0.0
-    check_home(home, P.shape[1], query, clearance, prob.airspace)
+    transits = Transits(home, MeshQuery(*prob.domain.mesh) if camera else None,
+                        prob.camera.clearance if camera else 0.0, prob.airspace, ROOM_MARGIN * prob.step)
+    check_home(home, P.shape[1], transits)
     speed, climb = vehicle_speeds(prob)
-    steps = transit_steps(home, P, traj.dt, speed, climb)
-    sorties = split(P, traj.dt, budget, steps, clear_transits(home, P, query, clearance, prob.airspace))
+    sorties, steps = plan_sorties(P, traj.dt, budget, transits, speed, climb)
     index = []
     for n, s in enumerate(sorties):
-        X = sortie_trajectory(traj, home, s).positions[0]
-        checks = []
-        if query is not None and clearance > 0:
-            checks.append(check_clearance(X, query, clearance)[0])
-        if prob.airspace is not None:
-            checks.append(check_airspace(X, prob.airspace, prob.step))
-        verdict = judge(checks, prob.solver.tol)
+        flown = sortie_trajectory(traj, home, s, speed, climb).positions[0]
         index.append({"sortie": n, "first": s.first, "last": s.last, "duration_s": s.duration(traj.dt),
-                      "transit_s": s.transit_seconds(traj.dt), "feasible": verdict.feasible})
+                      "transit_s": s.transit_seconds(traj.dt), "detours": int(len(s.out) > 2) + int(len(s.back) > 2),
+                      "feasible": transits.clear(flown)})
     metrics = {**plan.metrics, "sorties": index, "transit_seconds": float(sum(r["transit_s"] for r in index)),
-               "max_flight_time": budget, "home": home.tolist()}
+               "max_flight_time": budget, "home": home.tolist(),
+               "transit_steps": [None if s == UNREACHABLE else int(s) for s in steps]}
     if not all(r["feasible"] for r in index):
         metrics["feasible"] = False
     return replace(plan, metrics=metrics, sorties=tuple(sorties))
