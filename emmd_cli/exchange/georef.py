@@ -9,10 +9,12 @@ Two ways to place a plan on the Earth:
 - :class:`Projected` (``--crs EPSG:CODE``): the mesh's x, y are easting and northing of a projected CRS
   (a UTM zone, a national grid), z the height; positions go through that CRS's inverse projection.
 
-Heights: ALT and z are taken as heights above the WGS84 ellipsoid. A mission in relative altitudes
-(``--altitude-mode relative``, the default) only uses differences, which do not depend on the geoid;
-``amsl`` writes the heights as given, so give ALT as the origin's height above mean sea level when the
-autopilot wants AMSL. Angles in degrees at this interface (what mission formats store).
+Heights: the conversion treats ALT as a height above the WGS84 ellipsoid; over a mission's extent the
+geoid is flat to centimetres, so ALT may be given in any vertical datum and every absolute height comes out
+in that datum. A mission in relative altitudes (``--altitude-mode relative``, the default) only uses
+differences; ``amsl`` writes ALT + the height above the origin, so give ALT above mean sea level for
+MAVLink's AMSL frame and as an ellipsoidal (GNSS) height for DJI's WGS84 height mode. Angles in degrees at
+this interface (what mission formats store).
 """
 
 from __future__ import annotations
