@@ -162,7 +162,7 @@ def trajectory_csv(traj: Trajectory) -> str:
     """CSV text of a trajectory: ``t`` (seconds), the state columns and any velocities (``agent`` first
     with several agents)."""
     A, T, _ = traj.states.shape
-    t = np.arange(T, dtype=float) * traj.dt
+    t = traj.t0 + np.arange(T, dtype=float) * traj.dt
     names, extra = traj.extra_columns()
     states = traj.states if extra is None else np.concatenate([traj.states, extra], axis=2)
     header = ["t", *traj.columns, *names]

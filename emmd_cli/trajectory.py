@@ -76,6 +76,7 @@ class Trajectory:
     velocities: np.ndarray | None = None
     headings: np.ndarray | None = None
     gimbal: np.ndarray | None = None
+    t0: float = 0.0  # seconds of the first step (a plan that continues a flown trajectory starts later)
 
     def __post_init__(self):
         if self.kind not in KINDS:

@@ -12,6 +12,7 @@ import time
 from dataclasses import dataclass, replace
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from emmd_cli import defaults
 
@@ -347,14 +348,18 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
               if s.schedule else (Stage(),))
 
     targets, weights = problem.kernel_samples
+    tour_weights = weights if problem.history is None else uncovered(targets, weights, problem.history, problem.sigma, n)
 
     def prepare(seed):
-        ps = setup(targets, weights, problem.sigma, problem.step, problem.horizon, problem.agents,
+        ps = setup(targets, tour_weights, problem.sigma, problem.step, problem.horizon, problem.agents,
                    problem.start, problem.end, problem.bounds, s.smoothness, seed, problem.motion, problem.dt,
                    problem.airspace)
 
         def cost_for(f):
-            return emmd_cost(ps.robot, EMMD(ps.internal_targets, weights, f, time_limit=s.time_limit), n)
+            W, p = ps.internal_targets, weights
+            if problem.history is not None:
+                W, p = with_history(W, p, (problem.history - ps.centre) / ps.scale, n)
+            return emmd_cost(ps.robot, EMMD(W, p, f, time_limit=s.time_limit), n)
 
         return restarts.Start(ps.robot, cost_for, ps.z0, ps)
 
@@ -378,7 +383,8 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
             paths = contracted(problem, paths)
             verdict = point_verdict(problem, paths)
     seconds = time.perf_counter() - t0
-    metrics = trajectory_metrics(problem.targets, problem.weights, paths, problem.sigma,
+    flown = paths if problem.history is None else np.concatenate([problem.history[None], paths], axis=1)
+    metrics = trajectory_metrics(problem.targets, problem.weights, flown, problem.sigma,
                                  compressed=problem.compressed)
     metrics.update(solver_metrics(problem, res, verdict, rounds, seconds))
     if velocities is not None:
@@ -388,8 +394,41 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     if problem.airspace is not None:
         metrics.update(airspace_metrics(problem.airspace, paths, velocities, problem.dt),
                        samples_excluded=problem.samples_excluded)
+    if problem.history is not None:  # the new steps after the last flown state (the plan's fixed first)
+        h = len(problem.history)
+        metrics.update(history_steps=h + 1, new_steps=paths.shape[1] - 1)
+        return Plan(trajectory=Trajectory("point", paths[:, 1:], problem.dt, t0=(h + 1) * problem.dt),
+                    problem=problem, metrics=metrics, config=problem.config())
     return Plan(trajectory=Trajectory("point", paths, problem.dt, velocities, headings), problem=problem,
                 metrics=metrics, config=problem.config())
+
+
+def uncovered(W: np.ndarray, p: np.ndarray, H: np.ndarray, sigma: float, n: int) -> np.ndarray:
+    """Weights (M,) for an initial tour of n new points after the history H (h, d): each sample's weight
+    times the share of the utility's kernel density there that the history leaves uncovered,
+    max(0, 1 - (1 / N) sum_h k(w, h) / sum_i p_i k(w, w_i)) with N = n + h (normalized; the samples' own
+    weights when nothing is left). Kernel sums within 4 sigma (k-d trees)."""
+    N = n + len(H)
+
+    def density(points, masses):
+        tree, out = cKDTree(points), np.zeros(len(W))
+        for i, near in enumerate(tree.query_ball_point(W, 4.0 * sigma)):
+            if near:
+                out[i] = masses[near] @ np.exp(-0.5 * np.sum((points[near] - W[i]) ** 2, axis=1) / sigma ** 2)
+        return out
+
+    share = 1.0 - density(H, np.full(len(H), 1.0 / N)) / np.maximum(density(W, p), 1e-300)
+    left = p * np.maximum(share, 0.0)
+    return left / left.sum() if left.sum() > 0 else p
+
+
+def with_history(W: np.ndarray, p: np.ndarray, H: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Samples and weights whose E-MMD over n new points is, up to a positive factor and a constant, the E-MMD
+    of the n points together with the fixed history H (h, d) in one time average against samples W, weights p
+    (summing to 1): with N = n + h, E_N = (n / N)^2 E_n(W u H; (N / n) p, -1 / n), the history's self term and
+    its cross term with the samples constant."""
+    N = n + len(H)
+    return np.vstack([W, H]), np.concatenate([p * (N / n), np.full(len(H), -1.0 / n)])
 
 
 def _reach(problem: PlanProblem) -> float:

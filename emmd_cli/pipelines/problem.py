@@ -21,6 +21,7 @@ from emmd_cli import defaults
 from emmd_cli.compress import compress
 from emmd_cli.domains.load import load_input
 from emmd_cli.errors import InputError, positive
+from emmd_cli.exchange.readers import load_trajectory
 from emmd_cli.geometry.airspace import from_spec
 from emmd_cli.initial import auto_bandwidth, moment_bandwidth
 from emmd_cli.pipelines import PIPELINES, pipeline
@@ -91,6 +92,9 @@ def build_problem(req: PlanRequest) -> PlanProblem:
     if horizon < 2:
         raise InputError("horizon must be at least 2")
     agents = positive("agents", req.agents, True) or spec.robot.agents or 1
+    flown = _flown(req, agents)
+    if flown is not None:  # the plan holds the last flown state fixed, then the horizon's new steps
+        horizon += 1
     seed = req.seed if req.seed is not None else (spec.sampling.seed or 0)
     if req.robot not in PIPELINES:
         raise InputError(f"robot '{req.robot}' is not available (available: {', '.join(PIPELINES)})")
@@ -108,7 +112,13 @@ def build_problem(req: PlanRequest) -> PlanProblem:
         samples, excluded = exclude(samples, airspace)
     t_load = time.perf_counter()
     check_memory(horizon, agents, len(samples.targets), samples.domain.dim)
-    sigma = _bandwidth(req, spec, samples, extent, agents * horizon)
+    history = None
+    if flown is not None:
+        if flown.shape[1] != samples.domain.dim:
+            raise InputError(f"--flown: the flown trajectory is {flown.shape[1]}-D but the domain is "
+                             f"{samples.domain.dim}-D")
+        history = flown[:-1]
+    sigma = _bandwidth(req, spec, samples, extent, agents * horizon + (0 if history is None else len(history)))
     step = positive("max-step", req.max_step) or spec.robot.max_step or defaults.STEP_FACTOR * sigma
     step = min(step, STEP_CAP * extent)  # a longer step bound binds nothing (and would overflow when squared)
     compressed = compress(samples.targets, samples.weights, sigma) if req.compress and req.robot == "point" else None
@@ -117,8 +127,12 @@ def build_problem(req: PlanRequest) -> PlanProblem:
                           agents=agents, solver=_settings(req, spec, seed, agents * horizon, kernel_count),
                           bounds=_bounds(spec, samples), compressed=compressed,
                           dt=float(positive("dt", req.dt) or spec.robot.dt or defaults.STEP_SECONDS),
-                          airspace=airspace, samples_excluded=excluded)
+                          airspace=airspace, samples_excluded=excluded, history=history)
     problem = pipeline(req.robot).build(problem, spec, req)
+    if flown is not None:
+        if problem.start is not None and spec.robot.start is not None:
+            raise InputError("--flown continues from the last flown state: drop robot.start from the spec")
+        problem = replace(problem, start=flown[-1:].copy())
     problem = replace(problem, sorties=_sorties(req, problem))
     return replace(problem, seconds={"load": t_load - t0, "prepare": time.perf_counter() - t_load})
 
@@ -143,6 +157,21 @@ def _bandwidth(req: PlanRequest, spec, samples, extent: float, n: int) -> float:
         raise InputError(f"bandwidth {sigma:g} is out of range for a domain of extent {extent:.3g} "
                          f"(from {BANDWIDTH_RANGE[0]:g} to {BANDWIDTH_RANGE[1]:g} times the extent)")
     return sigma
+
+
+def _flown(req: PlanRequest, agents: int) -> np.ndarray | None:
+    """The positions (H, d) of the ``--flown`` trajectory (any trajectory emmd reads), or None."""
+    if req.flown is None:
+        return None
+    if req.robot != "point" or agents != 1:
+        raise InputError("--flown resumes one point robot so far (--robot point, --agents 1)")
+    if (req.dynamics or "kinematic") != "kinematic":
+        raise InputError("--flown resumes the kinematic point robot so far (its velocity is not carried over)")
+    traj, _ = load_trajectory(req.flown)
+    if traj.kind != "point" or traj.agents != 1:
+        raise InputError(f"--flown {req.flown}: a point robot's trajectory of one agent is needed, got "
+                         f"{traj.agents} x {traj.kind}")
+    return np.asarray(traj.positions[0], dtype=float)
 
 
 def _sorties(req: PlanRequest, problem: PlanProblem):

@@ -56,6 +56,7 @@ class PlanRequest:
     gimbal_pitch: tuple[float, float] | None = None  # multirotor: gimbal pitch range, degrees
     max_flight_time: float | None = None  # sorties: seconds per flight, transits included
     home: tuple[float, ...] | None = None  # sorties: where each flight starts and ends
+    flown: str | None = None           # a trajectory already flown: the plan continues it (fixed history)
 
 
 @dataclass(frozen=True)
@@ -174,6 +175,7 @@ class PlanProblem:
     airspace: Airspace | None = None
     samples_excluded: int = 0
     sorties: tuple[float, np.ndarray] | None = None  # (flight-time budget in seconds, home (d,)), or None
+    history: np.ndarray | None = None  # (H, d) states flown before the plan's first (its fixed start), or None
 
     @property
     def domain(self) -> Domain:
