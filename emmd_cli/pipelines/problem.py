@@ -118,7 +118,9 @@ def build_problem(req: PlanRequest) -> PlanProblem:
             raise InputError(f"--flown: the flown trajectory is {flown.shape[1]}-D but the domain is "
                              f"{samples.domain.dim}-D")
         history = flown[:-1]
-    sigma = _bandwidth(req, spec, samples, extent, agents * horizon + (0 if history is None else len(history)))
+    # a resumed plan's automatic bandwidth is that of its new steps: planned at the bandwidth of the whole
+    # average, its landscape holds poorer optima (benchmarks/online.py: 1.2-1.9 x the MMD^2 on the bunny)
+    sigma = _bandwidth(req, spec, samples, extent, agents * horizon)
     step = positive("max-step", req.max_step) or spec.robot.max_step or defaults.STEP_FACTOR * sigma
     step = min(step, STEP_CAP * extent)  # a longer step bound binds nothing (and would overflow when squared)
     compressed = compress(samples.targets, samples.weights, sigma) if req.compress and req.robot == "point" else None
