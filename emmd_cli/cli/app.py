@@ -10,6 +10,7 @@ Heavy modules are imported inside the commands so ``emmd --help`` stays fast
 from __future__ import annotations
 
 import errno
+import json
 import io
 import os
 import warnings
@@ -520,6 +521,54 @@ def export(
         written = export_plan(plan_file, output, fmt, _georef(origin, crs), units, altitude_mode, split)
         if not quiet:
             _err(f"wrote {', '.join(written)}")
+
+    _guard(body, debug)
+
+
+@app.command()
+def replan(
+    input: Optional[str] = typer.Argument(None, help=_INPUT_HELP + " Optional when the spec names a domain."),
+    spec: Optional[str] = typer.Option(None, "--spec", help="YAML utility spec (see README)."),
+    window: int = typer.Option(50, "--window", "-W", min=1, help="States per window."),
+    serve_mode: bool = typer.Option(False, "--serve", help="Answer JSON lines on stdin with JSON lines on stdout (see README); EOF ends the loop."),
+    simulate_steps: Optional[int] = typer.Option(None, "--simulate", help="Run the loop against the spec's world for T executed steps and write the executed trajectory (-o)."),
+    execute: int = typer.Option(10, "--execute", "-K", min=1, help="With --simulate: states executed of each window."),
+    samples: Optional[int] = typer.Option(None, "--samples", "-M", min=1, help="Surface/box samples M [default: 2000]."),
+    bandwidth: Optional[str] = typer.Option(None, "--bandwidth", help="RBF bandwidth sigma (a length) or 'auto' [default: auto for the window]."),
+    max_step: Optional[float] = typer.Option(None, "--max-step", help="Step bound L [default: 2 sigma]."),
+    seed: Optional[int] = typer.Option(None, "--seed", min=0, max=2**63 - 1, help="Random seed (sampling, the first window's tour) [default: 0]."),
+    iterations: int = typer.Option(40, "--iterations", min=1, help="NCG iterations per window (each warm-started from the last)."),
+    output: Optional[str] = typer.Option(None, "--output", "-o", help="With --simulate: the executed trajectory, OUT.csv or OUT.npz."),
+    json_out: bool = typer.Option(False, "--json", help="With --simulate: print a JSON summary (windows, mmd2, solve times) on stdout."),
+    debug: bool = typer.Option(False, "--debug", help=DEBUG_HELP),
+):
+    """Receding-horizon replanning: windows planned again as states are executed (point robot)."""
+
+    def body():
+        from emmd_cli.cli.replan import serve, simulate
+        from emmd_cli.io import check_output, trajectory_csv, atomic_write
+        from emmd_cli.pipelines.replan import Replanner
+        from emmd_cli.planner import PlanRequest, build_problem
+
+        if serve_mode == (simulate_steps is not None):
+            raise InputError("give one of --serve or --simulate T")
+        if simulate_steps is not None and output is None:
+            raise InputError("--simulate writes the executed trajectory: give -o OUT.csv")
+        check_output(output)
+        req = PlanRequest(input=input, spec=spec, horizon=window + 1, samples=samples, bandwidth=_bandwidth(bandwidth),
+                          max_step=max_step, seed=seed, compress=False)
+        planner = Replanner(build_problem(req), window, iterations)
+        if serve_mode:
+            serve(planner)
+            return
+        traj, reports = simulate(planner, simulate_steps, execute)
+        text = trajectory_csv(traj)
+        atomic_write(output, lambda fh: fh.write(text.encode()))
+        if json_out:
+            times = sorted(r["solve_ms"] for r in reports)
+            sys.stdout.write(json.dumps({"windows": len(reports), "steps": simulate_steps,
+                                         "mmd2": reports[-1]["mmd2"], "all_feasible": all(r["feasible"] for r in reports),
+                                         "median_solve_ms": times[len(times) // 2]}) + "\n")
 
     _guard(body, debug)
 

@@ -1,0 +1,171 @@
+"""Receding-horizon replanning: a window of W steps planned again after every batch of executed states.
+
+:class:`Replanner` keeps what has been executed as fixed history in the time average (as ``--flown`` does,
+:func:`emmd_cli.pipelines.point.with_history`), plans the next W states from the last executed one, and
+warm-starts each window from the previous one shifted by the states executed since (the augmented
+Lagrangian's multipliers carried over). The kernels stay compiled between windows; the history's constant
+terms (its self sum and its cross sum with the samples) are updated incrementally with each executed state
+(O(M + H) per state), so the reported MMD^2 of history plus window needs no sum over the whole history again.
+New samples or weights (a changed world) rebuild the objective and recompute the history's cross sum.
+Point robots (kinematic, one agent); lengths in the domain's units, times in seconds.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from emmd_cli.errors import InputError
+from emmd_cli.objective import EMMD
+from emmd_cli.pipelines.point import point_verdict, setup, with_history
+from emmd_cli.pipelines.types import PlanProblem
+from emmd_cli.solver.optimize import emmd_cost, optimize
+
+WINDOW_ITER = 40   # NCG iterations per window (warm-started: a window moves little between messages)
+CUTOFF = 8.49      # kernel sums within this many bandwidths (below float64 rounding beyond)
+
+
+def _kernel_sum(A: np.ndarray, B: np.ndarray, wB: np.ndarray, sigma: float, tree: cKDTree | None = None) -> float:
+    """sum_a sum_b wB_b k(a, b) for the RBF kernel of bandwidth sigma (pairs within CUTOFF sigma; ``tree`` a
+    k-d tree of B)."""
+    if not len(A) or not len(B):
+        return 0.0
+    tree = cKDTree(B) if tree is None else tree
+    total = 0.0
+    for i, near in enumerate(tree.query_ball_point(A, CUTOFF * sigma)):
+        if near:
+            d2 = np.sum((B[near] - A[i]) ** 2, axis=1)
+            total += float(wB[near] @ np.exp(-0.5 * d2 / sigma ** 2))
+    return total
+
+
+@dataclass
+class Window:
+    """One message's answer: the next states (W, d), the MMD^2 of history plus window, solve milliseconds,
+    the exact verdict of the window (steps, bounds, zones; its first step from the last executed state)."""
+
+    states: np.ndarray
+    mmd2: float
+    solve_ms: float
+    feasible: bool
+
+    def as_dict(self) -> dict:
+        return {"window": self.states.tolist(), "mmd2": self.mmd2, "solve_ms": self.solve_ms,
+                "feasible": self.feasible}
+
+
+class Replanner:
+    """Windows of ``window`` states for a point robot's problem (its samples, bandwidth, step, bounds, zones)."""
+
+    def __init__(self, problem: PlanProblem, window: int, iterations: int = WINDOW_ITER):
+        if problem.robot != "point" or problem.agents != 1 or problem.motion is not None:
+            raise InputError("replanning is built for one kinematic point robot so far")
+        if window < 1:
+            raise InputError(f"--window must be at least 1, got {window}")
+        self.problem, self.window, self.iterations = problem, int(window), int(iterations)
+        self.dim = problem.domain.dim
+        self.history = np.zeros((0, self.dim))
+        self.start = None if problem.start is None else problem.start[0].copy()
+        self._z = self._multipliers = None
+        self._self_h = 0.0  # sum over history pairs of k (incremental)
+        self._set_samples(*problem.kernel_samples)
+
+    # --- the world -------------------------------------------------------------------------------
+    def _set_samples(self, samples: np.ndarray, weights: np.ndarray) -> None:
+        samples, weights = np.asarray(samples, float), np.asarray(weights, float)
+        if samples.ndim != 2 or samples.shape[1] != self.dim or len(samples) != len(weights) or not len(samples):
+            raise InputError(f"samples must be (M, {self.dim}) with M weights, got {samples.shape} and {weights.shape}")
+        if not (np.all(np.isfinite(samples)) and np.all(np.isfinite(weights)) and np.all(weights >= 0)
+                and weights.sum() > 0):
+            raise InputError("samples and weights must be finite, the weights non-negative and not all zero")
+        self.samples, self.weights = samples, weights / weights.sum()
+        self._tree = cKDTree(samples)
+        s = self.problem.sigma
+        self._sample_self = EMMD(samples, self.weights, s).constant  # sum_ij p_i p_j k(w_i, w_j), once per world
+        self._cross_h = _kernel_sum(self.history, samples, self.weights, s, self._tree)
+        self._setup = setup(samples, self.weights, s, self.problem.step, self.window + 1, 1, None, None,
+                            self.problem.bounds, self.problem.solver.smoothness, self.problem.solver.seed, None,
+                            self.problem.dt, self.problem.airspace)
+
+    def execute(self, states: np.ndarray) -> None:
+        """Append executed states (k, d) to the history, updating its constant sums incrementally."""
+        states = np.asarray(states, dtype=float).reshape(-1, self.dim)
+        if not np.all(np.isfinite(states)):
+            raise InputError("executed states must be finite")
+        s = self.problem.sigma
+        for x in states:
+            if len(self.history):
+                self._self_h += 2.0 * _kernel_sum(x[None], self.history, np.ones(len(self.history)), s)
+            self._self_h += 1.0
+            self._cross_h += _kernel_sum(x[None], self.samples, self.weights, s, self._tree)
+            self.history = np.vstack([self.history, x[None]])
+        if len(states):
+            self.start = states[-1].copy()
+            if self._z is not None:  # the previous window shifted by what was executed
+                Z = self._z.reshape(-1, self.dim)
+                k = min(len(states), len(Z) - 1)
+                Z = np.vstack([Z[k:], np.repeat(Z[-1:], k, axis=0)])
+                Z[0] = (self.start - self._setup.centre) / self._setup.scale
+                self._z = Z.ravel()
+
+    # --- a window --------------------------------------------------------------------------------
+    def plan(self, deadline_ms: float | None = None) -> Window:
+        """The next window from the current start (warm-started), and the MMD^2 of history plus window."""
+        t0 = time.perf_counter()
+        ps, s = self._setup, self.problem.sigma
+        robot = replace(ps.robot, start=None if self.start is None else ((self.start - ps.centre) / ps.scale)[None])
+        W, p = ps.internal_targets, self.weights
+        n = self.window + 1
+        history = self.history[:-1] if self.start is not None and len(self.history) else self.history
+        if len(history):
+            W, p = with_history(W, p, (history - ps.centre) / ps.scale, n)
+        settings = replace(self.problem.solver, max_iter=self.iterations,
+                           deadline=None if deadline_ms is None else time.monotonic() + deadline_ms / 1000.0)
+        obj = EMMD(W, p, 1.0)
+        z0 = self._z if self._z is not None else ps.z0
+        if self._z is None and self.start is not None:
+            Z = z0.reshape(-1, self.dim).copy()
+            Z[0] = (self.start - ps.centre) / ps.scale
+            z0 = Z.ravel()
+        res = optimize(robot, lambda f: emmd_cost(robot, obj, n), z0, settings, start=self._multipliers)
+        self._z, self._multipliers = res.z, res.multipliers
+        X = res.z.reshape(-1, self.dim) * ps.scale + ps.centre
+        fixed = replace(self.problem, horizon=n, start=None if self.start is None else self.start[None], end=None)
+        feasible = point_verdict(fixed, X[None]).feasible
+        new = X[1:] if self.start is not None else X  # from a free start the first state is where to begin
+        return Window(states=new, mmd2=self._mmd2(history, X, s), solve_ms=1e3 * (time.perf_counter() - t0),
+                      feasible=bool(feasible))
+
+    def _mmd2(self, history: np.ndarray, X: np.ndarray, s: float) -> float:
+        """MMD^2 of the history (its sums kept incrementally) and the window X together."""
+        h = len(self.history)
+        window = X[1:] if self.start is not None and h else X
+        N = h + len(window)
+        ones = np.ones(len(window))
+        s_xx = _kernel_sum(window, window, ones, s)
+        s_hx = _kernel_sum(window, self.history, np.ones(h), s)
+        c_x = _kernel_sum(window, self.samples, self.weights, s, self._tree)
+        return float((self._self_h + 2.0 * s_hx + s_xx) / N ** 2 - 2.0 * (self._cross_h + c_x) / N + self._sample_self)
+
+    def message(self, msg: dict) -> dict:
+        """One JSON message in, one answer out (see :mod:`emmd_cli.cli.replan`)."""
+        if not isinstance(msg, dict):
+            raise InputError("a message is a JSON object")
+        unknown = set(msg) - {"executed", "samples", "weights", "time", "deadline_ms"}
+        if unknown:
+            raise InputError(f"unknown keys {sorted(unknown)} (known: executed, samples, weights, time, deadline_ms)")
+        executed = np.asarray(msg.get("executed", []), dtype=float)
+        if executed.size and (executed.ndim != 2 or executed.shape[1] != self.dim):
+            raise InputError(f"'executed' must be a list of {self.dim}-D states, got shape {list(executed.shape)}")
+        if ("samples" in msg) != ("weights" in msg) and "samples" in msg:
+            msg = {**msg, "weights": np.ones(len(msg["samples"]))}
+        if "samples" in msg:
+            self._set_samples(np.asarray(msg["samples"], float), np.asarray(msg["weights"], float))
+        deadline = msg.get("deadline_ms")
+        if deadline is not None and not (isinstance(deadline, (int, float)) and deadline > 0):
+            raise InputError("'deadline_ms' must be a positive number")
+        self.execute(executed.reshape(-1, self.dim))
+        return self.plan(deadline).as_dict()
