@@ -13,7 +13,11 @@ Per seed, through the command line with the defaults (point robot, 2,000 samples
 All 200-step trajectories are scored by ``emmd evaluate`` against the same samples with one bandwidth, the
 automatic one for 200 points (the ``single`` plan's), so the MMD^2 values compare. Reported: the medians
 and the ratios resumed / single and resumed / joined (the issue asks at most 1.15 and 0.95).
-The other scenarios of the issue (replanning, a drifting hot spot, fleets) are not built yet.
+
+Serve: ``emmd replan bunny --serve --window 50`` (2,000 samples) in a subprocess, MESSAGES messages through
+its pipes, each executing the first EXECUTE states of the last window; the round trip of each message
+(write to the answer read) is timed. Reported: the first's, the median of the others, how many windows were
+infeasible. The other scenarios of the issue (a drifting hot spot, fleets) are not built yet.
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ import json
 import statistics
 import subprocess
 import tempfile
+import time
 from pathlib import Path
 
 from _common import ROOT, emit, launcher, short_commit
@@ -37,6 +42,32 @@ def emmd(*args) -> dict:
 def joined(a: Path, b: Path, out: Path) -> Path:
     out.write_text(a.read_text() + "".join(b.read_text().splitlines(True)[1:]))
     return out
+
+
+MESSAGES, EXECUTE, WINDOW = 30, 10, 50
+
+
+def serve_times(seed: int) -> dict:
+    """Round trips (ms) of the serve loop's messages, and its answers' feasibility."""
+    launch, env = launcher(ROOT)
+    p = subprocess.Popen([*launch, "replan", "bunny", "--serve", "--window", str(WINDOW), "--samples", "2000",
+                          "--seed", str(seed)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env)
+    times, infeasible, executed = [], 0, []
+    try:
+        for _ in range(MESSAGES):
+            t0 = time.perf_counter()
+            p.stdin.write(json.dumps({"executed": executed}) + "\n")
+            p.stdin.flush()
+            answer = json.loads(p.stdout.readline())
+            times.append(1e3 * (time.perf_counter() - t0))
+            infeasible += not answer["feasible"]
+            window = answer["window"]
+            executed = window[1:EXECUTE + 1] if not executed and len(window) > WINDOW else window[:EXECUTE]
+    finally:
+        p.stdin.close()
+        p.wait(timeout=60)
+    return {"first_ms": times[0], "median_ms_after_first": statistics.median(times[1:]), "infeasible": infeasible,
+            "messages": MESSAGES, "exit": p.returncode, "last_mmd2": answer["mmd2"]}
 
 
 def main() -> None:
@@ -64,7 +95,11 @@ def main() -> None:
     summary = {key: statistics.median(r[key] for r in runs)
                for key in ("ratio_single", "ratio_joined", "single_over_joined")}
     summary["all_feasible"] = all(r["resumed_feasible"] for r in runs)
-    emit("online", {"commit": short_commit(), "settings": vars(args), "summary": summary, "runs": runs})
+    serve = [serve_times(seed) for seed in range(args.seeds)]
+    summary["serve_median_ms_after_first"] = statistics.median(s["median_ms_after_first"] for s in serve)
+    summary["serve_infeasible_windows"] = sum(s["infeasible"] for s in serve)
+    emit("online", {"commit": short_commit(), "settings": vars(args), "summary": summary, "runs": runs,
+                    "serve": serve})
 
 
 if __name__ == "__main__":

@@ -3,9 +3,10 @@
 :class:`Replanner` keeps what has been executed as fixed history in the time average (as ``--flown`` does,
 :func:`emmd_cli.pipelines.point.with_history`), plans the next W states from the last executed one, and
 warm-starts each window from the previous one shifted by the states executed since (the augmented
-Lagrangian's multipliers carried over). The kernels stay compiled between windows; the history's constant
-terms (its self sum and its cross sum with the samples) are updated incrementally with each executed state
-(O(M + H) per state), so the reported MMD^2 of history plus window needs no sum over the whole history again.
+Lagrangian's multipliers carried over); the final projection runs only when the window breaks a bound
+beyond the tolerance. The kernels stay compiled between windows; the history's constant terms (its self
+sum and its cross sum with the samples) are updated incrementally with each executed state (O(M + H) per
+state), so the reported MMD^2 of history plus window needs no sum over the whole history again.
 New samples or weights (a changed world) rebuild the objective and recompute the history's cross sum.
 Point robots (kinematic, one agent); lengths in the domain's units, times in seconds.
 """
@@ -16,29 +17,23 @@ import time
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from emmd_cli.errors import InputError
 from emmd_cli.objective import EMMD
 from emmd_cli.pipelines.point import point_verdict, setup, with_history
 from emmd_cli.pipelines.types import PlanProblem
-from emmd_cli.solver.optimize import emmd_cost, optimize
+from emmd_cli.solver.optimize import emmd_cost, optimize, projected
 
 WINDOW_ITER = 40   # NCG iterations per window (warm-started: a window moves little between messages)
-CUTOFF = 8.49      # kernel sums within this many bandwidths (below float64 rounding beyond)
+BLOCK = 1 << 20    # kernel pairs per block of the history's sums
 
 
-def _kernel_sum(A: np.ndarray, B: np.ndarray, wB: np.ndarray, sigma: float, tree: cKDTree | None = None) -> float:
-    """sum_a sum_b wB_b k(a, b) for the RBF kernel of bandwidth sigma (pairs within CUTOFF sigma; ``tree`` a
-    k-d tree of B)."""
-    if not len(A) or not len(B):
-        return 0.0
-    tree = cKDTree(B) if tree is None else tree
-    total = 0.0
-    for i, near in enumerate(tree.query_ball_point(A, CUTOFF * sigma)):
-        if near:
-            d2 = np.sum((B[near] - A[i]) ** 2, axis=1)
-            total += float(wB[near] @ np.exp(-0.5 * d2 / sigma ** 2))
+def _kernel_sum(A: np.ndarray, B: np.ndarray, wB: np.ndarray, sigma: float) -> float:
+    """sum_a sum_b wB_b k(a, b) for the RBF kernel of bandwidth sigma, in blocks of at most BLOCK pairs."""
+    total, rows = 0.0, max(1, BLOCK // max(1, len(B)))
+    for i in range(0, len(A), rows):
+        d2 = np.sum((A[i:i + rows, None, :] - B[None]) ** 2, axis=2)
+        total += float(np.exp(-0.5 * d2 / sigma ** 2).sum(axis=0) @ wB)
     return total
 
 
@@ -82,10 +77,9 @@ class Replanner:
                 and weights.sum() > 0):
             raise InputError("samples and weights must be finite, the weights non-negative and not all zero")
         self.samples, self.weights = samples, weights / weights.sum()
-        self._tree = cKDTree(samples)
         s = self.problem.sigma
         self._sample_self = EMMD(samples, self.weights, s).constant  # sum_ij p_i p_j k(w_i, w_j), once per world
-        self._cross_h = _kernel_sum(self.history, samples, self.weights, s, self._tree)
+        self._cross_h = _kernel_sum(self.history, samples, self.weights, s)
         self._setup = setup(samples, self.weights, s, self.problem.step, self.window + 1, 1, None, None,
                             self.problem.bounds, self.problem.solver.smoothness, self.problem.solver.seed, None,
                             self.problem.dt, self.problem.airspace)
@@ -100,7 +94,7 @@ class Replanner:
             if len(self.history):
                 self._self_h += 2.0 * _kernel_sum(x[None], self.history, np.ones(len(self.history)), s)
             self._self_h += 1.0
-            self._cross_h += _kernel_sum(x[None], self.samples, self.weights, s, self._tree)
+            self._cross_h += _kernel_sum(x[None], self.samples, self.weights, s)
             self.history = np.vstack([self.history, x[None]])
         if len(states):
             self.start = states[-1].copy()
@@ -130,9 +124,10 @@ class Replanner:
             Z = z0.reshape(-1, self.dim).copy()
             Z[0] = (self.start - ps.centre) / ps.scale
             z0 = Z.ravel()
-        res = optimize(robot, lambda f: emmd_cost(robot, obj, n), z0, settings, start=self._multipliers)
-        self._z, self._multipliers = res.z, res.multipliers
-        X = res.z.reshape(-1, self.dim) * ps.scale + ps.centre
+        res = optimize(robot, lambda f: emmd_cost(robot, obj, n), z0, settings, start=self._multipliers, project=False)
+        z = res.z if robot.violation(res.z) <= settings.tol else projected(robot, res.z, settings)
+        self._z, self._multipliers = z, res.multipliers
+        X = z.reshape(-1, self.dim) * ps.scale + ps.centre
         fixed = replace(self.problem, horizon=n, start=None if self.start is None else self.start[None], end=None)
         feasible = point_verdict(fixed, X[None]).feasible
         new = X[1:] if self.start is not None else X  # from a free start the first state is where to begin
@@ -147,7 +142,7 @@ class Replanner:
         ones = np.ones(len(window))
         s_xx = _kernel_sum(window, window, ones, s)
         s_hx = _kernel_sum(window, self.history, np.ones(h), s)
-        c_x = _kernel_sum(window, self.samples, self.weights, s, self._tree)
+        c_x = _kernel_sum(window, self.samples, self.weights, s)
         return float((self._self_h + 2.0 * s_hx + s_xx) / N ** 2 - 2.0 * (self._cross_h + c_x) / N + self._sample_self)
 
     def message(self, msg: dict) -> dict:
