@@ -25,6 +25,7 @@ from emmd_cli.exchange.readers import load_trajectory
 from emmd_cli.geometry.airspace import from_spec
 from emmd_cli.initial import auto_bandwidth, moment_bandwidth
 from emmd_cli.pipelines import PIPELINES, pipeline
+from emmd_cli.pipelines.sorties import check_home, transits_of
 from emmd_cli.pipelines.types import PlanProblem, PlanRequest
 from emmd_cli.solver.settings import SolverSettings
 from emmd_cli.solver.restarts import default_restarts
@@ -186,8 +187,7 @@ def _sorties(req: PlanRequest, problem: PlanProblem):
     if problem.robot == "panda" or problem.agents != 1:
         raise InputError("sorties are for one flying or driving vehicle (not a Panda, one agent)")
     home = np.asarray(req.home, dtype=float)
-    if home.shape != (problem.domain.dim,) or not np.all(np.isfinite(home)):
-        raise InputError(f"--home takes {problem.domain.dim} finite coordinates, got {list(req.home)}")
+    check_home(home, problem.domain.dim, transits_of(problem, home))  # before any solving
     return float(budget), home
 
 

@@ -216,19 +216,24 @@ def vehicle_speeds(problem) -> tuple[float, float | None]:
     return problem.step / problem.dt, None
 
 
-def with_sorties(plan):
-    """The plan with its sorties (``problem.sorties``: budget seconds and home): the split, each sortie's
-    exact verdict (transits included) and the index in the metrics."""
+def transits_of(problem, home: np.ndarray) -> Transits:
+    """The transits of a problem's vehicle from ``home``: clear of its mesh by the camera clearance (camera
+    robots on a mesh) and of its zones."""
     from emmd_cli.geometry.proximity import MeshQuery
 
+    camera = problem.camera is not None and problem.domain.mesh is not None
+    return Transits(home, MeshQuery(*problem.domain.mesh) if camera else None,
+                    problem.camera.clearance if camera else 0.0, problem.airspace, ROOM_MARGIN * problem.step)
+
+
+def with_sorties(plan):
+    """The plan with its sorties (``problem.sorties``: budget seconds and home, checked when the problem was
+    built): the split, each sortie's exact verdict (transits included) and the index in the metrics."""
     prob = plan.problem
     budget, home = prob.sorties
     traj = plan.trajectory
     P = traj.positions[0]
-    camera = prob.camera is not None and prob.domain.mesh is not None
-    transits = Transits(home, MeshQuery(*prob.domain.mesh) if camera else None,
-                        prob.camera.clearance if camera else 0.0, prob.airspace, ROOM_MARGIN * prob.step)
-    check_home(home, P.shape[1], transits)
+    transits = transits_of(prob, home)
     speed, climb = vehicle_speeds(prob)
     sorties, steps = plan_sorties(P, traj.dt, budget, transits, speed, climb)
     index = []

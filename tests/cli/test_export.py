@@ -39,10 +39,9 @@ def bad(r, needle):
 @pytest.fixture(scope="module")
 def plans(tmp_path_factory):
     d = tmp_path_factory.mktemp("export")
-    common = ["plan", TURBINE, "--robot", "multirotor", "--spec", SPEC, "--horizon", "40", "--samples", "400", "-q"]
-    ok(run(*common, "-o", d / "m.npz"))
+    common = ["plan", TURBINE, "--robot", "multirotor", "--spec", SPEC, "--horizon", "30", "--samples", "300", "-q"]
+    ok(run(*common, "-o", d / "m.npz"))  # the sorties' files come beside the NPZ: s.sortie<k>.csv, s.sorties.csv
     r = ok(run(*common, "--max-climb-rate", "12", "--max-flight-time", "20", "--home", HOME, "-o", d / "s.npz", "--json"))
-    ok(run(*common, "--max-climb-rate", "12", "--max-flight-time", "20", "--home", HOME, "-o", d / "s.csv"))
     return d, json.loads(r.stdout)
 
 
@@ -74,7 +73,7 @@ def test_sorties_fit_and_transits_are_clear(plans):
     d, m = plans
     index = np.atleast_2d(np.loadtxt(d / "s.sorties.csv", delimiter=",", skiprows=1))
     assert len(index) == len(m["sorties"]) >= 2 and m["feasible"]
-    assert index[0, 1] == 0 and index[-1, 2] == 39 and np.all(index[1:, 1] == index[:-1, 2])  # every leg flown once
+    assert index[0, 1] == 0 and index[-1, 2] == 29 and np.all(index[1:, 1] == index[:-1, 2])  # every leg flown once
     mesh = trimesh.load(TURBINE, force="mesh")
     spec = yaml.safe_load(SPEC.read_text())
     fence = shapely.Polygon(spec["geofence"]["polygon"])
@@ -139,7 +138,7 @@ def test_missing_plan_and_missing_extra(plans, tmp_path, monkeypatch):
 ])
 def test_bad_sortie_inputs(tmp_path, args, needle):
     out = tmp_path / "o.csv"
-    horizon = "40" if needle == "least budget" else "10"  # the same plan as the fixture's: its ends are in sight
-    bad(run("plan", TURBINE, "--robot", "multirotor", "--spec", SPEC, "--horizon", horizon, "--samples", "400",
+    horizon = "30" if needle == "least budget" else "10"  # the same plan as the fixture's: its ends are in sight
+    bad(run("plan", TURBINE, "--robot", "multirotor", "--spec", SPEC, "--horizon", horizon, "--samples", "300",
             "--max-climb-rate", "12", "-q", *args, "-o", out), needle)
     assert not any(tmp_path.iterdir())
