@@ -98,7 +98,7 @@ class Replanner:
             self.history = np.vstack([self.history, x[None]])
         if len(states):
             self.start = states[-1].copy()
-            if self._z is not None:  # the previous window shifted by what was executed
+            if self._z is not None:  # the previous window shifted by what was executed, its last state repeated
                 Z = self._z.reshape(-1, self.dim)
                 k = min(len(states), len(Z) - 1)
                 Z = np.vstack([Z[k:], np.repeat(Z[-1:], k, axis=0)])
@@ -116,7 +116,8 @@ class Replanner:
         history = self.history[:-1] if self.start is not None and len(self.history) else self.history
         if len(history):
             W, p = with_history(W, p, (history - ps.centre) / ps.scale, n)
-        settings = replace(self.problem.solver, max_iter=self.iterations,
+        first = self._z is None  # the first window is planned from scratch: the whole budget
+        settings = replace(self.problem.solver, max_iter=self.problem.solver.max_iter if first else self.iterations,
                            deadline=None if deadline_ms is None else time.monotonic() + deadline_ms / 1000.0)
         obj = EMMD(W, p, 1.0)
         z0 = self._z if self._z is not None else ps.z0
