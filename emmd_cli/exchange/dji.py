@@ -26,7 +26,6 @@ import numpy as np
 from emmd_cli.errors import InputError
 from emmd_cli.exchange.georef import compass_heading
 from emmd_cli.exchange.mission import Mission
-from emmd_cli.io import atomic_write
 
 KML_NS = "http://www.opengis.net/kml/2.2"
 WPML_NS = "http://www.dji.com/wpmz/1.0.2"
@@ -277,16 +276,3 @@ def kml_text(mission: Mission, georef, altitude_mode: str = "relative") -> str:
         _el(point, "altitudeMode", mode)
         _el(point, "coordinates", xyz)
     return _serialise(root).decode("utf-8")
-
-
-def write_kmz(path: str, mission: Mission, georef, altitude_mode: str = "relative",
-              takeoff_height: float | None = None) -> None:
-    """Write :func:`kmz_bytes` to ``path`` atomically."""
-    data = kmz_bytes(mission, georef, altitude_mode, takeoff_height)
-    atomic_write(path, lambda fh: fh.write(data))
-
-
-def write_kml(path: str, mission: Mission, georef, altitude_mode: str = "relative") -> None:
-    """Write :func:`kml_text` (UTF-8) to ``path`` atomically."""
-    data = kml_text(mission, georef, altitude_mode).encode("utf-8")
-    atomic_write(path, lambda fh: fh.write(data))

@@ -17,7 +17,6 @@ from emmd_cli.errors import InputError
 from emmd_cli.exchange.dji import check_altitude_mode, format_number, geodetic_waypoints
 from emmd_cli.exchange.georef import compass_heading
 from emmd_cli.exchange.mission import Mission
-from emmd_cli.io import atomic_write
 
 ACTIONS = 15  # action slots a waypoint
 HEADER = ("latitude,longitude,altitude(m),heading(deg),curvesize(m),rotationdir,gimbalmode,gimbalpitchangle,"
@@ -72,9 +71,3 @@ def litchi_csv(mission: Mission, georef, altitude_mode: str = "relative") -> str
                          format_number(pitches[i], 6), *actions, ABOVE_TAKEOFF, format_number(speeds[i], 3),
                          0, 0, 0, 0, -1, -1])
     return out.getvalue()
-
-
-def write_litchi_csv(path: str, mission: Mission, georef, altitude_mode: str = "relative") -> None:
-    """Write :func:`litchi_csv` (UTF-8) to ``path`` atomically."""
-    data = litchi_csv(mission, georef, altitude_mode).encode("utf-8")
-    atomic_write(path, lambda fh: fh.write(data))

@@ -9,7 +9,7 @@ to compass headings, 0 north, clockwise, with :func:`emmd_cli.exchange.georef.co
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -51,19 +51,8 @@ class Mission:
             object.__setattr__(self, "home", np.array([self.positions[0, 0], self.positions[0, 1], 0.0]))
 
     @property
-    def is_camera(self) -> bool:
-        return self.quaternions is not None
-
-    @property
     def duration(self) -> float:
         return float(self.t[-1] - self.t[0])
-
-    def part(self, first: int, last: int) -> "Mission":
-        """Waypoints first..last (inclusive), times from the first."""
-        k = slice(first, last + 1)
-        cut = {name: None if getattr(self, name) is None else getattr(self, name)[k]
-               for name in ("quaternions", "yaw", "pitch", "joints", "joint_velocities")}
-        return replace(self, t=self.t[k] - self.t[first], positions=self.positions[k], speeds=self.speeds[k], **cut)
 
 
 def from_trajectory(traj: Trajectory, config: dict | None = None, units: str = "m") -> Mission:

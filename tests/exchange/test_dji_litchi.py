@@ -3,8 +3,9 @@ georeference to the mission's positions, headings and gimbal pitches."""
 
 import csv
 import io
-import zipfile
 import xml.etree.ElementTree as ET
+import zipfile
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -168,21 +169,16 @@ def test_mission_config_speeds_and_takeoff_height():
         assert float(text(config, "wpml:takeOffSecurityHeight")) == pytest.approx(expected)
 
 
+def one_waypoint(m):
+    return replace(m, t=m.t[:1], positions=m.positions[:1], speeds=m.speeds[:1], yaw=m.yaw[:1], pitch=m.pitch[:1],
+                   quaternions=None if m.quaternions is None else m.quaternions[:1])
+
+
 def test_kmz_refuses_bad_input():
     with pytest.raises(InputError, match="altitude-mode"):
         dji.kmz_bytes(helix(), GEOREF, altitude_mode="agl")
     with pytest.raises(InputError, match="two waypoints"):
-        dji.kmz_bytes(helix().part(0, 0), GEOREF)
-
-
-def test_writers_are_files(tmp_path):
-    m = helix()
-    dji.write_kmz(str(tmp_path / "m.kmz"), m, GEOREF)
-    assert (tmp_path / "m.kmz").read_bytes() == dji.kmz_bytes(m, GEOREF)
-    dji.write_kml(str(tmp_path / "m.kml"), m, GEOREF)
-    assert (tmp_path / "m.kml").read_text(encoding="utf-8") == dji.kml_text(m, GEOREF)
-    litchi.write_litchi_csv(str(tmp_path / "m.csv"), m, GEOREF)
-    assert (tmp_path / "m.csv").read_text(encoding="utf-8") == litchi.litchi_csv(m, GEOREF)
+        dji.kmz_bytes(one_waypoint(helix()), GEOREF)
 
 
 # ------------------------------------------------------------------------------------------ Google Earth KML
