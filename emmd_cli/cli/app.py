@@ -278,7 +278,9 @@ def plan(
     gimbal_pitch: Optional[str] = typer.Option(None, "--gimbal-pitch", help="Multirotor: gimbal pitch range MIN,MAX in degrees, 0 level, -90 straight down [default: -90,30]."),
     max_flight_time: Optional[float] = typer.Option(None, "--max-flight-time", help="Split the mission into sorties of at most S seconds each, transits from and to --home included (straight, clear, at top speed), with the least total transit time; writes OUT.sortie<k>.csv and the index OUT.sorties.csv beside -o."),
     home: Optional[str] = typer.Option(None, "--home", help="With --max-flight-time: where every sortie starts and ends, X,Y[,Z] in the plan's frame."),
-    flown: Optional[str] = typer.Option(None, "--flown", help="Resume: a trajectory already flown (CSV, NPZ, or a mission emmd reads back); the plan's T new steps continue from its last state, its states counted in the time average as fixed history (--json mmd2 is of both). Point robot, kinematic."),
+    flown: Optional[str] = typer.Option(None, "--flown", help="Resume: a trajectory already flown (CSV, NPZ, a mission emmd reads back, a PX4 .ulg log resampled every --dt); the plan's T new steps continue from its last state, its states counted in the time average as fixed history (--json mmd2 is of both). Point robot, kinematic."),
+    origin: Optional[str] = typer.Option(None, "--origin", help="With --flown: a geodetic log's frame, " + _ORIGIN_HELP),
+    crs: Optional[str] = typer.Option(None, "--crs", help="With --flown: a geodetic log's frame, " + _CRS_HELP),
     max_turn_rate: Optional[float] = typer.Option(None, "--max-turn-rate", help="Unicycle: max turn rate, radians per second [default: a quarter turn per step]."),
     min_turn_radius: Optional[float] = typer.Option(None, "--min-turn-radius", help="Unicycle: least turning radius, a length [default: 0, none]."),
     reverse: Optional[bool] = typer.Option(None, "--reverse/--no-reverse", help="Unicycle: may drive backwards [default: no]."),
@@ -324,7 +326,8 @@ def plan(
                           max_accel=max_accel, max_turn_rate=max_turn_rate, min_turn_radius=min_turn_radius,
                           reverse=reverse, max_climb_rate=max_climb_rate, max_yaw_rate=max_yaw_rate,
                           max_pitch_rate=max_pitch_rate, gimbal_pitch=_pair("gimbal-pitch", gimbal_pitch),
-                          max_flight_time=max_flight_time, home=_numbers("home", home), flown=flown)
+                          max_flight_time=max_flight_time, home=_numbers("home", home), flown=flown,
+                          flown_frame=_georef(origin, crs))
         if max_flight_time is not None and out in (None, "-"):
             raise InputError("--max-flight-time writes one file per sortie beside -o: give -o OUT.csv or OUT.npz")
         _plan(req, out, fmt.value if fmt is not None else None, preview, json_out, quiet, verbose)

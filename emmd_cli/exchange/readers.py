@@ -15,21 +15,24 @@ import numpy as np
 
 from emmd_cli.errors import InputError
 from emmd_cli.exchange import qgc
-from emmd_cli.exchange.georef import enu_yaw
+from emmd_cli.exchange.georef import LocalTangent, enu_yaw, need
 from emmd_cli.exchange.ros2 import read_bag
 from emmd_cli.io import read_text, read_trajectory
 from emmd_cli.geometry import gimbal, lie
 from emmd_cli.trajectory import Trajectory
 
-SUFFIXES = (".plan", ".waypoints")
+SUFFIXES = (".plan", ".waypoints", ".ulg")
+ULOG_TOPIC = "vehicle_local_position"  # PX4's EKF position: x north, y east, z down (NED), metres
 PLANAR_Z = 1e-6  # metres: a point mission whose every altitude is within this of 0 reads as 2-D
 
 
-def load_trajectory(path: str, georef=None) -> tuple[Trajectory, float | None]:
-    """Any trajectory emmd reads: a mission (:func:`read_mission`) or a plan's CSV or NPZ
+def load_trajectory(path: str, georef=None, dt: float = 1.0) -> tuple[Trajectory, float | None]:
+    """Any trajectory emmd reads: a mission or flight log (:func:`read_mission`) or a plan's CSV or NPZ
     (:func:`emmd_cli.io.read_trajectory`, with its stored bandwidth)."""
     if path != "-" and is_mission(path):
-        return read_mission(path, georef), None
+        if not Path(path).exists():
+            raise InputError(f"{path}: not found")
+        return read_mission(path, georef, dt), None
     return read_trajectory(path)
 
 
@@ -39,12 +42,15 @@ def is_mission(path: str) -> bool:
     return p.suffix.lower() in SUFFIXES or (p.is_dir() and (p / "metadata.yaml").exists())
 
 
-def read_mission(path: str, georef=None) -> Trajectory:
-    """The trajectory of a ``.plan``, ``.waypoints`` or ROS 2 bag (``georef``: a
-    :mod:`emmd_cli.exchange.georef` frame, needed by the geodetic formats)."""
+def read_mission(path: str, georef=None, dt: float = 1.0) -> Trajectory:
+    """The trajectory of a ``.plan``, ``.waypoints``, PX4 ``.ulg`` or ROS 2 bag (``georef``: a
+    :mod:`emmd_cli.exchange.georef` frame, needed by the geodetic formats; ``dt``: the step a flight log
+    is resampled at)."""
     p = Path(path)
     if p.is_dir():
         return _bag_trajectory(read_bag(path))
+    if p.suffix.lower() == ".ulg":
+        return read_ulog(path, georef, dt)
     if georef is None:
         raise InputError(f"{path}: a geodetic mission needs the frame it was exported with: give --origin "
                          "LAT,LON,ALT or --crs EPSG:CODE")
@@ -70,6 +76,35 @@ def read_mission(path: str, georef=None) -> Trajectory:
 def _planar(P: np.ndarray) -> np.ndarray:
     """A point path flown at z = 0 (a 2-D plan's mission) as 2-D positions, else as given."""
     return P[:, :2] if np.max(np.abs(P[:, 2])) < PLANAR_Z else P
+
+
+def read_ulog(path: str, georef=None, dt: float = 1.0) -> Trajectory:
+    """The vehicle's local position in a PX4 flight log (``vehicle_local_position``, read by pyulog), resampled
+    every ``dt`` seconds from its first sample (linear interpolation), as a 3-D point path in ENU metres (x
+    east, y north, z up: the log's NED turned). With ``georef`` the positions go through the geodetic
+    coordinates of the EKF's origin (``ref_lat``, ``ref_lon``, ``ref_alt``) into that frame; without it they
+    stay relative to the EKF's origin."""
+    pyulog = need("pyulog")
+    try:
+        log = pyulog.ULog(path, [ULOG_TOPIC])
+        data = log.get_dataset(ULOG_TOPIC).data
+    except (IndexError, KeyError, ValueError, OSError, pyulog.core.ULogException) as err:
+        raise InputError(f"{path}: not a PX4 log with {ULOG_TOPIC} ({type(err).__name__}: {err})") from None
+    t = np.asarray(data["timestamp"], float) * 1e-6
+    ned = np.stack([np.asarray(data[k], float) for k in ("x", "y", "z")], axis=1)
+    ok = np.all(np.isfinite(ned), axis=1)
+    t, ned = t[ok], ned[ok]
+    if len(t) < 2 or not np.all(np.diff(t) > 0):
+        raise InputError(f"{path}: {ULOG_TOPIC} needs at least two finite samples in increasing time")
+    grid = t[0] + dt * np.arange(int(np.floor((t[-1] - t[0]) / dt + 1e-9)) + 1)
+    P = np.stack([np.interp(grid, t, ned[:, 1]), np.interp(grid, t, ned[:, 0]), -np.interp(grid, t, ned[:, 2])], axis=1)
+    if georef is not None:
+        ref = [float(np.asarray(data[k], float)[ok][0]) for k in ("ref_lat", "ref_lon", "ref_alt")]
+        if not np.all(np.isfinite(ref)):
+            raise InputError(f"{path}: the log's EKF origin is not set (ref_lat, ref_lon, ref_alt), so --origin "
+                             "cannot place it")
+        P = georef.from_geodetic(*LocalTangent(*ref).to_geodetic(P))
+    return Trajectory("point", P[None], dt)
 
 
 def _bag_trajectory(bag: dict) -> Trajectory:

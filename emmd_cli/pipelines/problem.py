@@ -170,7 +170,7 @@ def _flown(req: PlanRequest, agents: int) -> np.ndarray | None:
         raise InputError("--flown resumes one point robot so far (--robot point, --agents 1)")
     if (req.dynamics or "kinematic") != "kinematic":
         raise InputError("--flown resumes the kinematic point robot so far (its velocity is not carried over)")
-    traj, _ = load_trajectory(req.flown)
+    traj, _ = load_trajectory(req.flown, req.flown_frame, req.dt or 1.0)
     if traj.kind != "point" or traj.agents != 1:
         raise InputError(f"--flown {req.flown}: a point robot's trajectory of one agent is needed, got "
                          f"{traj.agents} x {traj.kind}")

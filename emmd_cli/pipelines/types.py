@@ -57,6 +57,7 @@ class PlanRequest:
     max_flight_time: float | None = None  # sorties: seconds per flight, transits included
     home: tuple[float, ...] | None = None  # sorties: where each flight starts and ends
     flown: str | None = None           # a trajectory already flown: the plan continues it (fixed history)
+    flown_frame: object = None         # the georeference of a geodetic --flown log (emmd_cli.exchange.georef)
 
 
 @dataclass(frozen=True)

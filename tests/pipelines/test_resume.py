@@ -90,3 +90,48 @@ def test_resume_refuses_another_dimension(tmp_path):
     flown.write_text("t,x,y\n0,0,0\n1,0.01,0\n")
     r = run("plan", "bunny", "-T", "10", "-M", "200", "-q", "-o", tmp_path / "b.csv", "--flown", flown)
     assert r.exit_code == 2 and "2-D" in r.output
+
+
+def write_ulog(path, t, ned, ref=(47.4, 8.5, 400.0)):
+    """A minimal PX4 ULog (header, flag bits, one format, one subscription, data) with vehicle_local_position
+    samples: t (n,) seconds, ned (n, 3) metres; the format as PX4's logger writes it (pyulog reads it)."""
+    import struct
+
+    def message(kind, payload):
+        return struct.pack("<HB", len(payload), ord(kind)) + payload
+
+    fmt = (b"vehicle_local_position:uint64_t timestamp;float x;float y;float z;double ref_lat;double ref_lon;"
+           b"float ref_alt;")
+    out = b"ULog\x01\x12\x35" + b"\x01" + struct.pack("<Q", 0)
+    out += message("B", bytes(16) + bytes(24))
+    out += message("F", fmt)
+    out += message("A", struct.pack("<BH", 0, 1) + b"vehicle_local_position")
+    for ti, (x, y, z) in zip(t, ned):
+        out += message("D", struct.pack("<H", 1) + struct.pack("<Qfffddf", int(ti * 1e6), x, y, z, *ref))
+    path.write_bytes(out)
+
+
+def test_resume_from_a_px4_log(tmp_path):
+    """A PX4 log's NED positions (100 Hz) become ENU states every dt: its last state is where the plan starts."""
+    t = np.arange(0, 20.0, 0.01)
+    ned = np.stack([0.05 * np.sin(t / 5), 0.05 * np.cos(t / 5) - 0.05, -0.01 * t / 20], axis=1)  # metres
+    log = tmp_path / "flight.ulg"
+    write_ulog(log, t, ned)
+    from emmd_cli.exchange.readers import read_ulog
+
+    traj = read_ulog(str(log), None, 1.0)
+    P = traj.positions[0]
+    assert traj.horizon == 20 and traj.dt == 1.0
+    k = np.arange(20) * 100
+    assert np.allclose(P, np.stack([ned[k, 1], ned[k, 0], -ned[k, 2]], axis=1), atol=1e-6)  # ENU from NED
+    r = run("plan", "bunny", "-T", "10", "-M", "300", "--flown", log, "--json", "-q", "-o", tmp_path / "b.csv")
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.stdout)["history_steps"] == 20
+    from emmd_cli.exchange.georef import LocalTangent
+
+    moved = read_ulog(str(log), LocalTangent(47.4, 8.5, 400.0), 1.0).positions[0]  # the same origin: no change
+    assert np.allclose(moved, P, atol=1e-6)
+    bad = tmp_path / "bad.ulg"
+    bad.write_bytes(b"not a log")
+    r = run("plan", "bunny", "-T", "10", "--flown", bad, "-q", "-o", tmp_path / "c.csv")
+    assert r.exit_code == 2 and "Traceback" not in r.output
