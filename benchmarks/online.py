@@ -17,7 +17,13 @@ and the ratios resumed / single and resumed / joined (the issue asks at most 1.1
 Serve: ``emmd replan bunny --serve --window 50`` (2,000 samples) in a subprocess, MESSAGES messages through
 its pipes, each executing the first EXECUTE states of the last window; the round trip of each message
 (write to the answer read) is timed. Reported: the first's, the median of the others, how many windows were
-infeasible. The other scenarios of the issue (a drifting hot spot, fleets) are not built yet.
+infeasible.
+
+Drift: ``examples/drifting_hotspot.yaml`` (a hot spot crossing the unit square in 400 s), the clairvoyant
+``emmd plan`` (each step against the utility of its time) against ``emmd replan --simulate 400 --execute 10
+--window 50``, both scored here in NumPy by the time-windowed MMD^2 (each 50 steps against the utility at
+their middle time, the utility's formula on a 40 x 40 grid, the clairvoyant plan's bandwidth). Reported:
+the ratio replanned / clairvoyant (the issue asks at most 1.25). Fleets are not built yet.
 """
 
 from __future__ import annotations
@@ -29,6 +35,8 @@ import subprocess
 import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
 
 from _common import ROOT, emit, launcher, short_commit
 
@@ -45,6 +53,46 @@ def joined(a: Path, b: Path, out: Path) -> Path:
 
 
 MESSAGES, EXECUTE, WINDOW = 30, 10, 50
+DRIFT = ROOT / "examples" / "drifting_hotspot.yaml"
+
+
+def windowed(csv: Path, spec: dict, sigma: float, window: int = 50) -> float:
+    """The mean over windows of 50 steps of each window's MMD^2 against the utility at its middle time, in plain
+    NumPy on a 40 x 40 grid of the unit square (the utility's formula evaluated here, not by emmd)."""
+    X = np.loadtxt(csv, delimiter=",", skiprows=1)
+    t, P = X[:, 0], X[:, 1:3]
+    g = (np.arange(40) + 0.5) / 40
+    G = np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
+    k = lambda A, B: np.exp(-0.5 * np.sum((A[:, None] - B[None]) ** 2, axis=2) / sigma ** 2)  # noqa: E731
+    KGG = k(G, G)
+    (flat, hot) = spec["utility"]
+    path = np.asarray(hot["path"], float)
+    values = []
+    for a in range(0, len(P), window):
+        Y = P[a:a + window]
+        mid = 0.5 * (t[a] + t[min(len(t), a + window) - 1])
+        s = min(hot["speed"] * mid, float(np.linalg.norm(path[1] - path[0])))
+        c = path[0] + s * (path[1] - path[0]) / np.linalg.norm(path[1] - path[0])
+        u = flat["weight"] + hot["weight"] * np.exp(-np.sum((G - c) ** 2, axis=1) / (2 * hot["sigma"] ** 2))
+        p = u / u.sum()
+        values.append(k(Y, Y).mean() - 2.0 * (k(Y, G) @ p).mean() + p @ KGG @ p)
+    return float(np.mean(values))
+
+
+def drift(seed: int, d: Path) -> dict:
+    """The drifting hot spot: the clairvoyant plan against the replanned loop, by the independent windowed MMD^2."""
+    import yaml
+
+    spec = yaml.safe_load(DRIFT.read_text())
+    clair, online = d / f"clair{seed}.csv", d / f"online{seed}.csv"
+    m = emmd("plan", "--spec", DRIFT, "--seed", seed, "--json", "-q", "-o", clair)
+    r = emmd("replan", "--spec", DRIFT, "--seed", seed, "--simulate", 400, "--execute", EXECUTE, "--window", WINDOW,
+             "--json", "-o", online)
+    sigma = m["bandwidth"]
+    w_clair, w_online = windowed(clair, spec, sigma), windowed(online, spec, sigma)
+    return {"seed": seed, "bandwidth": sigma, "clairvoyant": w_clair, "replanned": w_online,
+            "ratio": w_online / w_clair, "clairvoyant_reported": m["mmd2_windowed"], "replan_all_feasible": r["all_feasible"],
+            "replan_median_solve_ms": r["median_solve_ms"]}
 
 
 def serve_times(seed: int) -> dict:
@@ -95,11 +143,14 @@ def main() -> None:
     summary = {key: statistics.median(r[key] for r in runs)
                for key in ("ratio_single", "ratio_joined", "single_over_joined")}
     summary["all_feasible"] = all(r["resumed_feasible"] for r in runs)
+    with tempfile.TemporaryDirectory() as tmp:
+        drifts = [drift(seed, Path(tmp)) for seed in range(args.seeds)]
+    summary["drift_ratio"] = statistics.median(r["ratio"] for r in drifts)
     serve = [serve_times(seed) for seed in range(args.seeds)]
     summary["serve_median_ms_after_first"] = statistics.median(s["median_ms_after_first"] for s in serve)
     summary["serve_infeasible_windows"] = sum(s["infeasible"] for s in serve)
     emit("online", {"commit": short_commit(), "settings": vars(args), "summary": summary, "runs": runs,
-                    "serve": serve})
+                    "serve": serve, "drift": drifts})
 
 
 if __name__ == "__main__":

@@ -162,6 +162,27 @@ class EMMD:
         e, g = self.value_grad(P)
         return e, g, None
 
+    def cross_grad(self, X: np.ndarray) -> tuple[float, np.ndarray]:
+        """sum_x sum_j p_j k(x, w_j) over points X (n, dim) and its gradient (n, dim)."""
+        n = len(X)
+        rc, gc = np.zeros(n), np.zeros((n, self.dim))
+        if not n:
+            return 0.0, gc
+        if not self._flat:
+            Xc = np.ascontiguousarray(X, dtype=np.float64)
+
+            def run(a0, a1):
+                rc[a0:a1], gc[a0:a1] = rbf.cross_rows_nd(Xc[a0:a1], self.Wt, self.p, *self._tree, self.sigma)
+        else:
+            X3 = as_points3(X)
+            g3 = np.zeros((n, 3))
+
+            def run(a0, a1):
+                rc[a0:a1], g3[a0:a1] = rbf.cross_rows_grad(X3[a0:a1], self.Wt, self.p, *self._tree, self.sigma)
+
+        by_rows(run, n, self.time_limit, f"{n} points, {len(self.p)} samples")
+        return float(rc.sum()), (gc if not self._flat else g3[:, : self.dim])
+
     def mmd2_poses(self, P: np.ndarray, R=None) -> float:
         return self.mmd2(P)
 
@@ -180,6 +201,51 @@ class EMMD:
     def mmd2(self, X: np.ndarray) -> float:
         """MMD^2 between the time average of X and the weighted samples (>= 0 up to rounding)."""
         return self.value(X) + self.constant
+
+
+class TimeVaryingEMMD:
+    """E-MMD against a utility that changes with time: each point x_t against the weights of its time,
+
+        E(x) = 1/N^2 sum_t sum_t' k(x_t, x_t') - 2/N sum_b sum_{t in b} sum_j p_j(b) k(x_t, w_j),
+
+    with the time steps grouped into bins b (``bins`` (N,) the bin of each point, ``weights`` (B, M) each bin's
+    weights, summing to 1). The self term is :class:`EMMD`'s (its cell grid); each bin's cross term is an
+    :class:`EMMD` over that bin's points. The plain E-MMD when every bin has the same weights."""
+
+    def __init__(self, samples: np.ndarray, weights: np.ndarray, bins: np.ndarray, sigma: float,
+                 time_limit: float | None = None):
+        self.sigma, self.bins = float(sigma), np.asarray(bins)
+        self._self = EMMD(samples[:1], np.zeros(1), sigma, time_limit=time_limit)  # the self term only
+        self._bins = [EMMD(samples, w, sigma, time_limit=time_limit) for w in np.asarray(weights, float)]
+
+    def value_grad(self, X: np.ndarray) -> tuple[float, np.ndarray]:
+        n = len(X)
+        e, g = self._self.value_grad(X)  # its cross term is 0 (a zero weight)
+        for b, obj in enumerate(self._bins):
+            rows = np.flatnonzero(self.bins == b)
+            c, gc = obj.cross_grad(X[rows])
+            e -= 2.0 * c / n
+            g[rows] -= 2.0 * gc / n
+        return e, g
+
+    def value_grad_poses(self, P: np.ndarray, R=None) -> tuple[float, np.ndarray, None]:
+        e, g = self.value_grad(P)
+        return e, g, None
+
+
+
+def windowed_mmd2(samples: np.ndarray, weights_at, paths: np.ndarray, sigma: float, dt: float,
+                  window: int = 50, t0: float = 0.0) -> float:
+    """The mean over consecutive windows of ``window`` steps of each window's MMD^2 (all agents' points in it)
+    against the weights of the utility at the window's middle time (``weights_at(t)``, t in seconds)."""
+    T = paths.shape[1]
+    values = []
+    for a in range(0, T, window):
+        b = min(T, a + window)
+        mid = t0 + 0.5 * (a + b - 1) * dt
+        obj = EMMD(samples, weights_at(mid), sigma)
+        values.append(obj.mmd2(paths[:, a:b].reshape(-1, paths.shape[2])))
+    return float(np.mean(values))
 
 
 class PoseEMMD:

@@ -19,7 +19,7 @@ from emmd_cli.domains.load import load_domain
 from emmd_cli.errors import SMALLEST_LENGTH, InputError, length_in_range, positive
 from emmd_cli.geometry.lie import matrix_from_quat
 from emmd_cli.spec import Spec, load_spec
-from emmd_cli.utility import importance_weights
+from emmd_cli.utility import importance_weights, moving
 
 REFERENCE_SEED = 0  # the reference samples behind seed-free defaults
 MAX_STANDOFF = 1e3  # times the extent
@@ -30,7 +30,8 @@ class SampleSet:
     """The domain's samples after stand-off and utility.
 
     targets: (M, d) sample positions pushed by ``standoff`` along the normals;
-    weights: (M,) summing to 1; flipped: the normals were reversed (--flip-normals).
+    weights: (M,) summing to 1 (at t = 0 for a time-varying utility); flipped: the normals were reversed
+    (--flip-normals).
     """
 
     domain: Domain
@@ -38,6 +39,7 @@ class SampleSet:
     weights: np.ndarray
     standoff: float
     flipped: bool = False
+    weights_at: object = None  # t (seconds) -> (M,) weights of a time-varying utility, or None (weights hold)
 
 
 def build_samples(req, spec: Spec | None = None, rng: np.random.Generator | None = None) -> SampleSet:
@@ -67,7 +69,19 @@ def build_samples(req, spec: Spec | None = None, rng: np.random.Generator | None
         raise InputError("a stand-off needs normals: use a mesh or samples with nx,ny,nz")
     given = domain.weights if domain.weights is not None else sampler_weights(domain, domain.surface)
     targets, weights = _targets_and_weights(domain.surface, domain.normals, domain.fields, given, standoff, spec)
-    return SampleSet(domain=domain, targets=targets, weights=weights, standoff=float(standoff), flipped=flip)
+    return SampleSet(domain=domain, targets=targets, weights=weights, standoff=float(standoff), flipped=flip,
+                     weights_at=_weights_at(spec, domain, given))
+
+
+def _weights_at(spec: Spec, domain, given):
+    """t -> the samples' weights at time t (seconds) for a time-varying utility, else None."""
+    if not moving(spec.utility):
+        return None
+
+    def at(t: float) -> np.ndarray:
+        return importance_weights(spec.utility, domain.surface, domain.normals, domain.fields, given, t)
+
+    return at
 
 
 def reference(ss: SampleSet, spec: Spec, count: int) -> tuple[np.ndarray, np.ndarray]:

@@ -146,11 +146,23 @@ class Uniform(_Term):
 
 
 class Gaussian(_Term):
-    """``weight * exp(-|s - center|^2 / (2 sigma^2))`` at surface point s; sigma is a length."""
+    """``weight * exp(-|s - center|^2 / (2 sigma^2))`` at surface point s; sigma is a length. With ``path``
+    (a polyline of points) and ``speed`` (domain units per second) the centre moves along the path from its
+    first point at t = 0 and stops at its end (``center`` then defaults to the path's start)."""
 
     type: Literal["gaussian"]
-    center: Vector
+    center: Vector | None = None
     sigma: float = Field(gt=0)
+    path: Annotated[list[Vector], Field(min_length=2)] | None = None
+    speed: float | None = Field(None, gt=0)
+
+    @model_validator(mode="after")
+    def _moving(self):
+        if (self.path is None) != (self.speed is None):
+            raise ValueError("a moving gaussian needs both path and speed")
+        if self.center is None and self.path is None:
+            raise ValueError("a gaussian needs a center (or a path and a speed)")
+        return self
 
 
 class Cone(_Term):

@@ -23,45 +23,66 @@ def _in_box(points, lo, hi):
     return np.all((points >= lo) & (points <= hi), axis=1)
 
 
-def utility(terms, surface: np.ndarray, normals: np.ndarray | None, fields: dict) -> np.ndarray:
-    """Utility (M,) at surface points; raises InputError for terms the domain cannot support."""
+def moving(terms) -> bool:
+    """Whether any term changes with time (a gaussian with a path and a speed)."""
+    return any(t.type == "gaussian" and t.path is not None for t in terms)
+
+
+def centre_at(path, speed: float, t: float) -> np.ndarray:
+    """The point a distance speed x t along the polyline ``path`` from its start (its end after that)."""
+    P = np.asarray(path, dtype=float)
+    legs = np.linalg.norm(np.diff(P, axis=0), axis=1)
+    s = min(max(speed * t, 0.0), float(legs.sum()))
+    cum = np.concatenate([[0.0], np.cumsum(legs)])
+    k = min(int(np.searchsorted(cum, s, side="right")) - 1, len(legs) - 1)
+    u = 0.0 if legs[k] == 0 else (s - cum[k]) / legs[k]
+    return P[k] + u * (P[k + 1] - P[k])
+
+
+def utility(terms, surface: np.ndarray, normals: np.ndarray | None, fields: dict, t: float = 0.0) -> np.ndarray:
+    """Utility (M,) at surface points at time t seconds; raises InputError for terms the domain cannot support."""
     dim = surface.shape[1]
     m = len(surface)
-    positive = [t for t in terms if t.type != "exclude"]
+    positive = [x for x in terms if x.type != "exclude"]
     u = np.ones(m) if not positive else np.zeros(m)
-    for i, t in enumerate(positive):
-        if t.type == "uniform":
-            u += t.weight
-        elif t.type == "gaussian":
-            c = _dim_check(t.center, dim, f"#{i} gaussian center")
-            u += t.weight * np.exp(-np.sum((surface - c) ** 2, axis=1) / (2 * t.sigma**2))
-        elif t.type == "region":
-            lo, hi = _dim_check(t.lo, dim, f"#{i} region lo"), _dim_check(t.hi, dim, f"#{i} region hi")
-            u += t.weight * _in_box(surface, lo, hi)
-        elif t.type == "cone":
+    for i, term in enumerate(positive):
+        if term.type == "uniform":
+            u += term.weight
+        elif term.type == "gaussian":
+            if term.path is not None:
+                for k, point in enumerate(term.path):
+                    _dim_check(point, dim, f"#{i} gaussian path point {k}")
+                c = centre_at(term.path, term.speed, t)
+            else:
+                c = _dim_check(term.center, dim, f"#{i} gaussian center")
+            u += term.weight * np.exp(-np.sum((surface - c) ** 2, axis=1) / (2 * term.sigma**2))
+        elif term.type == "region":
+            lo, hi = _dim_check(term.lo, dim, f"#{i} region lo"), _dim_check(term.hi, dim, f"#{i} region hi")
+            u += term.weight * _in_box(surface, lo, hi)
+        elif term.type == "cone":
             if normals is None:
                 raise InputError(f"utility #{i} cone: the domain has no normals (use a mesh or nx,ny,nz columns)")
-            d = np.asarray(t.direction, dtype=float)
+            d = np.asarray(term.direction, dtype=float)
             d /= np.linalg.norm(d)
-            u += t.weight * (normals @ d >= np.cos(t.half_angle))
-        elif t.type == "field":
-            if t.name not in fields:
+            u += term.weight * (normals @ d >= np.cos(term.half_angle))
+        elif term.type == "field":
+            if term.name not in fields:
                 have = ", ".join(sorted(fields)) or "none"
-                raise InputError(f"utility #{i} field: the input has no field '{t.name}' (fields: {have})")
-            vals = fields[t.name]
+                raise InputError(f"utility #{i} field: the input has no field '{term.name}' (fields: {have})")
+            vals = fields[term.name]
             if np.any(vals < 0):
-                raise InputError(f"utility #{i} field '{t.name}': values must be non-negative")
-            u += t.weight * vals
-    for t in terms:
-        if t.type == "exclude":
-            lo, hi = _dim_check(t.lo, dim, "exclude lo"), _dim_check(t.hi, dim, "exclude hi")
+                raise InputError(f"utility #{i} field '{term.name}': values must be non-negative")
+            u += term.weight * vals
+    for term in terms:
+        if term.type == "exclude":
+            lo, hi = _dim_check(term.lo, dim, "exclude lo"), _dim_check(term.hi, dim, "exclude hi")
             u[_in_box(surface, lo, hi)] = 0.0
     return u
 
 
-def importance_weights(terms, surface, normals, fields, given: np.ndarray | None = None) -> np.ndarray:
-    """Normalized weights p_j >= 0, sum 1; InputError when the utility vanishes everywhere."""
-    u = utility(terms, surface, normals, fields)
+def importance_weights(terms, surface, normals, fields, given: np.ndarray | None = None, t: float = 0.0) -> np.ndarray:
+    """Normalized weights p_j >= 0, sum 1, at time t seconds; InputError when the utility vanishes everywhere."""
+    u = utility(terms, surface, normals, fields, t)
     if given is not None:
         u = u * (given / given.max())  # scaled first, so huge weights cannot overflow the sum
     if not np.all(np.isfinite(u)):

@@ -38,7 +38,7 @@ def density_from_spec(spec, dim: int):
     A term ``weight * exp(-|x - c|^2 / (2 s^2))`` is the density weight (2 pi s^2)^(d/2) N(c, s^2 I).
     """
     terms = list(spec.utility)
-    if not terms or any(t.type != "gaussian" for t in terms):
+    if not terms or any(t.type != "gaussian" or t.path is not None for t in terms):
         return None
     mass = np.array([t.weight * (2 * np.pi * t.sigma**2) ** (dim / 2) for t in terms])
     if mass.sum() <= 0:

@@ -108,7 +108,7 @@ def load_domain(name: str | None, spec, count: int, rng: np.random.Generator, us
     if d is None:
         raise InputError("no INPUT given and the spec has no 'domain'")
     if d.box is not None:
-        gaussians = [(t.center, t.sigma, t.weight) for t in spec.utility if t.type == "gaussian"]
+        gaussians = [(t.center, t.sigma, t.weight) for t in spec.utility if t.type == "gaussian" and t.path is None]
         return box_domain(d.box.lo, d.box.hi, count, rng, gaussians)
     name = d.mesh or d.points
     path = spec.resolve(name)

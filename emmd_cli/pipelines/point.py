@@ -23,7 +23,7 @@ from emmd_cli.geometry.zones import lowest_on_segments
 from emmd_cli.initial import initial_paths
 from emmd_cli.kernels.warmup import warm_up
 from emmd_cli.metrics import trajectory_metrics
-from emmd_cli.objective import EMMD
+from emmd_cli.objective import EMMD, TimeVaryingEMMD, windowed_mmd2
 from emmd_cli.solver.optimize import OptimizeResult, Stage, emmd_cost
 from emmd_cli.pipelines.report import solver_metrics
 from emmd_cli.pipelines.types import MotionOptions, Plan, PlanProblem
@@ -354,9 +354,14 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
         ps = setup(targets, tour_weights, problem.sigma, problem.step, problem.horizon, problem.agents,
                    problem.start, problem.end, problem.bounds, s.smoothness, seed, problem.motion, problem.dt,
                    problem.airspace)
+        if problem.samples.weights_at is not None and problem.motion is None:
+            ps = replace(ps, z0=following(ps, problem, seed).ravel())
 
         def cost_for(f):
             W, p = ps.internal_targets, weights
+            if problem.samples.weights_at is not None:  # each time step against the utility of its time
+                bins, P = time_bins(problem.samples.weights_at, problem.agents, problem.horizon, problem.dt)
+                return emmd_cost(ps.robot, TimeVaryingEMMD(W, P, bins, f, time_limit=s.time_limit), n)
             if problem.history is not None:
                 W, p = with_history(W, p, (problem.history - ps.centre) / ps.scale, n)
             return emmd_cost(ps.robot, EMMD(W, p, f, time_limit=s.time_limit), n)
@@ -387,6 +392,12 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     metrics = trajectory_metrics(problem.targets, problem.weights, flown, problem.sigma,
                                  compressed=problem.compressed)
     metrics.update(solver_metrics(problem, res, verdict, rounds, seconds))
+    if problem.samples.weights_at is not None:  # against the time-averaged utility, and window by window
+        bins, P = time_bins(problem.samples.weights_at, problem.agents, problem.horizon, problem.dt)
+        metrics["mmd2"] = EMMD(problem.targets, P[bins].mean(axis=0), problem.sigma).mmd2(
+            paths.reshape(-1, paths.shape[2]))
+        metrics["mmd2_windowed"] = windowed_mmd2(problem.targets, problem.samples.weights_at, paths, problem.sigma,
+                                                 problem.dt)
     if velocities is not None:
         metrics.update(motion_metrics(velocities, problem.dt))
     if headings is not None:
@@ -401,6 +412,35 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
                     problem=problem, metrics=metrics, config=problem.config())
     return Plan(trajectory=Trajectory("point", paths, problem.dt, velocities, headings), problem=problem,
                 metrics=metrics, config=problem.config())
+
+
+def following(ps: PointSetup, problem: PlanProblem, seed: int) -> np.ndarray:
+    """An initial path (A, T, d) for a time-varying utility: each step at a point drawn from the utility of its
+    time (seed ``seed``), in time order, so the path starts where the utility is when it is there; the start
+    and end held where fixed."""
+    rng = np.random.default_rng(seed + 1)
+    W = ps.internal_targets
+    A, T = problem.agents, problem.horizon
+    X = np.empty((A, T, W.shape[1]))
+    for t in range(T):
+        p = problem.samples.weights_at(t * problem.dt)
+        X[:, t] = W[rng.choice(len(W), size=A, p=p)]
+    if ps.robot.start is not None:
+        X[:, 0] = ps.robot.start
+    if ps.robot.end is not None:
+        X[:, -1] = ps.robot.end
+    return X
+
+
+BIN_STEPS = 10  # a time-varying utility is held for this many steps at a time (its value at their middle)
+
+
+def time_bins(weights_at, agents: int, horizon: int, dt: float, t0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """The bin (A T,) of every agent's time step (agent-major, as robots stack their points) and each bin's
+    weights (B, M): the utility at the middle of its BIN_STEPS steps."""
+    B = -(-horizon // BIN_STEPS)
+    mids = [t0 + dt * 0.5 * (b * BIN_STEPS + min(horizon, (b + 1) * BIN_STEPS) - 1) for b in range(B)]
+    return np.tile(np.arange(horizon) // BIN_STEPS, agents), np.stack([weights_at(t) for t in mids])
 
 
 def uncovered(W: np.ndarray, p: np.ndarray, H: np.ndarray, sigma: float, n: int) -> np.ndarray:

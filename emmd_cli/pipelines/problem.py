@@ -124,7 +124,10 @@ def build_problem(req: PlanRequest) -> PlanProblem:
     sigma = _bandwidth(req, spec, samples, extent, agents * horizon)
     step = positive("max-step", req.max_step) or spec.robot.max_step or defaults.STEP_FACTOR * sigma
     step = min(step, STEP_CAP * extent)  # a longer step bound binds nothing (and would overflow when squared)
-    compressed = compress(samples.targets, samples.weights, sigma) if req.compress and req.robot == "point" else None
+    compressed = (compress(samples.targets, samples.weights, sigma)
+                  if req.compress and req.robot == "point" and samples.weights_at is None else None)
+    if samples.weights_at is not None and req.robot != "point":
+        raise InputError("a moving utility (a gaussian with path and speed) is planned for the point robot so far")
     kernel_count = len(samples.targets) if compressed is None else len(compressed.points)
     problem = PlanProblem(robot=req.robot, samples=samples, sigma=float(sigma), step=float(step), horizon=horizon,
                           agents=agents, solver=_settings(req, spec, seed, agents * horizon, kernel_count),

@@ -19,8 +19,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from emmd_cli.errors import InputError
-from emmd_cli.objective import EMMD
-from emmd_cli.pipelines.point import point_verdict, setup, with_history
+from emmd_cli.objective import EMMD, TimeVaryingEMMD
+from emmd_cli.pipelines.point import following, point_verdict, setup, time_bins, with_history
 from emmd_cli.pipelines.types import PlanProblem
 from emmd_cli.solver.optimize import emmd_cost, optimize, projected
 
@@ -66,6 +66,8 @@ class Replanner:
         self.start = None if problem.start is None else problem.start[0].copy()
         self._z = self._multipliers = None
         self._self_h = 0.0  # sum over history pairs of k (incremental)
+        self.weights_at = problem.samples.weights_at  # t -> weights of a moving world, or None
+        self.time = None    # seconds of the window's first state, when a message gives it
         self._set_samples(*problem.kernel_samples)
 
     # --- the world -------------------------------------------------------------------------------
@@ -83,6 +85,9 @@ class Replanner:
         self._setup = setup(samples, self.weights, s, self.problem.step, self.window + 1, 1, None, None,
                             self.problem.bounds, self.problem.solver.smoothness, self.problem.solver.seed, None,
                             self.problem.dt, self.problem.airspace)
+        if self.weights_at is not None:  # the first window follows the moving utility
+            first = replace(self.problem, horizon=self.window + 1, agents=1)
+            self._setup = replace(self._setup, z0=following(self._setup, first, self.problem.solver.seed).ravel())
 
     def execute(self, states: np.ndarray) -> None:
         """Append executed states (k, d) to the history, updating its constant sums incrementally."""
@@ -114,12 +119,18 @@ class Replanner:
         W, p = ps.internal_targets, self.weights
         n = self.window + 1
         history = self.history[:-1] if self.start is not None and len(self.history) else self.history
-        if len(history):
+        at = self.weights_at
+        if at is not None:  # a moving world: each step against the utility of its time; the past, seen under
+            history = history[:0]  # another utility, is no guide to where the window should go
+            bins, P = time_bins(at, 1, n, self.problem.dt, self.now)
+            obj = TimeVaryingEMMD(W, P, bins, 1.0)
+        elif len(history):
             W, p = with_history(W, p, (history - ps.centre) / ps.scale, n)
         first = self._z is None  # the first window is planned from scratch: the whole budget
         settings = replace(self.problem.solver, max_iter=self.problem.solver.max_iter if first else self.iterations,
                            deadline=None if deadline_ms is None else time.monotonic() + deadline_ms / 1000.0)
-        obj = EMMD(W, p, 1.0)
+        if at is None:
+            obj = EMMD(W, p, 1.0)
         z0 = self._z if self._z is not None else ps.z0
         if self._z is None and self.start is not None:
             Z = z0.reshape(-1, self.dim).copy()
@@ -132,8 +143,18 @@ class Replanner:
         fixed = replace(self.problem, horizon=n, start=None if self.start is None else self.start[None], end=None)
         feasible = point_verdict(fixed, X[None]).feasible
         new = X[1:] if self.start is not None else X  # from a free start the first state is where to begin
-        return Window(states=new, mmd2=self._mmd2(history, X, s), solve_ms=1e3 * (time.perf_counter() - t0),
-                      feasible=bool(feasible))
+        if at is None:
+            mmd2 = self._mmd2(history, X, s)
+        else:  # the window against the utility at its middle
+            mmd2 = EMMD(self.samples, at(self.now + 0.5 * (n - 1) * self.problem.dt), s).mmd2(X)
+        return Window(states=new, mmd2=float(mmd2), solve_ms=1e3 * (time.perf_counter() - t0), feasible=bool(feasible))
+
+    @property
+    def now(self) -> float:
+        """Seconds at the window's first state: the executed steps so far (the last executed is that state)."""
+        if self.time is not None:
+            return self.time
+        return self.problem.dt * max(0, len(self.history) - (1 if self.start is not None else 0))
 
     def _mmd2(self, history: np.ndarray, X: np.ndarray, s: float) -> float:
         """MMD^2 of the history (its sums kept incrementally) and the window X together."""
@@ -159,7 +180,12 @@ class Replanner:
         if ("samples" in msg) != ("weights" in msg) and "samples" in msg:
             msg = {**msg, "weights": np.ones(len(msg["samples"]))}
         if "samples" in msg:
+            self.weights_at = None  # the world is what the messages say from now on
             self._set_samples(np.asarray(msg["samples"], float), np.asarray(msg["weights"], float))
+        if "time" in msg:
+            if not (isinstance(msg["time"], (int, float)) and np.isfinite(msg["time"])):
+                raise InputError("'time' must be a finite number of seconds")
+            self.time = float(msg["time"])
         deadline = msg.get("deadline_ms")
         if deadline is not None and not (isinstance(deadline, (int, float)) and deadline > 0):
             raise InputError("'deadline_ms' must be a positive number")
