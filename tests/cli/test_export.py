@@ -133,7 +133,7 @@ def test_missing_plan_and_missing_extra(plans, tmp_path, monkeypatch):
     (["--home", HOME], "--max-flight-time"),
     (["--max-flight-time", "20", "--home", "1,2"], "--home"),
     (["--max-flight-time", "20", "--home", "3.75,0,20"], "--home"),          # inside the tower's keep-out cylinder
-    (["--max-flight-time", "3", "--home", HOME], "least budget"),
+    pytest.param(["--max-flight-time", "3", "--home", HOME], "least budget", marks=pytest.mark.heavy),  # solves first
     (["--max-flight-time", "-1", "--home", HOME], "max-flight-time"),
 ])
 def test_bad_sortie_inputs(tmp_path, args, needle):

@@ -278,7 +278,8 @@ def test_hostile_dynamics_floats(tmp_path, dynamics, option, value):
 
 @pytest.mark.parametrize("option", ["--max-speed", "--max-climb-rate", "--max-accel", "--max-yaw-rate",
                                     "--max-pitch-rate", "--dt"])
-@pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf, 0.0, -1.0, 1e-300, 1e-200, 1e300])
+@pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf, 0.0, -1.0, 1e-300, 1e-200,
+                                   pytest.param(1e300, marks=pytest.mark.heavy)])  # huge steps: 10-20 s of restoration
 def test_hostile_multirotor_floats(cube, tmp_path, option, value):
     """The multirotor's speeds, acceleration, rates and time step at the edges of floating point."""
     out, before = existing(tmp_path)

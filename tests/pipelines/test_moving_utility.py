@@ -63,6 +63,7 @@ def test_clairvoyant_plan_follows_the_hot_spot():
         assert abs(X[a:a + 50, 0].mean() - _hot_spot_x(a + 25)) < 0.1
 
 
+@pytest.mark.heavy
 def test_replanned_loop_follows_the_hot_spot(tmp_path):
     out = tmp_path / "online.csv"
     r = CliRunner().invoke(app, ["replan", "--spec", EXAMPLE, "--simulate", "150", "--execute", "10", "-W", "30",
