@@ -240,6 +240,7 @@ class RobotSpec(_Strict):
     max_climb_rate: float | None = Field(None, gt=0)     # multirotor: length per second
     max_yaw_rate: float | None = Field(None, gt=0)       # multirotor: radians per second
     max_pitch_rate: float | None = Field(None, gt=0)     # multirotor: gimbal pitch, radians per second
+    min_separation: float | None = Field(None, ge=0)     # multirotor fleets: a length
     gimbal_pitch: Annotated[list[float], Field(min_length=2, max_length=2)] | None = None  # multirotor: degrees
     object_pose: Annotated[list[float], Field(min_length=7, max_length=7)] | None = None  # x,y,z,qw,qx,qy,qz
     camera_offset: Annotated[list[float], Field(min_length=3, max_length=3)] | None = None  # flange frame, metres

@@ -276,6 +276,7 @@ def plan(
     max_yaw_rate: Optional[float] = typer.Option(None, "--max-yaw-rate", help="Multirotor: max yaw rate, radians per second [default: 0.5 / dt]."),
     max_pitch_rate: Optional[float] = typer.Option(None, "--max-pitch-rate", help="Multirotor: max gimbal pitch rate, radians per second [default: 0.5 / dt]."),
     gimbal_pitch: Optional[str] = typer.Option(None, "--gimbal-pitch", help="Multirotor: gimbal pitch range MIN,MAX in degrees, 0 level, -90 straight down [default: -90,30]."),
+    min_separation: Optional[float] = typer.Option(None, "--min-separation", help="Multirotor fleets (--agents N): the least distance between two agents at the same time, along every step (both moving linearly over it) [default: the clearance]."),
     max_flight_time: Optional[float] = typer.Option(None, "--max-flight-time", help="Split the mission into sorties of at most S seconds each, transits from and to --home included (straight, clear, at top speed), with the least total transit time; writes OUT.sortie<k>.csv and the index OUT.sorties.csv beside -o."),
     home: Optional[str] = typer.Option(None, "--home", help="With --max-flight-time: where every sortie starts and ends, X,Y[,Z] in the plan's frame."),
     flown: Optional[str] = typer.Option(None, "--flown", help="Resume: a trajectory already flown (CSV, NPZ, a mission emmd reads back, a PX4 .ulg log resampled every --dt); the plan's T new steps continue from its last state, its states counted in the time average as fixed history (--json mmd2 is of both). Point robot, kinematic."),
@@ -327,7 +328,7 @@ def plan(
                           reverse=reverse, max_climb_rate=max_climb_rate, max_yaw_rate=max_yaw_rate,
                           max_pitch_rate=max_pitch_rate, gimbal_pitch=_pair("gimbal-pitch", gimbal_pitch),
                           max_flight_time=max_flight_time, home=_numbers("home", home), flown=flown,
-                          flown_frame=_georef(origin, crs))
+                          flown_frame=_georef(origin, crs), min_separation=min_separation)
         if max_flight_time is not None and out in (None, "-"):
             raise InputError("--max-flight-time writes one file per sortie beside -o: give -o OUT.csv or OUT.npz")
         _plan(req, out, fmt.value if fmt is not None else None, preview, json_out, quiet, verbose)

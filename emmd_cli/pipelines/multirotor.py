@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import replace
+from itertools import combinations
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -22,20 +23,25 @@ from emmd_cli.geometry import gimbal, lie
 from emmd_cli.initial import initial_paths
 from emmd_cli.kernels.warmup import warm_up
 from emmd_cli.pipelines import camera
-from emmd_cli.pipelines.point import LENGTH_RANGE, MOTION_MARGIN, per_agent
+from emmd_cli.pipelines.point import LENGTH_RANGE, MOTION_MARGIN, airspace_metrics, per_agent
 from emmd_cli.pipelines.report import solver_metrics
 from emmd_cli.pipelines.types import GimbalOptions, Plan, PlanProblem
 from emmd_cli.robots.double_integrator import control_points
+from emmd_cli.robots.fleet import FleetRobot, closest_approach
 from emmd_cli.robots.multirotor import MultirotorRobot
 from emmd_cli.robots.room import ROOM_MARGIN
 from emmd_cli.solver import restarts
 from emmd_cli.solver.optimize import emmd_cost
 from emmd_cli.solver.restoration import restore
-from emmd_cli.solver.verdict import (check_accelerations, check_curve_clearance, check_curve_room, check_fixed,
-                                     check_range, check_rates, check_speeds)
+from emmd_cli.solver.verdict import (Verdict, check_accelerations, check_curve_clearance, check_curve_room,
+                                     check_fixed, check_range, check_rates, check_separation, check_speeds, judge)
 from emmd_cli.trajectory import Trajectory
 
-check_request = camera.check_request
+def check_request(req, agents: int) -> None:
+    """A camera robot's request (a fleet of any size: its agents share one time average)."""
+    camera.check_request(req, 1)
+
+
 SMALLEST_RATE_STEP = 1e-9  # radians per step: a smaller yaw or pitch rate x dt is refused
 INITIAL_RATE_SHARE = 0.9   # the initial angles turn by at most this share of the rate bounds per step
 
@@ -81,8 +87,12 @@ def build(problem: PlanProblem, spec, req) -> PlanProblem:
     """Camera options, the dynamics and the start (x, y, z or x, y, z, yaw, pitch in radians)."""
     start_value, angles = spec.robot.start, None
     if start_value is not None and np.size(start_value) == 5 and np.ndim(start_value) == 1:
+        if problem.agents != 1:
+            raise InputError("robot.start: a fleet starts at one x, y, z per agent (start angles are for one)")
         start_value, angles = list(start_value[:3]), (float(start_value[3]), float(start_value[4]))
-    start = per_agent(start_value, 1, problem.domain.dim, "start")
+    start = per_agent(start_value, problem.agents, problem.domain.dim, "start")
+    if start is not None and problem.agents > 1 and len({tuple(s) for s in start}) < problem.agents:
+        raise InputError("robot.start: agents of a fleet need starts of their own (give one row per agent)")
     if spec.robot.end is not None:
         raise InputError("robot.end: a multirotor plan has no fixed end pose")
     options = _options(problem, spec, req)
@@ -93,6 +103,10 @@ def build(problem: PlanProblem, spec, req) -> PlanProblem:
                              f"{np.degrees(lo):g} to {np.degrees(hi):g} degrees")
         options = replace(options, start_angles=angles)
     cam = camera.options(problem, spec, req, turns=False)
+    separation = req.min_separation if req.min_separation is not None else spec.robot.min_separation
+    if separation is not None and not (np.isfinite(separation) and separation >= 0):
+        raise InputError(f"--min-separation must be a length of 0 or more, got {separation}")
+    options = replace(options, min_separation=float(cam.clearance if separation is None else separation))
     return replace(problem, start=start, camera=cam, gimbal=options, step=options.max_speed * problem.dt)
 
 
@@ -193,7 +207,105 @@ def motion_metrics(P: np.ndarray, V: np.ndarray, R: np.ndarray, yaw: np.ndarray,
             "max_roll": float(np.max(np.abs(gimbal.roll(R))))}
 
 
+def _initial_fleet(problem: PlanProblem, fr: camera.CameraFrame, robots: list, targets, views, weights, starts,
+                   seed: int) -> list[np.ndarray]:
+    """Initial variables of every agent: tours through spread targets shared out among the agents
+    (:func:`emmd_cli.initial.initial_paths`), each agent looking as its nearest target does."""
+    rng = np.random.default_rng(seed + 1)
+    step = min(robots[0].step, robots[0].climb)
+    P0 = initial_paths(targets, weights, len(robots), problem.horizon, step, rng, starts,
+                       blocked=camera.chord_blocker(fr))
+    usable = np.flatnonzero(weights > 0)
+    tree = cKDTree(targets[usable])
+    out = []
+    for a, robot in enumerate(robots):
+        C0 = control_points(P0[a][None])[0]
+        if starts is not None:
+            C0[0] = C0[1] = starts[a]
+        yaw, pitch = initial_angles(views[usable[tree.query(P0[a])[1]]], problem.gimbal, problem.dt)
+        out.append(robot.pack(C0, yaw, pitch))
+    return out
+
+
+def _merge(verdicts: list[Verdict], extra: list, tol: float) -> Verdict:
+    """One verdict of a fleet: every agent's and the separation's."""
+    records = [v for vd in verdicts for v in vd.violations]
+    sep = judge([extra], tol) if extra else None
+    lows = [vd.min_clearance for vd in verdicts if vd.min_clearance is not None]
+    return Verdict(violations=tuple(sorted(records + list(sep.violations if sep else ()), key=lambda v: -v.amount)),
+                   worst=max([vd.worst for vd in verdicts] + ([sep.worst] if sep else [])), tol=tol,
+                   min_clearance=min(lows) if lows else None)
+
+
 def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
+    """One multirotor (:func:`solve_one`) or a fleet: A agents in one time average, ``min_separation`` apart
+    along every step, each with its own start; the exact verdict of every agent and of the separation."""
+    if problem.agents == 1:
+        return solve_one(problem, progress, log)
+    warm_up(*kernels(problem))
+    A, T, g = problem.agents, problem.horizon, problem.gimbal
+    t0 = time.perf_counter()
+    lo, hi = g.pitch_range
+
+    def pointable(V):
+        pitch = gimbal.yaw_pitch(V)[1]
+        return (pitch >= lo) & (pitch <= hi)
+
+    fl = camera.flight(problem, pointable)
+    fr, weights, targets, views = fl.frame, fl.weights, fl.targets, fl.seen_from.views
+    starts = None
+    if problem.start is not None:
+        for a in range(A):
+            camera.check_start(problem, fr, problem.start[a], f"robot.start (agent {a})")
+        starts = fr.internal(problem.start)
+
+    def prepare(seed):
+        robots = [_robot(problem, fr, None if starts is None else starts[a]) for a in range(A)]
+        fleet = FleetRobot(robots, g.min_separation / fr.scale, margin=robots[0].accel / 4.0)
+        obj = camera.objective(targets, views, weights, 1.0, problem.camera, problem.solver.time_limit)
+        z0 = fleet.pack(_initial_fleet(problem, fr, robots, targets, views, weights, starts, seed))
+        return restarts.Start(fleet, lambda f: emmd_cost(fleet, obj, A * T), z0)
+
+    res = restarts.run(prepare, problem.solver, progress=progress, log=log)
+    fleet = res.start.robot
+
+    def verdict(z):
+        parts = fleet.split(z)
+        verdicts, P, V = [], [], []
+        for a, (robot, za) in enumerate(zip(fleet.agents, parts)):
+            own = replace(problem, start=None if problem.start is None else problem.start[a:a + 1])
+            verdicts.append(verdict_of(own, fr, robot, za))
+            Pa, Va, _, _ = states(robot, fr, za)
+            P.append(Pa)
+            V.append(Va)
+        extra = check_separation(P, V, problem.dt, g.min_separation) if g.min_separation > 0 else []
+        return _merge(verdicts, extra, problem.solver.tol)
+
+    def segment_u(z):
+        return np.concatenate([fr.segment_u(r.knots(za)[0]) for r, za in zip(fleet.agents, fleet.split(z))])
+
+    z, verdict_, rounds = restore(fleet, res.outcome.z, verdict, fr.exact(), segment_u, problem.solver.tol)
+    seconds = time.perf_counter() - t0
+    rows = [states(r, fr, za) for r, za in zip(fleet.agents, fleet.split(z))]
+    P, V = np.stack([r[0] for r in rows]), np.stack([r[1] for r in rows])
+    yaw, pitch = np.stack([r[2] for r in rows]), np.stack([r[3] for r in rows])
+    R = gimbal.camera_rotation(yaw, pitch)
+    per = [motion_metrics(P[a], V[a], R[a], yaw[a], pitch[a], g, problem.dt) for a in range(A)]
+    motion = {k: (max(m[k] for m in per) if k.startswith("max_") else per[0][k]) for k in per[0]}
+    motion["gimbal_pitch_range"] = [min(m["gimbal_pitch_range"][0] for m in per), max(m["gimbal_pitch_range"][1] for m in per)]
+    metrics = {**camera.flight_metrics(replace(problem, airspace=None), fl, P.reshape(-1, 3), R.reshape(-1, 3, 3)),
+               **motion, **solver_metrics(problem, res, verdict_, rounds, seconds),
+               "min_separation": float(min(closest_approach(P[a], P[b])[0].min() for a, b in combinations(range(A), 2))),
+               "min_separation_bound": g.min_separation}
+    if problem.airspace is not None:
+        metrics.update(airspace_metrics(problem.airspace, P, V, problem.dt), samples_excluded=problem.samples_excluded)
+    quats = lie.quat_from_matrix(R)
+    traj = Trajectory("multirotor", np.concatenate([P, quats], axis=2), dt=problem.dt, velocities=V,
+                      gimbal=np.stack([gimbal.wrap(yaw), pitch], axis=2))
+    return Plan(trajectory=traj, problem=problem, metrics=metrics, config=problem.config())
+
+
+def solve_one(problem: PlanProblem, progress=None, log=None) -> Plan:
     """AL-NCG over control points, yaw and pitch; seen share, exact clearance and the motion in the metrics."""
     warm_up(*kernels(problem))
     T, g = problem.horizon, problem.gimbal

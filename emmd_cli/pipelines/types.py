@@ -57,6 +57,7 @@ class PlanRequest:
     max_flight_time: float | None = None  # sorties: seconds per flight, transits included
     home: tuple[float, ...] | None = None  # sorties: where each flight starts and ends
     flown: str | None = None           # a trajectory already flown: the plan continues it (fixed history)
+    min_separation: float | None = None  # multirotor fleets: least distance between agents (a length)
     flown_frame: object = None         # the georeference of a geodetic --flown log (emmd_cli.exchange.georef)
 
 
@@ -136,9 +137,10 @@ class GimbalOptions:
     pitch_range: tuple[float, float]
     end_free: bool = False
     start_angles: tuple[float, float] | None = None
+    min_separation: float = 0.0  # a fleet's least distance between agents at the same time (a length)
 
     def as_dict(self) -> dict:
-        return {"dynamics": "multirotor", "max_speed": self.max_speed, "max_climb_rate": self.max_climb_rate,
+        return {"dynamics": "multirotor", "min_separation": self.min_separation, "max_speed": self.max_speed, "max_climb_rate": self.max_climb_rate,
                 "max_accel": self.max_accel, "max_yaw_rate": self.max_yaw_rate, "max_pitch_rate": self.max_pitch_rate,
                 "gimbal_pitch": [float(np.degrees(a)) for a in self.pitch_range], "end_free": self.end_free,
                 "start_angles": None if self.start_angles is None else list(self.start_angles)}

@@ -21,7 +21,8 @@ Angles in radians, lengths in the input's units.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from itertools import combinations
 
 import numpy as np
 
@@ -29,6 +30,7 @@ from emmd_cli.geometry import lie
 from emmd_cli.geometry.arcs import arcs, sagitta
 from emmd_cli.geometry.spline import curve_points, from_knots
 from emmd_cli.geometry.zones import lowest_on_segments
+from emmd_cli.robots.fleet import closest_approach
 
 
 def _apart(value: float, bound: float) -> tuple[str, str]:
@@ -227,6 +229,20 @@ def check_range(name: str, angles: np.ndarray, lo: float, hi: float) -> list[Vio
     the range's width)."""
     excess = np.maximum(lo - angles, angles - hi)
     return [Violation(name, int(t), float(excess[t] / (hi - lo)), float(excess[t]), 0.0) for t in np.flatnonzero(excess > 0)]
+
+
+def check_separation(P: list[np.ndarray], V: list[np.ndarray], dt: float, bound: float) -> list[Violation]:
+    """Every two agents (positions P[a] (T, 3), velocities V[a]) at least ``bound`` apart over every step, both
+    moving linearly (the closest approach of the chords, exact) less the most each curve strays from its
+    chord (|a| dt^2 / 8 each): a lower bound on the curves' separation too."""
+    out = []
+    for a, b in combinations(range(len(P)), 2):
+        dist = closest_approach(P[a], P[b])[0]
+        stray = (np.linalg.norm(np.diff(V[a], axis=0), axis=1) + np.linalg.norm(np.diff(V[b], axis=0), axis=1)) * dt / 8
+        low = dist - stray
+        out += [replace(v, agent=a, where=f"agents {a} and {b}")
+                for v in _records("separation", 1.0 - low / bound, low, bound)]
+    return out
 
 
 def check_turns(R: np.ndarray, bound: float) -> list[Violation]:

@@ -172,3 +172,31 @@ def test_refused_starts(tmp_path, robot_yaml, needle):
     f.write_text(text)
     bad(run("plan", "--spec", str(f), "--robot", "multirotor", "--horizon", "10", "--samples", "200",
             "-o", str(tmp_path / "o.csv")), 2, [needle])
+
+
+def test_a_fleet_keeps_apart_along_every_step(tmp_path):
+    """Two multirotors in one time average: an agent column, each agent's own start, and every pair at least
+    --min-separation apart over every step (closest approach of the chords, recomputed here by sampling)."""
+    out = tmp_path / "fleet.csv"
+    r = ok(run("plan", str(TURBINE), "--robot", "multirotor", "--agents", "2", "--horizon", "15", "--samples", "300",
+               "--min-separation", "20", "--json", "-q", "-o", str(out)))
+    m = json.loads(r.stdout)
+    assert m["feasible"] and m["min_separation"] >= 20 * (1 - 1e-3) and m["min_separation_bound"] == 20
+    header, data = _table(out)
+    assert header[0] == "agent" and set(data[:, 0]) == {0, 1}
+    P = [data[data[:, 0] == a][:, 2:5] for a in (0, 1)]
+    u = np.linspace(0, 1, 101)[:, None, None]
+    A = P[0][None, :-1] + u * np.diff(P[0], axis=0)[None]
+    B = P[1][None, :-1] + u * np.diff(P[1], axis=0)[None]
+    assert np.linalg.norm(A - B, axis=2).min() >= 20 * (1 - 1e-3)
+
+
+def test_closest_approach_is_exact():
+    from emmd_cli.robots.fleet import closest_approach
+
+    rng = np.random.default_rng(0)
+    A, B = rng.normal(size=(20, 3)), rng.normal(size=(20, 3))
+    dist, D, _ = closest_approach(A, B)
+    u = np.linspace(0, 1, 20001)[:, None, None]
+    brute = np.linalg.norm((A[:-1] - B[:-1])[None] + u * (np.diff(A, axis=0) - np.diff(B, axis=0))[None], axis=2)
+    assert np.allclose(dist, brute.min(axis=0), atol=1e-6) and np.all(dist <= brute.min(axis=0) + 1e-12)

@@ -133,6 +133,20 @@ def multirotor(rng, fixed=False, end_free=False):
     return robot, np.where(robot._mask > 0, z, feasible), feasible, PoseEMMD(W, V, p, 1.0, 0.5)
 
 
+def multirotor_fleet(rng):
+    """Two multirotors in one time average, kept 1.5 apart along synchronized steps; feasible: hovering 10
+    apart."""
+    from emmd_cli.robots.fleet import FleetRobot
+
+    (r1, z1, f1, obj), (r2, z2, f2, _) = multirotor(rng), multirotor(rng)
+    C2 = r2.split(f2)[0] + np.array([10.0, 0.0, 0.0])
+    f2 = r2.pack(C2, *r2.split(f2)[1:])
+    fleet = FleetRobot([r1, r2], separation=1.5, margin=0.1)
+    feasible = fleet.pack([f1, f2])
+    z = fleet.pack([z1, z2 * 0.3])  # the two close: separation rows active
+    return fleet, z, feasible, obj
+
+
 def drone_se3(rng):
     robot, z, feasible, _ = drone(rng, fixed=True)
     W, V, p = _targets(rng)
@@ -166,7 +180,8 @@ ROBOTS = {"panda-zones": panda_zones, "drone-zones": drone_zones, "point": point
           "unicycle-no-radius": lambda r: unicycle(r, 0.0), "double-integrator": double_integrator,
           "double-integrator-end-free": lambda r: double_integrator(r, True), "drone": drone, "drone-fixed-start": lambda r: drone(r, True),
           "drone-se3": drone_se3, "panda": panda, "multirotor": multirotor,
-          "multirotor-fixed-start": lambda r: multirotor(r, True), "multirotor-end-free": lambda r: multirotor(r, end_free=True)}
+          "multirotor-fixed-start": lambda r: multirotor(r, True), "multirotor-end-free": lambda r: multirotor(r, end_free=True),
+          "multirotor-fleet": multirotor_fleet}
 
 
 @pytest.fixture(params=list(ROBOTS))

@@ -1,0 +1,174 @@
+"""A fleet: several robots in one time average, kept apart along synchronized segments.
+
+:class:`FleetRobot` composes agents that each implement :class:`emmd_cli.robots.Robot` (its variables the
+agents' variables side by side, its poses theirs stacked agent by agent, as the objective's one time average
+wants them), and adds one constraint: every two agents at least ``separation`` apart over every step, with
+both moving linearly between their positions at the same times. Over step k the two agents' difference is
+d(u) = d_k + u (d_{k+1} - d_k), u in [0, 1], so its least length is taken at
+u* = clip(-d_k . e / |e|^2, 0, 1), e = d_{k+1} - d_k, exactly; by Danskin's theorem the gradient of the least
+squared length is that of |d(u*)|^2 with u* held. Constraint, scaled: (s^2 - |d(u*)|^2) / s^2 <= 0 with
+s = separation + margin (the agents' curves may stray ``margin`` in all from their chords). Lengths in the
+agents' internal units.
+"""
+
+from __future__ import annotations
+
+import copy
+from itertools import combinations
+
+import numpy as np
+
+
+def closest_approach(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For positions A, B (T, d) of two agents at the same times: the least distance (T - 1,) over each step
+    (both moving linearly) and the difference d(u*) (T - 1, d) where it is reached."""
+    d0, d1 = A[:-1] - B[:-1], A[1:] - B[1:]
+    e = d1 - d0
+    ee = np.sum(e * e, axis=1)
+    u = np.clip(-np.sum(d0 * e, axis=1) / np.where(ee > 0, ee, 1.0), 0.0, 1.0)
+    u = np.where(ee > 0, u, 0.0)
+    D = d0 + u[:, None] * e
+    return np.linalg.norm(D, axis=1), D, u
+
+
+class FleetRobot:
+    """Agents (robots of one kind, each with its own variables) in one time average, ``separation`` apart."""
+
+    def __init__(self, agents: list, separation: float = 0.0, margin: float = 0.0):
+        self.agents = list(agents)
+        self.separation, self.margin = float(separation), float(margin)
+        self.projection_rounds = max(a.projection_rounds for a in self.agents)
+        self._sizes = None
+
+    # --- variables -------------------------------------------------------------------------------
+    def pack(self, parts: list[np.ndarray]) -> np.ndarray:
+        self._sizes = [len(p) for p in parts]
+        return np.concatenate(parts)
+
+    def split(self, z: np.ndarray) -> list[np.ndarray]:
+        return np.split(z, np.cumsum(self._sizes)[:-1])
+
+    def poses(self, z):
+        out = [a.poses(za) for a, za in zip(self.agents, self.split(z))]
+        R = None if out[0][1] is None else np.concatenate([r for _, r in out])
+        return np.concatenate([p for p, _ in out]), R
+
+    def positions(self, z) -> list[np.ndarray]:
+        """Each agent's positions (T, d), internal units."""
+        return [a.poses(za)[0] for a, za in zip(self.agents, self.split(z))]
+
+    def chain(self, z, gP, gD):
+        parts, k = [], 0
+        for a, za in zip(self.agents, self.split(z)):
+            n = len(a.poses(za)[0])
+            parts.append(a.chain(za, gP[k:k + n], None if gD is None else gD[k:k + n]))
+            k += n
+        return np.concatenate(parts)
+
+    def _each(self, name, z):
+        return np.concatenate([getattr(a, name)(za) for a, za in zip(self.agents, self.split(z))])
+
+    def recentre(self, z):
+        return self._each("recentre", z)
+
+    def finish(self, z):
+        return self._each("finish", z)
+
+    def freeze(self, z) -> None:
+        for a, za in zip(self.agents, [None] * len(self.agents) if z is None else self.split(z)):
+            a.freeze(za)
+
+    # the restoration swaps every agent's clearance surface, clearance and segment points at once
+    @property
+    def surface(self):
+        return self.agents[0].surface
+
+    @surface.setter
+    def surface(self, value):
+        """Each agent its own copy: a surface linearizes at one agent's points (``freeze``)."""
+        for a in self.agents:
+            twin = value.copy() if hasattr(value, "copy") else copy.copy(value)
+            twin._lin = None
+            a.surface = twin
+
+    @property
+    def clearance(self):
+        return self.agents[0].clearance
+
+    @clearance.setter
+    def clearance(self, value):
+        for a in self.agents:
+            a.clearance = value
+
+    @property
+    def segment_u(self):
+        parts = [a.segment_u for a in self.agents]
+        return None if any(p is None for p in parts) else np.concatenate(parts)
+
+    @segment_u.setter
+    def segment_u(self, value):
+        """None, or the per-segment parameters of all agents side by side (each T - 1)."""
+        parts = [None] * len(self.agents) if value is None else np.split(np.asarray(value), len(self.agents))
+        for a, u in zip(self.agents, parts):
+            a.segment_u = u
+
+    # --- cost and constraints --------------------------------------------------------------------
+    def running_cost(self, z):
+        out = [a.running_cost(za) for a, za in zip(self.agents, self.split(z))]
+        return float(sum(v for v, _ in out)), np.concatenate([g for _, g in out])
+
+    def _blocks(self, name, z):
+        zs = self.split(z)
+        blocks = [getattr(a, name)(za) for a, za in zip(self.agents, zs)]
+        values = [v for v, _ in blocks]
+        cuts = np.cumsum([len(v) for v in values])[:-1]
+
+        def vjp(v):
+            return np.concatenate([f(part) for (_, f), part in zip(blocks, np.split(v, cuts))])
+
+        return np.concatenate(values), vjp, zs
+
+    def equality(self, z):
+        values, vjp, _ = self._blocks("equality", z)
+        return values, vjp
+
+    def inequality(self, z):
+        values, vjp, zs = self._blocks("inequality", z)
+        if self.separation <= 0 or len(self.agents) < 2:
+            return values, vjp
+        P = self.positions(z)
+        s2 = (self.separation + self.margin) ** 2
+        pairs = list(combinations(range(len(self.agents)), 2))
+        rows, grads = [], []
+        for a, b in pairs:
+            dist, D, u = closest_approach(P[a], P[b])
+            rows.append((s2 - dist ** 2) / s2)
+            grads.append((D, u))
+        n_own = len(values)
+
+        def vjp_all(v):
+            out = vjp(v[:n_own])
+            gP = [np.zeros_like(p) for p in P]
+            k = n_own
+            for (a, b), (D, u) in zip(pairs, grads):
+                w = v[k:k + len(u)]
+                k += len(u)
+                g = (-2.0 / s2) * w[:, None] * D  # d(-|d|^2)/d(d) at u*, scaled
+                for target, sign in ((a, 1.0), (b, -1.0)):
+                    gP[target][:-1] += sign * (1.0 - u)[:, None] * g
+                    gP[target][1:] += sign * u[:, None] * g
+            parts = []
+            for agent, za, g in zip(self.agents, zs, gP):
+                parts.append(agent.chain(za, g, None if agent.poses(za)[1] is None else np.zeros_like(g)))
+            return out + np.concatenate(parts)
+
+        return np.concatenate([values, *rows]), vjp_all
+
+    def violation(self, z) -> float:
+        v = max(a.violation(za) for a, za in zip(self.agents, self.split(z)))
+        if self.separation > 0 and len(self.agents) > 1:
+            P = self.positions(z)
+            s = self.separation + self.margin
+            for a, b in combinations(range(len(P)), 2):
+                v = max(v, float(np.max(1.0 - closest_approach(P[a], P[b])[0] / s)))
+        return float(max(0.0, v))
