@@ -15,6 +15,9 @@ from typer.testing import CliRunner
 
 from emmd_cli.cli.app import app
 
+pytestmark = pytest.mark.heavy  # two multirotor plans with sorties (about 15 s): make test-heavy; the formats'
+# own round trips through independent readers are in tests/exchange (make test)
+
 ROOT = Path(__file__).resolve().parents[2]
 SPEC = ROOT / "examples" / "turbine_zones.yaml"
 TURBINE = ROOT / "sample_meshes" / "wind_turbine.stl"
@@ -133,7 +136,7 @@ def test_missing_plan_and_missing_extra(plans, tmp_path, monkeypatch):
     (["--home", HOME], "--max-flight-time"),
     (["--max-flight-time", "20", "--home", "1,2"], "--home"),
     (["--max-flight-time", "20", "--home", "3.75,0,20"], "--home"),          # inside the tower's keep-out cylinder
-    pytest.param(["--max-flight-time", "3", "--home", HOME], "least budget", marks=pytest.mark.heavy),  # solves first
+    (["--max-flight-time", "3", "--home", HOME], "least budget"),  # solved before it is refused
     (["--max-flight-time", "-1", "--home", HOME], "max-flight-time"),
 ])
 def test_bad_sortie_inputs(tmp_path, args, needle):

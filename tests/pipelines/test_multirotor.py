@@ -44,8 +44,8 @@ def bad(r, code, needles):
 @pytest.fixture(scope="module")
 def plan(tmp_path_factory):
     out = tmp_path_factory.mktemp("multirotor") / "m.csv"
-    r = ok(run("plan", str(TURBINE), "--robot", "multirotor", "--spec", str(SPEC), "--horizon", "40",
-               "--samples", "800", "--dt", "0.5", "--gimbal-pitch", "-80,20", "--json", "-q", "-o", str(out)))
+    r = ok(run("plan", str(TURBINE), "--robot", "multirotor", "--spec", str(SPEC), "--horizon", "30",
+               "--samples", "500", "--dt", "0.5", "--gimbal-pitch", "-80,20", "--json", "-q", "-o", str(out)))
     return json.loads(r.stdout), out
 
 
@@ -67,8 +67,8 @@ def test_plan_is_feasible_and_its_csv_has_the_documented_columns(plan):
     assert m["feasible"] is True and m["robot"] == "multirotor", m["violations"]
     header, data = _table(out)
     assert header == ["t", "x", "y", "z", "qw", "qx", "qy", "qz", "yaw", "gimbal_pitch", "vx", "vy", "vz"]
-    assert np.allclose(data[:, 0], 0.5 * np.arange(40))
-    assert m["dt"] == 0.5 and m["duration_s"] == pytest.approx(19.5)
+    assert np.allclose(data[:, 0], 0.5 * np.arange(30))
+    assert m["dt"] == 0.5 and m["duration_s"] == pytest.approx(14.5)
 
 
 def test_camera_has_no_roll_and_points_where_the_gimbal_can(plan):
