@@ -11,7 +11,8 @@
 | ``ros2`` | a directory, ``--format ros2`` | a ROS 2 bag, MCAP storage (:mod:`.ros2`) |
 
 Every format but ``ros2`` is geodetic and needs ``--origin`` or ``--crs``. With ``split`` each sortie the
-plan was split into (``emmd plan --max-flight-time``) is written as its own mission, ``OUT.sortie<k>.<suffix>``.
+plan was split into (``emmd plan --max-flight-time``) is written as its own mission, ``OUT.sortie<k>.<suffix>``;
+a fleet's plan writes one mission per vehicle, ``OUT.agent<k>.<suffix>``.
 Files are written atomically.
 """
 
@@ -65,6 +66,12 @@ def render(mission, fmt: str, georef, altitude_mode: str) -> bytes:
     return litchi_csv(mission, georef, altitude_mode).encode()
 
 
+def per_agent(out: str, a: int, fmt: str) -> str:
+    """The file of agent a of a fleet: ``OUT.agent<a>.<suffix>`` (a bag directory ``OUT.agent<a>``)."""
+    p = Path(out)
+    return f"{p}.agent{a}" if fmt == "ros2" else f"{p.with_suffix('')}.agent{a}{p.suffix}"
+
+
 def export(plan: str, out: str, fmt: str | None = None, georef=None, units: str = "m",
            altitude_mode: str = "relative", split: bool = False) -> list[str]:
     """Write ``plan`` (an NPZ or CSV from ``emmd plan``) as a mission; returns the files written."""
@@ -75,7 +82,10 @@ def export(plan: str, out: str, fmt: str | None = None, georef=None, units: str 
                          "frame as a local tangent plane, x east, y north, z up) or --crs EPSG:CODE")
     if altitude_mode not in ("relative", "amsl"):
         raise InputError(f"--altitude-mode must be relative or amsl, got {altitude_mode!r}")
-    parts = [(out, read_plan_npz(plan, units))]
+    missions = read_plan_npz(plan, units)
+    if len(missions) > 1 and split:
+        raise InputError("--split is for one vehicle's sorties: a fleet's plan is not split")
+    parts = [(out, missions[0])] if len(missions) == 1 else [(per_agent(out, a, fmt), m) for a, m in enumerate(missions)]
     if parts[0][1].kind == "panda" and fmt != "ros2":
         raise InputError("a Panda's plan is joint angles in the robot's base frame, not a flight: export it with "
                          "--format ros2 (a JointTrajectory)")

@@ -9,7 +9,7 @@ to compass headings, 0 north, clockwise, with :func:`emmd_cli.exchange.georef.co
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -115,8 +115,17 @@ def sorties_of(path: str, units: str = "m") -> list[Mission]:
     return [from_trajectory(sortie_trajectory(traj, home, s, speed, climb), config, units) for s in sorties]
 
 
-def read_plan_npz(path: str, units: str = "m") -> Mission:
-    """The mission of a plan NPZ written by ``emmd plan -o PLAN.npz`` (its zones from the stored config)."""
+def agent(traj: Trajectory, a: int) -> Trajectory:
+    """Agent a of a trajectory, as a one-agent trajectory."""
+    k = slice(a, a + 1)
+    return replace(traj, states=traj.states[k],
+                   **{name: None if getattr(traj, name) is None else getattr(traj, name)[k]
+                      for name in ("velocities", "headings", "gimbal")})
+
+
+def read_plan_npz(path: str, units: str = "m") -> list[Mission]:
+    """The missions of a plan NPZ written by ``emmd plan -o PLAN.npz``, one per agent (its zones from the stored
+    config), or of its CSV."""
     traj, _ = read_trajectory(path)
     config = {}
     if path.lower().endswith(".npz"):
@@ -126,4 +135,4 @@ def read_plan_npz(path: str, units: str = "m") -> Mission:
                     config = json.loads(str(z["config_json"]))
                 except json.JSONDecodeError:
                     raise InputError(f"{path}: its config_json is not JSON") from None
-    return from_trajectory(traj, config, units)
+    return [from_trajectory(agent(traj, a), config, units) for a in range(traj.agents)]

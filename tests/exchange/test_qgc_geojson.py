@@ -161,3 +161,24 @@ def test_headings_and_origins():
         with pytest.raises(InputError):
             parse_origin(bad)
     assert math.isclose(parse_origin("47.4,8.5,400").alt, 400.0)
+
+
+def test_a_fleet_exports_one_mission_per_vehicle(tmp_path):
+    """A two-agent plan writes OUT.agent0 and OUT.agent1, each holding its own agent's waypoints."""
+    from typer.testing import CliRunner
+
+    from emmd_cli.cli.app import app
+
+    spec = tmp_path / "s.yaml"
+    spec.write_text("domain: {box: {lo: [0, 0], hi: [50, 50]}}\n")
+    plan = tmp_path / "two.npz"
+    run = CliRunner().invoke
+    assert run(app, ["plan", "--spec", str(spec), "--agents", "2", "-T", "12", "-M", "300", "-q", "-o", str(plan)]).exit_code == 0
+    r = run(app, ["export", str(plan), "-o", str(tmp_path / "two.waypoints"), "--origin", "47.4,8.5,400"])
+    assert r.exit_code == 0, r.output
+    from emmd_cli.io import read_trajectory
+
+    traj, _ = read_trajectory(str(plan))
+    for a in (0, 1):
+        back = read_mission(str(tmp_path / f"two.agent{a}.waypoints"), ORIGIN)
+        assert np.allclose(back.positions[0], traj.positions[a], atol=1e-6)
