@@ -96,10 +96,7 @@ def from_trajectory(traj: Trajectory, config: dict | None = None, units: str = "
 def _scaled(zone: dict, s: float) -> dict:
     """A zone dict (``box``, ``cylinder``, ``prism``) with its lengths times s."""
     (kind, z), = zone.items()
-    out = {}
-    for key, value in z.items():
-        out[key] = value if value is None else (np.asarray(value, float) * s).tolist() if key != "radius" else value * s
-    return {kind: out}
+    return {kind: {key: None if value is None else (np.asarray(value, float) * s).tolist() for key, value in z.items()}}
 
 
 def sorties_of(path: str, units: str = "m") -> list[Mission]:

@@ -229,17 +229,25 @@ def flight(problem: PlanProblem, pointable=None) -> Flight:
 
 def flight_metrics(problem: PlanProblem, fl: Flight, P: np.ndarray, R: np.ndarray,
                    velocities: np.ndarray | None = None) -> dict:
-    """The scores of a flight's poses (positions P in domain units, rotations R): :func:`scores`, the MMD^2
-    against the viewpoints planned for, the viewpoints' report, the seen shares and, with zones, the
-    nearest approach (along the curve of a double integrator's ``velocities``)."""
+    """The scores of a flight's poses (positions P (T, 3) in domain units, rotations R (T, 3, 3); a fleet's
+    (A, T, 3) and (A, T, 3, 3)): :func:`scores`, the MMD^2 against the viewpoints planned for, the viewpoints'
+    report, the seen shares of all cameras and, with zones, the nearest approach (along the curves of a
+    double integrator's ``velocities``, shaped as P)."""
+    paths, rotations = _agents(P), _agents(R, 4)
+    stacked, turned = paths.reshape(-1, 3), rotations.reshape(-1, 3, 3)
     mmd2_views = objective(fl.seen_from.targets, fl.seen_from.views, fl.weights, problem.sigma,
-                           problem.camera).mmd2_poses(P, R)
+                           problem.camera).mmd2_poses(stacked, turned)
     out = {**scores(problem, fl.frame, P, R), "mmd2_viewpoints": float(mmd2_views), **fl.seen_from.report(),
-           "viewpoint_seconds": fl.seconds, **seen_scores(problem, P, R)[0]}
+           "viewpoint_seconds": fl.seconds, **seen_scores(problem, stacked, turned)[0]}
     if problem.airspace is not None:
-        out.update(airspace_metrics(problem.airspace, P[None], None if velocities is None else velocities[None],
+        out.update(airspace_metrics(problem.airspace, paths, None if velocities is None else _agents(velocities),
                                     problem.dt), samples_excluded=problem.samples_excluded)
     return out
+
+
+def _agents(X: np.ndarray, ndim: int = 3) -> np.ndarray:
+    """Per-step values of one agent (T, ...) or of several (A, T, ...) as (A, T, ...)."""
+    return X if X.ndim == ndim else X[None]
 
 
 def room(problem: PlanProblem, fr: CameraFrame):
@@ -248,14 +256,16 @@ def room(problem: PlanProblem, fr: CameraFrame):
 
 
 def scores(problem: PlanProblem, fr: CameraFrame, P: np.ndarray, R: np.ndarray) -> dict:
-    """Metrics of camera poses (positions P in domain units, rotations R) that every camera robot reports:
-    MMD^2 against every requested target (also those the clearance rules out), length, largest step."""
+    """Metrics of camera poses (positions P (T, 3) in domain units, rotations R (T, 3, 3); a fleet's (A, T, 3)
+    and (A, T, 3, 3) in one time average) that every camera robot reports: MMD^2 against every requested
+    target (also those the clearance rules out), length (all agents'), largest step."""
     cam = problem.camera
+    paths = _agents(P)
     obj = objective(problem.targets, fr.views, problem.weights, problem.sigma, cam)
-    mmd2 = obj.mmd2_poses(P, R)
+    mmd2 = obj.mmd2_poses(paths.reshape(-1, 3), _agents(R, 4).reshape(-1, 3, 3))
     return {
-        "mmd2": float(mmd2), "emmd": float(mmd2 - obj.constant), "length": polyline.length(P),
-        "max_step": max_step(P[None]), "clearance_bound": cam.clearance,
+        "mmd2": float(mmd2), "emmd": float(mmd2 - obj.constant), "length": polyline.length(paths),
+        "max_step": max_step(paths), "clearance_bound": cam.clearance,
         "rotation_bandwidth": cam.sigma_r, "kernel": cam.kernel, "roll_bandwidth": cam.sigma_roll,
     }
 

@@ -23,7 +23,7 @@ from emmd_cli.geometry import gimbal, lie
 from emmd_cli.initial import initial_paths
 from emmd_cli.kernels.warmup import warm_up
 from emmd_cli.pipelines import camera
-from emmd_cli.pipelines.point import LENGTH_RANGE, MOTION_MARGIN, airspace_metrics, per_agent
+from emmd_cli.pipelines.point import LENGTH_RANGE, MOTION_MARGIN, per_agent
 from emmd_cli.pipelines.report import solver_metrics
 from emmd_cli.pipelines.types import GimbalOptions, Plan, PlanProblem
 from emmd_cli.robots.double_integrator import control_points
@@ -147,34 +147,17 @@ def _robot(problem: PlanProblem, fr: camera.CameraFrame, start_p) -> MultirotorR
                            smoothness=problem.solver.smoothness)
 
 
-def _initial(problem: PlanProblem, fr: camera.CameraFrame, robot: MultirotorRobot, targets, views, weights, start_p,
-             seed: int) -> np.ndarray:
-    """Initial variables from tour seed ``seed`` through the targets (internal units) at the smaller of
-    the horizontal and vertical step bounds, looking as the nearest target does."""
-    rng = np.random.default_rng(seed + 1)
-    P0 = initial_paths(targets, weights, 1, problem.horizon, min(robot.step, robot.climb), rng,
-                       None if start_p is None else start_p[None], blocked=camera.chord_blocker(fr))[0]
-    C0 = control_points(P0[None])[0]
-    if start_p is not None:
-        C0[0] = C0[1] = start_p
-    usable = np.flatnonzero(weights > 0)
-    nearest = usable[cKDTree(targets[usable]).query(P0)[1]]
-    yaw, pitch = initial_angles(views[nearest], problem.gimbal, problem.dt)
-    return robot.pack(C0, yaw, pitch)
-
-
 def verdict_of(problem: PlanProblem, fr: camera.CameraFrame, robot: MultirotorRobot, z: np.ndarray):
     """The exact verdict: speeds (horizontal, climb) and accelerations at their stated bounds, the rests,
     the start, yaw and pitch rates, the gimbal range, and (:func:`camera.verdict`) clearance along every
     chord and zones; the curve between the knots kept clear too."""
     g, dt = problem.gimbal, problem.dt
     P, V, yaw, pitch = states(robot, fr, z)
-    checks = [check_speeds(V[:, :2], g.max_speed), check_speeds(V[:, 2:], g.max_climb_rate),
+    checks = [check_speeds(V[:, :2], g.max_speed), check_speeds(V[:, 2:], g.max_climb_rate, name="climb_rate"),
               check_accelerations(V, dt, g.max_accel), check_rates("yaw_rate", yaw, g.max_yaw_rate * dt),
               check_rates("pitch_rate", pitch, g.max_pitch_rate * dt),
               check_range("gimbal_pitch", pitch, *g.pitch_range),
               check_fixed("at rest", V[0] * dt, np.zeros(3), problem.step, 0)]
-    checks[1] = [replace(v, constraint="climb_rate") for v in checks[1]]
     if not g.end_free:
         checks.append(check_fixed("at rest", V[-1] * dt, np.zeros(3), problem.step, len(V) - 1))
     if problem.start is not None:
@@ -237,104 +220,79 @@ def _merge(verdicts: list[Verdict], extra: list, tol: float) -> Verdict:
                    min_clearance=min(lows) if lows else None)
 
 
-def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
-    """One multirotor (:func:`solve_one`) or a fleet: A agents in one time average, ``min_separation`` apart
-    along every step, each with its own start; the exact verdict of every agent and of the separation."""
-    if problem.agents == 1:
-        return solve_one(problem, progress, log)
-    warm_up(*kernels(problem))
-    A, T, g = problem.agents, problem.horizon, problem.gimbal
-    t0 = time.perf_counter()
-    lo, hi = g.pitch_range
+def _flight(problem: PlanProblem) -> tuple[camera.Flight, np.ndarray | None]:
+    """The flight's set-up (:func:`camera.flight`, with the viewpoints the gimbal can point) and every agent's
+    checked start in internal units (A, 3), or None."""
+    lo, hi = problem.gimbal.pitch_range
 
     def pointable(V):
         pitch = gimbal.yaw_pitch(V)[1]
         return (pitch >= lo) & (pitch <= hi)
 
-    fl = camera.flight(problem, pointable)
+    fl = camera.flight(problem, pointable)  # it checks the first agent's start
+    if problem.start is None:
+        return fl, None
+    for a in range(1, problem.agents):
+        camera.check_start(problem, fl.frame, problem.start[a], f"robot.start (agent {a})")
+    return fl, fl.frame.internal(problem.start)
+
+
+def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
+    """AL-NCG over control points, yaw and pitch of one multirotor, or of a fleet (A agents in one time
+    average, ``min_separation`` apart along every step, each with its own start); the exact verdict of every
+    agent and of the separation; seen share, exact clearance and the motion in the metrics."""
+    warm_up(*kernels(problem))
+    A, T, g = problem.agents, problem.horizon, problem.gimbal
+    t0 = time.perf_counter()
+    fl, starts = _flight(problem)
     fr, weights, targets, views = fl.frame, fl.weights, fl.targets, fl.seen_from.views
-    starts = None
-    if problem.start is not None:
-        for a in range(A):
-            camera.check_start(problem, fr, problem.start[a], f"robot.start (agent {a})")
-        starts = fr.internal(problem.start)
 
     def prepare(seed):
         robots = [_robot(problem, fr, None if starts is None else starts[a]) for a in range(A)]
-        fleet = FleetRobot(robots, g.min_separation / fr.scale, margin=robots[0].accel / 4.0)
+        z0 = _initial_fleet(problem, fr, robots, targets, views, weights, starts, seed)
         obj = camera.objective(targets, views, weights, 1.0, problem.camera, problem.solver.time_limit)
-        z0 = fleet.pack(_initial_fleet(problem, fr, robots, targets, views, weights, starts, seed))
-        return restarts.Start(fleet, lambda f: emmd_cost(fleet, obj, A * T), z0)
+        if A == 1:
+            return restarts.Start(robots[0], lambda f: emmd_cost(robots[0], obj, T), z0[0])
+        fleet = FleetRobot(robots, g.min_separation / fr.scale, margin=robots[0].accel / 4.0)
+        return restarts.Start(fleet, lambda f: emmd_cost(fleet, obj, A * T), fleet.pack(z0))
 
     res = restarts.run(prepare, problem.solver, progress=progress, log=log)
-    fleet = res.start.robot
+    robot = res.start.robot
+    agents = [robot] if A == 1 else robot.agents
+    parts = (lambda z: [z]) if A == 1 else robot.split
 
     def verdict(z):
-        parts = fleet.split(z)
         verdicts, P, V = [], [], []
-        for a, (robot, za) in enumerate(zip(fleet.agents, parts)):
+        for a, (r, za) in enumerate(zip(agents, parts(z))):
             own = replace(problem, start=None if problem.start is None else problem.start[a:a + 1])
-            verdicts.append(verdict_of(own, fr, robot, za))
-            Pa, Va, _, _ = states(robot, fr, za)
+            verdicts.append(verdict_of(own, fr, r, za))
+            Pa, Va, _, _ = states(r, fr, za)
             P.append(Pa)
             V.append(Va)
+        if A == 1:
+            return verdicts[0]
         extra = check_separation(P, V, problem.dt, g.min_separation) if g.min_separation > 0 else []
         return _merge(verdicts, extra, problem.solver.tol)
 
     def segment_u(z):
-        return np.concatenate([fr.segment_u(r.knots(za)[0]) for r, za in zip(fleet.agents, fleet.split(z))])
+        return np.concatenate([fr.segment_u(r.knots(za)[0]) for r, za in zip(agents, parts(z))])
 
-    z, verdict_, rounds = restore(fleet, res.outcome.z, verdict, fr.exact(), segment_u, problem.solver.tol)
+    z, verdict_, rounds = restore(robot, res.outcome.z, verdict, fr.exact(), segment_u, problem.solver.tol)
     seconds = time.perf_counter() - t0
-    rows = [states(r, fr, za) for r, za in zip(fleet.agents, fleet.split(z))]
+    rows = [states(r, fr, za) for r, za in zip(agents, parts(z))]
     P, V = np.stack([r[0] for r in rows]), np.stack([r[1] for r in rows])
     yaw, pitch = np.stack([r[2] for r in rows]), np.stack([r[3] for r in rows])
     R = gimbal.camera_rotation(yaw, pitch)
     per = [motion_metrics(P[a], V[a], R[a], yaw[a], pitch[a], g, problem.dt) for a in range(A)]
     motion = {k: (max(m[k] for m in per) if k.startswith("max_") else per[0][k]) for k in per[0]}
-    motion["gimbal_pitch_range"] = [min(m["gimbal_pitch_range"][0] for m in per), max(m["gimbal_pitch_range"][1] for m in per)]
-    metrics = {**camera.flight_metrics(replace(problem, airspace=None), fl, P.reshape(-1, 3), R.reshape(-1, 3, 3)),
-               **motion, **solver_metrics(problem, res, verdict_, rounds, seconds),
-               "min_separation": float(min(closest_approach(P[a], P[b])[0].min() for a, b in combinations(range(A), 2))),
-               "min_separation_bound": g.min_separation}
-    if problem.airspace is not None:
-        metrics.update(airspace_metrics(problem.airspace, P, V, problem.dt), samples_excluded=problem.samples_excluded)
-    quats = lie.quat_from_matrix(R)
-    traj = Trajectory("multirotor", np.concatenate([P, quats], axis=2), dt=problem.dt, velocities=V,
+    motion["gimbal_pitch_range"] = [min(m["gimbal_pitch_range"][0] for m in per),
+                                    max(m["gimbal_pitch_range"][1] for m in per)]
+    metrics = {**camera.flight_metrics(problem, fl, P, R, V), **motion,
+               **solver_metrics(problem, res, verdict_, rounds, seconds)}
+    if A > 1:
+        metrics.update(min_separation=float(min(closest_approach(P[a], P[b])[0].min()
+                                                for a, b in combinations(range(A), 2))),
+                       min_separation_bound=g.min_separation)
+    traj = Trajectory("multirotor", np.concatenate([P, lie.quat_from_matrix(R)], axis=2), dt=problem.dt, velocities=V,
                       gimbal=np.stack([gimbal.wrap(yaw), pitch], axis=2))
-    return Plan(trajectory=traj, problem=problem, metrics=metrics, config=problem.config())
-
-
-def solve_one(problem: PlanProblem, progress=None, log=None) -> Plan:
-    """AL-NCG over control points, yaw and pitch; seen share, exact clearance and the motion in the metrics."""
-    warm_up(*kernels(problem))
-    T, g = problem.horizon, problem.gimbal
-    t0 = time.perf_counter()
-    lo, hi = g.pitch_range
-
-    def pointable(V):
-        pitch = gimbal.yaw_pitch(V)[1]
-        return (pitch >= lo) & (pitch <= hi)
-
-    fl = camera.flight(problem, pointable)
-    fr, weights, targets, views, start_p = fl.frame, fl.weights, fl.targets, fl.seen_from.views, fl.start
-
-    def prepare(seed):
-        robot = _robot(problem, fr, start_p)
-        obj = camera.objective(targets, views, weights, 1.0, problem.camera, problem.solver.time_limit)
-        z0 = _initial(problem, fr, robot, targets, views, weights, start_p, seed)
-        return restarts.Start(robot, lambda f: emmd_cost(robot, obj, T), z0)
-
-    res = restarts.run(prepare, problem.solver, progress=progress, log=log)
-    robot = res.start.robot
-    z, verdict, rounds = restore(robot, res.outcome.z, lambda z: verdict_of(problem, fr, robot, z), fr.exact(),
-                                 lambda z: fr.segment_u(robot.knots(z)[0]), problem.solver.tol)
-    seconds = time.perf_counter() - t0
-
-    P, V, yaw, pitch = states(robot, fr, z)
-    R = gimbal.camera_rotation(yaw, pitch)
-    metrics = {**camera.flight_metrics(problem, fl, P, R, V), **motion_metrics(P, V, R, yaw, pitch, g, problem.dt),
-               **solver_metrics(problem, res, verdict, rounds, seconds)}
-    traj = Trajectory("multirotor", np.concatenate([P, lie.quat_from_matrix(R)], axis=1)[None], dt=problem.dt,
-                      velocities=V[None], gimbal=np.stack([gimbal.wrap(yaw), pitch], axis=1)[None])
     return Plan(trajectory=traj, problem=problem, metrics=metrics, config=problem.config())

@@ -118,19 +118,18 @@ class Replanner:
         robot = replace(ps.robot, start=None if self.start is None else ((self.start - ps.centre) / ps.scale)[None])
         W, p = ps.internal_targets, self.weights
         n = self.window + 1
-        history = self.history[:-1] if self.start is not None and len(self.history) else self.history
         at = self.weights_at
         if at is not None:  # a moving world: each step against the utility of its time; the past, seen under
-            history = history[:0]  # another utility, is no guide to where the window should go
-            bins, P = time_bins(at, 1, n, self.problem.dt, self.now)
+            bins, P = time_bins(at, 1, n, self.problem.dt, self.now)  # another utility, is no guide
             obj = TimeVaryingEMMD(W, P, bins, 1.0)
-        elif len(history):
-            W, p = with_history(W, p, (history - ps.centre) / ps.scale, n)
+        else:  # the history but its last state (the window's fixed first) as fixed points of the average
+            history = self.history[:-1] if self.start is not None else self.history
+            if len(history):
+                W, p = with_history(W, p, (history - ps.centre) / ps.scale, n)
+            obj = EMMD(W, p, 1.0)
         first = self._z is None  # the first window is planned from scratch: the whole budget
         settings = replace(self.problem.solver, max_iter=self.problem.solver.max_iter if first else self.iterations,
                            deadline=None if deadline_ms is None else time.monotonic() + deadline_ms / 1000.0)
-        if at is None:
-            obj = EMMD(W, p, 1.0)
         z0 = self._z if self._z is not None else ps.z0
         if self._z is None and self.start is not None:
             Z = z0.reshape(-1, self.dim).copy()
@@ -144,7 +143,7 @@ class Replanner:
         feasible = point_verdict(fixed, X[None]).feasible
         new = X[1:] if self.start is not None else X  # from a free start the first state is where to begin
         if at is None:
-            mmd2 = self._mmd2(history, X, s)
+            mmd2 = self._mmd2(X, s)
         else:  # the window against the utility at its middle
             mmd2 = EMMD(self.samples, at(self.now + 0.5 * (n - 1) * self.problem.dt), s).mmd2(X)
         return Window(states=new, mmd2=float(mmd2), solve_ms=1e3 * (time.perf_counter() - t0), feasible=bool(feasible))
@@ -156,7 +155,7 @@ class Replanner:
             return self.time
         return self.problem.dt * max(0, len(self.history) - (1 if self.start is not None else 0))
 
-    def _mmd2(self, history: np.ndarray, X: np.ndarray, s: float) -> float:
+    def _mmd2(self, X: np.ndarray, s: float) -> float:
         """MMD^2 of the history (its sums kept incrementally) and the window X together."""
         h = len(self.history)
         window = X[1:] if self.start is not None and h else X

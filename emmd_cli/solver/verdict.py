@@ -21,7 +21,7 @@ Angles in radians, lengths in the input's units.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from itertools import combinations
 
 import numpy as np
@@ -127,11 +127,11 @@ def check_steps(P: np.ndarray, bound: float, agent: int = 0) -> list[Violation]:
     return _records("step", steps / bound - 1.0, steps, bound, agent)
 
 
-def check_speeds(V: np.ndarray, bound: float, agent: int = 0) -> list[Violation]:
+def check_speeds(V: np.ndarray, bound: float, agent: int = 0, name: str = "speed") -> list[Violation]:
     """|v[t]| <= bound (length/s) for knot velocities V (T, d) of a double integrator: the speed is linear
-    in time between knots, so this bounds it at every instant."""
+    in time between knots, so this bounds it at every instant (``name``: the constraint's, e.g. a climb rate)."""
     speed = np.linalg.norm(V, axis=1)
-    return _records("speed", speed / bound - 1.0, speed, bound, agent)
+    return _records(name, speed / bound - 1.0, speed, bound, agent)
 
 
 def check_accelerations(V: np.ndarray, dt: float, bound: float, agent: int = 0) -> list[Violation]:
@@ -240,8 +240,7 @@ def check_separation(P: list[np.ndarray], V: list[np.ndarray], dt: float, bound:
         dist = closest_approach(P[a], P[b])[0]
         stray = (np.linalg.norm(np.diff(V[a], axis=0), axis=1) + np.linalg.norm(np.diff(V[b], axis=0), axis=1)) * dt / 8
         low = dist - stray
-        out += [replace(v, agent=a, where=f"agents {a} and {b}")
-                for v in _records("separation", 1.0 - low / bound, low, bound)]
+        out += _records("separation", 1.0 - low / bound, low, bound, a, f"agents {a} and {b}")
     return out
 
 
