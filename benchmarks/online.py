@@ -10,9 +10,12 @@ Per seed, through the command line with the defaults (point robot, 2,000 samples
 - ``single``: one T=200 plan (seed s);
 - ``joined``: ``first`` followed by an independent T=100 plan (seed s + 100).
 
-All 200-step trajectories are scored by ``emmd evaluate`` against the same samples with one bandwidth, the
-automatic one for 200 points (the ``single`` plan's), so the MMD^2 values compare. Reported: the medians
-and the ratios resumed / single and resumed / joined (the issue asks at most 1.15 and 0.95).
+All 200-step trajectories are scored by ``emmd evaluate`` against one dense reference, 50,000 samples of the
+bunny drawn with a seed no plan uses (999), with one bandwidth, the automatic one for 200 points (the
+``single`` plan's), so the MMD^2 values compare and estimate the distance to the surface's own measure (scored
+against a plan's own 2,000 samples, a plan is rewarded for fitting them; against one seed's, that seed's plans
+are). Reported: the medians and the ratios resumed / single and resumed / joined (the issue asks at most 1.15
+and 0.95).
 
 Serve: ``emmd replan bunny --serve --window 50`` (2,000 samples) in a subprocess, MESSAGES messages through
 its pipes, each executing the first EXECUTE states of the last window; the round trip of each message
@@ -23,7 +26,11 @@ Drift: ``examples/drifting_hotspot.yaml`` (a hot spot crossing the unit square i
 ``emmd plan`` (each step against the utility of its time) against ``emmd replan --simulate 400 --execute 10
 --window 50``, both scored here in NumPy by the time-windowed MMD^2 (each 50 steps against the utility at
 their middle time, the utility's formula on a 40 x 40 grid, the clairvoyant plan's bandwidth). Reported:
-the ratio replanned / clairvoyant (the issue asks at most 1.25). Fleets are not built yet.
+the ratio replanned / clairvoyant (the issue asks at most 1.25). Fleets: ``benchmarks/fleet.py``.
+
+Figure ``benchmarks/results/online.png``: coverage over time, the MMD^2 of the first t steps of each 200-step
+trajectory of seed 0 against 5,000 of the dense samples (NumPy), the drift's windowed MMD^2 window by window,
+and the serve loop's round trips.
 """
 
 from __future__ import annotations
@@ -56,9 +63,9 @@ MESSAGES, EXECUTE, WINDOW = 30, 10, 50
 DRIFT = ROOT / "examples" / "drifting_hotspot.yaml"
 
 
-def windowed(csv: Path, spec: dict, sigma: float, window: int = 50) -> float:
-    """The mean over windows of 50 steps of each window's MMD^2 against the utility at its middle time, in plain
-    NumPy on a 40 x 40 grid of the unit square (the utility's formula evaluated here, not by emmd)."""
+def windowed(csv: Path, spec: dict, sigma: float, window: int = 50) -> list[tuple[float, float]]:
+    """Each window of 50 steps: its middle time and its MMD^2 against the utility at that time, in plain NumPy on
+    a 40 x 40 grid of the unit square (the utility's formula evaluated here, not by emmd)."""
     X = np.loadtxt(csv, delimiter=",", skiprows=1)
     t, P = X[:, 0], X[:, 1:3]
     g = (np.arange(40) + 0.5) / 40
@@ -75,8 +82,8 @@ def windowed(csv: Path, spec: dict, sigma: float, window: int = 50) -> float:
         c = path[0] + s * (path[1] - path[0]) / np.linalg.norm(path[1] - path[0])
         u = flat["weight"] + hot["weight"] * np.exp(-np.sum((G - c) ** 2, axis=1) / (2 * hot["sigma"] ** 2))
         p = u / u.sum()
-        values.append(k(Y, Y).mean() - 2.0 * (k(Y, G) @ p).mean() + p @ KGG @ p)
-    return float(np.mean(values))
+        values.append((mid, float(k(Y, Y).mean() - 2.0 * (k(Y, G) @ p).mean() + p @ KGG @ p)))
+    return values
 
 
 def drift(seed: int, d: Path) -> dict:
@@ -89,8 +96,9 @@ def drift(seed: int, d: Path) -> dict:
     r = emmd("replan", "--spec", DRIFT, "--seed", seed, "--simulate", 400, "--execute", EXECUTE, "--window", WINDOW,
              "--json", "-o", online)
     sigma = m["bandwidth"]
-    w_clair, w_online = windowed(clair, spec, sigma), windowed(online, spec, sigma)
-    return {"seed": seed, "bandwidth": sigma, "clairvoyant": w_clair, "replanned": w_online,
+    curves = {"clairvoyant": windowed(clair, spec, sigma), "replanned": windowed(online, spec, sigma)}
+    w_clair, w_online = (float(np.mean([v for _, v in curves[key]])) for key in ("clairvoyant", "replanned"))
+    return {"seed": seed, "bandwidth": sigma, "clairvoyant": w_clair, "replanned": w_online, "curves": curves,
             "ratio": w_online / w_clair, "clairvoyant_reported": m["mmd2_windowed"], "replan_all_feasible": r["all_feasible"],
             "replan_median_solve_ms": r["median_solve_ms"]}
 
@@ -114,17 +122,60 @@ def serve_times(seed: int) -> dict:
     finally:
         p.stdin.close()
         p.wait(timeout=60)
-    return {"first_ms": times[0], "median_ms_after_first": statistics.median(times[1:]), "infeasible": infeasible,
+    return {"first_ms": times[0], "round_trips_ms": times, "median_ms_after_first": statistics.median(times[1:]), "infeasible": infeasible,
             "messages": MESSAGES, "exit": p.returncode, "last_mmd2": answer["mmd2"]}
+
+
+def prefix_mmd2(csv: Path, G: np.ndarray, sigma: float) -> list[float]:
+    """MMD^2 of the first t steps (t = 1 .. T) of a trajectory CSV against the reference points G (uniform
+    weights), in NumPy."""
+    Y = np.loadtxt(csv, delimiter=",", skiprows=1)[:, 1:4]
+    k = lambda A, B: np.exp(-0.5 * np.sum((A[:, None] - B[None]) ** 2, axis=2) / sigma ** 2)  # noqa: E731
+    const = float(np.mean([k(G[i:i + 500], G).mean() for i in range(0, len(G), 500)]))
+    KYY, cross = k(Y, Y), k(Y, G).mean(axis=1)
+    t = np.arange(1, len(Y) + 1)
+    self_sums = np.array([KYY[:n, :n].sum() for n in t])
+    return list(self_sums / t ** 2 - 2.0 * np.cumsum(cross) / t + const)
+
+
+def figure(curves: dict, drift: dict, serve: dict, path: Path) -> None:
+    """Coverage over time: the resume's prefix MMD^2, the drift's windowed MMD^2, the serve round trips."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4.5))
+    ax = axes[0]
+    for name, values in curves.items():
+        ax.semilogy(np.arange(1, len(values) + 1), values, label=name)
+    ax.axvline(100, color="0.6", lw=0.8, ls=":")
+    ax.set(title="resume on the bunny (seed 0): MMD$^2$ of the first t steps", xlabel="step t", ylabel="MMD$^2$")
+    ax = axes[1]
+    for name, values in drift["curves"].items():
+        ax.plot(*zip(*values), "o-", label=name)
+    ax.set(title="drifting hot spot (seed 0): MMD$^2$ of each 50-step window", xlabel="time at the window's middle (s)",
+           ylabel="windowed MMD$^2$")
+    ax = axes[2]
+    ax.plot(np.arange(1, len(serve["round_trips_ms"]) + 1), serve["round_trips_ms"], "o-", label="round trip")
+    ax.axhline(50, color="r", lw=0.8, ls="--", label="50 ms")
+    ax.set(title="emmd replan --serve (W = 50, 2,000 samples, seed 0)", xlabel="message", ylabel="ms", yscale="log")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=3)
     args = ap.parse_args()
-    runs = []
+    runs, curves = [], {}
     with tempfile.TemporaryDirectory() as tmp:
         d = Path(tmp)
+        dense = d / "dense.csv"
+        emmd("sample", "bunny", "--samples", 50000, "--seed", 999, "-o", dense)
         for seed in range(args.seeds):
             f, r, s, o = (d / f"{name}{seed}.csv" for name in ("first", "resumed", "single", "other"))
             emmd("plan", "bunny", "-T", 100, "--seed", seed, "-q", "-o", f)
@@ -132,9 +183,12 @@ def main() -> None:
             m_single = emmd("plan", "bunny", "-T", 200, "--seed", seed, "--json", "-q", "-o", s)
             emmd("plan", "bunny", "-T", 100, "--seed", seed + 100, "-q", "-o", o)
             bw = m_single["bandwidth"]
-            score = {name: emmd("evaluate", path, "bunny", "--bandwidth", bw, "--json")["mmd2"]
-                     for name, path in (("resumed", joined(f, r, d / f"fr{seed}.csv")), ("single", s),
-                                        ("joined", joined(f, o, d / f"fo{seed}.csv")))}
+            plans = {"resumed": joined(f, r, d / f"fr{seed}.csv"), "single": s, "joined": joined(f, o, d / f"fo{seed}.csv")}
+            score = {name: emmd("evaluate", path, "--samples", dense, "--bandwidth", bw, "--json")["mmd2"]
+                     for name, path in plans.items()}
+            if seed == 0:
+                G = np.loadtxt(dense, delimiter=",", skiprows=1)[:5000, :3]
+                curves = {name: prefix_mmd2(path, G, bw) for name, path in plans.items()}
             runs.append({"seed": seed, "bandwidth": bw, "mmd2": score, "resumed_feasible": m_res["feasible"],
                          "resumed_solve_seconds": m_res["solve_seconds"],
                          "ratio_single": score["resumed"] / score["single"],
@@ -149,6 +203,7 @@ def main() -> None:
     serve = [serve_times(seed) for seed in range(args.seeds)]
     summary["serve_median_ms_after_first"] = statistics.median(s["median_ms_after_first"] for s in serve)
     summary["serve_infeasible_windows"] = sum(s["infeasible"] for s in serve)
+    figure(curves, drifts[0], serve[0], ROOT / "benchmarks" / "results" / "online.png")
     emit("online", {"commit": short_commit(), "settings": vars(args), "summary": summary, "runs": runs,
                     "serve": serve, "drift": drifts})
 

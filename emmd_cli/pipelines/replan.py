@@ -22,6 +22,7 @@ from emmd_cli.errors import InputError
 from emmd_cli.objective import EMMD, TimeVaryingEMMD
 from emmd_cli.pipelines.point import following, point_verdict, setup, time_bins, with_history
 from emmd_cli.pipelines.types import PlanProblem
+from emmd_cli.solver.lagrangian import Multipliers
 from emmd_cli.solver.optimize import emmd_cost, optimize, projected
 
 WINDOW_ITER = 40   # NCG iterations per window (warm-started: a window moves little between messages)
@@ -35,6 +36,53 @@ def _kernel_sum(A: np.ndarray, B: np.ndarray, wB: np.ndarray, sigma: float) -> f
         d2 = np.sum((A[i:i + rows, None, :] - B[None]) ** 2, axis=2)
         total += float(np.exp(-0.5 * d2 / sigma ** 2).sum(axis=0) @ wB)
     return total
+
+
+def shifted(Z: np.ndarray, k: int, start: np.ndarray) -> np.ndarray:
+    """The window Z (n, d) (internal units) moved on by k < n executed states: its states from k on, the new start
+    first, and k states appended that retrace its last steps backwards (as a path that turns back), so the new
+    tail keeps every step within the bound and stays on the domain (repeating the last state piles points onto
+    one that repel and break the step bounds; going on straight leaves a surface for where no sample pulls)."""
+    Z = Z[k:].copy()
+    m = len(Z) - 1
+    bounce = np.arange(1, k + 1) % (2 * m) if m else np.zeros(k, dtype=int)
+    tail = Z[m - np.where(bounce <= m, bounce, 2 * m - bounce)]
+    Z = np.vstack([Z, tail])
+    Z[0] = start
+    return Z
+
+
+def within_steps(Z: np.ndarray, robot) -> np.ndarray:
+    """Z (n, d) (internal units) with every step longer than the bound shortened to it along its direction and
+    the rest of the path carried along (one pass from the first state, the start where it is fixed), then clipped into the box bounds
+    (a projection onto a box lengthens no step): the step and box bounds hold exactly, the path moves by the
+    sum of the excesses. The replanner's cheap repair of the few per cent a warm-started window overshoots."""
+    if robot.start is not None:
+        Z = np.vstack([robot.start[:1], Z[1:]])
+    D = np.diff(Z, axis=0)
+    length = np.linalg.norm(D, axis=1, keepdims=True)
+    bound = robot.step * (1.0 - 1e-9)
+    D = np.where(length > bound, D * (bound / np.maximum(length, 1e-300)), D)
+    Z = np.vstack([Z[:1], Z[0] + np.cumsum(D, axis=0)])
+    return Z if robot.lo is None else np.clip(Z, robot.lo, robot.hi)
+
+
+def shifted_multipliers(m: Multipliers, k: int, robot) -> Multipliers:
+    """The augmented Lagrangian's multipliers of a window moved on by k states (:func:`shifted`): each
+    per-step or per-state block of the point robot's inequalities (steps, the bounds' two sides, the room at
+    the segments' points) shifted by k, the new tail's zero; the start's equality multipliers and rho kept."""
+    n, d = robot.horizon, robot.dim
+    blocks = [(n - 1, 1)] + ([(n, d), (n, d)] if robot.lo is not None else [])
+    if robot.room is not None:
+        blocks.append((n - 1, (len(m.mu) - sum(r * c for r, c in blocks)) // (n - 1)))
+    if m.mu is None or sum(r * c for r, c in blocks) != len(m.mu):
+        return Multipliers(lam=m.lam, rho=m.rho)
+    parts, at = [], 0
+    for rows, cols in blocks:
+        block = m.mu[at:at + rows * cols].reshape(rows, cols)
+        parts.append(np.vstack([block[k:], np.zeros((min(k, rows), cols))]).ravel())
+        at += rows * cols
+    return Multipliers(lam=m.lam, mu=np.concatenate(parts), rho=m.rho)
 
 
 @dataclass
@@ -103,12 +151,11 @@ class Replanner:
             self.history = np.vstack([self.history, x[None]])
         if len(states):
             self.start = states[-1].copy()
-            if self._z is not None:  # the previous window shifted by what was executed, its last state repeated
-                Z = self._z.reshape(-1, self.dim)
-                k = min(len(states), len(Z) - 1)
-                Z = np.vstack([Z[k:], np.repeat(Z[-1:], k, axis=0)])
-                Z[0] = (self.start - self._setup.centre) / self._setup.scale
-                self._z = Z.ravel()
+            if self._z is not None:  # the previous window shifted by what was executed
+                k = min(len(states), self.window)
+                self._z = shifted(self._z.reshape(-1, self.dim), k, (self.start - self._setup.centre) / self._setup.scale).ravel()
+                if self._multipliers is not None:
+                    self._multipliers = shifted_multipliers(self._multipliers, k, self._setup.robot)
 
     # --- a window --------------------------------------------------------------------------------
     def plan(self, deadline_ms: float | None = None) -> Window:
@@ -136,7 +183,11 @@ class Replanner:
             Z[0] = (self.start - ps.centre) / ps.scale
             z0 = Z.ravel()
         res = optimize(robot, lambda f: emmd_cost(robot, obj, n), z0, settings, start=self._multipliers, project=False)
-        z = res.z if robot.violation(res.z) <= settings.tol else projected(robot, res.z, settings)
+        z = res.z
+        if robot.violation(z) > settings.tol:  # the cheap repair first, the projection when zones need it
+            z = within_steps(z.reshape(-1, self.dim), robot).ravel()
+            if robot.violation(z) > settings.tol:
+                z = projected(robot, res.z, settings)
         self._z, self._multipliers = z, res.multipliers
         X = z.reshape(-1, self.dim) * ps.scale + ps.centre
         fixed = replace(self.problem, horizon=n, start=None if self.start is None else self.start[None], end=None)

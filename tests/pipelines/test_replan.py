@@ -11,7 +11,9 @@ from typer.testing import CliRunner
 from emmd_cli.cli.app import app
 from emmd_cli.errors import InputError
 from emmd_cli.metrics import mmd2
-from emmd_cli.pipelines.replan import Replanner
+from emmd_cli.pipelines.replan import Replanner, shifted, shifted_multipliers, within_steps
+from emmd_cli.robots.point import PointRobot
+from emmd_cli.solver.lagrangian import Multipliers
 from emmd_cli.planner import PlanRequest, build_problem
 
 
@@ -34,6 +36,35 @@ def test_windows_continue_and_report_the_whole_average(problem):
         assert w["mmd2"] == pytest.approx(mmd2(problem.targets, problem.weights, whole[None], problem.sigma)[0],
                                           rel=1e-9, abs=1e-12)
         flown = np.vstack([flown, np.asarray(w["window"][:5])])
+
+
+def test_within_steps_holds_the_bounds_exactly():
+    rng = np.random.default_rng(3)
+    Z = np.cumsum(rng.normal(scale=0.6, size=(40, 3)), axis=0)
+    robot = PointRobot(agents=1, horizon=40, dim=3, step=0.5, start=Z[:1] + 0.01, lo=np.full(3, -2.0), hi=np.full(3, 2.0))
+    R = within_steps(Z, robot)
+    assert np.array_equal(R[0], robot.start[0])
+    assert np.linalg.norm(np.diff(R, axis=0), axis=1).max() <= 0.5 and R.min() >= -2.0 and R.max() <= 2.0
+    assert robot.violation(R.ravel()) <= 0.0
+    short = PointRobot(agents=1, horizon=40, dim=3, step=10.0, start=Z[:1])
+    assert np.allclose(within_steps(Z, short), Z)  # nothing to repair: unchanged
+
+
+def test_a_shifted_window_keeps_its_steps_and_its_multipliers_aligned():
+    rng = np.random.default_rng(4)
+    Z = np.cumsum(rng.normal(scale=0.1, size=(11, 2)), axis=0)
+    for k in (1, 4, 8, 10):  # the tail turns back (and forth, when it is longer than what is left)
+        S = shifted(Z, k, Z[k])
+        assert S.shape == Z.shape
+        assert np.linalg.norm(np.diff(S, axis=0), axis=1).max() <= np.linalg.norm(np.diff(Z, axis=0), axis=1).max() + 1e-12
+        if k < 10:
+            assert np.array_equal(S[:11 - k], Z[k:])
+    robot = PointRobot(agents=1, horizon=11, dim=2, step=1.0, lo=np.zeros(2), hi=np.ones(2))
+    mu = np.arange(10 + 2 * 22, dtype=float)
+    m = shifted_multipliers(Multipliers(lam=np.ones(2), mu=mu, rho=7.0), 3, robot)
+    assert np.array_equal(m.mu[:7], mu[3:10]) and not m.mu[7:10].any()  # the steps' block
+    assert np.array_equal(m.mu[10:10 + 16], mu[10 + 6:10 + 22]) and not m.mu[26:32].any()  # states of the lower bound
+    assert m.rho == 7.0 and np.array_equal(m.lam, np.ones(2))
 
 
 def test_new_samples_replace_the_world(problem):
