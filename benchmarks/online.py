@@ -28,6 +28,13 @@ Drift: ``examples/drifting_hotspot.yaml`` (a hot spot crossing the unit square i
 their middle time, the utility's formula on a 40 x 40 grid, the clairvoyant plan's bandwidth). Reported:
 the ratio replanned / clairvoyant (the issue asks at most 1.25). Fleets: ``benchmarks/fleet.py``.
 
+Reveal: ``examples/hidden_hotspot.yaml`` (a hot spot unknown until a state passes within 0.15 of it), from the
+corner: the clairvoyant ``emmd plan`` (it knows the hot spot), ``emmd replan --simulate 300 --execute 10
+--window 50`` (it learns of it when it passes), and the same loop blind (a radius no state reaches), all scored
+here in NumPy against the true utility on a 50 x 50 grid with the clairvoyant plan's bandwidth; and the share of
+steps within two sigmas of the hot spot (the utility's own share there is reported beside it). No target in the
+issue: reported.
+
 Figure ``benchmarks/results/online.png``: coverage over time, the MMD^2 of the first t steps of each 200-step
 trajectory of seed 0 against 5,000 of the dense samples (NumPy), the drift's windowed MMD^2 window by window,
 and the serve loop's round trips.
@@ -101,6 +108,41 @@ def drift(seed: int, d: Path) -> dict:
     return {"seed": seed, "bandwidth": sigma, "clairvoyant": w_clair, "replanned": w_online, "curves": curves,
             "ratio": w_online / w_clair, "clairvoyant_reported": m["mmd2_windowed"], "replan_all_feasible": r["all_feasible"],
             "replan_median_solve_ms": r["median_solve_ms"]}
+
+
+HIDDEN = ROOT / "examples" / "hidden_hotspot.yaml"
+
+
+def reveal(seed: int, d: Path) -> dict:
+    """The hidden hot spot: clairvoyant, replanned (it learns), blind; MMD^2 against the true utility (NumPy)."""
+    import yaml
+
+    spec = yaml.safe_load(HIDDEN.read_text())
+    background, hot = spec["utility"]
+    blind_spec = d / "blind.yaml"
+    blind_spec.write_text(HIDDEN.read_text().replace(f"reveal_radius: {hot['reveal_radius']}", "reveal_radius: 1e-9"))
+    paths = {name: d / f"{name}{seed}.csv" for name in ("clairvoyant", "replanned", "blind")}
+    m = emmd("plan", "--spec", HIDDEN, "--seed", seed, "--json", "-q", "-o", paths["clairvoyant"])
+    loops = {name: emmd("replan", "--spec", source, "--seed", seed, "--simulate", spec["horizon"], "--execute", EXECUTE,
+                        "--window", WINDOW, "--json", "-o", paths[name])
+             for name, source in (("replanned", HIDDEN), ("blind", blind_spec))}
+    sigma, c, s = m["bandwidth"], np.asarray(hot["center"]), hot["sigma"]
+    g = (np.arange(50) + 0.5) / 50
+    G = np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
+    u = background["weight"] + hot["weight"] * np.exp(-np.sum((G - c) ** 2, axis=1) / (2 * s ** 2))
+    p = u / u.sum()
+    k = lambda A, B: np.exp(-0.5 * np.sum((A[:, None] - B[None]) ** 2, axis=2) / sigma ** 2)  # noqa: E731
+    const = float(p @ k(G, G) @ p)
+    out = {"seed": seed, "bandwidth": sigma, "utility_share_near": float(p[np.linalg.norm(G - c, axis=1) < 2 * s].sum()),
+           "revealed": loops["replanned"]["revealed"], "blind_revealed": loops["blind"]["revealed"],
+           "all_feasible": m["feasible"] and all(r["all_feasible"] for r in loops.values())}
+    for name, path in paths.items():
+        X = np.loadtxt(path, delimiter=",", skiprows=1)[:, 1:3]
+        out[name] = {"mmd2": float(k(X, X).mean() - 2.0 * (k(X, G) @ p).mean() + const),
+                     "share_near": float(np.mean(np.linalg.norm(X - c, axis=1) < 2 * s))}
+    out["replanned_over_clairvoyant"] = out["replanned"]["mmd2"] / out["clairvoyant"]["mmd2"]
+    out["blind_over_clairvoyant"] = out["blind"]["mmd2"] / out["clairvoyant"]["mmd2"]
+    return out
 
 
 def serve_times(seed: int) -> dict:
@@ -200,12 +242,17 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         drifts = [drift(seed, Path(tmp)) for seed in range(args.seeds)]
     summary["drift_ratio"] = statistics.median(r["ratio"] for r in drifts)
+    with tempfile.TemporaryDirectory() as tmp:
+        reveals = [reveal(seed, Path(tmp)) for seed in range(args.seeds)]
+    for key in ("replanned_over_clairvoyant", "blind_over_clairvoyant"):
+        summary[f"reveal_{key}"] = statistics.median(r[key] for r in reveals)
+    summary["reveal_all_feasible"] = all(r["all_feasible"] for r in reveals)
     serve = [serve_times(seed) for seed in range(args.seeds)]
     summary["serve_median_ms_after_first"] = statistics.median(s["median_ms_after_first"] for s in serve)
     summary["serve_infeasible_windows"] = sum(s["infeasible"] for s in serve)
     figure(curves, drifts[0], serve[0], ROOT / "benchmarks" / "results" / "online.png")
     emit("online", {"commit": short_commit(), "settings": vars(args), "summary": summary, "runs": runs,
-                    "serve": serve, "drift": drifts})
+                    "serve": serve, "drift": drifts, "reveal": reveals})
 
 
 if __name__ == "__main__":

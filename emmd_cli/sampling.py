@@ -19,7 +19,7 @@ from emmd_cli.domains.load import load_domain
 from emmd_cli.errors import SMALLEST_LENGTH, InputError, length_in_range, positive
 from emmd_cli.geometry.lie import matrix_from_quat
 from emmd_cli.spec import Spec, load_spec
-from emmd_cli.utility import importance_weights, moving
+from emmd_cli.utility import hidden, importance_weights, moving, revealed_by
 
 REFERENCE_SEED = 0  # the reference samples behind seed-free defaults
 MAX_STANDOFF = 1e3  # times the extent
@@ -40,6 +40,19 @@ class SampleSet:
     standoff: float
     flipped: bool = False
     weights_at: object = None  # t (seconds) -> (M,) weights of a time-varying utility, or None (weights hold)
+    reveals: "Reveals | None" = None  # the utility's terms unknown until seen, or None
+
+
+@dataclass(frozen=True)
+class Reveals:
+    """The utility's terms with a ``reveal_radius`` (``terms``: their indices in the spec's utility list), which a
+    replanner knows only once revealed. ``weights(t, known)``: the samples' weights (M,) at time t seconds of
+    the utility without the hidden terms not in ``known``; ``by(states, t)``: the hidden terms that executed
+    states (k, d) reveal at time t (:func:`emmd_cli.utility.revealed_by`)."""
+
+    terms: tuple[int, ...]
+    weights: object
+    by: object
 
 
 def build_samples(req, spec: Spec | None = None, rng: np.random.Generator | None = None) -> SampleSet:
@@ -70,7 +83,7 @@ def build_samples(req, spec: Spec | None = None, rng: np.random.Generator | None
     given = domain.weights if domain.weights is not None else sampler_weights(domain, domain.surface)
     targets, weights = _targets_and_weights(domain.surface, domain.normals, domain.fields, given, standoff, spec)
     return SampleSet(domain=domain, targets=targets, weights=weights, standoff=float(standoff), flipped=flip,
-                     weights_at=_weights_at(spec, domain, given))
+                     weights_at=_weights_at(spec, domain, given), reveals=_reveals(spec, domain, given))
 
 
 def _weights_at(spec: Spec, domain, given):
@@ -82,6 +95,18 @@ def _weights_at(spec: Spec, domain, given):
         return importance_weights(spec.utility, domain.surface, domain.normals, domain.fields, given, t)
 
     return at
+
+
+def _reveals(spec: Spec, domain, given) -> Reveals | None:
+    """The spec's hidden terms (a reveal_radius), or None."""
+    terms = hidden(spec.utility)
+    if not terms:
+        return None
+
+    def weights(t: float, known) -> np.ndarray:
+        return importance_weights(spec.utility, domain.surface, domain.normals, domain.fields, given, t, known)
+
+    return Reveals(terms=terms, weights=weights, by=lambda states, t: revealed_by(spec.utility, states, t))
 
 
 def reference(ss: SampleSet, spec: Spec, count: int) -> tuple[np.ndarray, np.ndarray]:

@@ -148,13 +148,16 @@ class Uniform(_Term):
 class Gaussian(_Term):
     """``weight * exp(-|s - center|^2 / (2 sigma^2))`` at surface point s; sigma is a length. With ``path``
     (a polyline of points) and ``speed`` (domain units per second) the centre moves along the path from its
-    first point at t = 0 and stops at its end (``center`` then defaults to the path's start)."""
+    first point at t = 0 and stops at its end (``center`` then defaults to the path's start). With
+    ``reveal_radius`` (a length) the term is unknown to ``emmd replan`` until a state is executed within that
+    distance of its centre (``emmd plan`` knows it from the start: the clairvoyant reference)."""
 
     type: Literal["gaussian"]
     center: Vector | None = None
     sigma: float = Field(gt=0)
     path: Annotated[list[Vector], Field(min_length=2)] | None = None
     speed: float | None = Field(None, gt=0)
+    reveal_radius: float | None = Field(None, gt=0)
 
     @model_validator(mode="after")
     def _moving(self):
@@ -181,9 +184,11 @@ class Cone(_Term):
 
 
 class Region(_Term, BoxSpec):
-    """``weight`` inside the axis-aligned box [lo, hi]."""
+    """``weight`` inside the axis-aligned box [lo, hi]; with ``reveal_radius`` (a length) unknown to ``emmd
+    replan`` until a state is executed within that distance of the box."""
 
     type: Literal["region"]
+    reveal_radius: float | None = Field(None, gt=0)
 
 
 class Exclude(BoxSpec):

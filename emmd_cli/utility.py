@@ -39,11 +39,38 @@ def centre_at(path, speed: float, t: float) -> np.ndarray:
     return P[k] + u * (P[k + 1] - P[k])
 
 
-def utility(terms, surface: np.ndarray, normals: np.ndarray | None, fields: dict, t: float = 0.0) -> np.ndarray:
-    """Utility (M,) at surface points at time t seconds; raises InputError for terms the domain cannot support."""
+def hidden(terms) -> tuple[int, ...]:
+    """Indices of the terms that stay unknown until revealed (a ``reveal_radius``)."""
+    return tuple(j for j, t in enumerate(terms) if getattr(t, "reveal_radius", None) is not None)
+
+
+def revealed_by(terms, states: np.ndarray, t: float) -> frozenset[int]:
+    """The hidden terms (:func:`hidden`) that some state of ``states`` (k, d) reveals at time t seconds: within
+    the term's reveal_radius of a gaussian's centre (where it is at t) or of a region's box."""
+    out, X = set(), np.asarray(states, dtype=float)
+    if not len(X):
+        return frozenset()
+    for j in hidden(terms):
+        term = terms[j]
+        if term.type == "gaussian":
+            c = centre_at(term.path, term.speed, t) if term.path is not None else np.asarray(term.center, float)
+            d = np.linalg.norm(X - c, axis=1)
+        else:
+            d = np.linalg.norm(np.maximum(np.maximum(np.asarray(term.lo) - X, X - np.asarray(term.hi)), 0.0), axis=1)
+        if d.min() <= term.reveal_radius:
+            out.add(j)
+    return frozenset(out)
+
+
+def utility(terms, surface: np.ndarray, normals: np.ndarray | None, fields: dict, t: float = 0.0,
+            known=None) -> np.ndarray:
+    """Utility (M,) at surface points at time t seconds; raises InputError for terms the domain cannot support.
+    ``known``: the indices of the hidden terms (:func:`hidden`) revealed so far, the others left out (None:
+    every term, the clairvoyant utility); with nothing known, uniform."""
     dim = surface.shape[1]
     m = len(surface)
-    positive = [x for x in terms if x.type != "exclude"]
+    unknown = set(hidden(terms)) - set(known) if known is not None else set()
+    positive = [x for j, x in enumerate(terms) if x.type != "exclude" and j not in unknown]
     u = np.ones(m) if not positive else np.zeros(m)
     for i, term in enumerate(positive):
         if term.type == "uniform":
@@ -80,9 +107,11 @@ def utility(terms, surface: np.ndarray, normals: np.ndarray | None, fields: dict
     return u
 
 
-def importance_weights(terms, surface, normals, fields, given: np.ndarray | None = None, t: float = 0.0) -> np.ndarray:
-    """Normalized weights p_j >= 0, sum 1, at time t seconds; InputError when the utility vanishes everywhere."""
-    u = utility(terms, surface, normals, fields, t)
+def importance_weights(terms, surface, normals, fields, given: np.ndarray | None = None, t: float = 0.0,
+                       known=None) -> np.ndarray:
+    """Normalized weights p_j >= 0, sum 1, at time t seconds (of the known terms, :func:`utility`); InputError
+    when the utility vanishes everywhere."""
+    u = utility(terms, surface, normals, fields, t, known)
     if given is not None:
         u = u * (given / given.max())  # scaled first, so huge weights cannot overflow the sum
     if not np.all(np.isfinite(u)):

@@ -572,7 +572,8 @@ def replan(
             times = sorted(r["solve_ms"] for r in reports)
             sys.stdout.write(json.dumps({"windows": len(reports), "steps": simulate_steps,
                                          "mmd2": reports[-1]["mmd2"], "all_feasible": all(r["feasible"] for r in reports),
-                                         "median_solve_ms": times[len(times) // 2]}) + "\n")
+                                         "median_solve_ms": times[len(times) // 2],
+                                         "revealed": [{"term": j, "step": k} for j, k in planner.revealed]}) + "\n")
 
     _guard(body, debug)
 

@@ -82,8 +82,15 @@ def exclude(samples, airspace):
     allowed = airspace.allowed(samples.targets)
     if not np.any(allowed & (samples.weights > 0)):
         raise InputError("the keep-out zones and the geofence exclude every sample: nothing is left to cover")
-    w = np.where(allowed, samples.weights, 0.0)
-    return replace(samples, weights=w / w.sum()), int(np.sum(~allowed))
+    def masked(w):
+        w = np.where(allowed, w, 0.0)
+        return w / w.sum() if w.sum() > 0 else np.where(allowed, 1.0, 0.0) / allowed.sum()
+
+    at, rv = samples.weights_at, samples.reveals  # a world that changes is kept out of the zones as well
+    return replace(samples, weights=masked(samples.weights),
+                   weights_at=None if at is None else (lambda t: masked(at(t))),
+                   reveals=None if rv is None else replace(rv, weights=lambda t, known: masked(rv.weights(t, known)))
+                   ), int(np.sum(~allowed))
 
 
 def build_problem(req: PlanRequest) -> PlanProblem:

@@ -7,7 +7,9 @@ Lagrangian's multipliers carried over); the final projection runs only when the 
 beyond the tolerance. The kernels stay compiled between windows; the history's constant terms (its self
 sum and its cross sum with the samples) are updated incrementally with each executed state (O(M + H) per
 state), so the reported MMD^2 of history plus window needs no sum over the whole history again.
-New samples or weights (a changed world) rebuild the objective and recompute the history's cross sum.
+New samples or weights (a changed world) rebuild the objective and recompute the history's cross sum; so does
+a hidden term of the spec (a ``reveal_radius``), left out of the known utility until an executed state comes
+within its radius.
 Point robots (kinematic, one agent); lengths in the domain's units, times in seconds.
 """
 
@@ -116,7 +118,15 @@ class Replanner:
         self._self_h = 0.0  # sum over history pairs of k (incremental)
         self.weights_at = problem.samples.weights_at  # t -> weights of a moving world, or None
         self.time = None    # seconds of the window's first state, when a message gives it
-        self._set_samples(*problem.kernel_samples)
+        self.reveals = problem.samples.reveals  # the spec's terms unknown until seen, or None
+        self.known: frozenset[int] = frozenset()  # those revealed so far
+        self.revealed: list[tuple[int, int]] = []  # (term, executed states when it was revealed)
+        targets, weights = problem.kernel_samples
+        if self.reveals is not None:  # the world as known: the hidden terms left out
+            if self.weights_at is not None:
+                self.weights_at = lambda t: self.reveals.weights(t, self.known)
+            weights = self.reveals.weights(0.0, self.known)
+        self._set_samples(targets, weights)
 
     # --- the world -------------------------------------------------------------------------------
     def _set_samples(self, samples: np.ndarray, weights: np.ndarray) -> None:
@@ -133,8 +143,9 @@ class Replanner:
         self._setup = setup(samples, self.weights, s, self.problem.step, self.window + 1, 1, None, None,
                             self.problem.bounds, self.problem.solver.smoothness, self.problem.solver.seed, None,
                             self.problem.dt, self.problem.airspace)
-        if self.weights_at is not None:  # the first window follows the moving utility
-            first = replace(self.problem, horizon=self.window + 1, agents=1)
+        if self.weights_at is not None:  # the first window follows the moving utility (as known)
+            first = replace(self.problem, horizon=self.window + 1, agents=1,
+                            samples=replace(self.problem.samples, weights_at=self.weights_at))
             self._setup = replace(self._setup, z0=following(self._setup, first, self.problem.solver.seed).ravel())
 
     def execute(self, states: np.ndarray) -> None:
@@ -149,6 +160,13 @@ class Replanner:
             self._self_h += 1.0
             self._cross_h += _kernel_sum(x[None], self.samples, self.weights, s)
             self.history = np.vstack([self.history, x[None]])
+        if len(states) and self.reveals is not None:  # what these states saw becomes known
+            new = self.reveals.by(states, self.now) - self.known
+            if new:
+                self.known |= new
+                self.revealed += [(j, len(self.history)) for j in sorted(new)]
+                if self.weights_at is None:
+                    self._set_samples(self.samples, self.reveals.weights(self.now, self.known))
         if len(states):
             self.start = states[-1].copy()
             if self._z is not None:  # the previous window shifted by what was executed
@@ -230,7 +248,7 @@ class Replanner:
         if ("samples" in msg) != ("weights" in msg) and "samples" in msg:
             msg = {**msg, "weights": np.ones(len(msg["samples"]))}
         if "samples" in msg:
-            self.weights_at = None  # the world is what the messages say from now on
+            self.weights_at = self.reveals = None  # the world is what the messages say from now on
             self._set_samples(np.asarray(msg["samples"], float), np.asarray(msg["weights"], float))
         if "time" in msg:
             if not (isinstance(msg["time"], (int, float)) and np.isfinite(msg["time"])):
@@ -239,5 +257,9 @@ class Replanner:
         deadline = msg.get("deadline_ms")
         if deadline is not None and not (isinstance(deadline, (int, float)) and deadline > 0):
             raise InputError("'deadline_ms' must be a positive number")
+        before = len(self.revealed)
         self.execute(executed.reshape(-1, self.dim))
-        return self.plan(deadline).as_dict()
+        answer = self.plan(deadline).as_dict()
+        if len(self.revealed) > before:  # the spec's hidden terms these states revealed (their indices)
+            answer["revealed"] = [j for j, _ in self.revealed[before:]]
+        return answer
