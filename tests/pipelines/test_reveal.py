@@ -107,3 +107,17 @@ def test_bad_reveal_terms(tmp_path, term, needle):
     spec.write_text(f"domain: {{box: {{lo: [0, 0], hi: [1, 1]}}}}\nutility:\n  - {term}\n")
     res = CliRunner().invoke(app, ["replan", "--spec", str(spec), "--simulate", "5", "-o", str(tmp_path / "o.csv")])
     assert res.exit_code == 2 and needle in res.output
+
+
+def test_zones_keep_a_changing_world_out_as_well(tmp_path):
+    """A keep-out box masks the moving and the hidden terms' weights, not only the weights at t = 0."""
+    spec = tmp_path / "zoned.yaml"
+    spec.write_text("domain: {box: {lo: [0, 0], hi: [1, 1]}}\nutility:\n  - {type: uniform, weight: 0.1}\n"
+                    "  - {type: gaussian, sigma: 0.1, path: [[0.2, 0.5], [0.8, 0.5]], speed: 0.01}\n"
+                    "  - {type: gaussian, center: [0.5, 0.5], sigma: 0.1, reveal_radius: 0.1}\n"
+                    "keep_out:\n  - box: {lo: [0.4, 0.4], hi: [0.6, 0.6]}\n")
+    problem = build_problem(PlanRequest(spec=str(spec), horizon=11, samples=500, compress=False))
+    inside = np.all((problem.targets > 0.4) & (problem.targets < 0.6), axis=1)
+    assert inside.any()
+    for w in (problem.weights, problem.samples.weights_at(30.0), problem.samples.reveals.weights(30.0, {2})):
+        assert np.all(w[inside] == 0.0) and w.sum() == pytest.approx(1.0)
