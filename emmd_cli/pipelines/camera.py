@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from itertools import combinations
 
 import numpy as np
 
@@ -23,7 +24,7 @@ from emmd_cli.geometry import polyline
 from emmd_cli.geometry.sensor import DEFAULT_RANGE_FACTOR, camera_visibility, seen_shares, sensor_model
 from emmd_cli.metrics import max_step
 from emmd_cli.objective import SE3EMMD, PoseEMMD
-from emmd_cli.pipelines.point import airspace_metrics
+from emmd_cli.pipelines.point import airspace_metrics, per_agent
 from emmd_cli.pipelines.types import CameraOptions, PlanProblem, PlanRequest
 from emmd_cli.geometry.proximity import MeshQuery, SampleQuery
 from emmd_cli.geometry.viewpoints import Viewpoints, viewpoints
@@ -37,11 +38,12 @@ ROTATION_BANDWIDTH_RANGE = (1e-4, 1e2)  # radians: the pose kernel divides by it
 CHORD_CHECKS = 8            # an initial chord is checked for clearance at every eighth of its length
 
 
-def check_request(req: PlanRequest, agents: int) -> None:
-    """What a camera robot needs of the request before anything is loaded."""
+def check_request(req: PlanRequest, agents: int, fleets: bool = False) -> None:
+    """What a camera robot needs of the request before anything is loaded (``fleets``: a robot that flies
+    fleets of any size, its agents in one time average)."""
     if req.kernel not in defaults.KERNELS:
         raise InputError(f"--kernel {req.kernel} is not available (available: {', '.join(defaults.KERNELS)})")
-    if agents != 1:
+    if agents != 1 and not fleets:
         raise InputError(f"--robot {req.robot} plans one robot (--agents 1)")
     if req.standoff is not None and req.standoff <= 0:
         raise InputError(f"a camera robot needs a positive --standoff (cameras look at the surface from it), "
@@ -86,8 +88,15 @@ def options(problem: PlanProblem, spec, req: PlanRequest, start_rotation: np.nda
     if clearance >= problem.standoff:
         raise InputError(f"clearance {clearance:g} must be below the stand-off {problem.standoff:g} "
                          "(targets sit at the stand-off)")
+    separation = None
+    if problem.agents > 1:  # a fleet: the least distance of two agents at the same time
+        separation = req.min_separation if req.min_separation is not None else spec.robot.min_separation
+        if separation is not None and not (np.isfinite(separation) and separation >= 0):
+            raise InputError(f"--min-separation must be a length of 0 or more, got {separation}")
+        separation = float(clearance if separation is None else separation)
     return CameraOptions(kernel=req.kernel, turn=float(turn) if turns else None, clearance=clearance, sigma_r=sigma_r,
-                         start_rotation=start_rotation, sigma_roll=None if sigma_roll is None else float(sigma_roll))
+                         start_rotation=start_rotation, sigma_roll=None if sigma_roll is None else float(sigma_roll),
+                         min_separation=separation)
 
 
 @dataclass(frozen=True)
@@ -188,15 +197,20 @@ def verdict(problem: PlanProblem, fr: CameraFrame, P: np.ndarray, checks: list) 
 @dataclass(frozen=True)
 class Flight:
     """What a flying camera robot (drone, multirotor) plans against: the internal frame, the occlusion-aware
-    viewpoints, their weights (zero for samples without one, normalized) and internal positions, the
-    internal start position (or None) and the seconds the viewpoints took."""
+    viewpoints, their weights (zero for samples without one, normalized) and internal positions, every
+    agent's checked start in internal units (A, 3) (or None) and the seconds the viewpoints took."""
 
     frame: CameraFrame
     seen_from: Viewpoints
     weights: np.ndarray
     targets: np.ndarray
-    start: np.ndarray | None
+    starts: np.ndarray | None
     seconds: float
+
+    @property
+    def start(self) -> np.ndarray | None:
+        """The first agent's internal start (3,), or None."""
+        return None if self.starts is None else self.starts[0]
 
 
 def flight(problem: PlanProblem, pointable=None) -> Flight:
@@ -220,11 +234,32 @@ def flight(problem: PlanProblem, pointable=None) -> Flight:
                          "the stand-off sees it); lower --clearance or --standoff")
     weights = np.where(seen_from.usable, problem.weights, 0.0)
     seconds = time.perf_counter() - t0
-    start = None
+    starts = None
     if problem.start is not None:
-        check_start(problem, fr, problem.start[0], "robot.start")
-        start = fr.internal(problem.start[0])
-    return Flight(fr, seen_from, weights / weights.sum(), fr.internal(seen_from.targets), start, seconds)
+        for a, position in enumerate(problem.start):
+            check_start(problem, fr, position, "robot.start" if len(problem.start) == 1 else f"robot.start (agent {a})")
+        starts = fr.internal(problem.start)
+    return Flight(fr, seen_from, weights / weights.sum(), fr.internal(seen_from.targets), starts, seconds)
+
+
+def check_apart(start: np.ndarray | None, separation: float | None) -> None:
+    """A fleet's starts (A, 3) at least its min_separation apart (InputError: no plan from them is feasible)."""
+    if start is None or not separation:
+        return
+    for a, b in combinations(range(len(start)), 2):
+        gap = float(np.linalg.norm(start[a] - start[b]))
+        if gap < separation:
+            raise InputError(f"robot.start: agents {a} and {b} start {gap:.4g} apart, closer than --min-separation "
+                             f"{separation:.4g}; no plan from there keeps them apart")
+
+
+def fleet_starts(value, agents: int) -> np.ndarray | None:
+    """A flying camera robot's start positions (A, 3) from robot.start (one x, y, z, or one row per agent of a
+    fleet, each its own), or None."""
+    start = per_agent(value, agents, 3, "start")
+    if start is not None and agents > 1 and len({tuple(s) for s in start}) < agents:
+        raise InputError("robot.start: agents of a fleet need starts of their own (give one row per agent)")
+    return start
 
 
 def flight_metrics(problem: PlanProblem, fl: Flight, P: np.ndarray, R: np.ndarray,

@@ -26,20 +26,24 @@ from emmd_cli.initial import initial_paths
 from emmd_cli.kernels.warmup import warm_up
 from emmd_cli.solver.optimize import emmd_cost
 from emmd_cli.pipelines import camera
-from emmd_cli.pipelines.point import per_agent
-from emmd_cli.pipelines.report import solver_metrics
+from emmd_cli.pipelines.point import uncovered, with_history
+from emmd_cli.pipelines.report import separation_metrics, solver_metrics
 from emmd_cli.pipelines.types import Plan, PlanProblem
 from emmd_cli.solver.restoration import restore
 from emmd_cli.robots.drone import DroneRobot
+from emmd_cli.robots.fleet import FleetRobot
 from emmd_cli.robots.room import ROOM_MARGIN
 from emmd_cli.trajectory import Trajectory
-from emmd_cli.solver.verdict import check_fixed, check_steps, check_turns
+from emmd_cli.solver.verdict import check_fixed, check_separation, check_steps, check_turns, merge
 
-check_request = camera.check_request  # what a camera robot needs of the request
+def check_request(req, agents: int) -> None:
+    """A camera robot's request (a fleet of any size: its agents share one time average)."""
+    camera.check_request(req, agents, fleets=True)
 
 
 def build(problem: PlanProblem, spec, req) -> PlanProblem:
-    """Camera options and the start pose (x, y, z or x, y, z, qw, qx, qy, qz)."""
+    """Camera options and the start pose (x, y, z or x, y, z, qw, qx, qy, qz; a fleet's one x, y, z per
+    agent)."""
     start_value, start_rotation = spec.robot.start, None
     try:
         shape = None if start_value is None else np.asarray(start_value, dtype=float).shape
@@ -47,14 +51,18 @@ def build(problem: PlanProblem, spec, req) -> PlanProblem:
         raise InputError("robot.start: a drone starts at x, y, z or x, y, z, qw, qx, qy, qz, not rows of "
                          "different lengths") from None
     if shape == (7,):
+        if problem.agents != 1:
+            raise InputError("robot.start: a fleet starts at one x, y, z per agent (a start rotation is for one)")
         q = np.asarray(start_value[3:], dtype=float)
         if np.linalg.norm(q) == 0:
             raise InputError("robot.start: the quaternion qw,qx,qy,qz must be non-zero")
         start_rotation, start_value = lie.matrix_from_quat(q), start_value[:3]
-    start = per_agent(start_value, 1, problem.domain.dim, "start")
+    start = camera.fleet_starts(start_value, problem.agents)
     if spec.robot.end is not None:
         raise InputError("robot.end: a drone plan has no fixed end pose")
-    return replace(problem, start=start, camera=camera.options(problem, spec, req, start_rotation))
+    cam = camera.options(problem, spec, req, start_rotation)
+    camera.check_apart(start, cam.min_separation)
+    return replace(problem, start=start, camera=cam)
 
 
 def limit_turns(R: np.ndarray, turn: float) -> np.ndarray:
@@ -69,19 +77,22 @@ def limit_turns(R: np.ndarray, turn: float) -> np.ndarray:
 
 
 def _initial(problem: PlanProblem, fr: camera.CameraFrame, targets: np.ndarray, views: np.ndarray,
-             weights: np.ndarray, start_p, seed: int):
-    """Initial positions (T, 3) and rotations (T, 3, 3), internal units, from tour seed ``seed``, through
-    the ``targets`` (internal units) looking along ``views``."""
-    blocked = camera.chord_blocker(fr)
+             weights: np.ndarray, starts, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Every agent's initial positions (T, 3) and rotations (T, 3, 3), internal units, from tour seed ``seed``
+    (spread targets shared out among the agents), through the ``targets`` (internal units) looking along
+    ``views``."""
     rng = np.random.default_rng(seed + 1)
-    P0 = initial_paths(targets, weights, 1, problem.horizon, problem.step / fr.scale, rng,
-                       None if start_p is None else start_p[None], blocked=blocked)[0]
+    paths = initial_paths(targets, weights, problem.agents, problem.horizon, problem.step / fr.scale, rng, starts,
+                          blocked=camera.chord_blocker(fr))
     usable = np.flatnonzero(weights > 0)
-    nearest = usable[cKDTree(targets[usable]).query(P0)[1]]
-    R0 = lie.camera_rotation_looking(views[nearest])
-    if problem.camera.start_rotation is not None:
-        R0[0] = problem.camera.start_rotation
-    return P0, limit_turns(R0, 0.9 * problem.camera.turn)
+    tree = cKDTree(targets[usable])
+    out = []
+    for P0 in paths:
+        R0 = lie.camera_rotation_looking(views[usable[tree.query(P0)[1]]])
+        if problem.camera.start_rotation is not None:
+            R0[0] = problem.camera.start_rotation
+        out.append((P0, limit_turns(R0, 0.9 * problem.camera.turn)))
+    return out
 
 
 def kernels(problem: PlanProblem) -> tuple[str | None, ...]:
@@ -91,44 +102,81 @@ def kernels(problem: PlanProblem) -> tuple[str | None, ...]:
 
 
 def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
-    """AL-NCG over positions and rotation increments; seen share and exact clearance in the metrics."""
+    """AL-NCG over positions and rotation increments of one drone, or of a fleet (A agents in one time average,
+    ``min_separation`` apart along every step, each with its own start); the exact verdict of every agent and
+    of the separation; seen share and exact clearance in the metrics."""
     cam = problem.camera
     warm_up(*kernels(problem))
-    T = problem.horizon
+    A, T = problem.agents, problem.horizon
     t0 = time.perf_counter()
     fl = camera.flight(problem)
-    fr, weights, targets, views, start_p = fl.frame, fl.weights, fl.targets, fl.seen_from.views, fl.start
+    fr, weights, targets, views, starts = fl.frame, fl.weights, fl.targets, fl.seen_from.views, fl.starts
+    H = problem.history  # --flown: the poses flown before the fixed start (h, 7), or None
+    tour_weights, goal = weights, (targets, views, weights)
+    if H is not None:  # the flown poses as fixed history in the time average, the tour where they left gaps
+        tour_weights = uncovered(targets, weights, fr.internal(H[:, :3]), 1.0, T)
+        W, p = with_history(targets, weights, fr.internal(H[:, :3]), T)
+        goal = (W, np.vstack([views, lie.matrix_from_quat(H[:, 3:])[:, :, 2]]), p)
 
     def prepare(seed):
-        P0, R0 = _initial(problem, fr, targets, views, weights, start_p, seed)
-        robot = DroneRobot(horizon=T, step=problem.step / fr.scale, turn=cam.turn, Rbar=R0, fixed_position=start_p,
-                           fixed_rotation=cam.start_rotation is not None, clearance=fr.clearance,
-                           surface=fr.surface.copy(), smooth_p=problem.solver.smoothness,
-                           smooth_r=problem.solver.smoothness, room=camera.room(problem, fr),
-                           room_margin=ROOM_MARGIN * problem.step / fr.scale)
-        obj = camera.objective(targets, views, weights, 1.0, cam, problem.solver.time_limit)
-        return restarts.Start(robot, lambda f: emmd_cost(robot, obj, T), robot.pack(P0, np.zeros_like(P0)))
+        robots, z0 = [], []
+        for a, (P0, R0) in enumerate(_initial(problem, fr, targets, views, tour_weights, starts, seed)):
+            robots.append(DroneRobot(horizon=T, step=problem.step / fr.scale, turn=cam.turn, Rbar=R0,
+                                     fixed_position=None if starts is None else starts[a],
+                                     fixed_rotation=cam.start_rotation is not None, clearance=fr.clearance,
+                                     surface=fr.surface.copy(), smooth_p=problem.solver.smoothness,
+                                     smooth_r=problem.solver.smoothness, room=camera.room(problem, fr),
+                                     room_margin=ROOM_MARGIN * problem.step / fr.scale))
+            z0.append(robots[-1].pack(P0, np.zeros_like(P0)))
+        obj = camera.objective(*goal, 1.0, cam, problem.solver.time_limit)
+        if A == 1:
+            return restarts.Start(robots[0], lambda f: emmd_cost(robots[0], obj, T), z0[0])
+        fleet = FleetRobot(robots, cam.min_separation / fr.scale)
+        return restarts.Start(fleet, lambda f: emmd_cost(fleet, obj, A * T), fleet.pack(z0))
 
     res = restarts.run(prepare, problem.solver, progress=progress, log=log)
     robot = res.start.robot
+    agents = [robot] if A == 1 else robot.agents
+    parts = (lambda z: [z]) if A == 1 else robot.split
+
+    def poses(z):
+        """Every agent's positions (A, T, 3) in domain units and rotations (A, T, 3, 3)."""
+        out = [r.poses(za) for r, za in zip(agents, parts(z))]
+        return np.stack([p for p, _ in out]) * fr.scale + fr.centre, np.stack([R for _, R in out])
 
     def verdict_of(z):
-        P_int, R = robot.poses(z)
-        P = P_int * fr.scale + fr.centre
-        checks = [check_steps(P, problem.step), check_turns(R, cam.turn)]
-        if problem.start is not None:
-            checks.append(check_fixed("start", P[0], problem.start[0], problem.step, 0))
-        return camera.verdict(problem, fr, P, checks)
+        P, R = poses(z)
+        verdicts = []
+        for a in range(A):
+            checks = [check_steps(P[a], problem.step, a), check_turns(R[a], cam.turn)]
+            if problem.start is not None:
+                checks.append(check_fixed("start", P[a, 0], problem.start[a], problem.step, 0, a))
+            verdicts.append(camera.verdict(problem, fr, P[a], checks))
+        if A == 1:
+            return verdicts[0]
+        return merge(verdicts, check_separation(list(P), cam.min_separation), problem.solver.tol)
 
-    z, verdict, rounds = restore(robot, res.outcome.z, verdict_of, fr.exact(),
-                                 lambda z: fr.segment_u(robot.poses(z)[0]), problem.solver.tol)
+    def segment_u(z):
+        return np.concatenate([fr.segment_u(r.poses(za)[0]) for r, za in zip(agents, parts(z))])
+
+    z, verdict, rounds = restore(robot, res.outcome.z, verdict_of, fr.exact(), segment_u, problem.solver.tol)
     seconds = time.perf_counter() - t0
 
-    P_int, R = robot.poses(z)
-    P = P_int * fr.scale + fr.centre
-    turns = np.linalg.norm(lie.so3_log(np.einsum("tji,tjk->tik", R[:-1], R[1:])), axis=1)
-    metrics = {**camera.flight_metrics(problem, fl, P, R), "max_turn": float(turns.max()), "max_turn_bound": cam.turn,
+    P, R = poses(z)
+    turns = np.linalg.norm(lie.so3_log(np.einsum("atji,atjk->atik", R[:, :-1], R[:, 1:])), axis=2)
+    states = np.concatenate([P, lie.quat_from_matrix(R.reshape(-1, 3, 3)).reshape(A, T, 4)], axis=2)
+    if H is None:
+        scored = (P, R) if A > 1 else (P[0], R[0])
+    else:  # all that was flown: the history, then the new poses
+        scored = np.vstack([H[:, :3], P[0]]), np.concatenate([lie.matrix_from_quat(H[:, 3:]), R[0]])
+    metrics = {**camera.flight_metrics(problem, fl, *scored),
+               "max_turn": float(turns.max()), "max_turn_bound": cam.turn,
                **solver_metrics(problem, res, verdict, rounds, seconds)}
-    states = np.concatenate([P, lie.quat_from_matrix(R)], axis=1)[None]
+    if A > 1:
+        metrics.update(separation_metrics(P, cam.min_separation))
+    if H is not None:  # the new steps after the last flown pose (the plan's fixed first)
+        metrics.update(history_steps=len(H) + 1, new_steps=T - 1)
+        return Plan(trajectory=Trajectory("drone", states[:, 1:], dt=problem.dt, t0=(len(H) + 1) * problem.dt),
+                    problem=problem, metrics=metrics, config=problem.config())
     return Plan(trajectory=Trajectory("drone", states, dt=problem.dt), problem=problem, metrics=metrics,
                 config=problem.config())

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import time
 from dataclasses import replace
-from itertools import combinations
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -23,23 +22,23 @@ from emmd_cli.geometry import gimbal, lie
 from emmd_cli.initial import initial_paths
 from emmd_cli.kernels.warmup import warm_up
 from emmd_cli.pipelines import camera
-from emmd_cli.pipelines.point import LENGTH_RANGE, MOTION_MARGIN, per_agent
-from emmd_cli.pipelines.report import solver_metrics
+from emmd_cli.pipelines.point import LENGTH_RANGE, MOTION_MARGIN
+from emmd_cli.pipelines.report import separation_metrics, solver_metrics
 from emmd_cli.pipelines.types import GimbalOptions, Plan, PlanProblem
 from emmd_cli.robots.double_integrator import control_points
-from emmd_cli.robots.fleet import FleetRobot, closest_approach
+from emmd_cli.robots.fleet import FleetRobot
 from emmd_cli.robots.multirotor import MultirotorRobot
 from emmd_cli.robots.room import ROOM_MARGIN
 from emmd_cli.solver import restarts
 from emmd_cli.solver.optimize import emmd_cost
 from emmd_cli.solver.restoration import restore
-from emmd_cli.solver.verdict import (Verdict, check_accelerations, check_curve_clearance, check_curve_room,
-                                     check_fixed, check_range, check_rates, check_separation, check_speeds, judge)
+from emmd_cli.solver.verdict import (check_accelerations, check_curve_clearance, check_curve_room, check_fixed,
+                                     check_range, check_rates, check_separation, check_speeds, merge)
 from emmd_cli.trajectory import Trajectory
 
 def check_request(req, agents: int) -> None:
     """A camera robot's request (a fleet of any size: its agents share one time average)."""
-    camera.check_request(req, 1)
+    camera.check_request(req, agents, fleets=True)
 
 
 SMALLEST_RATE_STEP = 1e-9  # radians per step: a smaller yaw or pitch rate x dt is refused
@@ -90,9 +89,7 @@ def build(problem: PlanProblem, spec, req) -> PlanProblem:
         if problem.agents != 1:
             raise InputError("robot.start: a fleet starts at one x, y, z per agent (start angles are for one)")
         start_value, angles = list(start_value[:3]), (float(start_value[3]), float(start_value[4]))
-    start = per_agent(start_value, problem.agents, problem.domain.dim, "start")
-    if start is not None and problem.agents > 1 and len({tuple(s) for s in start}) < problem.agents:
-        raise InputError("robot.start: agents of a fleet need starts of their own (give one row per agent)")
+    start = camera.fleet_starts(start_value, problem.agents)
     if spec.robot.end is not None:
         raise InputError("robot.end: a multirotor plan has no fixed end pose")
     options = _options(problem, spec, req)
@@ -103,10 +100,7 @@ def build(problem: PlanProblem, spec, req) -> PlanProblem:
                              f"{np.degrees(lo):g} to {np.degrees(hi):g} degrees")
         options = replace(options, start_angles=angles)
     cam = camera.options(problem, spec, req, turns=False)
-    separation = req.min_separation if req.min_separation is not None else spec.robot.min_separation
-    if separation is not None and not (np.isfinite(separation) and separation >= 0):
-        raise InputError(f"--min-separation must be a length of 0 or more, got {separation}")
-    options = replace(options, min_separation=float(cam.clearance if separation is None else separation))
+    camera.check_apart(start, cam.min_separation)
     return replace(problem, start=start, camera=cam, gimbal=options, step=options.max_speed * problem.dt)
 
 
@@ -210,31 +204,15 @@ def _initial_fleet(problem: PlanProblem, fr: camera.CameraFrame, robots: list, t
     return out
 
 
-def _merge(verdicts: list[Verdict], extra: list, tol: float) -> Verdict:
-    """One verdict of a fleet: every agent's and the separation's."""
-    records = [v for vd in verdicts for v in vd.violations]
-    sep = judge([extra], tol) if extra else None
-    lows = [vd.min_clearance for vd in verdicts if vd.min_clearance is not None]
-    return Verdict(violations=tuple(sorted(records + list(sep.violations if sep else ()), key=lambda v: -v.amount)),
-                   worst=max([vd.worst for vd in verdicts] + ([sep.worst] if sep else [])), tol=tol,
-                   min_clearance=min(lows) if lows else None)
-
-
-def _flight(problem: PlanProblem) -> tuple[camera.Flight, np.ndarray | None]:
-    """The flight's set-up (:func:`camera.flight`, with the viewpoints the gimbal can point) and every agent's
-    checked start in internal units (A, 3), or None."""
+def _flight(problem: PlanProblem) -> camera.Flight:
+    """The flight's set-up (:func:`camera.flight`) with the viewpoints the gimbal can point."""
     lo, hi = problem.gimbal.pitch_range
 
     def pointable(V):
         pitch = gimbal.yaw_pitch(V)[1]
         return (pitch >= lo) & (pitch <= hi)
 
-    fl = camera.flight(problem, pointable)  # it checks the first agent's start
-    if problem.start is None:
-        return fl, None
-    for a in range(1, problem.agents):
-        camera.check_start(problem, fl.frame, problem.start[a], f"robot.start (agent {a})")
-    return fl, fl.frame.internal(problem.start)
+    return camera.flight(problem, pointable)
 
 
 def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
@@ -244,8 +222,8 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     warm_up(*kernels(problem))
     A, T, g = problem.agents, problem.horizon, problem.gimbal
     t0 = time.perf_counter()
-    fl, starts = _flight(problem)
-    fr, weights, targets, views = fl.frame, fl.weights, fl.targets, fl.seen_from.views
+    fl = _flight(problem)
+    fr, weights, targets, views, starts = fl.frame, fl.weights, fl.targets, fl.seen_from.views, fl.starts
 
     def prepare(seed):
         robots = [_robot(problem, fr, None if starts is None else starts[a]) for a in range(A)]
@@ -253,7 +231,7 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
         obj = camera.objective(targets, views, weights, 1.0, problem.camera, problem.solver.time_limit)
         if A == 1:
             return restarts.Start(robots[0], lambda f: emmd_cost(robots[0], obj, T), z0[0])
-        fleet = FleetRobot(robots, g.min_separation / fr.scale, margin=robots[0].accel / 4.0)
+        fleet = FleetRobot(robots, problem.camera.min_separation / fr.scale, margin=robots[0].accel / 4.0)
         return restarts.Start(fleet, lambda f: emmd_cost(fleet, obj, A * T), fleet.pack(z0))
 
     res = restarts.run(prepare, problem.solver, progress=progress, log=log)
@@ -271,8 +249,7 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
             V.append(Va)
         if A == 1:
             return verdicts[0]
-        extra = check_separation(P, V, problem.dt, g.min_separation) if g.min_separation > 0 else []
-        return _merge(verdicts, extra, problem.solver.tol)
+        return merge(verdicts, check_separation(P, problem.camera.min_separation, V, problem.dt), problem.solver.tol)
 
     def segment_u(z):
         return np.concatenate([fr.segment_u(r.knots(za)[0]) for r, za in zip(agents, parts(z))])
@@ -290,9 +267,7 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     metrics = {**camera.flight_metrics(problem, fl, P, R, V), **motion,
                **solver_metrics(problem, res, verdict_, rounds, seconds)}
     if A > 1:
-        metrics.update(min_separation=float(min(closest_approach(P[a], P[b])[0].min()
-                                                for a, b in combinations(range(A), 2))),
-                       min_separation_bound=g.min_separation)
+        metrics.update(separation_metrics(P, problem.camera.min_separation))
     traj = Trajectory("multirotor", np.concatenate([P, lie.quat_from_matrix(R)], axis=2), dt=problem.dt, velocities=V,
                       gimbal=np.stack([gimbal.wrap(yaw), pitch], axis=2))
     return Plan(trajectory=traj, problem=problem, metrics=metrics, config=problem.config())

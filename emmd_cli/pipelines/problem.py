@@ -22,6 +22,7 @@ from emmd_cli.compress import compress
 from emmd_cli.domains.load import load_input
 from emmd_cli.errors import InputError, positive
 from emmd_cli.exchange.readers import load_trajectory
+from emmd_cli.geometry.lie import matrix_from_quat
 from emmd_cli.geometry.airspace import from_spec
 from emmd_cli.initial import auto_bandwidth, moment_bandwidth
 from emmd_cli.pipelines import PIPELINES, pipeline
@@ -122,9 +123,10 @@ def build_problem(req: PlanRequest) -> PlanProblem:
     check_memory(horizon, agents, len(samples.targets), samples.domain.dim)
     history = None
     if flown is not None:
-        if flown.shape[1] != samples.domain.dim:
-            raise InputError(f"--flown: the flown trajectory is {flown.shape[1]}-D but the domain is "
-                             f"{samples.domain.dim}-D")
+        width = samples.domain.dim + (4 if req.robot == "drone" else 0)  # a drone's poses: x, y, z, qw, qx, qy, qz
+        if flown.shape[1] != width:
+            raise InputError(f"--flown: the flown trajectory is {flown.shape[1] - width + samples.domain.dim}-D but "
+                             f"the domain is {samples.domain.dim}-D")
         history = flown[:-1]
     # a resumed plan's automatic bandwidth is that of its new steps: planned at the bandwidth of the whole
     # average, its landscape holds poorer optima (benchmarks/online.py: 1.2-1.9 x the MMD^2 on the bunny)
@@ -141,11 +143,13 @@ def build_problem(req: PlanRequest) -> PlanProblem:
                           bounds=_bounds(spec, samples), compressed=compressed,
                           dt=float(positive("dt", req.dt) or spec.robot.dt or defaults.STEP_SECONDS),
                           airspace=airspace, samples_excluded=excluded, history=history)
+    if flown is not None and spec.robot.start is not None:
+        raise InputError("--flown continues from the last flown state: drop robot.start from the spec")
     problem = pipeline(req.robot).build(problem, spec, req)
-    if flown is not None:
-        if problem.start is not None and spec.robot.start is not None:
-            raise InputError("--flown continues from the last flown state: drop robot.start from the spec")
-        problem = replace(problem, start=flown[-1:].copy())
+    if flown is not None:  # the plan's fixed start: the last flown state (a drone's position and rotation)
+        problem = replace(problem, start=flown[-1:, :samples.domain.dim].copy())
+        if req.robot == "drone":
+            problem = replace(problem, camera=replace(problem.camera, start_rotation=matrix_from_quat(flown[-1, 3:])))
     problem = replace(problem, sorties=_sorties(req, problem))
     return replace(problem, seconds={"load": t_load - t0, "prepare": time.perf_counter() - t_load})
 
@@ -176,15 +180,17 @@ def _flown(req: PlanRequest, agents: int) -> np.ndarray | None:
     """The positions (H, d) of the ``--flown`` trajectory (any trajectory emmd reads), or None."""
     if req.flown is None:
         return None
-    if req.robot != "point" or agents != 1:
-        raise InputError("--flown resumes one point robot so far (--robot point, --agents 1)")
+    if req.robot not in ("point", "drone") or agents != 1:
+        raise InputError("--flown resumes one point robot or one drone so far (--agents 1)")
     if (req.dynamics or "kinematic") != "kinematic":
         raise InputError("--flown resumes the kinematic point robot so far (its velocity is not carried over)")
+    if req.robot == "drone" and req.kernel == "se3":
+        raise InputError("--flown resumes a drone planned with the pose kernel (--kernel pose) so far")
     traj, _ = load_trajectory(req.flown, req.flown_frame, req.dt or 1.0)
-    if traj.kind != "point" or traj.agents != 1:
-        raise InputError(f"--flown {req.flown}: a point robot's trajectory of one agent is needed, got "
+    if traj.kind != req.robot or traj.agents != 1:
+        raise InputError(f"--flown {req.flown}: a {req.robot}'s trajectory of one agent is needed, got "
                          f"{traj.agents} x {traj.kind}")
-    return np.asarray(traj.positions[0], dtype=float)
+    return np.asarray(traj.states[0], dtype=float)  # a drone's: positions and quaternions qw, qx, qy, qz
 
 
 def _sorties(req: PlanRequest, problem: PlanProblem):

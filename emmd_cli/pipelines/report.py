@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+from itertools import combinations
+
+import numpy as np
+
 from emmd_cli.pipelines.types import PlanProblem
+from emmd_cli.robots.fleet import closest_approach
 from emmd_cli.solver.restarts import RestartsResult
 from emmd_cli.solver.verdict import Verdict
 
@@ -41,3 +46,11 @@ def solver_metrics(problem: PlanProblem, res: RestartsResult, verdict: Verdict, 
         "dt": problem.dt,
         "duration_s": (problem.horizon - 1) * problem.dt,
     }
+
+
+def separation_metrics(P: np.ndarray, bound: float) -> dict:
+    """A fleet's least distance between two agents at the same time (positions P (A, T, d), both moving linearly
+    over every step) and its bound, in domain units."""
+    return {"min_separation": float(min(closest_approach(P[a], P[b])[0].min()
+                                        for a, b in combinations(range(len(P)), 2))),
+            "min_separation_bound": bound}

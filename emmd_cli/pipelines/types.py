@@ -57,7 +57,7 @@ class PlanRequest:
     max_flight_time: float | None = None  # sorties: seconds per flight, transits included
     home: tuple[float, ...] | None = None  # sorties: where each flight starts and ends
     flown: str | None = None           # a trajectory already flown: the plan continues it (fixed history)
-    min_separation: float | None = None  # multirotor fleets: least distance between agents (a length)
+    min_separation: float | None = None  # fleets of flying cameras: least distance between agents (a length)
     flown_frame: object = None         # the georeference of a geodetic --flown log (emmd_cli.exchange.georef)
 
 
@@ -74,10 +74,13 @@ class CameraOptions:
     sigma_r: float
     start_rotation: np.ndarray | None = None
     sigma_roll: float | None = None
+    min_separation: float | None = None  # a fleet's least distance between agents at the same time (a length)
 
     def as_dict(self) -> dict:
         out = {"kernel": self.kernel, "clearance": self.clearance, "rotation_bandwidth": self.sigma_r,
                "roll_bandwidth": self.sigma_roll}
+        if self.min_separation is not None:
+            out["min_separation"] = self.min_separation
         return out if self.turn is None else {**out, "max_turn": self.turn}
 
 
@@ -137,10 +140,9 @@ class GimbalOptions:
     pitch_range: tuple[float, float]
     end_free: bool = False
     start_angles: tuple[float, float] | None = None
-    min_separation: float = 0.0  # a fleet's least distance between agents at the same time (a length)
 
     def as_dict(self) -> dict:
-        return {"dynamics": "multirotor", "min_separation": self.min_separation, "max_speed": self.max_speed, "max_climb_rate": self.max_climb_rate,
+        return {"dynamics": "multirotor", "max_speed": self.max_speed, "max_climb_rate": self.max_climb_rate,
                 "max_accel": self.max_accel, "max_yaw_rate": self.max_yaw_rate, "max_pitch_rate": self.max_pitch_rate,
                 "gimbal_pitch": [float(np.degrees(a)) for a in self.pitch_range], "end_free": self.end_free,
                 "start_angles": None if self.start_angles is None else list(self.start_angles)}

@@ -74,6 +74,20 @@ class FleetRobot:
     def finish(self, z):
         return self._each("finish", z)
 
+    # the restoration's fallback moves (drones have them), each agent's in turn; absent when the agents lack them
+    @property
+    def escape(self):
+        return self._fallback("escape")
+
+    @property
+    def reroute(self):
+        return self._fallback("reroute")
+
+    def _fallback(self, name):
+        if not hasattr(self.agents[0], name):
+            raise AttributeError(name)
+        return lambda z: self._each(name, z)
+
     def freeze(self, z) -> None:
         for a, za in zip(self.agents, [None] * len(self.agents) if z is None else self.split(z)):
             a.freeze(za)

@@ -231,17 +231,32 @@ def check_range(name: str, angles: np.ndarray, lo: float, hi: float) -> list[Vio
     return [Violation(name, int(t), float(excess[t] / (hi - lo)), float(excess[t]), 0.0) for t in np.flatnonzero(excess > 0)]
 
 
-def check_separation(P: list[np.ndarray], V: list[np.ndarray], dt: float, bound: float) -> list[Violation]:
-    """Every two agents (positions P[a] (T, 3), velocities V[a]) at least ``bound`` apart over every step, both
-    moving linearly (the closest approach of the chords, exact) less the most each curve strays from its
-    chord (|a| dt^2 / 8 each): a lower bound on the curves' separation too."""
+def check_separation(P: list[np.ndarray], bound: float, V: list[np.ndarray] | None = None,
+                     dt: float = 1.0) -> list[Violation]:
+    """Every two agents (positions P[a] (T, 3)) at least ``bound`` apart over every step, both moving linearly
+    (the closest approach of the chords, exact); with velocities V[a] (a double integrator's curves) less the
+    most each curve strays from its chord (|a| dt^2 / 8 each): a lower bound on the curves' separation too.
+    Nothing to check for a bound of 0."""
     out = []
+    if bound <= 0:
+        return out
     for a, b in combinations(range(len(P)), 2):
-        dist = closest_approach(P[a], P[b])[0]
-        stray = (np.linalg.norm(np.diff(V[a], axis=0), axis=1) + np.linalg.norm(np.diff(V[b], axis=0), axis=1)) * dt / 8
-        low = dist - stray
+        low = closest_approach(P[a], P[b])[0]
+        if V is not None:
+            low = low - (np.linalg.norm(np.diff(V[a], axis=0), axis=1)
+                         + np.linalg.norm(np.diff(V[b], axis=0), axis=1)) * dt / 8
         out += _records("separation", 1.0 - low / bound, low, bound, a, f"agents {a} and {b}")
     return out
+
+
+def merge(verdicts: list[Verdict], extra: list[Violation], tol: float) -> Verdict:
+    """One verdict of a fleet: every agent's, and ``extra`` records (the separation's)."""
+    sep = judge([extra], tol) if extra else None
+    records = [v for vd in verdicts for v in vd.violations] + list(sep.violations if sep else ())
+    lows = [vd.min_clearance for vd in verdicts if vd.min_clearance is not None]
+    return Verdict(violations=tuple(sorted(records, key=lambda v: -v.amount)),
+                   worst=max([vd.worst for vd in verdicts] + ([sep.worst] if sep else [])), tol=tol,
+                   min_clearance=min(lows) if lows else None)
 
 
 def check_turns(R: np.ndarray, bound: float) -> list[Violation]:

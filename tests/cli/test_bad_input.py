@@ -750,7 +750,7 @@ def test_weights_whose_sum_overflows(tmp_path):
     (["--robot", "drone", "--standoff", "0.01", "--clearance", "0.02"], "clearance"),
     (["--robot", "drone", "--max-turn", "0"], "max-turn"),
     (["--robot", "drone", "--kernel", "quaternion"], "kernel"),
-    (["--robot", "drone", "--agents", "2"], "agents"),
+    (["--robot", "drone", "--agents", "2", "--min-separation", "-1"], "min-separation"),
 ])
 def test_bad_drone_options(tmp_path, args, needle):
     out = tmp_path / "out.csv"

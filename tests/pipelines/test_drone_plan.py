@@ -92,3 +92,37 @@ def test_evaluate_scores_camera_poses(portal, tmp_path):
     assert got["seen_area_share"] == pytest.approx(planned["seen_area_share"])
     assert got["mmd2"] == pytest.approx(planned["mmd2"], rel=1e-9)
     assert got["min_clearance"] == pytest.approx(planned["min_clearance"], rel=1e-9)
+
+
+def test_a_fleet_of_drones_keeps_apart_and_clear(portal, tmp_path):
+    """Two drones from starts 3.5 apart, --min-separation 3: each start held, every step and turn bound kept,
+    the clearance held (exact triangle distances at the waypoints and along the chords), and the two at least
+    3 apart over every step, both moving linearly (closest approach recomputed here by sampling)."""
+    path, mesh = portal["m"]
+    spec = tmp_path / "fleet.yaml"
+    spec.write_text("robot: {start: [[0, -4, 5], [3.5, -4, 5]]}\n")
+    res = _plan(path, spec=str(spec), agents=2, min_separation=3.0)
+    m, states = res.metrics, res.trajectory.states
+    assert states.shape == (2, 30, 7) and m["feasible"], m["violations"]
+    assert np.allclose(states[:, 0, :3], [[0, -4, 5], [3.5, -4, 5]])
+    assert m["min_separation_bound"] == 3.0 and m["min_separation"] >= 3.0 * (1 - 1e-3)
+    u = np.linspace(0, 1, 101)[:, None, None]
+    on = [states[a, None, :-1, :3] + u * np.diff(states[a, :, :3], axis=0)[None] for a in (0, 1)]
+    assert np.linalg.norm(on[0] - on[1], axis=2).min() >= 3.0 * (1 - 1e-3)
+    for a in (0, 1):
+        assert np.linalg.norm(np.diff(states[a, :, :3], axis=0), axis=1).max() <= 2.0 * (1 + 1e-3)
+        clearance = point_mesh_distance(on[a].reshape(-1, 3), mesh.vertices, mesh.faces)
+        assert clearance.min() >= m["clearance_bound"] * (1 - 1e-3)
+    assert 0 < m["seen_area_share"] <= 1
+
+
+@pytest.mark.parametrize("start,needle", [("[[0, -4, 5], [0, -4, 5]]", "starts of their own"),
+                                          ("[[0, -4, 5], [1, -4, 5]]", "closer than --min-separation"),
+                                          ("[0, -4, 5, 1, 0, 0, 0]", "one x, y, z per agent")])
+def test_fleet_starts_are_refused_when_shared(portal, tmp_path, start, needle):
+    from emmd_cli.errors import InputError
+
+    spec = tmp_path / "bad.yaml"
+    spec.write_text(f"robot: {{start: {start}}}\n")
+    with pytest.raises(InputError, match=needle):
+        _plan(portal["m"][0], spec=str(spec), agents=2, min_separation=3.0)

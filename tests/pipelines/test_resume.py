@@ -74,7 +74,9 @@ def test_resume_continues_the_flown_trajectory(tmp_path):
     assert e["mmd2"] == pytest.approx(m["mmd2"], rel=1e-4)  # the CSV holds 10 digits
 
 
-@pytest.mark.parametrize("extra,needle", [(["--robot", "drone"], "point robot"),
+@pytest.mark.parametrize("extra,needle", [(["--robot", "drone"], "a drone's trajectory"),
+                                          (["--robot", "multirotor"], "one point robot or one drone"),
+                                          (["--robot", "drone", "--kernel", "se3"], "pose kernel"),
                                           (["--dynamics", "unicycle"], "kinematic"),
                                           (["--flown-missing"], "not found")])
 def test_resume_refusals(tmp_path, extra, needle):
@@ -83,6 +85,57 @@ def test_resume_refusals(tmp_path, extra, needle):
     args = ["--flown", tmp_path / "none.csv"] if extra == ["--flown-missing"] else ["--flown", flown, *extra]
     r = run("plan", "bunny", "-T", "10", "-M", "200", "-q", "-o", tmp_path / "b.csv", *args)
     assert r.exit_code == 2 and needle in r.output and "Traceback" not in r.output, r.output
+
+
+def test_pose_history_objective_is_the_whole_average():
+    """The same identity for the drone's pose kernel: flown poses (positions and views) as negative-weight
+    targets give the whole average's differences and gradients, up to the factor (n / N)^2."""
+    from emmd_cli.objective import PoseEMMD
+
+    rng = np.random.default_rng(2)
+    unit = lambda V: V / np.linalg.norm(V, axis=1, keepdims=True)  # noqa: E731
+    W, V = rng.normal(size=(150, 3)), unit(rng.normal(size=(150, 3)))
+    H, Hv = rng.normal(size=(25, 3)), unit(rng.normal(size=(25, 3)))
+    X, Xv = rng.normal(size=(15, 3)), unit(rng.normal(size=(15, 3)))
+    p = rng.random(150)
+    p /= p.sum()
+    n, N = len(X), len(X) + len(H)
+    whole = PoseEMMD(W, V, p, 0.7, 0.8)
+    Wa, pa = with_history(W, p, H, n)
+    aug = PoseEMMD(Wa, np.vstack([V, Hv]), pa, 0.7, 0.8)
+    e0, gp, gz = aug.value_grad(X, Xv)
+    E0, GP, GZ = whole.value_grad(np.vstack([H, X]), np.vstack([Hv, Xv]))
+    D = 0.05 * rng.normal(size=X.shape)
+    e1 = aug.value_grad(X + D, Xv)[0]
+    E1 = whole.value_grad(np.vstack([H, X + D]), np.vstack([Hv, Xv]))[0]
+    assert (n / N) ** 2 * (e1 - e0) == pytest.approx(E1 - E0, rel=1e-9)
+    assert np.allclose((n / N) ** 2 * gp, GP[len(H):], atol=1e-12)
+    assert np.allclose((n / N) ** 2 * gz, GZ[len(H):], atol=1e-12)
+
+
+def test_a_drone_resumes_from_its_last_pose(tmp_path):
+    """A drone's plan, then --flown it: the new poses start one bounded step and turn from the last flown pose,
+    t continues, and the reported scores are of everything flown (evaluate on the joined CSV agrees)."""
+    from emmd_cli.geometry.lie import matrix_from_quat
+
+    first, second = tmp_path / "a.csv", tmp_path / "b.csv"
+    base = ["--robot", "drone", "-T", "20", "-M", "600", "--max-iter", "150", "-q", "--json"]
+    m1 = json.loads(run("plan", "bunny", *base, "-o", first).stdout)
+    r = run("plan", "bunny", *base, "--flown", first, "-o", second)
+    assert r.exit_code == 0, r.output
+    m = json.loads(r.stdout)
+    assert m1["feasible"] and m["feasible"] and m["history_steps"] == 20 and m["new_steps"] == 20
+    a = np.loadtxt(first, delimiter=",", skiprows=1)
+    b = np.loadtxt(second, delimiter=",", skiprows=1)
+    assert len(b) == 20 and np.allclose(b[:, 0], 20 + np.arange(20))
+    assert np.linalg.norm(b[0, 1:4] - a[-1, 1:4]) <= m["max_step_bound"] * (1 + 1e-3)
+    Ra, Rb = matrix_from_quat(a[-1, 4:]), matrix_from_quat(b[0, 4:])
+    assert np.arccos(np.clip((np.trace(Ra.T @ Rb) - 1) / 2, -1, 1)) <= m["max_turn_bound"] * (1 + 1e-3)
+    assert m["seen_area_share"] > m1["seen_area_share"]
+    both = tmp_path / "ab.csv"
+    both.write_text(first.read_text() + "".join(second.read_text().splitlines(True)[1:]))
+    e = json.loads(run("evaluate", both, "bunny", "--count", "600", "--bandwidth", m["bandwidth"], "--json").stdout)
+    assert e["mmd2"] == pytest.approx(m["mmd2"], rel=1e-3)
 
 
 def test_resume_refuses_another_dimension(tmp_path):
