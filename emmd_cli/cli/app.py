@@ -533,6 +533,7 @@ def export(
 def replan(
     input: Optional[str] = typer.Argument(None, help=_INPUT_HELP + " Optional when the spec names a domain."),
     spec: Optional[str] = typer.Option(None, "--spec", help="YAML utility spec (see README)."),
+    robot: str = typer.Option("point", "--robot", help="point (states x,y[,z]) or drone (poses x,y,z,qw,qx,qy,qz)."),
     window: int = typer.Option(50, "--window", "-W", min=1, help="States per window."),
     serve_mode: bool = typer.Option(False, "--serve", help="Answer JSON lines on stdin with JSON lines on stdout (see README); EOF ends the loop."),
     simulate_steps: Optional[int] = typer.Option(None, "--simulate", help="Run the loop against the spec's world for T executed steps and write the executed trajectory (-o)."),
@@ -546,22 +547,27 @@ def replan(
     json_out: bool = typer.Option(False, "--json", help="With --simulate: print a JSON summary (windows, mmd2, solve times) on stdout."),
     debug: bool = typer.Option(False, "--debug", help=DEBUG_HELP),
 ):
-    """Receding-horizon replanning: windows planned again as states are executed (point robot)."""
+    """Receding-horizon replanning: windows planned again as states are executed (point robot, drone)."""
 
     def body():
         from emmd_cli.cli.replan import serve, simulate
         from emmd_cli.io import check_output, trajectory_csv, atomic_write
         from emmd_cli.pipelines.replan import Replanner
+        from emmd_cli.pipelines.replan_camera import DroneReplanner
         from emmd_cli.planner import PlanRequest, build_problem
+
+        loops = {"point": Replanner, "drone": DroneReplanner}
+        if robot not in loops:
+            raise InputError(f"--robot {robot}: the replanning loop is built for {' and '.join(loops)} so far")
 
         if serve_mode == (simulate_steps is not None):
             raise InputError("give one of --serve or --simulate T")
         if simulate_steps is not None and output is None:
             raise InputError("--simulate writes the executed trajectory: give -o OUT.csv")
         check_output(output)
-        req = PlanRequest(input=input, spec=spec, horizon=window + 1, samples=samples, bandwidth=_bandwidth(bandwidth),
-                          max_step=max_step, seed=seed, compress=False)
-        planner = Replanner(build_problem(req), window, iterations)
+        req = PlanRequest(input=input, spec=spec, robot=robot, horizon=window + 1, samples=samples,
+                          bandwidth=_bandwidth(bandwidth), max_step=max_step, seed=seed, compress=False)
+        planner = loops[robot](build_problem(req), window, iterations)
         if serve_mode:
             serve(planner)
             return

@@ -17,10 +17,11 @@ import numpy as np
 
 from emmd_cli.errors import InputError
 from emmd_cli.pipelines.replan import Replanner
+from emmd_cli.pipelines.replan_camera import DroneReplanner
 from emmd_cli.trajectory import Trajectory
 
 
-def serve(replanner: Replanner, lines=None, out=None) -> int:
+def serve(replanner: Replanner | DroneReplanner, lines=None, out=None) -> int:
     """Answer every line of ``lines`` (default: standard input) on ``out`` (standard output); the number of
     messages answered."""
     lines = sys.stdin if lines is None else lines
@@ -41,9 +42,9 @@ def serve(replanner: Replanner, lines=None, out=None) -> int:
     return count
 
 
-def simulate(replanner: Replanner, steps: int, execute: int) -> tuple[Trajectory, list[dict]]:
+def simulate(replanner: Replanner | DroneReplanner, steps: int, execute: int) -> tuple[Trajectory, list[dict]]:
     """Run the loop for ``steps`` executed states, executing ``execute`` states of each window (the world as
-    the problem's: a static utility); the executed trajectory and each window's report."""
+    the problem's); the executed trajectory (a point robot's or a drone's) and each window's report."""
     if execute < 1 or execute > replanner.window:
         raise InputError(f"--execute must be from 1 to the window ({replanner.window}), got {execute}")
     if steps < 1:
@@ -57,4 +58,4 @@ def simulate(replanner: Replanner, steps: int, execute: int) -> tuple[Trajectory
         replanner.execute(np.asarray(take))
         if len(flown) < steps:
             window = replanner.plan()
-    return Trajectory("point", np.asarray(flown)[None], replanner.problem.dt), reports
+    return Trajectory(replanner.kind, np.asarray(flown)[None], replanner.problem.dt), reports

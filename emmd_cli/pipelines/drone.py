@@ -76,7 +76,7 @@ def limit_turns(R: np.ndarray, turn: float) -> np.ndarray:
     return out
 
 
-def _initial(problem: PlanProblem, fr: camera.CameraFrame, targets: np.ndarray, views: np.ndarray,
+def initial_poses(problem: PlanProblem, fr: camera.CameraFrame, targets: np.ndarray, views: np.ndarray,
              weights: np.ndarray, starts, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
     """Every agent's initial positions (T, 3) and rotations (T, 3, 3), internal units, from tour seed ``seed``
     (spread targets shared out among the agents), through the ``targets`` (internal units) looking along
@@ -120,7 +120,7 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
 
     def prepare(seed):
         robots, z0 = [], []
-        for a, (P0, R0) in enumerate(_initial(problem, fr, targets, views, tour_weights, starts, seed)):
+        for a, (P0, R0) in enumerate(initial_poses(problem, fr, targets, views, tour_weights, starts, seed)):
             robots.append(DroneRobot(horizon=T, step=problem.step / fr.scale, turn=cam.turn, Rbar=R0,
                                      fixed_position=None if starts is None else starts[a],
                                      fixed_rotation=cam.start_rotation is not None, clearance=fr.clearance,

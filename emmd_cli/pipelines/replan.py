@@ -40,16 +40,21 @@ def _kernel_sum(A: np.ndarray, B: np.ndarray, wB: np.ndarray, sigma: float) -> f
     return total
 
 
-def shifted(Z: np.ndarray, k: int, start: np.ndarray) -> np.ndarray:
-    """The window Z (n, d) (internal units) moved on by k < n executed states: its states from k on, the new start
-    first, and k states appended that retrace its last steps backwards (as a path that turns back), so the new
-    tail keeps every step within the bound and stays on the domain (repeating the last state piles points onto
-    one that repel and break the step bounds; going on straight leaves a surface for where no sample pulls)."""
-    Z = Z[k:].copy()
-    m = len(Z) - 1
+def retraced(n: int, k: int) -> np.ndarray:
+    """Indices (n,) of a window of n states moved on by k < n executed states: its states from k on, then k
+    that retrace its last steps backwards (as a path that turns back; back and forth when k is longer than
+    what is left)."""
+    m = n - 1 - k
     bounce = np.arange(1, k + 1) % (2 * m) if m else np.zeros(k, dtype=int)
-    tail = Z[m - np.where(bounce <= m, bounce, 2 * m - bounce)]
-    Z = np.vstack([Z, tail])
+    return np.concatenate([np.arange(k, n), n - 1 - np.where(bounce <= m, bounce, 2 * m - bounce)])
+
+
+def shifted(Z: np.ndarray, k: int, start: np.ndarray) -> np.ndarray:
+    """The window Z (n, d) (internal units) moved on by k < n executed states (:func:`retraced`), the new start
+    first: the new tail keeps every step within the bound and stays on the domain (repeating the last state
+    piles points onto one that repel and break the step bounds; going on straight leaves a surface for where
+    no sample pulls)."""
+    Z = Z[retraced(len(Z), k)]
     Z[0] = start
     return Z
 
@@ -87,6 +92,23 @@ def shifted_multipliers(m: Multipliers, k: int, robot) -> Multipliers:
     return Multipliers(lam=m.lam, mu=np.concatenate(parts), rho=m.rho)
 
 
+def parsed(msg, width: int, keys: tuple[str, ...]) -> tuple[np.ndarray, float | None]:
+    """A message's executed states (k, width) and its deadline in milliseconds (or None), its keys checked
+    against ``keys``; InputError for anything else."""
+    if not isinstance(msg, dict):
+        raise InputError("a message is a JSON object")
+    unknown = set(msg) - set(keys)
+    if unknown:
+        raise InputError(f"unknown keys {sorted(unknown)} (known: {', '.join(keys)})")
+    executed = np.asarray(msg.get("executed", []), dtype=float)
+    if executed.size and (executed.ndim != 2 or executed.shape[1] != width):
+        raise InputError(f"'executed' must be a list of states of {width} numbers, got shape {list(executed.shape)}")
+    deadline = msg.get("deadline_ms")
+    if deadline is not None and not (isinstance(deadline, (int, float)) and deadline > 0):
+        raise InputError("'deadline_ms' must be a positive number")
+    return executed.reshape(-1, width), deadline
+
+
 @dataclass
 class Window:
     """One message's answer: the next states (W, d), the MMD^2 of history plus window, solve milliseconds,
@@ -104,6 +126,8 @@ class Window:
 
 class Replanner:
     """Windows of ``window`` states for a point robot's problem (its samples, bandwidth, step, bounds, zones)."""
+
+    kind = "point"
 
     def __init__(self, problem: PlanProblem, window: int, iterations: int = WINDOW_ITER):
         if problem.robot != "point" or problem.agents != 1 or problem.motion is not None:
@@ -237,14 +261,7 @@ class Replanner:
 
     def message(self, msg: dict) -> dict:
         """One JSON message in, one answer out (see :mod:`emmd_cli.cli.replan`)."""
-        if not isinstance(msg, dict):
-            raise InputError("a message is a JSON object")
-        unknown = set(msg) - {"executed", "samples", "weights", "time", "deadline_ms"}
-        if unknown:
-            raise InputError(f"unknown keys {sorted(unknown)} (known: executed, samples, weights, time, deadline_ms)")
-        executed = np.asarray(msg.get("executed", []), dtype=float)
-        if executed.size and (executed.ndim != 2 or executed.shape[1] != self.dim):
-            raise InputError(f"'executed' must be a list of {self.dim}-D states, got shape {list(executed.shape)}")
+        executed, deadline = parsed(msg, self.dim, ("executed", "samples", "weights", "time", "deadline_ms"))
         if ("samples" in msg) != ("weights" in msg) and "samples" in msg:
             msg = {**msg, "weights": np.ones(len(msg["samples"]))}
         if "samples" in msg:
@@ -254,11 +271,8 @@ class Replanner:
             if not (isinstance(msg["time"], (int, float)) and np.isfinite(msg["time"])):
                 raise InputError("'time' must be a finite number of seconds")
             self.time = float(msg["time"])
-        deadline = msg.get("deadline_ms")
-        if deadline is not None and not (isinstance(deadline, (int, float)) and deadline > 0):
-            raise InputError("'deadline_ms' must be a positive number")
         before = len(self.revealed)
-        self.execute(executed.reshape(-1, self.dim))
+        self.execute(executed)
         answer = self.plan(deadline).as_dict()
         if len(self.revealed) > before:  # the spec's hidden terms these states revealed (their indices)
             answer["revealed"] = [j for j, _ in self.revealed[before:]]

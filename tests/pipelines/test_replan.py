@@ -76,7 +76,7 @@ def test_new_samples_replace_the_world(problem):
     assert w["mmd2"] == pytest.approx(mmd2(S, np.full(100, 0.01), whole[None], problem.sigma)[0], rel=1e-9)
 
 
-@pytest.mark.parametrize("msg,needle", [([1, 2], "JSON object"), ({"executed": [[1, 2]]}, "3-D"),
+@pytest.mark.parametrize("msg,needle", [([1, 2], "JSON object"), ({"executed": [[1, 2]]}, "3 numbers"),
                                         ({"bogus": 1}, "unknown"), ({"deadline_ms": -1}, "deadline"),
                                         ({"executed": [[float("inf"), 0, 0]]}, "finite"),
                                         ({"samples": [[0, 0, 0]], "weights": [-1]}, "non-negative")])

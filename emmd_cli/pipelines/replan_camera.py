@@ -1,0 +1,141 @@
+"""Receding-horizon replanning for a drone: windows of W camera poses planned again after every batch of
+executed poses (see :mod:`emmd_cli.pipelines.replan` for the point robot's loop and the message format).
+
+States are poses ``x, y, z, qw, qx, qy, qz`` (domain units, unit quaternions). The occlusion-aware viewpoints
+(:func:`emmd_cli.pipelines.camera.flight`) are computed once; the executed poses are fixed history in the pose
+kernel's time average (positions and views as targets of weight -1/n, as ``--flown`` does), and each window
+starts at the last executed pose (its position and rotation held). A window is warm-started from the previous
+one moved on by what was executed (its new tail retracing its last poses), then solved by AL-NCG with the
+final projection and the exact restoration of a drone's plan: the window's verdict is exact (every step and
+turn, the clearance to the triangles at the waypoints and along the chords, zones). The reported MMD^2 is of
+everything executed plus the window, against the normal target poses of every sample (the drone's ``mmd2``).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from emmd_cli.errors import InputError
+from emmd_cli.geometry import lie
+from emmd_cli.pipelines import camera, drone
+from emmd_cli.pipelines.point import uncovered, with_history
+from emmd_cli.pipelines.replan import WINDOW_ITER, Window, parsed, retraced, shifted
+from emmd_cli.pipelines.types import PlanProblem
+from emmd_cli.robots.drone import DroneRobot
+from emmd_cli.robots.room import ROOM_MARGIN
+from emmd_cli.solver.optimize import emmd_cost, optimize
+from emmd_cli.solver.restoration import restore
+from emmd_cli.solver.verdict import check_fixed, check_steps, check_turns
+
+WIDTH = 7  # x, y, z, qw, qx, qy, qz
+
+
+class DroneReplanner:
+    """Windows of ``window`` poses for one drone's problem (its viewpoints, bandwidths, step, turn, clearance)."""
+
+    kind = "drone"
+
+    def __init__(self, problem: PlanProblem, window: int, iterations: int = WINDOW_ITER):
+        if problem.robot != "drone" or problem.agents != 1:
+            raise InputError("the drone's replanning loop plans one drone")
+        if problem.camera.kernel != "pose":
+            raise InputError("the drone's replanning loop is built for the pose kernel (--kernel pose) so far")
+        if problem.samples.reveals is not None:
+            raise InputError("hidden utility terms (reveal_radius) are revealed in the point robot's loop so far")
+        if window < 1:
+            raise InputError(f"--window must be at least 1, got {window}")
+        self.window, self.iterations = int(window), int(iterations)
+        self.problem = replace(problem, horizon=self.window + 1)
+        self.flight = camera.flight(self.problem)  # the viewpoints, once
+        fr = self.flight.frame
+        self.history = np.zeros((0, WIDTH))
+        self.start = None if problem.start is None else problem.start[0].copy()
+        self.start_rotation = problem.camera.start_rotation
+        self._P = self._R = None  # the last window's poses, internal units
+        self._scorer = camera.objective(problem.targets, fr.views, problem.weights, problem.sigma, problem.camera)
+        self.revealed: list = []  # hidden utility terms are revealed in the point robot's loop only
+
+    def execute(self, states: np.ndarray) -> None:
+        """Append executed poses (k, 7) to the history; the next window starts at the last of them."""
+        states = np.asarray(states, dtype=float).reshape(-1, WIDTH)
+        if not np.all(np.isfinite(states)):
+            raise InputError("executed poses must be finite")
+        norms = np.linalg.norm(states[:, 3:], axis=1)
+        if np.any(norms < 1e-9):
+            raise InputError("an executed pose's quaternion qw, qx, qy, qz is zero")
+        states = np.concatenate([states[:, :3], states[:, 3:] / norms[:, None]], axis=1)
+        if not len(states):
+            return
+        self.history = np.vstack([self.history, states])
+        self.start, self.start_rotation = states[-1, :3].copy(), lie.matrix_from_quat(states[-1, 3:])
+        if self._P is not None:  # the last window moved on; its first pose the last executed one
+            fr = self.flight.frame
+            k = min(len(states), self.window)
+            self._P = shifted(self._P, k, fr.internal(self.start))
+            self._R = self._R[retraced(len(self._R), k)]
+            self._R[0] = self.start_rotation
+
+    def _goal(self) -> tuple:
+        """Targets, views and weights of the window's objective: the viewpoints with the history but its last
+        pose (the window's fixed first) as fixed points of the average."""
+        fl, n = self.flight, self.window + 1
+        H = self.history[:-1] if self.start is not None and len(self.history) else self.history
+        if not len(H):
+            return fl.targets, fl.seen_from.views, fl.weights, fl.weights
+        Hp = fl.frame.internal(H[:, :3])
+        W, p = with_history(fl.targets, fl.weights, Hp, n)
+        views = np.vstack([fl.seen_from.views, lie.matrix_from_quat(H[:, 3:])[:, :, 2]])
+        return W, views, p, uncovered(fl.targets, fl.weights, Hp, 1.0, n)
+
+    def plan(self, deadline_ms: float | None = None) -> Window:
+        """The next window from the last executed pose (warm-started), its exact verdict and the MMD^2 of
+        history plus window."""
+        t0 = time.perf_counter()
+        problem, fl = self.problem, self.flight
+        fr, cam, n = fl.frame, problem.camera, self.window + 1
+        W, views, p, tour = self._goal()
+        start_p = None if self.start is None else fr.internal(self.start)
+        first = self._P is None
+        if first:  # the first window from scratch (its tour where the history, if any, left gaps)
+            own = replace(problem, camera=replace(cam, start_rotation=self.start_rotation))
+            P0, R0 = drone.initial_poses(own, fr, fl.targets, fl.seen_from.views, tour,
+                                    None if start_p is None else start_p[None], problem.solver.seed)[0]
+        else:
+            P0, R0 = self._P, self._R
+        robot = DroneRobot(horizon=n, step=problem.step / fr.scale, turn=cam.turn, Rbar=R0.copy(),
+                           fixed_position=start_p, fixed_rotation=self.start_rotation is not None,
+                           clearance=fr.clearance, surface=fr.surface.copy(), smooth_p=problem.solver.smoothness,
+                           smooth_r=problem.solver.smoothness, room=camera.room(problem, fr),
+                           room_margin=ROOM_MARGIN * problem.step / fr.scale)
+        obj = camera.objective(W, views, p, 1.0, cam)
+        settings = replace(problem.solver, max_iter=problem.solver.max_iter if first else self.iterations,
+                           deadline=None if deadline_ms is None else time.monotonic() + deadline_ms / 1000.0)
+        res = optimize(robot, lambda f: emmd_cost(robot, obj, n), robot.pack(P0, np.zeros_like(P0)), settings)
+
+        def verdict_of(z):
+            P, R = robot.poses(z)
+            P = P * fr.scale + fr.centre
+            checks = [check_steps(P, problem.step), check_turns(R, cam.turn)]
+            if self.start is not None:
+                checks.append(check_fixed("start", P[0], self.start, problem.step, 0))
+            return camera.verdict(problem, fr, P, checks)
+
+        z, verdict, _ = restore(robot, res.z, verdict_of, fr.exact(), lambda z: fr.segment_u(robot.poses(z)[0]),
+                                problem.solver.tol)
+        P, R = robot.poses(z)
+        self._P, self._R = P.copy(), R.copy()
+        X = np.concatenate([P * fr.scale + fr.centre, lie.quat_from_matrix(R)], axis=1)
+        new = X[1:] if self.start is not None else X  # from a free start the first pose is where to begin
+        whole = np.vstack([self.history, new]) if len(self.history) else X
+        mmd2 = self._scorer.mmd2_poses(whole[:, :3], lie.matrix_from_quat(whole[:, 3:]))
+        return Window(states=new, mmd2=float(mmd2), solve_ms=1e3 * (time.perf_counter() - t0),
+                      feasible=bool(verdict.feasible))
+
+    def message(self, msg: dict) -> dict:
+        """One JSON message in (``executed`` poses, ``deadline_ms``), one answer out."""
+        executed, deadline = parsed(msg, WIDTH, ("executed", "deadline_ms"))
+        self.execute(executed)
+        return self.plan(deadline).as_dict()

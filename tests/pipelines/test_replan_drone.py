@@ -1,0 +1,83 @@
+"""The drone's replanning loop: windows of poses from the last executed pose, each exactly feasible (steps,
+turns, clearance to the triangles along the chords), the MMD^2 of everything executed, bad messages."""
+
+import json
+
+import numpy as np
+import pytest
+import trimesh
+from typer.testing import CliRunner
+
+from emmd_cli.cli.app import app
+from emmd_cli.errors import InputError
+from emmd_cli.geometry.lie import matrix_from_quat
+from emmd_cli.geometry.proximity import point_mesh_distance
+from emmd_cli.pipelines.replan_camera import DroneReplanner
+from emmd_cli.planner import PlanRequest, build_problem
+
+
+@pytest.fixture(scope="module")
+def problem():
+    return build_problem(PlanRequest(input="bunny", robot="drone", horizon=11, samples=400, max_iter=100,
+                                     compress=False))
+
+
+def _angle(qa, qb):
+    Ra, Rb = matrix_from_quat(qa), matrix_from_quat(qb)
+    return float(np.arccos(np.clip((np.trace(Ra.T @ Rb) - 1) / 2, -1, 1)))
+
+
+def test_windows_start_at_the_last_pose_and_keep_every_bound(problem):
+    r = DroneReplanner(problem, 10, iterations=20)
+    w = r.message({"executed": []})
+    assert len(w["window"]) == 11 and w["feasible"]  # from a free start: where to begin, then 10 poses
+    flown = np.asarray(w["window"][:4])
+    mesh = trimesh.load(problem.domain.source)
+    for _ in range(2):
+        w = r.message({"executed": flown[-3:].tolist()})
+        X = np.asarray(w["window"])
+        assert X.shape == (10, 7) and w["feasible"]
+        path = np.vstack([flown[-1:], X])
+        steps = np.linalg.norm(np.diff(path[:, :3], axis=0), axis=1)
+        assert steps.max() <= problem.step * (1 + problem.solver.tol)
+        assert max(_angle(a, b) for a, b in zip(path[:-1, 3:], path[1:, 3:])) <= problem.camera.turn * (1 + 1e-3)
+        u = np.linspace(0, 1, 9)[:, None, None]
+        on = (path[None, :-1, :3] + u * np.diff(path[:, :3], axis=0)[None]).reshape(-1, 3)
+        assert point_mesh_distance(on, mesh.vertices, mesh.faces).min() >= problem.camera.clearance * (1 - 1e-3)
+        whole = np.vstack([r.history, X])
+        score = r._scorer.mmd2_poses(whole[:, :3], matrix_from_quat(whole[:, 3:]))
+        assert w["mmd2"] == pytest.approx(score, rel=1e-12)
+        flown = np.vstack([flown, X[:3]])
+
+
+@pytest.mark.parametrize("msg,needle", [({"executed": [[0, 0, 0]]}, "7 numbers"),
+                                        ({"executed": [[0, 0, 0, 0, 0, 0, 0]]}, "quaternion"),
+                                        ({"samples": [[0, 0, 0]]}, "unknown keys"),
+                                        ({"executed": [[0, 0, 0, 1, 0, 0, float("nan")]]}, "finite")])
+def test_bad_messages(problem, msg, needle):
+    r = DroneReplanner(problem, 10, iterations=5)
+    with pytest.raises(InputError, match=needle):
+        r.message(msg)
+
+
+def test_simulate_writes_a_drone_trajectory(tmp_path):
+    out = tmp_path / "online.csv"
+    res = CliRunner().invoke(app, ["replan", "bunny", "--robot", "drone", "--simulate", "20", "--execute", "10",
+                                   "--window", "10", "--samples", "400", "--iterations", "20", "-o", str(out),
+                                   "--json"])
+    assert res.exit_code == 0, res.output
+    summary = json.loads(res.stdout)
+    assert summary["windows"] == 2 and summary["all_feasible"]
+    e = CliRunner().invoke(app, ["evaluate", str(out), "bunny", "--count", "400", "--json"])
+    m = json.loads(e.stdout)
+    assert m["robot"] == "drone" and m["horizon"] == 20 and 0 < m["seen_area_share"] <= 1
+
+
+def test_refusals(tmp_path):
+    res = CliRunner().invoke(app, ["replan", "bunny", "--robot", "panda", "--simulate", "5", "-o",
+                                   str(tmp_path / "o.csv")])
+    assert res.exit_code == 2 and "point and drone" in res.output
+    se3 = build_problem(PlanRequest(input="bunny", robot="drone", kernel="se3", horizon=11, samples=200,
+                                    compress=False))
+    with pytest.raises(InputError, match="pose kernel"):
+        DroneReplanner(se3, 10)
