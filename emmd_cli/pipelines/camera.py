@@ -24,7 +24,7 @@ from emmd_cli.geometry import polyline
 from emmd_cli.geometry.sensor import DEFAULT_RANGE_FACTOR, camera_visibility, seen_shares, sensor_model
 from emmd_cli.metrics import max_step
 from emmd_cli.objective import SE3EMMD, PoseEMMD
-from emmd_cli.pipelines.point import airspace_metrics, per_agent
+from emmd_cli.pipelines.point import airspace_metrics, per_agent, uncovered, with_history
 from emmd_cli.pipelines.types import CameraOptions, PlanProblem, PlanRequest
 from emmd_cli.geometry.proximity import MeshQuery, SampleQuery
 from emmd_cli.geometry.viewpoints import Viewpoints, viewpoints
@@ -260,6 +260,24 @@ def fleet_starts(value, agents: int) -> np.ndarray | None:
     if start is not None and agents > 1 and len({tuple(s) for s in start}) < agents:
         raise InputError("robot.start: agents of a fleet need starts of their own (give one row per agent)")
     return start
+
+
+def with_flown(fl: Flight, H: np.ndarray | None, n: int) -> tuple[np.ndarray, tuple]:
+    """A flight's initial-tour weights and objective goal (targets, views, weights) for n new poses after the
+    flown poses H (h, 7: x, y, z, qw, qx, qy, qz, domain units): H as fixed history in the pose kernel's time
+    average (positions and views as targets of weight -1/n, :func:`emmd_cli.pipelines.point.with_history`),
+    the tour where H left the viewpoints uncovered; without H the flight's own."""
+    if H is None or not len(H):
+        return fl.weights, (fl.targets, fl.seen_from.views, fl.weights)
+    Hp = fl.frame.internal(H[:, :3])
+    W, p = with_history(fl.targets, fl.weights, Hp, n)
+    views = np.vstack([fl.seen_from.views, lie.matrix_from_quat(H[:, 3:])[:, :, 2]])
+    return uncovered(fl.targets, fl.weights, Hp, 1.0, n), (W, views, p)
+
+
+def flown_poses(H: np.ndarray, P: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Everything flown: the poses H (h, 7) then the new positions P (T, 3) and rotations R (T, 3, 3)."""
+    return np.vstack([H[:, :3], P]), np.concatenate([lie.matrix_from_quat(H[:, 3:]), R])
 
 
 def flight_metrics(problem: PlanProblem, fl: Flight, P: np.ndarray, R: np.ndarray,

@@ -26,7 +26,6 @@ from emmd_cli.initial import initial_paths
 from emmd_cli.kernels.warmup import warm_up
 from emmd_cli.solver.optimize import emmd_cost
 from emmd_cli.pipelines import camera
-from emmd_cli.pipelines.point import uncovered, with_history
 from emmd_cli.pipelines.report import separation_metrics, solver_metrics
 from emmd_cli.pipelines.types import Plan, PlanProblem
 from emmd_cli.solver.restoration import restore
@@ -110,13 +109,9 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     A, T = problem.agents, problem.horizon
     t0 = time.perf_counter()
     fl = camera.flight(problem)
-    fr, weights, targets, views, starts = fl.frame, fl.weights, fl.targets, fl.seen_from.views, fl.starts
+    fr, targets, views, starts = fl.frame, fl.targets, fl.seen_from.views, fl.starts
     H = problem.history  # --flown: the poses flown before the fixed start (h, 7), or None
-    tour_weights, goal = weights, (targets, views, weights)
-    if H is not None:  # the flown poses as fixed history in the time average, the tour where they left gaps
-        tour_weights = uncovered(targets, weights, fr.internal(H[:, :3]), 1.0, T)
-        W, p = with_history(targets, weights, fr.internal(H[:, :3]), T)
-        goal = (W, np.vstack([views, lie.matrix_from_quat(H[:, 3:])[:, :, 2]]), p)
+    tour_weights, goal = camera.with_flown(fl, H, T)
 
     def prepare(seed):
         robots, z0 = [], []
@@ -168,7 +163,7 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     if H is None:
         scored = (P, R) if A > 1 else (P[0], R[0])
     else:  # all that was flown: the history, then the new poses
-        scored = np.vstack([H[:, :3], P[0]]), np.concatenate([lie.matrix_from_quat(H[:, 3:]), R[0]])
+        scored = camera.flown_poses(H, P[0], R[0])
     metrics = {**camera.flight_metrics(problem, fl, *scored),
                "max_turn": float(turns.max()), "max_turn_bound": cam.turn,
                **solver_metrics(problem, res, verdict, rounds, seconds)}

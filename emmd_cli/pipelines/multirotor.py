@@ -223,12 +223,14 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     A, T, g = problem.agents, problem.horizon, problem.gimbal
     t0 = time.perf_counter()
     fl = _flight(problem)
-    fr, weights, targets, views, starts = fl.frame, fl.weights, fl.targets, fl.seen_from.views, fl.starts
+    fr, targets, views, starts = fl.frame, fl.targets, fl.seen_from.views, fl.starts
+    H = problem.history  # --flown: the poses flown before the fixed start (h, 7), or None
+    tour_weights, goal = camera.with_flown(fl, H, T)
 
     def prepare(seed):
         robots = [_robot(problem, fr, None if starts is None else starts[a]) for a in range(A)]
-        z0 = _initial_fleet(problem, fr, robots, targets, views, weights, starts, seed)
-        obj = camera.objective(targets, views, weights, 1.0, problem.camera, problem.solver.time_limit)
+        z0 = _initial_fleet(problem, fr, robots, targets, views, tour_weights, starts, seed)
+        obj = camera.objective(*goal, 1.0, problem.camera, problem.solver.time_limit)
         if A == 1:
             return restarts.Start(robots[0], lambda f: emmd_cost(robots[0], obj, T), z0[0])
         fleet = FleetRobot(robots, problem.camera.min_separation / fr.scale, margin=robots[0].accel / 4.0)
@@ -264,10 +266,17 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     motion = {k: (max(m[k] for m in per) if k.startswith("max_") else per[0][k]) for k in per[0]}
     motion["gimbal_pitch_range"] = [min(m["gimbal_pitch_range"][0] for m in per),
                                     max(m["gimbal_pitch_range"][1] for m in per)]
-    metrics = {**camera.flight_metrics(problem, fl, P, R, V), **motion,
-               **solver_metrics(problem, res, verdict_, rounds, seconds)}
+    if H is None:
+        scored = camera.flight_metrics(problem, fl, P, R, V)
+    else:  # all that was flown (the flown part's curves not rebuilt: zones' room at the waypoints and chords)
+        scored = camera.flight_metrics(problem, fl, *camera.flown_poses(H, P[0], R[0]))
+    metrics = {**scored, **motion, **solver_metrics(problem, res, verdict_, rounds, seconds)}
     if A > 1:
         metrics.update(separation_metrics(P, problem.camera.min_separation))
     traj = Trajectory("multirotor", np.concatenate([P, lie.quat_from_matrix(R)], axis=2), dt=problem.dt, velocities=V,
                       gimbal=np.stack([gimbal.wrap(yaw), pitch], axis=2))
+    if H is not None:  # the new steps after the last flown pose (the plan's fixed first, at rest)
+        metrics.update(history_steps=len(H) + 1, new_steps=T - 1)
+        traj = Trajectory("multirotor", traj.states[:, 1:], dt=problem.dt, velocities=V[:, 1:],
+                          gimbal=traj.gimbal[:, 1:], t0=(len(H) + 1) * problem.dt)
     return Plan(trajectory=traj, problem=problem, metrics=metrics, config=problem.config())

@@ -22,6 +22,7 @@ from emmd_cli.compress import compress
 from emmd_cli.domains.load import load_input
 from emmd_cli.errors import InputError, positive
 from emmd_cli.exchange.readers import load_trajectory
+from emmd_cli.geometry import gimbal
 from emmd_cli.geometry.lie import matrix_from_quat
 from emmd_cli.geometry.airspace import from_spec
 from emmd_cli.initial import auto_bandwidth, moment_bandwidth
@@ -123,7 +124,7 @@ def build_problem(req: PlanRequest) -> PlanProblem:
     check_memory(horizon, agents, len(samples.targets), samples.domain.dim)
     history = None
     if flown is not None:
-        width = samples.domain.dim + (4 if req.robot == "drone" else 0)  # a drone's poses: x, y, z, qw, qx, qy, qz
+        width = samples.domain.dim + (4 if req.robot in CAMERA_FLOWN else 0)  # poses: x, y, z, qw, qx, qy, qz
         if flown.shape[1] != width:
             raise InputError(f"--flown: the flown trajectory is {flown.shape[1] - width + samples.domain.dim}-D but "
                              f"the domain is {samples.domain.dim}-D")
@@ -146,10 +147,12 @@ def build_problem(req: PlanRequest) -> PlanProblem:
     if flown is not None and spec.robot.start is not None:
         raise InputError("--flown continues from the last flown state: drop robot.start from the spec")
     problem = pipeline(req.robot).build(problem, spec, req)
-    if flown is not None:  # the plan's fixed start: the last flown state (a drone's position and rotation)
+    if flown is not None:  # the plan's fixed start: the last flown state (a camera's position and rotation)
         problem = replace(problem, start=flown[-1:, :samples.domain.dim].copy())
         if req.robot == "drone":
             problem = replace(problem, camera=replace(problem.camera, start_rotation=matrix_from_quat(flown[-1, 3:])))
+        elif req.robot == "multirotor":
+            problem = replace(problem, gimbal=_resumed_gimbal(problem.gimbal, flown[-1, 3:]))
     problem = replace(problem, sorties=_sorties(req, problem))
     return replace(problem, seconds={"load": t_load - t0, "prepare": time.perf_counter() - t_load})
 
@@ -176,21 +179,43 @@ def _bandwidth(req: PlanRequest, spec, samples, extent: float, n: int) -> float:
     return sigma
 
 
+CAMERA_FLOWN = ("drone", "multirotor")  # camera robots --flown resumes (their states: poses)
+AT_REST = 1e-3  # a multirotor's log must end slower than this share of its fastest speed: it resumes at rest
+
+
 def _flown(req: PlanRequest, agents: int) -> np.ndarray | None:
-    """The positions (H, d) of the ``--flown`` trajectory (any trajectory emmd reads), or None."""
+    """The states (H, w) of the ``--flown`` trajectory (any trajectory emmd reads): a point robot's positions,
+    a camera robot's poses x, y, z, qw, qx, qy, qz; or None."""
     if req.flown is None:
         return None
-    if req.robot not in ("point", "drone") or agents != 1:
-        raise InputError("--flown resumes one point robot or one drone so far (--agents 1)")
+    if req.robot not in ("point", *CAMERA_FLOWN) or agents != 1:
+        raise InputError("--flown resumes one point robot, drone or multirotor so far (--agents 1)")
     if (req.dynamics or "kinematic") != "kinematic":
         raise InputError("--flown resumes the kinematic point robot so far (its velocity is not carried over)")
-    if req.robot == "drone" and req.kernel == "se3":
-        raise InputError("--flown resumes a drone planned with the pose kernel (--kernel pose) so far")
+    if req.robot in CAMERA_FLOWN and req.kernel == "se3":
+        raise InputError(f"--flown resumes a {req.robot} planned with the pose kernel (--kernel pose) so far")
     traj, _ = load_trajectory(req.flown, req.flown_frame, req.dt or 1.0)
     if traj.kind != req.robot or traj.agents != 1:
         raise InputError(f"--flown {req.flown}: a {req.robot}'s trajectory of one agent is needed, got "
                          f"{traj.agents} x {traj.kind}")
-    return np.asarray(traj.states[0], dtype=float)  # a drone's: positions and quaternions qw, qx, qy, qz
+    if req.robot == "multirotor":  # it resumes hovering where the log ends (as after a pause or an abort)
+        v = 0.0 if traj.velocities is None else float(np.linalg.norm(traj.velocities[0, -1]))
+        if v > AT_REST * max(1.0, float(np.max(np.linalg.norm(traj.velocities[0], axis=1)))):
+            raise InputError(f"--flown {req.flown}: the multirotor's log ends moving at {v:.4g} per second; it "
+                             "resumes at rest (plan the flown part without end_free)")
+    return np.asarray(traj.states[0], dtype=float)
+
+
+def _resumed_gimbal(g, q: np.ndarray):
+    """The gimbal options with the start angles of the last flown camera rotation (unit quaternion q)."""
+    R = matrix_from_quat(q)
+    yaw = float(np.arctan2(R[0, 0], -R[1, 0]))  # from the level x axis (sin yaw, -cos yaw, 0): any pitch
+    pitch = float(gimbal.yaw_pitch(R[:, 2])[1])
+    lo, hi = g.pitch_range
+    if not lo - 1e-9 <= pitch <= hi + 1e-9:
+        raise InputError(f"--flown: the last camera pitch {np.degrees(pitch):.4g} degrees is outside the gimbal's "
+                         f"range {np.degrees(lo):g} to {np.degrees(hi):g}")
+    return replace(g, start_angles=(yaw, float(np.clip(pitch, lo, hi))))
 
 
 def _sorties(req: PlanRequest, problem: PlanProblem):

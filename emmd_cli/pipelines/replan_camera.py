@@ -21,7 +21,6 @@ import numpy as np
 from emmd_cli.errors import InputError
 from emmd_cli.geometry import lie
 from emmd_cli.pipelines import camera, drone
-from emmd_cli.pipelines.point import uncovered, with_history
 from emmd_cli.pipelines.replan import WINDOW_ITER, Window, parsed, retraced, shifted
 from emmd_cli.pipelines.types import PlanProblem
 from emmd_cli.robots.drone import DroneRobot
@@ -79,16 +78,10 @@ class DroneReplanner:
             self._R[0] = self.start_rotation
 
     def _goal(self) -> tuple:
-        """Targets, views and weights of the window's objective: the viewpoints with the history but its last
-        pose (the window's fixed first) as fixed points of the average."""
-        fl, n = self.flight, self.window + 1
+        """The window's initial-tour weights and objective goal: the viewpoints, with the history but its last
+        pose (the window's fixed first) as fixed points of the average (:func:`camera.with_flown`)."""
         H = self.history[:-1] if self.start is not None and len(self.history) else self.history
-        if not len(H):
-            return fl.targets, fl.seen_from.views, fl.weights, fl.weights
-        Hp = fl.frame.internal(H[:, :3])
-        W, p = with_history(fl.targets, fl.weights, Hp, n)
-        views = np.vstack([fl.seen_from.views, lie.matrix_from_quat(H[:, 3:])[:, :, 2]])
-        return W, views, p, uncovered(fl.targets, fl.weights, Hp, 1.0, n)
+        return camera.with_flown(self.flight, H, self.window + 1)
 
     def plan(self, deadline_ms: float | None = None) -> Window:
         """The next window from the last executed pose (warm-started), its exact verdict and the MMD^2 of
@@ -96,7 +89,7 @@ class DroneReplanner:
         t0 = time.perf_counter()
         problem, fl = self.problem, self.flight
         fr, cam, n = fl.frame, problem.camera, self.window + 1
-        W, views, p, tour = self._goal()
+        tour, goal = self._goal()
         start_p = None if self.start is None else fr.internal(self.start)
         first = self._P is None
         if first:  # the first window from scratch (its tour where the history, if any, left gaps)
@@ -110,7 +103,7 @@ class DroneReplanner:
                            clearance=fr.clearance, surface=fr.surface.copy(), smooth_p=problem.solver.smoothness,
                            smooth_r=problem.solver.smoothness, room=camera.room(problem, fr),
                            room_margin=ROOM_MARGIN * problem.step / fr.scale)
-        obj = camera.objective(W, views, p, 1.0, cam)
+        obj = camera.objective(*goal, 1.0, cam)
         settings = replace(problem.solver, max_iter=problem.solver.max_iter if first else self.iterations,
                            deadline=None if deadline_ms is None else time.monotonic() + deadline_ms / 1000.0)
         res = optimize(robot, lambda f: emmd_cost(robot, obj, n), robot.pack(P0, np.zeros_like(P0)), settings)

@@ -75,7 +75,8 @@ def test_resume_continues_the_flown_trajectory(tmp_path):
 
 
 @pytest.mark.parametrize("extra,needle", [(["--robot", "drone"], "a drone's trajectory"),
-                                          (["--robot", "multirotor"], "one point robot or one drone"),
+                                          (["--robot", "multirotor"], "a multirotor's trajectory"),
+                                          (["--robot", "panda"], "point robot, drone or multirotor"),
                                           (["--robot", "drone", "--kernel", "se3"], "pose kernel"),
                                           (["--dynamics", "unicycle"], "kinematic"),
                                           (["--flown-missing"], "not found")])
@@ -136,6 +137,38 @@ def test_a_drone_resumes_from_its_last_pose(tmp_path):
     both.write_text(first.read_text() + "".join(second.read_text().splitlines(True)[1:]))
     e = json.loads(run("evaluate", both, "bunny", "--count", "600", "--bandwidth", m["bandwidth"], "--json").stdout)
     assert e["mmd2"] == pytest.approx(m["mmd2"], rel=1e-3)
+
+
+def test_a_multirotor_resumes_at_rest_from_its_last_pose(tmp_path):
+    """A multirotor resumes hovering at the last flown pose: its yaw and pitch there, every bound kept from it
+    (speed, yaw and pitch rates across the seam), t continuing; a log that ends moving is refused."""
+    first, second = tmp_path / "a.csv", tmp_path / "b.csv"
+    base = ["wind_turbine", "--robot", "multirotor", "-T", "15", "-M", "300", "-q", "--json"]
+    m1 = json.loads(run("plan", *base, "-o", first).stdout)
+    r = run("plan", *base, "--flown", first, "-o", second)
+    assert r.exit_code == 0, r.output
+    m = json.loads(r.stdout)
+    assert m1["feasible"] and m["feasible"] and m["history_steps"] == 15 and m["new_steps"] == 15
+    header = first.read_text().splitlines()[0].split(",")
+    a = np.loadtxt(first, delimiter=",", skiprows=1)
+    b = np.loadtxt(second, delimiter=",", skiprows=1)
+    col = {k: i for i, k in enumerate(header)}
+    assert np.allclose(b[:, 0], 15 + np.arange(15))
+    seam = np.vstack([a[-1:], b])
+    speed = np.linalg.norm(seam[:, [col["vx"], col["vy"]]], axis=1)
+    assert np.allclose(a[-1, [col["vx"], col["vy"], col["vz"]]], 0.0, atol=1e-9)  # it was at rest there
+    assert speed.max() <= m["max_speed_bound"] * (1 + 1e-3)
+    yaw = np.unwrap(seam[:, col["yaw"]])
+    assert np.abs(np.diff(yaw)).max() <= m["max_yaw_rate_bound"] * (1 + 1e-3)
+    assert np.abs(np.diff(seam[:, col["gimbal_pitch"]])).max() <= m["max_pitch_rate_bound"] * (1 + 1e-3)
+    assert m["seen_area_share"] > m1["seen_area_share"]
+    moving = tmp_path / "moving.csv"
+    lines = first.read_text().splitlines()
+    last = lines[-1].split(",")
+    last[col["vx"]] = "3.0"
+    moving.write_text("\n".join(lines[:-1] + [",".join(last)]) + "\n")
+    r = run("plan", *base, "--flown", moving, "-o", tmp_path / "c.csv")
+    assert r.exit_code == 2 and "ends moving" in r.output
 
 
 def test_resume_refuses_another_dimension(tmp_path):
