@@ -35,6 +35,11 @@ here in NumPy against the true utility on a 50 x 50 grid with the clairvoyant pl
 steps within two sigmas of the hot spot (the utility's own share there is reported beside it). No target in the
 issue: reported.
 
+Drone resume: the same comparison for one drone on the bunny at half the length (a T=50 plan, then ``--robot drone
+--flown`` it and plan 50 more, against one T=100 plan and against the T=50 plan joined to an independent one),
+scored by ``emmd evaluate`` on 20,000 samples of seed 999 with the T=100 plan's bandwidth: the seen share with
+occlusion of all 100 cameras, and the MMD^2. No target in the issue: reported.
+
 Figure ``benchmarks/results/online.png``: coverage over time, the MMD^2 of the first t steps of each 200-step
 trajectory of seed 0 against 5,000 of the dense samples (NumPy), the drift's windowed MMD^2 window by window,
 and the serve loop's round trips.
@@ -145,6 +150,25 @@ def reveal(seed: int, d: Path) -> dict:
     return out
 
 
+def drone_resume(seed: int, d: Path) -> dict:
+    """A drone's plan resumed (--flown) against one plan of the whole length and two joined plans."""
+    f, r, s, o = (d / f"drone_{name}{seed}.csv" for name in ("first", "resumed", "single", "other"))
+    base = ("bunny", "--robot", "drone", "--json", "-q")
+    emmd("plan", *base, "-T", 50, "--seed", seed, "-o", f)
+    m_res = emmd("plan", *base, "-T", 50, "--seed", seed, "--flown", f, "-o", r)
+    m_single = emmd("plan", *base, "-T", 100, "--seed", seed, "-o", s)
+    emmd("plan", *base, "-T", 50, "--seed", seed + 100, "-o", o)
+    plans = {"resumed": joined(f, r, d / f"drone_fr{seed}.csv"), "single": s, "joined": joined(f, o, d / f"drone_fo{seed}.csv")}
+    scores = {name: emmd("evaluate", path, "bunny", "--count", 20000, "--seed", 999, "--bandwidth",
+                         m_single["bandwidth"], "--json") for name, path in plans.items()}
+    out = {"seed": seed, "resumed_feasible": m_res["feasible"], "resumed_solve_seconds": m_res["solve_seconds"],
+           **{name: {"seen_area_share": e["seen_area_share"], "mmd2": e["mmd2"]} for name, e in scores.items()}}
+    for key in ("seen_area_share", "mmd2"):
+        out[f"{key}_resumed_over_single"] = out["resumed"][key] / out["single"][key]
+        out[f"{key}_resumed_over_joined"] = out["resumed"][key] / out["joined"][key]
+    return out
+
+
 def serve_times(seed: int) -> dict:
     """Round trips (ms) of the serve loop's messages, and its answers' feasibility."""
     launch, env = launcher(ROOT)
@@ -247,12 +271,19 @@ def main() -> None:
     for key in ("replanned_over_clairvoyant", "blind_over_clairvoyant"):
         summary[f"reveal_{key}"] = statistics.median(r[key] for r in reveals)
     summary["reveal_all_feasible"] = all(r["all_feasible"] for r in reveals)
+    with tempfile.TemporaryDirectory() as tmp:
+        drones = [drone_resume(seed, Path(tmp)) for seed in range(args.seeds)]
+    for key in ("seen_area_share", "mmd2"):
+        for other in ("single", "joined"):
+            name = f"{key}_resumed_over_{other}"
+            summary[f"drone_{name}"] = statistics.median(r[name] for r in drones)
+    summary["drone_resumed_all_feasible"] = all(r["resumed_feasible"] for r in drones)
     serve = [serve_times(seed) for seed in range(args.seeds)]
     summary["serve_median_ms_after_first"] = statistics.median(s["median_ms_after_first"] for s in serve)
     summary["serve_infeasible_windows"] = sum(s["infeasible"] for s in serve)
     figure(curves, drifts[0], serve[0], ROOT / "benchmarks" / "results" / "online.png")
     emit("online", {"commit": short_commit(), "settings": vars(args), "summary": summary, "runs": runs,
-                    "serve": serve, "drift": drifts, "reveal": reveals})
+                    "serve": serve, "drift": drifts, "reveal": reveals, "drone_resume": drones})
 
 
 if __name__ == "__main__":
