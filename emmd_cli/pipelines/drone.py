@@ -76,7 +76,7 @@ def limit_turns(R: np.ndarray, turn: float) -> np.ndarray:
 
 
 def initial_poses(problem: PlanProblem, fr: camera.CameraFrame, targets: np.ndarray, views: np.ndarray,
-             weights: np.ndarray, starts, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
+                  weights: np.ndarray, starts, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
     """Every agent's initial positions (T, 3) and rotations (T, 3, 3), internal units, from tour seed ``seed``
     (spread targets shared out among the agents), through the ``targets`` (internal units) looking along
     ``views``."""

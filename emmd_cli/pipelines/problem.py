@@ -84,6 +84,7 @@ def exclude(samples, airspace):
     allowed = airspace.allowed(samples.targets)
     if not np.any(allowed & (samples.weights > 0)):
         raise InputError("the keep-out zones and the geofence exclude every sample: nothing is left to cover")
+
     def masked(w):
         w = np.where(allowed, w, 0.0)
         return w / w.sum() if w.sum() > 0 else np.where(allowed, 1.0, 0.0) / allowed.sum()
@@ -199,8 +200,9 @@ def _flown(req: PlanRequest, agents: int) -> np.ndarray | None:
         raise InputError(f"--flown {req.flown}: a {req.robot}'s trajectory of one agent is needed, got "
                          f"{traj.agents} x {traj.kind}")
     if req.robot == "multirotor":  # it resumes hovering where the log ends (as after a pause or an abort)
-        v = 0.0 if traj.velocities is None else float(np.linalg.norm(traj.velocities[0, -1]))
-        if v > AT_REST * max(1.0, float(np.max(np.linalg.norm(traj.velocities[0], axis=1)))):
+        speeds = np.zeros(1) if traj.velocities is None else np.linalg.norm(traj.velocities[0], axis=1)
+        v = float(speeds[-1])
+        if v > AT_REST * float(speeds.max()):
             raise InputError(f"--flown {req.flown}: the multirotor's log ends moving at {v:.4g} per second; it "
                              "resumes at rest (plan the flown part without end_free)")
     return np.asarray(traj.states[0], dtype=float)

@@ -61,9 +61,10 @@ def shifted(Z: np.ndarray, k: int, start: np.ndarray) -> np.ndarray:
 
 def within_steps(Z: np.ndarray, robot) -> np.ndarray:
     """Z (n, d) (internal units) with every step longer than the bound shortened to it along its direction and
-    the rest of the path carried along (one pass from the first state, the start where it is fixed), then clipped into the box bounds
-    (a projection onto a box lengthens no step): the step and box bounds hold exactly, the path moves by the
-    sum of the excesses. The replanner's cheap repair of the few per cent a warm-started window overshoots."""
+    the rest of the path carried along (one pass from the first state, the start where it is fixed), then
+    clipped into the box bounds (a projection onto a box lengthens no step): the step and box bounds hold
+    exactly, the path moves by the sum of the excesses. The replanner's cheap repair of the few per cent a
+    warm-started window overshoots."""
     if robot.start is not None:
         Z = np.vstack([robot.start[:1], Z[1:]])
     D = np.diff(Z, axis=0)
@@ -195,7 +196,8 @@ class Replanner:
             self.start = states[-1].copy()
             if self._z is not None:  # the previous window shifted by what was executed
                 k = min(len(states), self.window)
-                self._z = shifted(self._z.reshape(-1, self.dim), k, (self.start - self._setup.centre) / self._setup.scale).ravel()
+                start = (self.start - self._setup.centre) / self._setup.scale
+                self._z = shifted(self._z.reshape(-1, self.dim), k, start).ravel()
                 if self._multipliers is not None:
                     self._multipliers = shifted_multipliers(self._multipliers, k, self._setup.robot)
 
