@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import replace
+from itertools import combinations
 
 import numpy as np
 
@@ -39,10 +40,12 @@ from emmd_cli.pipelines.point import airspace_metrics
 from emmd_cli.pipelines.report import solver_metrics
 from emmd_cli.pipelines.types import PandaOptions, Plan, PlanProblem
 from emmd_cli.solver.restoration import restore
+from emmd_cli.robots.arm_links import closest_links, reach_after, skeleton
+from emmd_cli.robots.fleet import ArmFleet
 from emmd_cli.robots.panda import Q_MAX, Q_MIN, READY, PandaRobot
 from emmd_cli.robots.room import ROOM_MARGIN
 from emmd_cli.trajectory import Trajectory
-from emmd_cli.solver.verdict import check_finite, check_fixed, check_joints
+from emmd_cli.solver.verdict import check_arm_separation, check_finite, check_fixed, check_joints, merge
 
 MAX_CAMERA_OFFSET = 1.0  # metres from the flange: beyond, no camera pose of the arm is near the object
 REACH = 1.1  # metres from the shoulder (0, 0, 0.333): beyond this no camera pose is reachable
@@ -58,6 +61,8 @@ LOOK_MISS = 0.25       # a viewpoint counts as reached within this share of the 
 LOOK_ANGLE = 0.5       # ... and this many radians of the viewing direction
 LOOK_MARGIN = 0.05     # radians kept from the joint limits by the sweeps
 SWEEP_BUDGET = 0.9     # share of the horizon's joint-velocity budget a sweep uses
+ARM_SEPARATION = 0.2   # metres between two arms' skeletons by default: about two links' radii
+SEPARATION_MARGIN = 0.05  # the solver keeps this share more than the separation (the verdict decides exactly)
 
 
 def _look(q: np.ndarray, target: np.ndarray, view: np.ndarray, tool: np.ndarray, lo, hi):
@@ -113,25 +118,28 @@ def _sweep(problem: PlanProblem, fr: camera.CameraFrame, weights: np.ndarray, ro
     order = _spread_from(fr.targets, spread_points(fr.targets, weights, T, rng), rng)[:max(2, T // 2)]
     rank = np.empty(len(fr.targets), dtype=int)
     rank[order] = np.arange(len(order))  # farthest-point rank: the last are dropped first
-    start_p = robot.poses(np.tile(arm.joint_start, T))[0][0]
+    start_p = robot.poses(np.tile(robot.start, T))[0][0]
     P = fr.targets[order]
     idx = order[open_tour(P, int(np.argmin(np.sum((P - start_p) ** 2, axis=1))), blocked)]
-    nodes, q = [], arm.joint_start
-    for j in idx:  # viewpoints the arm reaches (from the last one reached)
-        q_j, miss, angle = _look(q, problem.targets[j], fr.views[j], arm.tool, lo, hi)
+    nodes, q = [], robot.start
+    for j in idx:  # viewpoints the arm reaches (from the last one reached), in its base's frame
+        target, view = problem.targets[j], fr.views[j]
+        if robot.base is not None:
+            target, view = robot.base[:3, :3].T @ (target - robot.base[:3, 3]), robot.base[:3, :3].T @ view
+        q_j, miss, angle = _look(q, target, view, arm.tool, lo, hi)
         if miss <= LOOK_MISS * problem.standoff and angle <= LOOK_ANGLE:
             nodes.append((rank[j], q_j))
             q = q_j
     budget = SWEEP_BUDGET * (T - 1)
     while True:
         end = [] if arm.joint_end is None else [arm.joint_end]
-        path = np.array([arm.joint_start] + [q for _, q in nodes] + end)
+        path = np.array([robot.start] + [q for _, q in nodes] + end)
         s = np.concatenate([[0.0], np.cumsum(np.max(np.abs(np.diff(path, axis=0)) / robot.vstep, axis=1))])
         if s[-1] <= budget or len(nodes) <= 1:
             break
         del nodes[max(range(len(nodes)), key=lambda i: nodes[i][0])]  # the least spread viewpoint
     if len(path) == 1:
-        return np.tile(arm.joint_start, (T, 1))
+        return np.tile(robot.start, (T, 1))
     t = np.linspace(0.0, min(s[-1], budget), T)  # a single viewpoint too far: as far as the budget goes
     return np.stack([np.interp(t, s, path[:, i]) for i in range(7)], axis=1)
 
@@ -150,21 +158,67 @@ def _joints(value, what: str, default: np.ndarray | None) -> np.ndarray | None:
         raise InputError(f"robot.{what}: joint {bad + 1} = {q[bad]:g} rad is outside [{Q_MIN[bad]:g}, {Q_MAX[bad]:g}]")
     return q
 
-check_request = camera.check_request  # what a camera robot needs of the request
+def check_request(req, agents: int) -> None:
+    """A camera robot's request (several arms that share a workspace: a fleet with its bases)."""
+    camera.check_request(req, agents, fleets=True)
+
+
+def _pose(value, what: str) -> np.ndarray:
+    """A 4 x 4 pose from x, y, z, qw, qx, qy, qz (metres; the quaternion normalized)."""
+    v = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(v)) or np.linalg.norm(v[3:]) < 1e-12:
+        raise InputError(f"{what}: give x, y, z, qw, qx, qy, qz with a non-zero quaternion, finite")
+    out = np.eye(4)
+    out[:3, :3], out[:3, 3] = lie.matrix_from_quat(v[3:] / np.linalg.norm(v[3:])), v[:3]
+    return out
+
+
+def _fleet(problem: PlanProblem, spec, req, tool: np.ndarray, cam):
+    """A fleet's bases (A, 4, 4), joint starts (A, 7) and camera options with its separation (default
+    ARM_SEPARATION); every two arms' skeletons at the starts at least that apart (else InputError)."""
+    A, r = problem.agents, spec.robot
+    if r.bases is None or len(r.bases) != A:
+        raise InputError(f"a fleet of {A} arms needs robot.bases: one base pose x, y, z, qw, qx, qy, qz per arm "
+                         "(in the frame robot.object_pose places the object in)")
+    if r.end is not None:
+        raise InputError("robot.end: a fleet of arms has no fixed end configuration")
+    bases = np.stack([_pose(b, f"robot.bases[{i}]") for i, b in enumerate(r.bases)])
+    rows = r.start if r.start is not None and np.ndim(r.start) == 2 else [r.start] * A
+    if len(rows) != A:
+        raise InputError(f"robot.start: give 7 joint angles for every arm, or one row per arm ({A})")
+    starts = np.stack([_joints(q, "start", READY) for q in rows])
+    given = req.min_separation is not None or r.min_separation is not None
+    cam = replace(cam, min_separation=cam.min_separation if given else ARM_SEPARATION)
+    world = [skeleton(q[None], tool, with_jacobian=False)[0] @ b[:3, :3].T + b[:3, 3] for q, b in zip(starts, bases)]
+    for a, b in combinations(range(A), 2):
+        gap = float(closest_links(world[a], world[b])[0][0])
+        if gap < cam.min_separation:
+            raise InputError(f"robot.start: arms {a} and {b} start {gap:.4g} m apart (their links), closer than "
+                             f"--min-separation {cam.min_separation:g}; move the bases or the starts")
+    return bases, starts, cam
 
 
 def build(problem: PlanProblem, spec, req) -> PlanProblem:
-    """Start / end joint angles (start: the ready pose by default), time step and camera offset."""
+    """Start / end joint angles (start: the ready pose by default), time step and camera offset; a fleet's
+    bases and starts."""
     tool = np.eye(4)
     tool[:3, 3] = spec.robot.camera_offset if spec.robot.camera_offset is not None else defaults.CAMERA_OFFSET
     if not np.all(np.isfinite(tool[:3, 3])) or np.linalg.norm(tool[:3, 3]) > MAX_CAMERA_OFFSET:
         raise InputError(f"robot.camera_offset {tool[:3, 3].tolist()} is out of range: the camera sits at most "
                          f"{MAX_CAMERA_OFFSET:g} m from the flange")
-    arm = PandaOptions(dt=float(req.dt or spec.robot.dt or defaults.DT), joint_start=_joints(spec.robot.start, "start", READY),
-                       joint_end=_joints(spec.robot.end, "end", None), tool=tool)
+    cam = camera.options(problem, spec, req)
+    dt = float(req.dt or spec.robot.dt or defaults.DT)
+    if problem.agents > 1:
+        bases, starts, cam = _fleet(problem, spec, req, tool, cam)
+        arm = PandaOptions(dt=dt, joint_start=starts[0], joint_end=None, tool=tool, bases=bases, joint_starts=starts)
+    else:
+        if spec.robot.bases is not None:
+            raise InputError("robot.bases places the arms of a fleet (--agents N); one arm's base is the frame")
+        arm = PandaOptions(dt=dt, joint_start=_joints(spec.robot.start, "start", READY),
+                           joint_end=_joints(spec.robot.end, "end", None), tool=tool)
     given = req.restarts is not None or spec.solver.restarts is not None
     settings = replace(problem.solver, restarts=problem.solver.restarts if given else RESTARTS)
-    return replace(problem, camera=camera.options(problem, spec, req), panda=arm, solver=settings, dt=arm.dt)
+    return replace(problem, camera=cam, panda=arm, solver=settings, dt=arm.dt)
 
 
 def kernels(problem: PlanProblem) -> tuple[str | None, ...]:
@@ -180,7 +234,9 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     warm_up(*kernels(problem))
     t0 = time.perf_counter()
     fr = camera.frame(problem)
-    reachable = np.linalg.norm(problem.targets - SHOULDER, axis=1) <= REACH
+    arm = problem.panda
+    shoulders = SHOULDER[None] if arm.bases is None else arm.bases[:, :3, :3] @ SHOULDER + arm.bases[:, :3, 3]
+    reachable = np.any(np.linalg.norm(problem.targets[:, None] - shoulders[None], axis=2) <= REACH, axis=1)
     if not reachable.any():
         raise InputError(f"the object lies out of the arm's reach (every target is more than {REACH} m from "
                          "the shoulder); move it closer with robot.object_pose")
@@ -193,39 +249,56 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     seconds = time.perf_counter() - t0
     metrics = {"unreachable_targets": int((~reachable).sum()),
                **solver_metrics(problem, kept, verdict, rounds, seconds)}
-    return _score(problem, fr, kept.start.robot, z, metrics)
+    robot = kept.start.robot
+    if arm.bases is None:
+        return _score(problem, fr, [robot], [z], metrics)
+    links = [r.links(r.joints(za), jacobian=False) * fr.scale + fr.centre for r, za in zip(robot.agents, robot.split(z))]
+    metrics.update(min_separation=float(min(closest_links(links[a], links[b])[0].min()
+                                            for a, b in combinations(range(len(links)), 2))),
+                   min_separation_bound=problem.camera.min_separation)
+    return _score(problem, fr, robot.agents, robot.split(z), metrics)
 
 
-def _robot(problem: PlanProblem, fr: camera.CameraFrame) -> PandaRobot:
-    """The arm in internal units; the zones' room scaled by the step bound (a camera step is seldom longer,
-    so a sixteenth of it at 9 points of a segment keeps the segment clear; the verdict decides exactly)."""
+def _robot(problem: PlanProblem, fr: camera.CameraFrame, index: int = 0) -> PandaRobot:
+    """The arm (a fleet's arm ``index``, on its base) in internal units; the zones' room scaled by the step
+    bound (a camera step is seldom longer, so a sixteenth of it at 9 points of a segment keeps the segment
+    clear; the verdict decides exactly)."""
     arm = problem.panda
     step = problem.step / fr.scale
+    fleet = arm.bases is not None
     return PandaRobot(horizon=problem.horizon, dt=arm.dt, tool=arm.tool, centre=fr.centre, scale=fr.scale,
-                      start=arm.joint_start, end=arm.joint_end, clearance=fr.clearance, surface=fr.surface.copy(),
-                      smoothness=problem.solver.smoothness, room=camera.room(problem, fr),
-                      room_margin=ROOM_MARGIN * step, room_scale=step)
+                      start=arm.joint_starts[index] if fleet else arm.joint_start, end=arm.joint_end,
+                      clearance=fr.clearance, surface=fr.surface.copy(), smoothness=problem.solver.smoothness,
+                      room=camera.room(problem, fr), room_margin=ROOM_MARGIN * step, room_scale=step,
+                      base=arm.bases[index] if fleet else None)
 
 
 def _starts(problem: PlanProblem, fr: camera.CameraFrame, weights: np.ndarray):
     """``prepare(seed) -> Start`` (the first seed holds the arm at its start configuration, the others
     sweep) and the held start's stages (a wide kernel first when the arm starts far from the object)."""
-    cam, arm, T = problem.camera, problem.panda, problem.horizon
-    robot = _robot(problem, fr)
-    z_still = np.tile(arm.joint_start, T)
-    camera.check_start(problem, fr, robot.poses(z_still)[0][0] * fr.scale + fr.centre, "the camera at the start pose")
-    start_distance = float(np.linalg.norm(robot.poses(z_still)[0][0] - fr.targets[weights > 0].mean(axis=0)))
-    wide = max(1.0, start_distance / 3.0)
+    cam, T, A = problem.camera, problem.horizon, problem.agents
+    robots = [_robot(problem, fr, a) for a in range(A)]
+    still = [np.tile(r.start, T) for r in robots]
+    distances = []
+    for a, (r, z) in enumerate(zip(robots, still)):
+        at = r.poses(z)[0][0]
+        camera.check_start(problem, fr, at * fr.scale + fr.centre,
+                           "the camera at the start pose" + (f" (arm {a})" if A > 1 else ""))
+        distances.append(float(np.linalg.norm(at - fr.targets[weights > 0].mean(axis=0))))
+    wide = max(1.0, max(distances) / 3.0)
     stages = (Stage(wide, WIDE_SHARE), Stage(1.0, 1.0 - WIDE_SHARE)) if wide > 1.0 else (Stage(),)
+    separation = 0.0 if A == 1 else problem.camera.min_separation / fr.scale
 
     def prepare(seed):
-        r = _robot(problem, fr)
-        held = seed == problem.solver.seed  # the first start: the arm held at its start configuration
-        z0 = z_still if held else _sweep(problem, fr, weights, r, seed).ravel()
+        rs = [_robot(problem, fr, a) for a in range(A)]
+        held = seed == problem.solver.seed  # the first start: the arms held at their start configurations
+        z0 = [z if held else _sweep(problem, fr, weights, r, seed + 7919 * a).ravel()
+              for a, (r, z) in enumerate(zip(rs, still))]
         own = stages if held else (Stage(),)  # a sweep starts at the object: no wide stage
         obj = {f: camera.objective(fr.targets, fr.views, weights, f, cam, problem.solver.time_limit)
                for f in {1.0, *(st.factor for st in own)}}
-        return restarts.Start(r, lambda f: emmd_cost(r, obj[f], T), z0, stages=own)
+        r = rs[0] if A == 1 else ArmFleet(rs, separation, margin=SEPARATION_MARGIN * separation)
+        return restarts.Start(r, lambda f: emmd_cost(r, obj[f], A * T), z0[0] if A == 1 else r.pack(z0), stages=own)
 
     return prepare, stages
 
@@ -233,44 +306,59 @@ def _starts(problem: PlanProblem, fr: camera.CameraFrame, weights: np.ndarray):
 def _finisher(problem: PlanProblem, fr: camera.CameraFrame):
     """``finish(start, z) -> (z, verdict, rounds)``: the restoration against the exact verdict (joint
     limits exactly, joint velocities, start and end, the camera's clearance along every segment)."""
-    arm, T = problem.panda, problem.horizon
+    arm, T, tol = problem.panda, problem.horizon, problem.solver.tol
 
     def finish(start, z):
-        r = start.robot
+        fleet = start.robot
+        arms = [fleet] if problem.agents == 1 else fleet.agents
+        parts = (lambda z: [z]) if problem.agents == 1 else fleet.split
 
         def verdict_of(z):
-            Q = r.joints(z)
-            checks = [check_finite(Q[None]), check_joints(Q, r.q_min, r.q_max, r.vstep, r.astep),
-                      check_fixed("start", Q[0], arm.joint_start, float(np.min(r.vstep)), 0)]
-            if arm.joint_end is not None:
-                checks.append(check_fixed("end", Q[-1], arm.joint_end, float(np.min(r.vstep)), T - 1))
-            return camera.verdict(problem, fr, r.poses(z)[0] * fr.scale + fr.centre, checks)
+            verdicts = []
+            for a, (r, za) in enumerate(zip(arms, parts(z))):
+                Q = r.joints(za)
+                checks = [check_finite(Q[None]), check_joints(Q, r.q_min, r.q_max, r.vstep, r.astep),
+                          check_fixed("start", Q[0], r.start, float(np.min(r.vstep)), 0, a)]
+                if arm.joint_end is not None:
+                    checks.append(check_fixed("end", Q[-1], arm.joint_end, float(np.min(r.vstep)), T - 1))
+                verdicts.append(camera.verdict(problem, fr, r.poses(za)[0] * fr.scale + fr.centre, checks))
+            if problem.agents == 1:
+                return verdicts[0]
+            skeletons = [lambda Q, r=r: r.links(Q, jacobian=False) * fr.scale + fr.centre for r in arms]
+            apart = check_arm_separation([r.joints(za) for r, za in zip(arms, parts(z))], skeletons,
+                                         [reach_after(arm.tool)] * len(arms), problem.camera.min_separation)
+            return merge(verdicts, apart, tol)
 
-        return restore(r, z, verdict_of, fr.exact(), lambda z: fr.segment_u(r.poses(z)[0]), problem.solver.tol)
+        def segment_u(z):
+            return np.concatenate([fr.segment_u(r.poses(za)[0]) for r, za in zip(arms, parts(z))])
+
+        return restore(fleet, z, verdict_of, fr.exact(), segment_u, tol)
 
     return finish
 
 
-def _score(problem: PlanProblem, fr: camera.CameraFrame, robot: PandaRobot, z: np.ndarray, metrics: dict) -> Plan:
-    """The plan in domain units (joints, then the camera pose) with every metric: the camera robots' scores,
-    the seen shares (:func:`emmd_cli.pipelines.camera.seen_scores`, as the drone's), those of the faces of
-    interest, and the joint-limit and velocity margins."""
-    Q = robot.joints(z)
-    P_int, R = robot.poses(z)
-    P = P_int * fr.scale + fr.centre
-    shares, seen = camera.seen_scores(problem, P, R)
+def _score(problem: PlanProblem, fr: camera.CameraFrame, robots: list, zs: list, metrics: dict) -> Plan:
+    """The plan of every arm in domain units (joints, then the camera pose) with every metric: the camera
+    robots' scores, the seen shares of all cameras (:func:`emmd_cli.pipelines.camera.seen_scores`, as the
+    drone's), those of the faces of interest, and the joint-limit and velocity margins."""
+    Q = np.stack([r.joints(z) for r, z in zip(robots, zs)])
+    poses = [r.poses(z) for r, z in zip(robots, zs)]
+    P = np.stack([p for p, _ in poses]) * fr.scale + fr.centre
+    R = np.stack([r for _, r in poses])
+    shares, seen = camera.seen_scores(problem, P.reshape(-1, 3), R.reshape(-1, 3, 3))
     interest = problem.weights > problem.weights.min() * (1 + 1e-9)
+    robot = robots[0]
     metrics = {
-        **camera.scores(problem, fr, P, R), **shares,
+        **camera.scores(problem, fr, P if len(P) > 1 else P[0], R if len(R) > 1 else R[0]), **shares,
         "seen_share_of_interest": float(seen[interest].mean()) if interest.any() else None,
         "seen_share_elsewhere": float(seen[~interest].mean()) if (~interest).any() and interest.any() else None,
         "joint_limit_margin": float(min(np.min(Q - robot.q_min), np.min(robot.q_max - Q))),
-        "max_velocity_ratio": float(np.max(np.abs(np.diff(Q, axis=0)) / robot.vstep)),
-        "max_acceleration_ratio": float(np.max(np.abs(np.diff(Q, n=2, axis=0)) / robot.astep, initial=0.0)),
+        "max_velocity_ratio": float(np.max(np.abs(np.diff(Q, axis=1)) / robot.vstep)),
+        "max_acceleration_ratio": float(np.max(np.abs(np.diff(Q, n=2, axis=1)) / robot.astep, initial=0.0)),
         **metrics,
     }
     if problem.airspace is not None:
-        metrics.update(airspace_metrics(problem.airspace, P[None]), samples_excluded=problem.samples_excluded)
-    states = np.concatenate([Q, P, lie.quat_from_matrix(R)], axis=1)[None]
+        metrics.update(airspace_metrics(problem.airspace, P), samples_excluded=problem.samples_excluded)
+    states = np.concatenate([Q, P, lie.quat_from_matrix(R.reshape(-1, 3, 3)).reshape(*R.shape[:2], 4)], axis=2)
     return Plan(trajectory=Trajectory("panda", states, dt=problem.dt), problem=problem, metrics=metrics,
                 config=problem.config())

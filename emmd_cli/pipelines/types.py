@@ -87,17 +87,22 @@ class CameraOptions:
 @dataclass(frozen=True)
 class PandaOptions:
     """The arm: dt (seconds per step), joint_start / joint_end (7,) radians (end may be None),
-    tool: 4 x 4 camera frame in the flange frame (metres)."""
+    tool: 4 x 4 camera frame in the flange frame (metres); a fleet's bases (A, 4, 4), each arm's base pose in
+    the world (metres), and joint_starts (A, 7)."""
 
     dt: float
     joint_start: np.ndarray
     joint_end: np.ndarray | None
     tool: np.ndarray
+    bases: np.ndarray | None = None
+    joint_starts: np.ndarray | None = None
 
     def as_dict(self) -> dict:
-        return {"dt": self.dt, "joint_start": self.joint_start.tolist(),
-                "joint_end": None if self.joint_end is None else self.joint_end.tolist(),
-                "tool": self.tool.tolist()}
+        out = {"dt": self.dt, "joint_start": self.joint_start.tolist(),
+               "joint_end": None if self.joint_end is None else self.joint_end.tolist(), "tool": self.tool.tolist()}
+        if self.bases is not None:
+            out.update(bases=self.bases.tolist(), joint_starts=self.joint_starts.tolist())
+        return out
 
 
 @dataclass(frozen=True)

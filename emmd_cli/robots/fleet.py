@@ -18,6 +18,8 @@ from itertools import combinations
 
 import numpy as np
 
+from emmd_cli.robots.arm_links import closest_links
+
 
 def closest_approach(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """For positions A, B (T, d) of two agents at the same times: the least distance (T - 1,) over each step
@@ -185,4 +187,73 @@ class FleetRobot:
             s = self.separation + self.margin
             for a, b in combinations(range(len(P)), 2):
                 v = max(v, float(np.max(1.0 - closest_approach(P[a], P[b])[0] / s)))
+        return float(max(0.0, v))
+
+
+LINK_SUBSTEPS = 4  # an arm fleet's separation is kept at this many configurations per joint step
+
+
+class ArmFleet(FleetRobot):
+    """Arms (:class:`emmd_cli.robots.panda.PandaRobot`, each with its base) in one time average, every two
+    kept ``separation`` (+ ``margin``) apart between their skeletons (:mod:`emmd_cli.robots.arm_links`: the
+    polyline through joint axes, flange and camera) at LINK_SUBSTEPS configurations of every joint step
+    (q_t + k/LINK_SUBSTEPS (q_{t+1} - q_t)) and at the last: the least distance between any two segments,
+    exactly (closest points of segments), its gradient by Danskin's theorem with the closest pair and their
+    parameters held. Constraint, scaled: (s^2 - d^2) / s^2 <= 0. Internal units."""
+
+    def _configurations(self, z):
+        """Each arm's joint angles (T, 7), its sub-step configurations (n, 7) and their weights on q_t and
+        q_{t+1} (n,) with the step index (n,)."""
+        Qs = [a.joints(za) for a, za in zip(self.agents, self.split(z))]
+        T = len(Qs[0])
+        f = np.tile(np.arange(LINK_SUBSTEPS) / LINK_SUBSTEPS, T - 1)
+        t = np.repeat(np.arange(T - 1), LINK_SUBSTEPS)
+        f, t = np.append(f, 0.0), np.append(t, T - 1)  # and the last configuration itself
+        nxt = np.minimum(t + 1, T - 1)
+        return Qs, f, t, nxt, [Q[t] + f[:, None] * (Q[nxt] - Q[t]) for Q in Qs]
+
+    def _pairs(self, z, jacobian: bool):
+        """The configurations (:meth:`_configurations`), each arm's skeleton Jacobians there (with ``jacobian``)
+        and, for every two arms, their closest links there."""
+        Qs, f, t, nxt, C = self._configurations(z)
+        links = [a.links(c, jacobian=jacobian) for a, c in zip(self.agents, C)]
+        X = [x[0] for x in links] if jacobian else links
+        pairs = [(a, b, closest_links(X[a], X[b])) for a, b in combinations(range(len(self.agents)), 2)]
+        return Qs, f, t, nxt, [x[1] for x in links] if jacobian else None, pairs
+
+    def inequality(self, z):
+        values, vjp, zs = self._blocks("inequality", z)
+        if self.separation <= 0:
+            return values, vjp
+        Qs, f, t, nxt, jacobians, pairs = self._pairs(z, jacobian=True)
+        s2 = (self.separation + self.margin) ** 2
+        rows = [(s2 - near[0] ** 2) / s2 for _, _, near in pairs]
+        n_own = len(values)
+
+        def vjp_all(v):
+            out = vjp(v[:n_own])
+            gq = [np.zeros_like(Q) for Q in Qs]
+            k = n_own
+            for (a, b, (dist, i, j, s, u, D)), row in zip(pairs, rows):
+                w = (-2.0 / s2) * v[k:k + len(row)]
+                k += len(row)
+                rng = np.arange(len(row))
+                for arm, seg, par, sign in ((a, i, s, 1.0), (b, j, u, -1.0)):
+                    J = jacobians[arm]
+                    g = sign * w[:, None] * D  # d(-d^2)/d(closest point), scaled
+                    gc = (np.einsum("nkq,nk->nq", J[rng, seg], g * (1.0 - par)[:, None])
+                          + np.einsum("nkq,nk->nq", J[rng, seg + 1], g * par[:, None]))
+                    np.add.at(gq[arm], t, (1.0 - f)[:, None] * gc)
+                    np.add.at(gq[arm], nxt, f[:, None] * gc)
+            parts = [gq_a.ravel() * agent._mask for agent, gq_a in zip(self.agents, gq)]
+            return out + np.concatenate(parts)
+
+        return np.concatenate([values, *rows]), vjp_all
+
+    def violation(self, z) -> float:
+        v = max(a.violation(za) for a, za in zip(self.agents, self.split(z)))
+        if self.separation > 0:
+            s = self.separation + self.margin
+            for *_, near in self._pairs(z, jacobian=False)[-1]:
+                v = max(v, float(np.max(1.0 - near[0] / s)))
         return float(max(0.0, v))

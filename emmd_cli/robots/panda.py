@@ -23,6 +23,7 @@ import numpy as np
 
 from emmd_cli.geometry.clearance import clearance_points, waypoint_gradient
 from emmd_cli.kernels.kinematics import forward
+from emmd_cli.robots.arm_links import skeleton
 from emmd_cli.robots import acceleration_cost
 from emmd_cli.robots.room import add_room_gradient, room_on_segments
 from emmd_cli.solver.problem import no_constraint
@@ -53,6 +54,7 @@ class PandaRobot:
     room: object = None                # keep-out zones and fence: internal X -> (r, grad), or None
     room_margin: float = 0.0           # internal units
     room_scale: float = 1.0            # the internal length the room constraint is scaled by
+    base: np.ndarray | None = None     # 4 x 4 pose of the arm's base in the world (metres); None: the world
 
     def __post_init__(self):
         self.vstep = V_MAX * self.dt
@@ -73,9 +75,25 @@ class PandaRobot:
         if key != self._fk_key:
             P, R, J = forward(self.joints(z), self.tool)
             J = J.copy()
+            if self.base is not None:  # the base's pose: positions, rotations and both Jacobian halves turned
+                Rb, tb = self.base[:3, :3], self.base[:3, 3]
+                P, R = P @ Rb.T + tb, Rb @ R
+                J = np.concatenate([Rb @ J[:, :3], Rb @ J[:, 3:]], axis=1)
             J[:, :3] /= self.scale
             self._fk_key, self._fk = key, ((P - self.centre) / self.scale, R, J)
         return self._fk
+
+    def links(self, Q: np.ndarray, jacobian: bool = True):
+        """The arm's skeleton (:mod:`emmd_cli.robots.arm_links`) at joint angles Q (n, 7): points (n, K, 3) in
+        internal units of the world and their Jacobians (n, K, 3, 7) per radian (only the points without
+        ``jacobian``)."""
+        X, J = skeleton(Q, self.tool, with_jacobian=jacobian)
+        if self.base is not None:
+            Rb, tb = self.base[:3, :3], self.base[:3, 3]
+            X = X @ Rb.T + tb
+            J = None if J is None else np.einsum("ij,tkjq->tkiq", Rb, J)
+        X = (X - self.centre) / self.scale
+        return (X, J / self.scale) if jacobian else X
 
     def poses(self, z):
         """Camera positions (T, 3) in internal units and rotations (T, 3, 3)."""

@@ -30,6 +30,7 @@ from emmd_cli.geometry import lie
 from emmd_cli.geometry.arcs import arcs, sagitta
 from emmd_cli.geometry.spline import curve_points, from_knots
 from emmd_cli.geometry.zones import lowest_on_segments
+from emmd_cli.robots.arm_links import closest_links
 from emmd_cli.robots.fleet import closest_approach
 
 
@@ -246,6 +247,34 @@ def check_separation(P: list[np.ndarray], bound: float, V: list[np.ndarray] | No
             low = low - (np.linalg.norm(np.diff(V[a], axis=0), axis=1)
                          + np.linalg.norm(np.diff(V[b], axis=0), axis=1)) * dt / 8
         out += _records("separation", 1.0 - low / bound, low, bound, a, f"agents {a} and {b}")
+    return out
+
+
+SEPARATION_RESOLUTION = 0.01  # an arm pair's step is cut until its pieces' motion bound is this share of the bound
+MAX_PIECES = 512              # ... into at most this many pieces
+
+
+def check_arm_separation(Qs: list[np.ndarray], skeletons: list, reach: list[np.ndarray],
+                         bound: float) -> list[Violation]:
+    """Every two arms' skeletons (``skeletons[a](Q) -> (n, K, 3)`` points in the world, metres, of joint angles
+    Q (n, 7); :mod:`emmd_cli.robots.arm_links`) at least ``bound`` apart over every joint step, both moving
+    linearly in joint space. Each step is cut into n pieces; at their ends the least segment-to-segment
+    distance is exact, and over a piece no skeleton point moves more than sum_j |dq_j| reach[a][j] / n
+    (``reach_after``), so within it the distance is at least that at its nearer end less half the two arms'
+    bounds: a certified lower bound on the separation along the whole motion. n is chosen so that the pieces'
+    bounds are at most SEPARATION_RESOLUTION x ``bound`` (at most MAX_PIECES)."""
+    out = []
+    if bound <= 0:
+        return out
+    for a, b in combinations(range(len(Qs)), 2):
+        moves = (np.abs(np.diff(Qs[a], axis=0)) @ reach[a]) + (np.abs(np.diff(Qs[b], axis=0)) @ reach[b])  # (T-1,)
+        n = int(np.clip(np.ceil(moves.max(initial=0.0) / (SEPARATION_RESOLUTION * bound)), 1, MAX_PIECES))
+        u = np.arange(n + 1) / n
+        T = len(Qs[a])
+        configs = [(Q[:-1, None] + u[None, :, None] * np.diff(Q, axis=0)[:, None]).reshape(-1, 7) for Q in (Qs[a], Qs[b])]
+        dist = closest_links(skeletons[a](configs[0]), skeletons[b](configs[1]))[0].reshape(T - 1, n + 1)
+        low = np.minimum(dist[:, :-1], dist[:, 1:]).min(axis=1) - 0.5 * moves / n
+        out += _records("separation", 1.0 - low / bound, low, bound, a, f"arms {a} and {b}")
     return out
 
 

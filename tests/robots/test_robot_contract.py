@@ -176,7 +176,20 @@ def panda_zones(rng):
     return robot, z, feasible, obj
 
 
-ROBOTS = {"panda-zones": panda_zones, "drone-zones": drone_zones, "point": point, "point-free": point_free, "point-zones": point_zones, "unicycle": unicycle,
+def panda_fleet(rng):
+    """Two arms facing each other 1 m apart (arm 1's base turned half round), their skeletons kept 0.1 m
+    (2 internal units) apart at the sub-step configurations; feasible: both at the ready pose."""
+    from emmd_cli.robots.fleet import ArmFleet
+
+    (r1, z1, f1, obj), (r2, z2, f2, _) = panda(rng), panda(rng)
+    base = np.diag([-1.0, -1.0, 1.0, 1.0])
+    base[0, 3] = 1.0
+    r2.base = base
+    fleet = ArmFleet([r1, r2], separation=2.0, margin=0.1)
+    return fleet, fleet.pack([z1, z2]), fleet.pack([f1, f2]), obj
+
+
+ROBOTS = {"panda-fleet": panda_fleet, "panda-zones": panda_zones, "drone-zones": drone_zones, "point": point, "point-free": point_free, "point-zones": point_zones, "unicycle": unicycle,
           "unicycle-no-radius": lambda r: unicycle(r, 0.0), "double-integrator": double_integrator,
           "double-integrator-end-free": lambda r: double_integrator(r, True), "drone": drone, "drone-fixed-start": lambda r: drone(r, True),
           "drone-se3": drone_se3, "panda": panda, "multirotor": multirotor,
