@@ -46,6 +46,7 @@ def run(*args):
     return CliRunner().invoke(app, [str(a) for a in args])
 
 
+@pytest.mark.heavy
 def test_two_arms_keep_their_links_apart_along_every_step(tmp_path):
     out = tmp_path / "pair.csv"
     r = run("plan", "--spec", EXAMPLE, "--robot", "panda", "--agents", "2", "-T", "15", "-M", "300", "--json", "-q",
