@@ -220,10 +220,11 @@ class RobotSpec(_Strict):
     length) and ``flip_normals`` apply to drones; a panda's ``start``/``end`` are 7 joint angles
     (radians), ``object_pose`` places the mesh in the robot base frame and ``camera_offset`` puts
     the camera in the flange frame; a fleet of arms (``agents``) gives each arm's base pose in that frame
-    (``bases``, one x,y,z,qw,qx,qy,qz per arm) and one start per arm or one for all. A point robot's ``dynamics`` is ``kinematic`` (a bound on each
-    step) or ``double-integrator`` (``max_speed`` in length/s, ``max_accel`` in length/s^2; at rest at
-    the start when one is given, and at the end unless ``end_free``) or ``unicycle`` (2-D: ``max_speed``,
-    ``max_turn_rate`` in rad/s, ``min_turn_radius``, ``reverse``; ``start`` may be [x, y, heading]). A
+    (``bases``, one x,y,z,qw,qx,qy,qz per arm) and one start per arm or one for all. A point robot's
+    ``dynamics`` is ``kinematic`` (a bound on each step) or ``double-integrator`` (``max_speed`` in
+    length/s, ``max_accel`` in length/s^2; at rest at the start when one is given, and at the end unless
+    ``end_free``) or ``unicycle`` (2-D: ``max_speed``, ``max_turn_rate`` in rad/s, ``min_turn_radius``,
+    ``reverse``; ``start`` may be [x, y, heading]). A
     multirotor takes ``max_speed`` (horizontal), ``max_climb_rate``, ``max_accel``, ``end_free``,
     ``max_yaw_rate`` and ``max_pitch_rate`` (rad/s) and ``gimbal_pitch`` [min, max] in degrees; its
     ``start`` is x, y, z or x, y, z, yaw, pitch (radians).
@@ -247,7 +248,7 @@ class RobotSpec(_Strict):
     max_yaw_rate: float | None = Field(None, gt=0)       # multirotor: radians per second
     max_pitch_rate: float | None = Field(None, gt=0)     # multirotor: gimbal pitch, radians per second
     min_separation: float | None = Field(None, ge=0)     # fleets of drones, multirotors or arms: a length
-    bases: list[Annotated[list[float], Field(min_length=7, max_length=7)]] | None = None  # arm fleets: x,y,z,qw,qx,qy,qz
+    bases: list[Annotated[list[float], Field(min_length=7, max_length=7)]] | None = None  # arm fleets: poses
     gimbal_pitch: Annotated[list[float], Field(min_length=2, max_length=2)] | None = None  # multirotor: degrees
     object_pose: Annotated[list[float], Field(min_length=7, max_length=7)] | None = None  # x,y,z,qw,qx,qy,qz
     camera_offset: Annotated[list[float], Field(min_length=3, max_length=3)] | None = None  # flange frame, metres

@@ -252,7 +252,8 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     robot = kept.start.robot
     if arm.bases is None:
         return _score(problem, fr, [robot], [z], metrics)
-    links = [r.links(r.joints(za), jacobian=False) * fr.scale + fr.centre for r, za in zip(robot.agents, robot.split(z))]
+    links = [r.links(r.joints(za), jacobian=False) * fr.scale + fr.centre
+             for r, za in zip(robot.agents, robot.split(z))]
     metrics.update(min_separation=float(min(closest_links(links[a], links[b])[0].min()
                                             for a, b in combinations(range(len(links)), 2))),
                    min_separation_bound=problem.camera.min_separation)
@@ -305,13 +306,14 @@ def _starts(problem: PlanProblem, fr: camera.CameraFrame, weights: np.ndarray):
 
 def _finisher(problem: PlanProblem, fr: camera.CameraFrame):
     """``finish(start, z) -> (z, verdict, rounds)``: the restoration against the exact verdict (joint
-    limits exactly, joint velocities, start and end, the camera's clearance along every segment)."""
+    limits exactly, joint velocities, start and end, the camera's clearance along every segment; a fleet's
+    separation along every joint step, :func:`emmd_cli.solver.verdict.check_arm_separation`)."""
     arm, T, tol = problem.panda, problem.horizon, problem.solver.tol
 
     def finish(start, z):
-        fleet = start.robot
-        arms = [fleet] if problem.agents == 1 else fleet.agents
-        parts = (lambda z: [z]) if problem.agents == 1 else fleet.split
+        robot = start.robot  # one arm, or an ArmFleet
+        arms = [robot] if problem.agents == 1 else robot.agents
+        parts = (lambda z: [z]) if problem.agents == 1 else robot.split
 
         def verdict_of(z):
             verdicts = []
@@ -332,7 +334,7 @@ def _finisher(problem: PlanProblem, fr: camera.CameraFrame):
         def segment_u(z):
             return np.concatenate([fr.segment_u(r.poses(za)[0]) for r, za in zip(arms, parts(z))])
 
-        return restore(fleet, z, verdict_of, fr.exact(), segment_u, tol)
+        return restore(robot, z, verdict_of, fr.exact(), segment_u, tol)
 
     return finish
 

@@ -271,7 +271,8 @@ def check_arm_separation(Qs: list[np.ndarray], skeletons: list, reach: list[np.n
         n = int(np.clip(np.ceil(moves.max(initial=0.0) / (SEPARATION_RESOLUTION * bound)), 1, MAX_PIECES))
         u = np.arange(n + 1) / n
         T = len(Qs[a])
-        configs = [(Q[:-1, None] + u[None, :, None] * np.diff(Q, axis=0)[:, None]).reshape(-1, 7) for Q in (Qs[a], Qs[b])]
+        configs = [(Q[:-1, None] + u[None, :, None] * np.diff(Q, axis=0)[:, None]).reshape(-1, 7)
+                   for Q in (Qs[a], Qs[b])]
         dist = closest_links(skeletons[a](configs[0]), skeletons[b](configs[1]))[0].reshape(T - 1, n + 1)
         low = np.minimum(dist[:, :-1], dist[:, 1:]).min(axis=1) - 0.5 * moves / n
         out += _records("separation", 1.0 - low / bound, low, bound, a, f"arms {a} and {b}")
