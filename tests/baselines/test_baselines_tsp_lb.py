@@ -266,7 +266,8 @@ def test_tour_time_follows_the_utility():
     assert abs(np.mean(flat.paths[0][:, 0] < 0.5) - 0.5) < 0.05  # a uniform utility: half and half
 
 
-@pytest.mark.parametrize("length", [3.0, 6.0, 10.5])
+@pytest.mark.parametrize("length", [3.0, pytest.param(6.0, marks=pytest.mark.heavy),
+                                    pytest.param(10.5, marks=pytest.mark.heavy)])  # 22 s each: make test-heavy
 def test_spread_tour_time_follows_the_utility(length):
     S, w, share = _two_blobs()
     Y, info = tsp.spread_path(S, w, 300, length, seed=0)

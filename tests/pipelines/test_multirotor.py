@@ -174,6 +174,7 @@ def test_refused_starts(tmp_path, robot_yaml, needle):
             "-o", str(tmp_path / "o.csv")), 2, [needle])
 
 
+@pytest.mark.heavy  # 22 s: make test-heavy
 def test_a_fleet_keeps_apart_along_every_step(tmp_path):
     """Two multirotors in one time average: an agent column, each agent's own start, and every pair at least
     --min-separation apart over every step (closest approach of the chords, recomputed here by sampling)."""
