@@ -8,7 +8,9 @@ starts at the last executed pose (its position and rotation held). A window is w
 one moved on by what was executed (its new tail retracing its last poses), then solved by AL-NCG with the
 final projection and the exact restoration of a drone's plan: the window's verdict is exact (every step and
 turn, the clearance to the triangles at the waypoints and along the chords, zones). The reported MMD^2 is of
-everything executed plus the window, against the normal target poses of every sample (the drone's ``mmd2``).
+everything executed plus the window, against the normal target poses of every sample (the drone's ``mmd2``)
+weighted by the utility as known: a hidden term of the spec (``reveal_radius``) joins it once a camera position
+is executed within its radius (of a gaussian's centre, of a region's box).
 """
 
 from __future__ import annotations
@@ -42,20 +44,30 @@ class DroneReplanner:
             raise InputError("the drone's replanning loop plans one drone")
         if problem.camera.kernel != "pose":
             raise InputError("the drone's replanning loop is built for the pose kernel (--kernel pose) so far")
-        if problem.samples.reveals is not None:
-            raise InputError("hidden utility terms (reveal_radius) are revealed in the point robot's loop so far")
         if window < 1:
             raise InputError(f"--window must be at least 1, got {window}")
         self.window, self.iterations = int(window), int(iterations)
         self.problem = replace(problem, horizon=self.window + 1)
         self.flight = camera.flight(self.problem)  # the viewpoints, once
-        fr = self.flight.frame
         self.history = np.zeros((0, WIDTH))
         self.start = None if problem.start is None else problem.start[0].copy()
         self.start_rotation = problem.camera.start_rotation
         self._P = self._R = None  # the last window's poses, internal units
-        self._scorer = camera.objective(problem.targets, fr.views, problem.weights, problem.sigma, problem.camera)
-        self.revealed: list = []  # hidden utility terms are revealed in the point robot's loop only
+        self.reveals = problem.samples.reveals  # the spec's terms unknown until seen, or None
+        self.known: frozenset[int] = frozenset()  # those revealed so far
+        self.revealed: list[tuple[int, int]] = []  # (term, executed poses when it was revealed)
+        self._know(problem.weights if self.reveals is None else self.reveals.weights(0.0, self.known))
+
+    def _know(self, weights: np.ndarray) -> None:
+        """The world as known: the samples' weights (M,), for the viewpoints planned for (those without one
+        keep zero) and for the reported MMD^2."""
+        problem, fl = self.problem, self.flight
+        usable = np.where(fl.seen_from.usable, weights, 0.0)
+        if usable.sum() <= 0:  # what is known lies only where no viewpoint sees: plan for what can be seen
+            usable = fl.seen_from.usable.astype(float)
+        self.flight = replace(fl, weights=usable / usable.sum())
+        self._scorer = camera.objective(problem.targets, fl.frame.views, weights / weights.sum(), problem.sigma,
+                                        problem.camera)
 
     def execute(self, states: np.ndarray) -> None:
         """Append executed poses (k, 7) to the history; the next window starts at the last of them."""
@@ -70,6 +82,13 @@ class DroneReplanner:
             return
         self.history = np.vstack([self.history, states])
         self.start, self.start_rotation = states[-1, :3].copy(), lie.matrix_from_quat(states[-1, 3:])
+        if self.reveals is not None:  # a hidden term within its radius of a camera position becomes known
+            now = self.problem.dt * (len(self.history) - 1)
+            new = self.reveals.by(states[:, :3], now) - self.known
+            if new:
+                self.known |= new
+                self.revealed += [(j, len(self.history)) for j in sorted(new)]
+                self._know(self.reveals.weights(now, self.known))
         if self._P is not None:  # the last window moved on; its first pose the last executed one
             fr = self.flight.frame
             k = min(len(states), self.window)
@@ -128,7 +147,12 @@ class DroneReplanner:
                       feasible=bool(verdict.feasible))
 
     def message(self, msg: dict) -> dict:
-        """One JSON message in (``executed`` poses, ``deadline_ms``), one answer out."""
+        """One JSON message in (``executed`` poses, ``deadline_ms``), one answer out (with ``revealed``: the
+        spec's hidden terms these poses revealed)."""
         executed, deadline = parsed(msg, WIDTH, ("executed", "deadline_ms"))
+        before = len(self.revealed)
         self.execute(executed)
-        return self.plan(deadline).as_dict()
+        answer = self.plan(deadline).as_dict()
+        if len(self.revealed) > before:
+            answer["revealed"] = [j for j, _ in self.revealed[before:]]
+        return answer

@@ -81,3 +81,25 @@ def test_refusals(tmp_path):
                                     compress=False))
     with pytest.raises(InputError, match="pose kernel"):
         DroneReplanner(se3, 10)
+
+
+def test_a_hidden_hot_spot_joins_the_drones_world_when_a_camera_passes(tmp_path, problem):
+    """A gaussian on the bunny with reveal_radius: left out of the viewpoints' weights until an executed
+    camera position comes within the radius, then weighted (and named in the answer)."""
+    centre = problem.targets[int(np.argmax(problem.targets[:, 1]))]  # the top of the bunny (its stand-off)
+    spec = tmp_path / "hidden.yaml"
+    spec.write_text("utility:\n  - {type: uniform, weight: 0.05}\n"
+                    f"  - {{type: gaussian, center: {centre.tolist()}, sigma: 0.02, weight: 1.0, reveal_radius: 0.03}}\n")
+    hidden = build_problem(PlanRequest(input="bunny", spec=str(spec), robot="drone", horizon=11, samples=400,
+                                       max_iter=100, compress=False))
+    r = DroneReplanner(hidden, 10, iterations=10)
+    before = r.flight.weights.copy()
+    usable = r.flight.seen_from.usable
+    assert np.allclose(before[usable], before[usable][0])  # nothing known: uniform over what can be seen
+    far = centre + np.array([0.0, -0.15, 0.0])
+    answer = r.message({"executed": [[*far, 1, 0, 0, 0]]})
+    assert "revealed" not in answer and r.known == frozenset()
+    answer = r.message({"executed": [[*(centre + [0.0, 0.01, 0.0]), 1, 0, 0, 0]]})
+    assert answer["revealed"] == [1] and r.known == {1}
+    near = np.linalg.norm(hidden.targets - centre, axis=1) < 0.02
+    assert r.flight.weights[near & usable].mean() > 5 * r.flight.weights[~near & usable].mean()
