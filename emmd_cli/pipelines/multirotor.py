@@ -135,6 +135,7 @@ def _robot(problem: PlanProblem, fr: camera.CameraFrame, start_p) -> MultirotorR
                            yaw_step=keep * g.max_yaw_rate * dt, pitch_step=keep * g.max_pitch_rate * dt,
                            pitch_range=(lo, hi), start=start_p,
                            start_angles=None if g.start_angles is None else np.asarray(g.start_angles),
+                           start_velocity=None if g.start_velocity is None else np.asarray(g.start_velocity) / s,
                            end_free=g.end_free, clearance=fr.clearance, surface=fr.surface.copy(),
                            room=camera.room(problem, fr),
                            room_margin=ROOM_MARGIN * float(np.hypot(step, climb)) + accel / 8.0,
@@ -151,7 +152,8 @@ def verdict_of(problem: PlanProblem, fr: camera.CameraFrame, robot: MultirotorRo
               check_accelerations(V, dt, g.max_accel), check_rates("yaw_rate", yaw, g.max_yaw_rate * dt),
               check_rates("pitch_rate", pitch, g.max_pitch_rate * dt),
               check_range("gimbal_pitch", pitch, *g.pitch_range),
-              check_fixed("at rest", V[0] * dt, np.zeros(3), problem.step, 0)]
+              check_fixed("start velocity", V[0] * dt, np.zeros(3) if g.start_velocity is None
+                          else np.asarray(g.start_velocity) * dt, problem.step, 0)]
     if not g.end_free:
         checks.append(check_fixed("at rest", V[-1] * dt, np.zeros(3), problem.step, len(V) - 1))
     if problem.start is not None:
@@ -198,7 +200,7 @@ def _initial_fleet(problem: PlanProblem, fr: camera.CameraFrame, robots: list, t
     for a, robot in enumerate(robots):
         C0 = control_points(P0[a][None])[0]
         if starts is not None:
-            C0[0] = C0[1] = starts[a]
+            C0[0], C0[1] = robot.start_points
         yaw, pitch = initial_angles(views[usable[tree.query(P0[a])[1]]], problem.gimbal, problem.dt)
         out.append(robot.pack(C0, yaw, pitch))
     return out
@@ -275,7 +277,7 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
         metrics.update(separation_metrics(P, problem.camera.min_separation))
     traj = Trajectory("multirotor", np.concatenate([P, lie.quat_from_matrix(R)], axis=2), dt=problem.dt, velocities=V,
                       gimbal=np.stack([gimbal.wrap(yaw), pitch], axis=2))
-    if H is not None:  # the new steps after the last flown pose (the plan's fixed first, at rest)
+    if H is not None:  # the new steps after the last flown pose (the plan's fixed first, at its velocity)
         metrics.update(history_steps=len(H) + 1, new_steps=T - 1)
         traj = Trajectory("multirotor", traj.states[:, 1:], dt=problem.dt, velocities=V[:, 1:],
                           gimbal=traj.gimbal[:, 1:], t0=(len(H) + 1) * problem.dt)

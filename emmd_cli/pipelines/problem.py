@@ -103,7 +103,7 @@ def build_problem(req: PlanRequest) -> PlanProblem:
     if horizon < 2:
         raise InputError("horizon must be at least 2")
     agents = positive("agents", req.agents, True) or spec.robot.agents or 1
-    flown = _flown(req, agents)
+    flown, last_velocity = _flown(req, agents)
     if flown is not None:  # the plan holds the last flown state fixed, then the horizon's new steps
         horizon += 1
     seed = req.seed if req.seed is not None else (spec.sampling.seed or 0)
@@ -153,7 +153,8 @@ def build_problem(req: PlanRequest) -> PlanProblem:
         if req.robot == "drone":
             problem = replace(problem, camera=replace(problem.camera, start_rotation=matrix_from_quat(flown[-1, 3:])))
         elif req.robot == "multirotor":
-            problem = replace(problem, gimbal=_resumed_gimbal(problem.gimbal, flown[-1, 3:]))
+            velocity = np.zeros(3) if last_velocity is None else last_velocity  # it resumes at the log's velocity
+            problem = replace(problem, gimbal=_resumed_gimbal(problem.gimbal, flown[-1, 3:], velocity))
     problem = replace(problem, sorties=_sorties(req, problem))
     return replace(problem, seconds={"load": t_load - t0, "prepare": time.perf_counter() - t_load})
 
@@ -181,14 +182,14 @@ def _bandwidth(req: PlanRequest, spec, samples, extent: float, n: int) -> float:
 
 
 CAMERA_FLOWN = ("drone", "multirotor")  # camera robots --flown resumes (their states: poses)
-AT_REST = 1e-3  # a multirotor's log must end slower than this share of its fastest speed: it resumes at rest
 
 
-def _flown(req: PlanRequest, agents: int) -> np.ndarray | None:
-    """The states (H, w) of the ``--flown`` trajectory (any trajectory emmd reads): a point robot's positions,
-    a camera robot's poses x, y, z, qw, qx, qy, qz; or None."""
+def _flown(req: PlanRequest, agents: int) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The states (H, w) of the ``--flown`` trajectory (any trajectory emmd reads: a point robot's positions,
+    a camera robot's poses x, y, z, qw, qx, qy, qz) and its last velocity (length/s, when it has velocities);
+    (None, None) without one."""
     if req.flown is None:
-        return None
+        return None, None
     if req.robot not in ("point", *CAMERA_FLOWN) or agents != 1:
         raise InputError("--flown resumes one point robot, drone or multirotor so far (--agents 1)")
     if (req.dynamics or "kinematic") != "kinematic":
@@ -199,17 +200,17 @@ def _flown(req: PlanRequest, agents: int) -> np.ndarray | None:
     if traj.kind != req.robot or traj.agents != 1:
         raise InputError(f"--flown {req.flown}: a {req.robot}'s trajectory of one agent is needed, got "
                          f"{traj.agents} x {traj.kind}")
-    if req.robot == "multirotor":  # it resumes hovering where the log ends (as after a pause or an abort)
-        speeds = np.zeros(1) if traj.velocities is None else np.linalg.norm(traj.velocities[0], axis=1)
-        v = float(speeds[-1])
-        if v > AT_REST * float(speeds.max()):
-            raise InputError(f"--flown {req.flown}: the multirotor's log ends moving at {v:.4g} per second; it "
-                             "resumes at rest (plan the flown part without end_free)")
-    return np.asarray(traj.states[0], dtype=float)
+    last = None if traj.velocities is None else np.asarray(traj.velocities[0, -1], dtype=float)
+    return np.asarray(traj.states[0], dtype=float), last
 
 
-def _resumed_gimbal(g, q: np.ndarray):
-    """The gimbal options with the start angles of the last flown camera rotation (unit quaternion q)."""
+def _resumed_gimbal(g, q: np.ndarray, velocity: np.ndarray):
+    """The gimbal options with the start angles of the last flown camera rotation (unit quaternion q) and the
+    last flown velocity (length/s), which must be within the speed and climb bounds."""
+    horizontal, climb = float(np.linalg.norm(velocity[:2])), abs(float(velocity[2]))
+    if horizontal > g.max_speed * (1 + 1e-9) or climb > g.max_climb_rate * (1 + 1e-9):
+        raise InputError(f"--flown: the log ends at {horizontal:.4g} per second horizontally and {climb:.4g} "
+                         f"climbing, beyond --max-speed {g.max_speed:.4g} or --max-climb-rate {g.max_climb_rate:.4g}")
     R = matrix_from_quat(q)
     yaw = float(np.arctan2(R[0, 0], -R[1, 0]))  # from the level x axis (sin yaw, -cos yaw, 0): any pitch
     pitch = float(gimbal.yaw_pitch(R[:, 2])[1])
@@ -217,7 +218,8 @@ def _resumed_gimbal(g, q: np.ndarray):
     if not lo - 1e-9 <= pitch <= hi + 1e-9:
         raise InputError(f"--flown: the last camera pitch {np.degrees(pitch):.4g} degrees is outside the gimbal's "
                          f"range {np.degrees(lo):g} to {np.degrees(hi):g}")
-    return replace(g, start_angles=(yaw, float(np.clip(pitch, lo, hi))))
+    moving = tuple(float(v) for v in velocity) if np.any(velocity) else None
+    return replace(g, start_angles=(yaw, float(np.clip(pitch, lo, hi))), start_velocity=moving)
 
 
 def _sorties(req: PlanRequest, problem: PlanProblem):

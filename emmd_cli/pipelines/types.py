@@ -145,9 +145,11 @@ class GimbalOptions:
     pitch_range: tuple[float, float]
     end_free: bool = False
     start_angles: tuple[float, float] | None = None
+    start_velocity: tuple[float, float, float] | None = None  # length/s at the start (None: at rest)
 
     def as_dict(self) -> dict:
-        return {"dynamics": "multirotor", "max_speed": self.max_speed, "max_climb_rate": self.max_climb_rate,
+        return {"dynamics": "multirotor", "start_velocity": None if self.start_velocity is None else
+                list(self.start_velocity), "max_speed": self.max_speed, "max_climb_rate": self.max_climb_rate,
                 "max_accel": self.max_accel, "max_yaw_rate": self.max_yaw_rate, "max_pitch_rate": self.max_pitch_rate,
                 "gimbal_pitch": [float(np.degrees(a)) for a in self.pitch_range], "end_free": self.end_free,
                 "start_angles": None if self.start_angles is None else list(self.start_angles)}

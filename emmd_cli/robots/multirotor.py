@@ -19,8 +19,8 @@ alpha = acceleration x dt^2, internal; byaw, bpitch radians per step):
   (``segment_u``): each step's piece of curve lies within |a| dt^2 / 8 <= alpha / 8 of its chord, so
   the chord (what a waypoint autopilot flies) and the curve both keep the clearance
 - room: keep-out zones and fence at ROOM_POINTS points of each piece of curve at least ``room_margin``
-- rest: (c_1 - c_0) / l = 0 (held exactly by a fixed start) and (c_T - c_{T-1}) / l = 0 unless
-  ``end_free`` (equalities).
+- rest: (c_1 - c_0) / l = 0 (a fixed start holds c_0 and c_1 exactly: at rest, or at its
+  ``start_velocity``) and (c_T - c_{T-1}) / l = 0 unless ``end_free`` (equalities).
 
 A given start position (and start yaw and pitch) is held fixed: those variables never move.
 Running cost: ``smoothness * (sum |c_{k+1} - c_k|^2 + sum dpsi^2 + sum dtheta^2)``.
@@ -57,7 +57,8 @@ class MultirotorRobot:
     yaw_step: float                   # radians per step
     pitch_step: float                 # radians per step
     pitch_range: tuple[float, float]  # radians
-    start: np.ndarray | None = None   # (3,) internal, held fixed with zero velocity
+    start: np.ndarray | None = None   # (3,) internal, held fixed (at rest, or at ``start_velocity``)
+    start_velocity: np.ndarray | None = None  # (3,) internal units per second at a fixed start (None: at rest)
     start_angles: np.ndarray | None = None  # (yaw, pitch) radians, held fixed
     end_free: bool = False
     clearance: float | None = None
@@ -77,6 +78,13 @@ class MultirotorRobot:
         if self.start_angles is not None:
             mask[3 * (T + 1)] = mask[3 * (T + 1) + T] = 0.0
         self._mask = mask
+
+    @property
+    def start_points(self) -> tuple[np.ndarray, np.ndarray]:
+        """The two fixed control points of a fixed start: c_0, c_1 = start -+ v dt / 2 (v its velocity, 0 at
+        rest), so the first knot is the start and its velocity v."""
+        half = np.zeros(3) if self.start_velocity is None else 0.5 * self.dt * np.asarray(self.start_velocity)
+        return self.start - half, self.start + half
 
     @property
     def sag(self) -> float:
@@ -122,7 +130,10 @@ class MultirotorRobot:
         """The rests and the gimbal range made exact (the solver meets constraints to its tolerance)."""
         C, yaw, pitch = self.split(z)
         C, pitch = C.copy(), np.clip(pitch, *self.pitch_range)
-        C[0] = C[1] = self.start if self.start is not None else 0.5 * (C[0] + C[1])
+        if self.start is not None:
+            C[0], C[1] = self.start_points
+        else:
+            C[0] = C[1] = 0.5 * (C[0] + C[1])
         if not self.end_free:
             C[-2] = C[-1] = 0.5 * (C[-2] + C[-1])
         return self.pack(C, yaw, pitch)

@@ -139,9 +139,25 @@ def test_a_drone_resumes_from_its_last_pose(tmp_path):
     assert e["mmd2"] == pytest.approx(m["mmd2"], rel=1e-3)
 
 
-def test_a_multirotor_resumes_at_rest_from_its_last_pose(tmp_path):
-    """A multirotor resumes hovering at the last flown pose: its yaw and pitch there, every bound kept from it
-    (speed, yaw and pitch rates across the seam), t continuing; a log that ends moving is refused."""
+def _multirotor_seam(first, second, m):
+    """The flown log's last row then the new rows: columns by name; speeds, rates and accelerations across."""
+    header = first.read_text().splitlines()[0].split(",")
+    col = {k: i for i, k in enumerate(header)}
+    a = np.loadtxt(first, delimiter=",", skiprows=1, ndmin=2)
+    b = np.loadtxt(second, delimiter=",", skiprows=1)
+    seam = np.vstack([a[-1:], b])
+    V = seam[:, [col["vx"], col["vy"], col["vz"]]]
+    assert np.linalg.norm(V[:, :2], axis=1).max() <= m["max_speed_bound"] * (1 + 1e-3)
+    assert np.linalg.norm(np.diff(V, axis=0), axis=1).max() <= m["max_accel_bound"] * (1 + 1e-3)  # dt = 1 s
+    assert np.abs(np.diff(np.unwrap(seam[:, col["yaw"]]))).max() <= m["max_yaw_rate_bound"] * (1 + 1e-3)
+    assert np.abs(np.diff(seam[:, col["gimbal_pitch"]])).max() <= m["max_pitch_rate_bound"] * (1 + 1e-3)
+    return a, b, col
+
+
+def test_a_multirotor_resumes_from_its_last_pose_and_velocity(tmp_path):
+    """A multirotor resumes at the last flown pose, with its yaw and gimbal pitch and its velocity there: every
+    bound kept across the seam (speed, acceleration, yaw and pitch rates), t continuing. A log cut while moving
+    (its last velocity not zero) is continued at that velocity; one faster than the bounds is refused."""
     first, second = tmp_path / "a.csv", tmp_path / "b.csv"
     base = ["wind_turbine", "--robot", "multirotor", "-T", "15", "-M", "300", "-q", "--json"]
     m1 = json.loads(run("plan", *base, "-o", first).stdout)
@@ -149,26 +165,23 @@ def test_a_multirotor_resumes_at_rest_from_its_last_pose(tmp_path):
     assert r.exit_code == 0, r.output
     m = json.loads(r.stdout)
     assert m1["feasible"] and m["feasible"] and m["history_steps"] == 15 and m["new_steps"] == 15
-    header = first.read_text().splitlines()[0].split(",")
-    a = np.loadtxt(first, delimiter=",", skiprows=1)
-    b = np.loadtxt(second, delimiter=",", skiprows=1)
-    col = {k: i for i, k in enumerate(header)}
-    assert np.allclose(b[:, 0], 15 + np.arange(15))
-    seam = np.vstack([a[-1:], b])
-    speed = np.linalg.norm(seam[:, [col["vx"], col["vy"]]], axis=1)
-    assert np.allclose(a[-1, [col["vx"], col["vy"], col["vz"]]], 0.0, atol=1e-9)  # it was at rest there
-    assert speed.max() <= m["max_speed_bound"] * (1 + 1e-3)
-    yaw = np.unwrap(seam[:, col["yaw"]])
-    assert np.abs(np.diff(yaw)).max() <= m["max_yaw_rate_bound"] * (1 + 1e-3)
-    assert np.abs(np.diff(seam[:, col["gimbal_pitch"]])).max() <= m["max_pitch_rate_bound"] * (1 + 1e-3)
-    assert m["seen_area_share"] > m1["seen_area_share"]
-    moving = tmp_path / "moving.csv"
+    a, b, col = _multirotor_seam(first, second, m)
+    assert np.allclose(b[:, 0], 15 + np.arange(15)) and m["seen_area_share"] > m1["seen_area_share"]
+    cut = tmp_path / "cut.csv"  # the log cut at step 8, moving
+    cut.write_text("\n".join(first.read_text().splitlines()[:10]) + "\n")
+    assert np.linalg.norm(np.loadtxt(cut, delimiter=",", skiprows=1)[-1, [col["vx"], col["vy"], col["vz"]]]) > 0
+    r = run("plan", *base, "--flown", cut, "-o", tmp_path / "c.csv")
+    assert r.exit_code == 0, r.output
+    mc = json.loads(r.stdout)
+    assert mc["feasible"]
+    _multirotor_seam(cut, tmp_path / "c.csv", mc)
+    fast = tmp_path / "fast.csv"
     lines = first.read_text().splitlines()
     last = lines[-1].split(",")
-    last[col["vx"]] = "3.0"
-    moving.write_text("\n".join(lines[:-1] + [",".join(last)]) + "\n")
-    r = run("plan", *base, "--flown", moving, "-o", tmp_path / "c.csv")
-    assert r.exit_code == 2 and "ends moving" in r.output
+    last[col["vx"]] = str(10 * m["max_speed_bound"])
+    fast.write_text("\n".join(lines[:-1] + [",".join(last)]) + "\n")
+    r = run("plan", *base, "--flown", fast, "-o", tmp_path / "d.csv")
+    assert r.exit_code == 2 and "beyond --max-speed" in r.output
 
 
 def test_resume_refuses_another_dimension(tmp_path):
