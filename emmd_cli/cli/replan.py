@@ -17,11 +17,11 @@ import numpy as np
 
 from emmd_cli.errors import InputError
 from emmd_cli.pipelines.replan import Replanner
-from emmd_cli.pipelines.replan_camera import DroneReplanner
+from emmd_cli.pipelines.replan_camera import DroneReplanner, MultirotorReplanner
 from emmd_cli.trajectory import Trajectory
 
 
-def serve(replanner: Replanner | DroneReplanner, lines=None, out=None) -> int:
+def serve(replanner: Replanner | DroneReplanner | MultirotorReplanner, lines=None, out=None) -> int:
     """Answer every line of ``lines`` (default: standard input) on ``out`` (standard output); the number of
     messages answered."""
     lines = sys.stdin if lines is None else lines
@@ -42,9 +42,10 @@ def serve(replanner: Replanner | DroneReplanner, lines=None, out=None) -> int:
     return count
 
 
-def simulate(replanner: Replanner | DroneReplanner, steps: int, execute: int) -> tuple[Trajectory, list[dict]]:
+def simulate(replanner: Replanner | DroneReplanner | MultirotorReplanner, steps: int,
+             execute: int) -> tuple[Trajectory, list[dict]]:
     """Run the loop for ``steps`` executed states, executing ``execute`` states of each window (the world as
-    the problem's); the executed trajectory (a point robot's or a drone's) and each window's report."""
+    the problem's); the executed trajectory (its robot's kind) and each window's report."""
     if execute < 1 or execute > replanner.window:
         raise InputError(f"--execute must be from 1 to the window ({replanner.window}), got {execute}")
     if steps < 1:
@@ -58,4 +59,4 @@ def simulate(replanner: Replanner | DroneReplanner, steps: int, execute: int) ->
         replanner.execute(np.asarray(take))
         if len(flown) < steps:
             window = replanner.plan()
-    return Trajectory(replanner.kind, np.asarray(flown)[None], replanner.problem.dt), reports
+    return replanner.as_trajectory(np.asarray(flown)), reports

@@ -24,6 +24,7 @@ from emmd_cli.errors import InputError
 from emmd_cli.objective import EMMD, TimeVaryingEMMD
 from emmd_cli.pipelines.point import following, point_verdict, setup, time_bins, with_history
 from emmd_cli.pipelines.types import PlanProblem
+from emmd_cli.trajectory import Trajectory
 from emmd_cli.solver.lagrangian import Multipliers
 from emmd_cli.solver.optimize import emmd_cost, optimize, projected
 
@@ -242,6 +243,10 @@ class Replanner:
         else:  # the window against the utility at its middle
             mmd2 = EMMD(self.samples, at(self.now + 0.5 * (n - 1) * self.problem.dt), s).mmd2(X)
         return Window(states=new, mmd2=float(mmd2), solve_ms=1e3 * (time.perf_counter() - t0), feasible=bool(feasible))
+
+    def as_trajectory(self, rows: np.ndarray) -> Trajectory:
+        """Executed states (T, d) as a point robot's trajectory."""
+        return Trajectory("point", rows[None], self.problem.dt)
 
     @property
     def now(self) -> float:

@@ -1,4 +1,4 @@
-"""Receding-horizon replanning for a drone: windows of W camera poses planned again after every batch of
+"""Receding-horizon replanning for a drone or a multirotor: windows of W camera poses planned again after every batch of
 executed poses (see :mod:`emmd_cli.pipelines.replan` for the point robot's loop and the message format).
 
 States are poses ``x, y, z, qw, qx, qy, qz`` (domain units, unit quaternions). The occlusion-aware viewpoints
@@ -21,10 +21,11 @@ from dataclasses import replace
 import numpy as np
 
 from emmd_cli.errors import InputError
-from emmd_cli.geometry import lie
-from emmd_cli.pipelines import camera, drone
+from emmd_cli.geometry import gimbal, lie
+from emmd_cli.pipelines import camera, drone, multirotor
 from emmd_cli.pipelines.replan import WINDOW_ITER, Window, parsed, retraced, shifted
 from emmd_cli.pipelines.types import PlanProblem
+from emmd_cli.trajectory import Trajectory
 from emmd_cli.robots.drone import DroneRobot
 from emmd_cli.robots.room import ROOM_MARGIN
 from emmd_cli.solver.optimize import emmd_cost, optimize
@@ -37,19 +38,19 @@ WIDTH = 7  # x, y, z, qw, qx, qy, qz
 class DroneReplanner:
     """Windows of ``window`` poses for one drone's problem (its viewpoints, bandwidths, step, turn, clearance)."""
 
-    kind = "drone"
+    kind, width = "drone", WIDTH
 
     def __init__(self, problem: PlanProblem, window: int, iterations: int = WINDOW_ITER):
-        if problem.robot != "drone" or problem.agents != 1:
-            raise InputError("the drone's replanning loop plans one drone")
+        if problem.robot != self.kind or problem.agents != 1:
+            raise InputError(f"the {self.kind}'s replanning loop plans one {self.kind}")
         if problem.camera.kernel != "pose":
-            raise InputError("the drone's replanning loop is built for the pose kernel (--kernel pose) so far")
+            raise InputError(f"the {self.kind}'s replanning loop is built for the pose kernel (--kernel pose) so far")
         if window < 1:
             raise InputError(f"--window must be at least 1, got {window}")
         self.window, self.iterations = int(window), int(iterations)
         self.problem = replace(problem, horizon=self.window + 1)
-        self.flight = camera.flight(self.problem)  # the viewpoints, once
-        self.history = np.zeros((0, WIDTH))
+        self.flight = self._flight()  # the viewpoints, once
+        self.history = np.zeros((0, WIDTH))  # the executed poses
         self.start = None if problem.start is None else problem.start[0].copy()
         self.start_rotation = problem.camera.start_rotation
         self._P = self._R = None  # the last window's poses, internal units
@@ -69,19 +70,27 @@ class DroneReplanner:
         self._scorer = camera.objective(problem.targets, fl.frame.views, weights / weights.sum(), problem.sigma,
                                         problem.camera)
 
+    def _flight(self) -> camera.Flight:
+        return camera.flight(self.problem)
+
+    def as_trajectory(self, rows: np.ndarray) -> Trajectory:
+        """Executed poses (T, 7) as a drone's trajectory."""
+        return Trajectory("drone", rows[None], self.problem.dt)
+
     def execute(self, states: np.ndarray) -> None:
-        """Append executed poses (k, 7) to the history; the next window starts at the last of them."""
-        states = np.asarray(states, dtype=float).reshape(-1, WIDTH)
+        """Append executed states (k, width) to the history; the next window starts at the last of them."""
+        states = np.asarray(states, dtype=float).reshape(-1, self.width)
         if not np.all(np.isfinite(states)):
-            raise InputError("executed poses must be finite")
-        norms = np.linalg.norm(states[:, 3:], axis=1)
+            raise InputError("executed states must be finite")
+        norms = np.linalg.norm(states[:, 3:7], axis=1)
         if np.any(norms < 1e-9):
             raise InputError("an executed pose's quaternion qw, qx, qy, qz is zero")
-        states = np.concatenate([states[:, :3], states[:, 3:] / norms[:, None]], axis=1)
         if not len(states):
             return
-        self.history = np.vstack([self.history, states])
-        self.start, self.start_rotation = states[-1, :3].copy(), lie.matrix_from_quat(states[-1, 3:])
+        poses = np.concatenate([states[:, :3], states[:, 3:7] / norms[:, None]], axis=1)
+        self.history = np.vstack([self.history, poses])
+        self.start, self.start_rotation = poses[-1, :3].copy(), lie.matrix_from_quat(poses[-1, 3:])
+        self._arrived(states[-1], min(len(states), self.window))
         if self.reveals is not None:  # a hidden term within its radius of a camera position becomes known
             now = self.problem.dt * (len(self.history) - 1)
             new = self.reveals.by(states[:, :3], now) - self.known
@@ -89,10 +98,11 @@ class DroneReplanner:
                 self.known |= new
                 self.revealed += [(j, len(self.history)) for j in sorted(new)]
                 self._know(self.reveals.weights(now, self.known))
-        if self._P is not None:  # the last window moved on; its first pose the last executed one
-            fr = self.flight.frame
-            k = min(len(states), self.window)
-            self._P = shifted(self._P, k, fr.internal(self.start))
+
+    def _arrived(self, last: np.ndarray, k: int) -> None:
+        """The last window moved on by the k states executed (its first pose the last executed one)."""
+        if self._P is not None:
+            self._P = shifted(self._P, k, self.flight.frame.internal(self.start))
             self._R = self._R[retraced(len(self._R), k)]
             self._R[0] = self.start_rotation
 
@@ -149,10 +159,88 @@ class DroneReplanner:
     def message(self, msg: dict) -> dict:
         """One JSON message in (``executed`` poses, ``deadline_ms``), one answer out (with ``revealed``: the
         spec's hidden terms these poses revealed)."""
-        executed, deadline = parsed(msg, WIDTH, ("executed", "deadline_ms"))
+        executed, deadline = parsed(msg, self.width, ("executed", "deadline_ms"))
         before = len(self.revealed)
         self.execute(executed)
         answer = self.plan(deadline).as_dict()
         if len(self.revealed) > before:
             answer["revealed"] = [j for j, _ in self.revealed[before:]]
         return answer
+
+
+class MultirotorReplanner(DroneReplanner):
+    """Windows of ``window`` states for one gimballed multirotor (:mod:`emmd_cli.pipelines.multirotor`):
+    states are the CSV's columns but t, ``x, y, z, qw, qx, qy, qz, yaw, gimbal_pitch, vx, vy, vz``; each window
+    starts at the last executed position, yaw, pitch and velocity (its first two control points fixed,
+    :attr:`emmd_cli.robots.multirotor.MultirotorRobot.start_points`), with the multirotor's exact verdict
+    (speeds, climb, acceleration, rates, the gimbal's range, clearance along the curves and the chords)."""
+
+    kind, width = "multirotor", 12
+
+    def __init__(self, problem: PlanProblem, window: int, iterations: int = WINDOW_ITER):
+        self._z = None  # the last window's variables (control points, yaw, pitch), internal units
+        self.angles = problem.gimbal.start_angles
+        self.velocity = None
+        super().__init__(problem, window, iterations)
+
+    def _flight(self) -> camera.Flight:
+        return multirotor._flight(self.problem)
+
+    def _arrived(self, last: np.ndarray, k: int) -> None:
+        g = self.problem.gimbal
+        yaw, pitch, v = float(last[7]), float(last[8]), last[9:12]
+        if not g.pitch_range[0] - 1e-9 <= pitch <= g.pitch_range[1] + 1e-9:
+            raise InputError(f"an executed gimbal pitch {pitch:g} rad is outside the gimbal's range")
+        if np.linalg.norm(v[:2]) > g.max_speed * (1 + 1e-6) or abs(v[2]) > g.max_climb_rate * (1 + 1e-6):
+            raise InputError("an executed velocity is beyond --max-speed or --max-climb-rate")
+        self.angles, self.velocity = (yaw, float(np.clip(pitch, *g.pitch_range))), tuple(float(c) for c in v)
+        if self._z is not None:  # control points, yaw and pitch moved on; the fixed start from the state
+            robot = self._z[0]
+            C, yaw_w, pitch_w = robot.split(self._z[1])
+            n = self.window + 1
+            C, yaw_w, pitch_w = C[retraced(n + 1, k)], yaw_w[retraced(n, k)], pitch_w[retraced(n, k)]
+            yaw_w = yaw_w + (self.angles[0] - yaw_w[0])  # the window's yaws turned to continue the executed one
+            pitch_w[0] = self.angles[1]
+            self._z = (robot, robot.pack(C, yaw_w, pitch_w))
+
+    def as_trajectory(self, rows: np.ndarray) -> Trajectory:
+        """Executed rows (T, 12) as a multirotor's trajectory (poses, yaw and pitch, velocities)."""
+        return Trajectory("multirotor", rows[None, :, :7], self.problem.dt, velocities=rows[None, :, 9:12],
+                          gimbal=rows[None, :, 7:9])
+
+    def plan(self, deadline_ms: float | None = None) -> Window:
+        """The next window from the last executed state (warm-started), its exact verdict and the MMD^2 of
+        history plus window."""
+        t0 = time.perf_counter()
+        problem, fl = self.problem, self.flight
+        fr, n = fl.frame, self.window + 1
+        tour, goal = self._goal()
+        g = replace(problem.gimbal, start_angles=self.angles, start_velocity=self.velocity)
+        own = replace(problem, gimbal=g, start=None if self.start is None else self.start[None])
+        start_p = None if self.start is None else fr.internal(self.start)
+        robot = multirotor._robot(own, fr, start_p)
+        first = self._z is None
+        if first:
+            z0 = multirotor._initial_fleet(own, fr, [robot], fl.targets, fl.seen_from.views, tour,
+                                           None if start_p is None else start_p[None], problem.solver.seed)[0]
+        else:
+            C, yaw, pitch = self._z[0].split(self._z[1])
+            if start_p is not None:
+                C = C.copy()
+                C[0], C[1] = robot.start_points
+            z0 = robot.pack(C, yaw, pitch)
+        obj = camera.objective(*goal, 1.0, problem.camera)
+        settings = replace(problem.solver, max_iter=problem.solver.max_iter if first else self.iterations,
+                           deadline=None if deadline_ms is None else time.monotonic() + deadline_ms / 1000.0)
+        res = optimize(robot, lambda f: emmd_cost(robot, obj, n), z0, settings)
+        z, verdict, _ = restore(robot, res.z, lambda z: multirotor.verdict_of(own, fr, robot, z), fr.exact(),
+                                lambda z: fr.segment_u(robot.knots(z)[0]), problem.solver.tol)
+        self._z = (robot, z)
+        P, V, yaw, pitch = multirotor.states(robot, fr, z)
+        R = gimbal.camera_rotation(yaw, pitch)
+        X = np.concatenate([P, lie.quat_from_matrix(R), gimbal.wrap(yaw)[:, None], pitch[:, None], V], axis=1)
+        new = X[1:] if self.start is not None else X
+        whole = np.vstack([self.history, new[:, :7]]) if len(self.history) else X[:, :7]
+        mmd2 = self._scorer.mmd2_poses(whole[:, :3], lie.matrix_from_quat(whole[:, 3:]))
+        return Window(states=new, mmd2=float(mmd2), solve_ms=1e3 * (time.perf_counter() - t0),
+                      feasible=bool(verdict.feasible))

@@ -1,4 +1,4 @@
-"""The drone's replanning loop: windows of poses from the last executed pose, each exactly feasible (steps,
+"""The camera robots' replanning loops (drone, multirotor): windows from the last executed state, each exactly feasible (steps,
 turns, clearance to the triangles along the chords), the MMD^2 of everything executed, bad messages."""
 
 import json
@@ -76,7 +76,7 @@ def test_simulate_writes_a_drone_trajectory(tmp_path):
 def test_refusals(tmp_path):
     res = CliRunner().invoke(app, ["replan", "bunny", "--robot", "panda", "--simulate", "5", "-o",
                                    str(tmp_path / "o.csv")])
-    assert res.exit_code == 2 and "point and drone" in res.output
+    assert res.exit_code == 2 and "point, drone, multirotor" in res.output
     se3 = build_problem(PlanRequest(input="bunny", robot="drone", kernel="se3", horizon=11, samples=200,
                                     compress=False))
     with pytest.raises(InputError, match="pose kernel"):
@@ -103,3 +103,31 @@ def test_a_hidden_hot_spot_joins_the_drones_world_when_a_camera_passes(tmp_path,
     assert answer["revealed"] == [1] and r.known == {1}
     near = np.linalg.norm(hidden.targets - centre, axis=1) < 0.02
     assert r.flight.weights[near & usable].mean() > 5 * r.flight.weights[~near & usable].mean()
+
+
+def test_a_multirotors_windows_continue_its_state_within_every_bound():
+    """The multirotor's loop: states x,y,z,qw,qx,qy,qz,yaw,gimbal_pitch,vx,vy,vz; each window starts from the
+    last executed position, angles and velocity, so speed, acceleration and rates hold across every seam."""
+    from emmd_cli.pipelines.replan_camera import MultirotorReplanner
+
+    problem = build_problem(PlanRequest(input="wind_turbine", robot="multirotor", horizon=11, samples=400,
+                                        max_iter=100, compress=False))
+    g, dt = problem.gimbal, problem.dt
+    r = MultirotorReplanner(problem, 10, iterations=20)
+    w = r.message({"executed": []})
+    assert len(w["window"]) == 11 and w["feasible"]
+    flown = np.asarray(w["window"][:4])
+    for _ in range(2):
+        w = r.message({"executed": flown[-3:].tolist()})
+        X = np.asarray(w["window"])
+        assert X.shape == (10, 12) and w["feasible"]
+        seam = np.vstack([flown[-1:], X])
+        V = seam[:, 9:12]
+        assert np.linalg.norm(V[:, :2], axis=1).max() <= g.max_speed * (1 + 1e-3)
+        assert np.abs(V[:, 2]).max() <= g.max_climb_rate * (1 + 1e-3)
+        assert np.linalg.norm(np.diff(V, axis=0), axis=1).max() / dt <= g.max_accel * (1 + 1e-3)
+        assert np.abs(np.diff(np.unwrap(seam[:, 7]))).max() / dt <= g.max_yaw_rate * (1 + 1e-3)
+        assert np.abs(np.diff(seam[:, 8])).max() / dt <= g.max_pitch_rate * (1 + 1e-3)
+        flown = np.vstack([flown, X[:3]])
+    with pytest.raises(InputError, match="beyond --max-speed"):
+        r.message({"executed": [[*flown[-1, :9], 10 * g.max_speed, 0, 0]]})
