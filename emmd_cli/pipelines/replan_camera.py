@@ -1,5 +1,6 @@
-"""Receding-horizon replanning for a drone or a multirotor: windows of W camera poses planned again after every batch of
-executed poses (see :mod:`emmd_cli.pipelines.replan` for the point robot's loop and the message format).
+"""Receding-horizon replanning for a drone or a multirotor: windows of W camera poses planned again after every
+batch of executed states (see :mod:`emmd_cli.pipelines.replan` for the point robot's loop and the message
+format). :class:`MultirotorReplanner` is the drone's loop with the multirotor's states, robot and verdict.
 
 States are poses ``x, y, z, qw, qx, qy, qz`` (domain units, unit quaternions). The occlusion-aware viewpoints
 (:func:`emmd_cli.pipelines.camera.flight`) are computed once; the executed poses are fixed history in the pose

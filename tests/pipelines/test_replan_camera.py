@@ -1,5 +1,6 @@
-"""The camera robots' replanning loops (drone, multirotor): windows from the last executed state, each exactly feasible (steps,
-turns, clearance to the triangles along the chords), the MMD^2 of everything executed, bad messages."""
+"""The camera robots' replanning loops (drone, multirotor): windows from the last executed state, each exactly
+feasible (steps, turns, clearance to the triangles along the chords; the multirotor's seams within its bounds),
+the MMD^2 of everything executed, bad messages."""
 
 import json
 
