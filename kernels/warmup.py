@@ -1,10 +1,25 @@
 """``warm_up(*names)``: compile (or load from Numba's cache) kernel families on tiny inputs, so that
 JIT start-up is not counted as solving. Names: ``rbf``, ``tours``, ``pose``, ``se3``, ``kinematics``, ``segments``,
 ``softmin``; None
-entries are skipped."""
+entries are skipped.
+
+A family whose kernels are not in the cache yet is compiled in a child process first, and this process then
+loads it from the cache: code compiled in a process and the same code loaded from the cache differ in the last
+bits (fastmath), which a non-convex solve turns into another plan (``benchmarks/cache_determinism.py``), so
+without this the first run after compiling would plan differently from every later one. A marker per family,
+keyed by its modules' sources and the Numba and Python versions, says the child has run; a child that fails
+leaves the compiling to this process, as before."""
 
 from __future__ import annotations
 
+import hashlib
+import os
+import platform
+import subprocess
+import sys
+from pathlib import Path
+
+import numba
 import numpy as np
 
 from emmd_cli.kernels import cells, kinematics, pose, rbf, se3, segments, softmin, tours
@@ -73,13 +88,43 @@ FAMILIES = {"rbf": _rbf, "tours": _tours, "pose": _pose, "se3": _se3, "kinematic
             "softmin": _softmin}
 
 
+MODULES = {"rbf": (rbf, cells), "tours": (tours,), "pose": (pose,), "se3": (se3,), "kinematics": (kinematics,),
+           "segments": (segments,), "softmin": (softmin,)}
+CHILD = "EMMD_WARM_UP_CHILD"  # set in the child process that fills the cache
+
 _LOADED: set[str] = set()  # families already compiled or loaded in this process
+
+
+def _marker(name: str) -> Path | None:
+    """The file that says family ``name`` is in Numba's cache (None without a cache folder)."""
+    root = os.environ.get("NUMBA_CACHE_DIR")
+    if not root:
+        return None
+    key = hashlib.sha256()
+    for module in MODULES[name]:
+        stat = os.stat(module.__file__)
+        key.update(f"{module.__file__}:{stat.st_mtime_ns}:{stat.st_size};".encode())
+    key.update(f"{numba.__version__}:{platform.python_version()}:{platform.machine()}".encode())
+    return Path(root) / f"emmd-warm-{name}-{key.hexdigest()[:16]}"
+
+
+def _fill_cache(names: list[str]) -> None:
+    """Compile the families ``names`` whose marker is missing in a child process (which writes the markers)."""
+    cold = [n for n in names if (m := _marker(n)) is not None and not m.exists()]
+    if not cold or os.environ.get(CHILD):
+        return
+    code = f"from emmd_cli.kernels.warmup import warm_up; warm_up(*{cold!r})"
+    subprocess.run([sys.executable, "-c", code], env={**os.environ, CHILD: "1"}, check=False,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
 def warm_up(*names: str | None) -> None:
     """Compile or load the named kernel families (all of them without names); a family loaded before
     costs nothing (a plan warms up before its time limit starts, and its pipeline again inside)."""
-    for name in names or tuple(FAMILIES):
-        if name is not None and name not in _LOADED:
-            FAMILIES[name]()
-            _LOADED.add(name)
+    todo = [n for n in (names or tuple(FAMILIES)) if n is not None and n not in _LOADED]
+    _fill_cache(todo)
+    for name in todo:
+        FAMILIES[name]()
+        _LOADED.add(name)
+        if os.environ.get(CHILD) and (m := _marker(name)) is not None:
+            m.touch()
