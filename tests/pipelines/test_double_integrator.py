@@ -99,6 +99,7 @@ def test_bad_dynamics_options_exit_2(spec, tmp_path, args, needle):
     assert not out.exists()
 
 
+@pytest.mark.heavy  # 19 s: make test-heavy
 def test_zones_keep_the_whole_curve_clear():
     """The double integrator in the yard: the curve between the knots (rebuilt from the CSV's positions and
     velocities) stays out of every zone and inside the fence by shapely, on 64 points per step."""
