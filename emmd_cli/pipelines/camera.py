@@ -38,13 +38,11 @@ ROTATION_BANDWIDTH_RANGE = (1e-4, 1e2)  # radians: the pose kernel divides by it
 CHORD_CHECKS = 8            # an initial chord is checked for clearance at every eighth of its length
 
 
-def check_request(req: PlanRequest, agents: int, fleets: bool = False) -> None:
-    """What a camera robot needs of the request before anything is loaded (``fleets``: a robot that flies
-    fleets of any size, its agents in one time average)."""
+def check_request(req: PlanRequest, agents: int) -> None:
+    """What a camera robot needs of the request before anything is loaded (any number of agents: a fleet
+    shares one time average)."""
     if req.kernel not in defaults.KERNELS:
         raise InputError(f"--kernel {req.kernel} is not available (available: {', '.join(defaults.KERNELS)})")
-    if agents != 1 and not fleets:
-        raise InputError(f"--robot {req.robot} plans one robot (--agents 1)")
     if req.standoff is not None and req.standoff <= 0:
         raise InputError(f"a camera robot needs a positive --standoff (cameras look at the surface from it), "
                          f"got {req.standoff}")

@@ -35,9 +35,7 @@ from emmd_cli.robots.room import ROOM_MARGIN
 from emmd_cli.trajectory import Trajectory
 from emmd_cli.solver.verdict import check_fixed, check_separation, check_steps, check_turns, merge
 
-def check_request(req, agents: int) -> None:
-    """A camera robot's request (a fleet of any size: its agents share one time average)."""
-    camera.check_request(req, agents, fleets=True)
+check_request = camera.check_request  # what a camera robot needs of the request (fleets of any size)
 
 
 def build(problem: PlanProblem, spec, req) -> PlanProblem:
@@ -160,10 +158,7 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     P, R = poses(z)
     turns = np.linalg.norm(lie.so3_log(np.einsum("atji,atjk->atik", R[:, :-1], R[:, 1:])), axis=2)
     states = np.concatenate([P, lie.quat_from_matrix(R.reshape(-1, 3, 3)).reshape(A, T, 4)], axis=2)
-    if H is None:
-        scored = (P, R) if A > 1 else (P[0], R[0])
-    else:  # all that was flown: the history, then the new poses
-        scored = camera.flown_poses(H, P[0], R[0])
+    scored = (P, R) if H is None else camera.flown_poses(H, P[0], R[0])  # with --flown: all that was flown
     metrics = {**camera.flight_metrics(problem, fl, *scored),
                "max_turn": float(turns.max()), "max_turn_bound": cam.turn,
                **solver_metrics(problem, res, verdict, rounds, seconds)}

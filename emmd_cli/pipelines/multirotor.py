@@ -36,9 +36,7 @@ from emmd_cli.solver.verdict import (check_accelerations, check_curve_clearance,
                                      check_range, check_rates, check_separation, check_speeds, merge)
 from emmd_cli.trajectory import Trajectory
 
-def check_request(req, agents: int) -> None:
-    """A camera robot's request (a fleet of any size: its agents share one time average)."""
-    camera.check_request(req, agents, fleets=True)
+check_request = camera.check_request  # what a camera robot needs of the request (fleets of any size)
 
 
 SMALLEST_RATE_STEP = 1e-9  # radians per step: a smaller yaw or pitch rate x dt is refused

@@ -158,9 +158,7 @@ def _joints(value, what: str, default: np.ndarray | None) -> np.ndarray | None:
         raise InputError(f"robot.{what}: joint {bad + 1} = {q[bad]:g} rad is outside [{Q_MIN[bad]:g}, {Q_MAX[bad]:g}]")
     return q
 
-def check_request(req, agents: int) -> None:
-    """A camera robot's request (several arms that share a workspace: a fleet with its bases)."""
-    camera.check_request(req, agents, fleets=True)
+check_request = camera.check_request  # what a camera robot needs of the request (fleets of any size)
 
 
 def _pose(value, what: str) -> np.ndarray:
@@ -189,7 +187,7 @@ def _fleet(problem: PlanProblem, spec, req, tool: np.ndarray, cam):
     starts = np.stack([_joints(q, "start", READY) for q in rows])
     given = req.min_separation is not None or r.min_separation is not None
     cam = replace(cam, min_separation=cam.min_separation if given else ARM_SEPARATION)
-    world = [skeleton(q[None], tool, with_jacobian=False)[0] @ b[:3, :3].T + b[:3, 3] for q, b in zip(starts, bases)]
+    world = [skeleton(q[None], tool, with_jacobian=False, base=b)[0] for q, b in zip(starts, bases)]
     for a, b in combinations(range(A), 2):
         gap = float(closest_links(world[a], world[b])[0][0])
         if gap < cam.min_separation:
@@ -252,7 +250,7 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     robot = kept.start.robot
     if arm.bases is None:
         return _score(problem, fr, [robot], [z], metrics)
-    links = [r.links(r.joints(za), jacobian=False) * fr.scale + fr.centre
+    links = [skeleton(r.joints(za), arm.tool, with_jacobian=False, base=r.base)[0]
              for r, za in zip(robot.agents, robot.split(z))]
     metrics.update(min_separation=float(min(closest_links(links[a], links[b])[0].min()
                                             for a, b in combinations(range(len(links)), 2))),
@@ -326,7 +324,7 @@ def _finisher(problem: PlanProblem, fr: camera.CameraFrame):
                 verdicts.append(camera.verdict(problem, fr, r.poses(za)[0] * fr.scale + fr.centre, checks))
             if problem.agents == 1:
                 return verdicts[0]
-            skeletons = [lambda Q, r=r: r.links(Q, jacobian=False) * fr.scale + fr.centre for r in arms]
+            skeletons = [lambda Q, r=r: skeleton(Q, arm.tool, with_jacobian=False, base=r.base)[0] for r in arms]
             apart = check_arm_separation([r.joints(za) for r, za in zip(arms, parts(z))], skeletons,
                                          [reach_after(arm.tool)] * len(arms), problem.camera.min_separation)
             return merge(verdicts, apart, tol)
@@ -351,7 +349,7 @@ def _score(problem: PlanProblem, fr: camera.CameraFrame, robots: list, zs: list,
     interest = problem.weights > problem.weights.min() * (1 + 1e-9)
     robot = robots[0]
     metrics = {
-        **camera.scores(problem, fr, P if len(P) > 1 else P[0], R if len(R) > 1 else R[0]), **shares,
+        **camera.scores(problem, fr, P, R), **shares,
         "seen_share_of_interest": float(seen[interest].mean()) if interest.any() else None,
         "seen_share_elsewhere": float(seen[~interest].mean()) if (~interest).any() and interest.any() else None,
         "joint_limit_margin": float(min(np.min(Q - robot.q_min), np.min(robot.q_max - Q))),

@@ -35,9 +35,10 @@ DISTAL = np.array([[j < owner for j in range(7)] for owner in OWNERS], dtype=flo
 ROT_X = [np.array([[1.0, 0.0, 0.0], [0.0, np.cos(al), -np.sin(al)], [0.0, np.sin(al), np.cos(al)]]) for _, _, al in DH]
 
 
-def skeleton(Q: np.ndarray, tool: np.ndarray, with_jacobian: bool = True):
+def skeleton(Q: np.ndarray, tool: np.ndarray, with_jacobian: bool = True, base: np.ndarray | None = None):
     """Skeleton points (T, K, 3) of joint angles Q (T, 7) with the camera frame ``tool`` (4 x 4, flange frame),
-    and their Jacobians (T, K, 3, 7) (None without ``with_jacobian``); base frame, metres."""
+    and their Jacobians (T, K, 3, 7) (None without ``with_jacobian``); metres, in the base frame, or in the
+    world of an arm whose base pose is ``base`` (4 x 4)."""
     Q = np.atleast_2d(np.asarray(Q, dtype=float))
     T = len(Q)
     R = np.broadcast_to(np.eye(3), (T, 3, 3)).copy()
@@ -62,11 +63,15 @@ def skeleton(Q: np.ndarray, tool: np.ndarray, with_jacobian: bool = True):
     points.append(p.copy())
     points.append(p + np.einsum("tij,j->ti", R, tool[:3, 3]))
     X = np.stack(points, axis=1)
-    if not with_jacobian:
-        return X, None
-    A, O = np.stack(axes, axis=1), np.stack(anchors, axis=1)  # (T, 7, 3)
-    C = np.cross(A[:, None], X[:, :, None] - O[:, None])         # (T, K, 7, 3): axis_j x (x_k - o_j)
-    return X, np.swapaxes(C * DISTAL[None, :, :, None], 2, 3)
+    J = None
+    if with_jacobian:
+        A, O = np.stack(axes, axis=1), np.stack(anchors, axis=1)  # (T, 7, 3)
+        C = np.cross(A[:, None], X[:, :, None] - O[:, None])         # (T, K, 7, 3): axis_j x (x_k - o_j)
+        J = np.swapaxes(C * DISTAL[None, :, :, None], 2, 3)
+    if base is not None:
+        X = X @ base[:3, :3].T + base[:3, 3]
+        J = None if J is None else np.einsum("ij,tkjq->tkiq", base[:3, :3], J)
+    return X, J
 
 
 def reach_after(tool: np.ndarray) -> np.ndarray:

@@ -216,13 +216,12 @@ class ArmFleet(FleetRobot):
         """The configurations (:meth:`_configurations`), each arm's skeleton Jacobians there (with ``jacobian``)
         and, for every two arms, their closest links there."""
         Qs, f, t, nxt, C = self._configurations(z)
-        links = [a.links(c, jacobian=jacobian) for a, c in zip(self.agents, C)]
-        X = [x[0] for x in links] if jacobian else links
+        X, J = zip(*(a.links(c, jacobian=jacobian) for a, c in zip(self.agents, C)))
         pairs = [(a, b, closest_links(X[a], X[b])) for a, b in combinations(range(len(self.agents)), 2)]
-        return Qs, f, t, nxt, [x[1] for x in links] if jacobian else None, pairs
+        return Qs, f, t, nxt, J, pairs
 
     def inequality(self, z):
-        values, vjp, zs = self._blocks("inequality", z)
+        values, vjp, _ = self._blocks("inequality", z)
         if self.separation <= 0:
             return values, vjp
         Qs, f, t, nxt, jacobians, pairs = self._pairs(z, jacobian=True)

@@ -85,15 +85,9 @@ class PandaRobot:
 
     def links(self, Q: np.ndarray, jacobian: bool = True):
         """The arm's skeleton (:mod:`emmd_cli.robots.arm_links`) at joint angles Q (n, 7): points (n, K, 3) in
-        internal units of the world and their Jacobians (n, K, 3, 7) per radian (only the points without
-        ``jacobian``)."""
-        X, J = skeleton(Q, self.tool, with_jacobian=jacobian)
-        if self.base is not None:
-            Rb, tb = self.base[:3, :3], self.base[:3, 3]
-            X = X @ Rb.T + tb
-            J = None if J is None else np.einsum("ij,tkjq->tkiq", Rb, J)
-        X = (X - self.centre) / self.scale
-        return (X, J / self.scale) if jacobian else X
+        internal units of the world and their Jacobians (n, K, 3, 7) per radian (None without ``jacobian``)."""
+        X, J = skeleton(Q, self.tool, with_jacobian=jacobian, base=self.base)
+        return (X - self.centre) / self.scale, None if J is None else J / self.scale
 
     def poses(self, z):
         """Camera positions (T, 3) in internal units and rotations (T, 3, 3)."""
