@@ -183,6 +183,9 @@ class EMMD:
         by_rows(run, n, self.time_limit, f"{n} points, {len(self.p)} samples")
         return float(rc.sum()), (gc if not self._flat else g3[:, : self.dim])
 
+    def cross_grad_poses(self, P: np.ndarray, R=None) -> tuple[float, np.ndarray, None]:
+        return (*self.cross_grad(P), None)
+
     def mmd2_poses(self, P: np.ndarray, R=None) -> float:
         return self.mmd2(P)
 
@@ -208,43 +211,48 @@ class TimeVaryingEMMD:
 
         E(x) = 1/N^2 sum_t sum_t' k(x_t, x_t') - 2/N sum_b sum_{t in b} sum_j p_j(b) k(x_t, w_j),
 
-    with the time steps grouped into bins b (``bins`` (N,) the bin of each point, ``weights`` (B, M) each bin's
-    weights, summing to 1). The self term is :class:`EMMD`'s (its cell grid); each bin's cross term is an
-    :class:`EMMD` over that bin's points. The plain E-MMD when every bin has the same weights."""
+    with the time steps grouped into bins b (``bins`` (N,) the bin of each point). ``self_term``: an
+    objective whose cross term is zero (one sample of weight 0), giving the self term; ``crosses``: one
+    objective per bin (its weights p(b)), each giving ``cross_grad_poses`` over that bin's points. Points
+    (:meth:`points`) and camera poses alike; the plain E-MMD when every bin has the same weights."""
 
-    def __init__(self, samples: np.ndarray, weights: np.ndarray, bins: np.ndarray, sigma: float,
-                 time_limit: float | None = None):
-        self.sigma, self.bins = float(sigma), np.asarray(bins)
-        self._self = EMMD(samples[:1], np.zeros(1), sigma, time_limit=time_limit)  # the self term only
-        self._bins = [EMMD(samples, w, sigma, time_limit=time_limit) for w in np.asarray(weights, float)]
+    def __init__(self, self_term, crosses: list, bins: np.ndarray):
+        self._self, self._bins, self.bins = self_term, list(crosses), np.asarray(bins)
 
-    def value_grad(self, X: np.ndarray) -> tuple[float, np.ndarray]:
-        n = len(X)
-        e, g = self._self.value_grad(X)  # its cross term is 0 (a zero weight)
+    @classmethod
+    def points(cls, samples: np.ndarray, weights: np.ndarray, bins: np.ndarray, sigma: float,
+               time_limit: float | None = None) -> "TimeVaryingEMMD":
+        """Points against samples (M, d) with each bin's weights (B, M) (each summing to 1), bandwidth sigma."""
+        return cls(EMMD(samples[:1], np.zeros(1), sigma, time_limit=time_limit),
+                   [EMMD(samples, w, sigma, time_limit=time_limit) for w in np.asarray(weights, float)], bins)
+
+    def value_grad_poses(self, P: np.ndarray, R=None) -> tuple[float, np.ndarray, np.ndarray | None]:
+        n = len(P)
+        e, gP, gD = self._self.value_grad_poses(P, R)  # its cross term is 0 (a zero weight)
         for b, obj in enumerate(self._bins):
             rows = np.flatnonzero(self.bins == b)
-            c, gc = obj.cross_grad(X[rows])
+            if not len(rows):
+                continue
+            c, gp, gd = obj.cross_grad_poses(P[rows], None if R is None else R[rows])
             e -= 2.0 * c / n
-            g[rows] -= 2.0 * gc / n
-        return e, g
-
-    def value_grad_poses(self, P: np.ndarray, R=None) -> tuple[float, np.ndarray, None]:
-        e, g = self.value_grad(P)
-        return e, g, None
+            gP[rows] -= 2.0 * gp / n
+            if gD is not None:
+                gD[rows] -= 2.0 * gd / n
+        return e, gP, gD
 
 
-
-def windowed_mmd2(samples: np.ndarray, weights_at, paths: np.ndarray, sigma: float, dt: float,
+def windowed_mmd2(objective_at, paths: np.ndarray, dt: float, rotations: np.ndarray | None = None,
                   window: int = 50, t0: float = 0.0) -> float:
-    """The mean over consecutive windows of ``window`` steps of each window's MMD^2 (all agents' points in it)
-    against the weights of the utility at the window's middle time (``weights_at(t)``, t in seconds)."""
+    """The mean over consecutive windows of ``window`` steps of each window's MMD^2 (all agents' points
+    ``paths`` (A, T, d), with their ``rotations`` (A, T, 3, 3) for camera poses) against the utility at the
+    window's middle time: ``objective_at(t)`` (t in seconds) gives that objective."""
     T = paths.shape[1]
     values = []
     for a in range(0, T, window):
         b = min(T, a + window)
-        mid = t0 + 0.5 * (a + b - 1) * dt
-        obj = EMMD(samples, weights_at(mid), sigma)
-        values.append(obj.mmd2(paths[:, a:b].reshape(-1, paths.shape[2])))
+        obj = objective_at(t0 + 0.5 * (a + b - 1) * dt)
+        R = None if rotations is None else rotations[:, a:b].reshape(-1, 3, 3)
+        values.append(obj.mmd2_poses(paths[:, a:b].reshape(-1, paths.shape[2]), R))
     return float(np.mean(values))
 
 
@@ -291,6 +299,21 @@ class PoseEMMD:
         dE/dD = e3 x (R^T dE/dz)."""
         e, gP, gZ = self.value_grad(P, R[:, :, 2])
         return e, gP, np.cross(E3, np.einsum("tji,tj->ti", R, gZ))
+
+    def cross_grad_poses(self, P: np.ndarray, R: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+        """sum_t sum_j p_j k(pose_t, target_j) over poses (positions P (n, 3), rotations R (n, 3, 3)) and its
+        gradients in positions and body rotation increments."""
+        n = len(P)
+        P = np.ascontiguousarray(P, dtype=np.float64)
+        Z = np.ascontiguousarray(R[:, :, 2], dtype=np.float64)
+        rc, gp, gz = np.zeros(n), np.zeros((n, 3)), np.zeros((n, 3))
+
+        def run(a0, a1):
+            rc[a0:a1], gp[a0:a1], gz[a0:a1] = pose.cross_rows_grad(
+                P[a0:a1], Z[a0:a1], self.Wt, self.Vt, self.p, *self._tree, self.sigma_p, self.sigma_r)
+
+        by_rows(run, n, self.time_limit, f"{n} poses, {len(self.p)} targets")
+        return row_sum(rc), gp, np.cross(E3, np.einsum("tji,tj->ti", R, gz))
 
     def mmd2_poses(self, P: np.ndarray, R: np.ndarray) -> float:
         return self.mmd2(P, R[:, :, 2])
@@ -362,6 +385,23 @@ class SE3EMMD:
         return s / n**2 - 2.0 * c / n, gps / n**2 - 2.0 * gpc / n, gds / n**2 - 2.0 * gdc / n
 
     value_grad_poses = value_grad
+
+    def cross_grad_poses(self, P: np.ndarray, R: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+        """The cross term sum_t sum_j p_j k(pose_t, target_j) and its gradients (positions, body increments)."""
+        if self._roll_free is not None:
+            return self._roll_free.cross_grad_poses(P, R)
+        n = len(P)
+        P = np.ascontiguousarray(P, dtype=np.float64)
+        R9 = np.ascontiguousarray(np.asarray(R, dtype=np.float64).reshape(-1, 9))
+        rc, gp, gd = np.zeros(n), np.zeros((n, 3)), np.zeros((n, 3))
+
+        def run(a0, a1):
+            rc[a0:a1], gp[a0:a1], gd[a0:a1] = se3.cross_rows_grad(
+                P[a0:a1], R9[a0:a1], self.Wp, self.Wr9, self.Wpt, self.Wrt, self.p, *self._tree,
+                self.sigma_p, self.sigma_r, self.inv_roll2)
+
+        by_rows(run, n, self.time_limit, f"{n} poses, {len(self.p)} targets")
+        return row_sum(rc), gp, gd
 
     @cached_property
     def constant(self) -> float:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from itertools import combinations
 
 import numpy as np
+from scipy.ndimage import uniform_filter1d
 
 from emmd_cli import defaults
 
@@ -23,8 +24,9 @@ from emmd_cli.errors import SMALLEST_LENGTH, InputError, length_in_range, positi
 from emmd_cli.geometry import polyline
 from emmd_cli.geometry.sensor import DEFAULT_RANGE_FACTOR, camera_visibility, seen_shares, sensor_model
 from emmd_cli.metrics import max_step
-from emmd_cli.objective import SE3EMMD, PoseEMMD
-from emmd_cli.pipelines.point import airspace_metrics, per_agent, uncovered, with_history
+from emmd_cli.objective import SE3EMMD, PoseEMMD, TimeVaryingEMMD, windowed_mmd2
+from emmd_cli.pipelines.point import (airspace_metrics, binned_history, drawn_in_time, per_agent, start_time,
+                                     time_bins, uncovered, with_history)
 from emmd_cli.pipelines.types import CameraOptions, PlanProblem, PlanRequest
 from emmd_cli.geometry.proximity import MeshQuery, SampleQuery
 from emmd_cli.geometry.viewpoints import Viewpoints, viewpoints
@@ -36,6 +38,7 @@ DENSE_SEED = 2              # their seed: the same surface for every --seed
 SMALLEST_TURN = 1e-9        # radians per step: a smaller turn bound is refused
 ROTATION_BANDWIDTH_RANGE = (1e-4, 1e2)  # radians: the pose kernel divides by its square
 CHORD_CHECKS = 8            # an initial chord is checked for clearance at every eighth of its length
+SMOOTH_STEPS = 9            # a moving world's initial path: drawn targets averaged over this many steps
 
 
 def check_request(req: PlanRequest, agents: int) -> None:
@@ -273,6 +276,53 @@ def with_flown(fl: Flight, H: np.ndarray | None, n: int) -> tuple[np.ndarray, tu
     return uncovered(fl.targets, fl.weights, Hp, 1.0, n), (W, views, p)
 
 
+def goal(problem: PlanProblem, fl: Flight, H: np.ndarray | None, t0: float | None = None) -> tuple[np.ndarray, object]:
+    """A flight's initial-tour weights and its objective (internal units, bandwidth 1) for the problem's A T new
+    poses after the flown poses H (:func:`with_flown`). With a moving utility (``problem.samples.weights_at``)
+    each step is held against the viewpoint weights of its time (:class:`TimeVaryingEMMD`, bins of
+    ``BIN_STEPS`` steps from ``t0`` seconds, by default the plan's first step's), H counted once in the time
+    average, and the tour runs where the time-averaged utility is."""
+    A, T, cam, limit = problem.agents, problem.horizon, problem.camera, problem.solver.time_limit
+    tour, (W, views, p) = with_flown(fl, H, A * T)
+    at = problem.samples.weights_at
+    if at is None:
+        return tour, objective(W, views, p, 1.0, cam, limit)
+    t0 = start_time(problem) if t0 is None else t0
+    bins, P = time_bins(moving_weights(problem, fl), A, T, problem.dt, t0)
+    if H is not None and len(H):
+        _, P = binned_history(fl.targets, P, fl.frame.internal(H[:, :3]), A * T)
+    else:
+        tour = seen_weights(fl, P[bins].mean(axis=0))
+    crosses = [objective(W, views, q, 1.0, cam, limit) for q in P]
+    return tour, TimeVaryingEMMD(objective(W[:1], views[:1], np.zeros(1), 1.0, cam, limit), crosses, bins)
+
+
+def moving_weights(problem: PlanProblem, fl: Flight):
+    """t -> the flight's viewpoint weights at t seconds in a moving world (:func:`seen_weights`), or None."""
+    at = problem.samples.weights_at
+    return None if at is None else (lambda t: seen_weights(fl, at(t)))
+
+
+def following(problem: PlanProblem, targets: np.ndarray, moving, agents: int, starts: np.ndarray | None,
+              rng: np.random.Generator) -> np.ndarray:
+    """Initial camera paths (A, T, 3) in a moving world: targets (internal units) drawn from the utility of each
+    step's time (``moving(t)``, :func:`emmd_cli.pipelines.point.drawn_in_time`), averaged over SMOOTH_STEPS
+    steps (a path the step, turn and acceleration bounds can follow), every agent's first at its start."""
+    drawn = drawn_in_time(targets, moving, agents, problem.horizon, problem.dt, start_time(problem), rng)
+    paths = uniform_filter1d(drawn, SMOOTH_STEPS, axis=1, mode="nearest")
+    if starts is not None:
+        paths[:, 0] = starts
+    return paths
+
+
+def seen_weights(fl: Flight, weights: np.ndarray) -> np.ndarray:
+    """The samples' weights (M,) on the flight's viewpoints: zero where a sample has none, summing to 1 (all
+    zero when nothing the weights hold has a viewpoint)."""
+    w = np.where(fl.seen_from.usable, weights, 0.0)
+    total = w.sum()
+    return w / total if total > 0 else w
+
+
 def flown_poses(H: np.ndarray, P: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Everything flown: the poses H (h, 7) then the new positions P (T, 3) and rotations R (T, 3, 3)."""
     return np.vstack([H[:, :3], P]), np.concatenate([lie.matrix_from_quat(H[:, 3:]), R])
@@ -290,6 +340,14 @@ def flight_metrics(problem: PlanProblem, fl: Flight, P: np.ndarray, R: np.ndarra
                            problem.camera).mmd2_poses(stacked, turned)
     out = {**scores(problem, fl.frame, P, R), "mmd2_viewpoints": float(mmd2_views), **fl.seen_from.report(),
            "viewpoint_seconds": fl.seconds, **seen_scores(problem, stacked, turned)[0]}
+    at = problem.samples.weights_at
+    if at is not None:  # against the time-averaged utility, and window by window (steps from t = 0)
+        def against(weights):
+            return objective(problem.targets, fl.frame.views, weights, problem.sigma, problem.camera)
+
+        bins, W = time_bins(at, len(paths), paths.shape[1], problem.dt)
+        out["mmd2"] = float(against(W[bins].mean(axis=0)).mmd2_poses(stacked, turned))
+        out["mmd2_windowed"] = windowed_mmd2(lambda t: against(at(t)), paths, problem.dt, rotations)
     if problem.airspace is not None:
         out.update(airspace_metrics(problem.airspace, paths, None if velocities is None else _agents(velocities),
                                     problem.dt), samples_excluded=problem.samples_excluded)

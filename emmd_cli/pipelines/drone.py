@@ -74,13 +74,16 @@ def limit_turns(R: np.ndarray, turn: float) -> np.ndarray:
 
 
 def initial_poses(problem: PlanProblem, fr: camera.CameraFrame, targets: np.ndarray, views: np.ndarray,
-                  weights: np.ndarray, starts, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
+                  weights: np.ndarray, starts, seed: int, moving=None) -> list[tuple[np.ndarray, np.ndarray]]:
     """Every agent's initial positions (T, 3) and rotations (T, 3, 3), internal units, from tour seed ``seed``
     (spread targets shared out among the agents), through the ``targets`` (internal units) looking along
-    ``views``."""
+    ``views``; in a moving world (``moving(t)``: the targets' weights at t seconds) :func:`camera.following`."""
     rng = np.random.default_rng(seed + 1)
-    paths = initial_paths(targets, weights, problem.agents, problem.horizon, problem.step / fr.scale, rng, starts,
-                          blocked=camera.chord_blocker(fr))
+    if moving is None:
+        paths = initial_paths(targets, weights, problem.agents, problem.horizon, problem.step / fr.scale, rng,
+                              starts, blocked=camera.chord_blocker(fr))
+    else:
+        paths = camera.following(problem, targets, moving, problem.agents, starts, rng)
     usable = np.flatnonzero(weights > 0)
     tree = cKDTree(targets[usable])
     out = []
@@ -109,11 +112,12 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     fl = camera.flight(problem)
     fr, targets, views, starts = fl.frame, fl.targets, fl.seen_from.views, fl.starts
     H = problem.history  # --flown: the poses flown before the fixed start (h, 7), or None
-    tour_weights, goal = camera.with_flown(fl, H, T)
+    tour_weights, obj = camera.goal(problem, fl, H)
 
     def prepare(seed):
         robots, z0 = [], []
-        for a, (P0, R0) in enumerate(initial_poses(problem, fr, targets, views, tour_weights, starts, seed)):
+        for a, (P0, R0) in enumerate(initial_poses(problem, fr, targets, views, tour_weights, starts, seed,
+                                                   camera.moving_weights(problem, fl))):
             robots.append(DroneRobot(horizon=T, step=problem.step / fr.scale, turn=cam.turn, Rbar=R0,
                                      fixed_position=None if starts is None else starts[a],
                                      fixed_rotation=cam.start_rotation is not None, clearance=fr.clearance,
@@ -121,7 +125,6 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
                                      smooth_r=problem.solver.smoothness, room=camera.room(problem, fr),
                                      room_margin=ROOM_MARGIN * problem.step / fr.scale))
             z0.append(robots[-1].pack(P0, np.zeros_like(P0)))
-        obj = camera.objective(*goal, 1.0, cam, problem.solver.time_limit)
         if A == 1:
             return restarts.Start(robots[0], lambda f: emmd_cost(robots[0], obj, T), z0[0])
         fleet = FleetRobot(robots, cam.min_separation / fr.scale)

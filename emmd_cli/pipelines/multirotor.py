@@ -185,13 +185,17 @@ def motion_metrics(P: np.ndarray, V: np.ndarray, R: np.ndarray, yaw: np.ndarray,
 
 
 def _initial_fleet(problem: PlanProblem, fr: camera.CameraFrame, robots: list, targets, views, weights, starts,
-                   seed: int) -> list[np.ndarray]:
+                   seed: int, moving=None) -> list[np.ndarray]:
     """Initial variables of every agent: tours through spread targets shared out among the agents
-    (:func:`emmd_cli.initial.initial_paths`), each agent looking as its nearest target does."""
+    (:func:`emmd_cli.initial.initial_paths`), each agent looking as its nearest target does; in a moving world
+    (``moving(t)``: the targets' weights at t seconds) :func:`camera.following`."""
     rng = np.random.default_rng(seed + 1)
     step = min(robots[0].step, robots[0].climb)
-    P0 = initial_paths(targets, weights, len(robots), problem.horizon, step, rng, starts,
-                       blocked=camera.chord_blocker(fr))
+    if moving is None:
+        P0 = initial_paths(targets, weights, len(robots), problem.horizon, step, rng, starts,
+                           blocked=camera.chord_blocker(fr))
+    else:
+        P0 = camera.following(problem, targets, moving, len(robots), starts, rng)
     usable = np.flatnonzero(weights > 0)
     tree = cKDTree(targets[usable])
     out = []
@@ -225,12 +229,12 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     fl = _flight(problem)
     fr, targets, views, starts = fl.frame, fl.targets, fl.seen_from.views, fl.starts
     H = problem.history  # --flown: the poses flown before the fixed start (h, 7), or None
-    tour_weights, goal = camera.with_flown(fl, H, T)
+    tour_weights, obj = camera.goal(problem, fl, H)
 
     def prepare(seed):
         robots = [_robot(problem, fr, None if starts is None else starts[a]) for a in range(A)]
-        z0 = _initial_fleet(problem, fr, robots, targets, views, tour_weights, starts, seed)
-        obj = camera.objective(*goal, 1.0, problem.camera, problem.solver.time_limit)
+        z0 = _initial_fleet(problem, fr, robots, targets, views, tour_weights, starts, seed,
+                            camera.moving_weights(problem, fl))
         if A == 1:
             return restarts.Start(robots[0], lambda f: emmd_cost(robots[0], obj, T), z0[0])
         fleet = FleetRobot(robots, problem.camera.min_separation / fr.scale, margin=robots[0].accel / 4.0)

@@ -359,11 +359,15 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
 
         def cost_for(f):
             W, p = ps.internal_targets, weights
+            H = None if problem.history is None else (problem.history - ps.centre) / ps.scale
             if problem.samples.weights_at is not None:  # each time step against the utility of its time
-                bins, P = time_bins(problem.samples.weights_at, problem.agents, problem.horizon, problem.dt)
-                return emmd_cost(ps.robot, TimeVaryingEMMD(W, P, bins, f, time_limit=s.time_limit), n)
-            if problem.history is not None:
-                W, p = with_history(W, p, (problem.history - ps.centre) / ps.scale, n)
+                bins, P = time_bins(problem.samples.weights_at, problem.agents, problem.horizon, problem.dt,
+                                    start_time(problem))
+                if H is not None:
+                    W, P = binned_history(W, P, H, n)
+                return emmd_cost(ps.robot, TimeVaryingEMMD.points(W, P, bins, f, time_limit=s.time_limit), n)
+            if H is not None:
+                W, p = with_history(W, p, H, n)
             return emmd_cost(ps.robot, EMMD(W, p, f, time_limit=s.time_limit), n)
 
         return restarts.Start(ps.robot, cost_for, ps.z0, ps)
@@ -392,11 +396,12 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     metrics = trajectory_metrics(problem.targets, problem.weights, flown, problem.sigma,
                                  compressed=problem.compressed)
     metrics.update(solver_metrics(problem, res, verdict, rounds, seconds))
-    if problem.samples.weights_at is not None:  # against the time-averaged utility, and window by window
-        bins, P = time_bins(problem.samples.weights_at, problem.agents, problem.horizon, problem.dt)
+    at = problem.samples.weights_at
+    if at is not None:  # all that was flown against the time-averaged utility, and window by window
+        bins, P = time_bins(at, problem.agents, flown.shape[1], problem.dt)
         metrics["mmd2"] = EMMD(problem.targets, P[bins].mean(axis=0), problem.sigma).mmd2(
-            paths.reshape(-1, paths.shape[2]))
-        metrics["mmd2_windowed"] = windowed_mmd2(problem.targets, problem.samples.weights_at, paths, problem.sigma,
+            flown.reshape(-1, flown.shape[2]))
+        metrics["mmd2_windowed"] = windowed_mmd2(lambda t: EMMD(problem.targets, at(t), problem.sigma), flown,
                                                  problem.dt)
     if velocities is not None:
         metrics.update(motion_metrics(velocities, problem.dt))
@@ -415,20 +420,24 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
 
 
 def following(ps: PointSetup, problem: PlanProblem, seed: int) -> np.ndarray:
-    """An initial path (A, T, d) for a time-varying utility: each step at a point drawn from the utility of its
-    time (seed ``seed``), in time order, so the path starts where the utility is when it is there; the start
-    and end held where fixed."""
-    rng = np.random.default_rng(seed + 1)
-    W = ps.internal_targets
-    A, T = problem.agents, problem.horizon
-    X = np.empty((A, T, W.shape[1]))
-    for t in range(T):
-        p = problem.samples.weights_at(t * problem.dt)
-        X[:, t] = W[rng.choice(len(W), size=A, p=p)]
+    """An initial path (A, T, d) for a time-varying utility (:func:`drawn_in_time`), the start and end held
+    where fixed."""
+    X = drawn_in_time(ps.internal_targets, problem.samples.weights_at, problem.agents, problem.horizon, problem.dt,
+                      start_time(problem), np.random.default_rng(seed + 1))
     if ps.robot.start is not None:
         X[:, 0] = ps.robot.start
     if ps.robot.end is not None:
         X[:, -1] = ps.robot.end
+    return X
+
+
+def drawn_in_time(targets: np.ndarray, weights_at, agents: int, horizon: int, dt: float, t0: float,
+                  rng: np.random.Generator) -> np.ndarray:
+    """Paths (A, T, d) whose step t is at a target (M, d) drawn from the utility of its time,
+    ``weights_at(t0 + t dt)`` (M,), in time order: a path starts where the utility is when it is there."""
+    X = np.empty((agents, horizon, targets.shape[1]))
+    for t in range(horizon):
+        X[:, t] = targets[rng.choice(len(targets), size=agents, p=weights_at(t0 + t * dt))]
     return X
 
 
@@ -460,6 +469,18 @@ def uncovered(W: np.ndarray, p: np.ndarray, H: np.ndarray, sigma: float, n: int)
     share = 1.0 - density(H, np.full(len(H), 1.0 / N)) / np.maximum(density(W, p), 1e-300)
     left = p * np.maximum(share, 0.0)
     return left / left.sum() if left.sum() > 0 else p
+
+
+def start_time(problem: PlanProblem) -> float:
+    """The time (seconds) of the plan's first step: 0, or after the flown history's steps (--flown)."""
+    return 0.0 if problem.history is None else len(problem.history) * problem.dt
+
+
+def binned_history(W: np.ndarray, P: np.ndarray, H: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`with_history` for a time-varying utility: samples W u H and every bin's weights P (B, M) as there
+    (the history's terms the same in every bin, so it counts once in the time average)."""
+    rows = [with_history(W, p, H, n)[1] for p in P]
+    return np.vstack([W, H]), np.stack(rows)
 
 
 def with_history(W: np.ndarray, p: np.ndarray, H: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:

@@ -137,8 +137,9 @@ def build_problem(req: PlanRequest) -> PlanProblem:
     step = min(step, STEP_CAP * extent)  # a longer step bound binds nothing (and would overflow when squared)
     compressed = (compress(samples.targets, samples.weights, sigma)
                   if req.compress and req.robot == "point" and samples.weights_at is None else None)
-    if samples.weights_at is not None and req.robot != "point":
-        raise InputError("a moving utility (a gaussian with path and speed) is planned for the point robot so far")
+    if samples.weights_at is not None and req.robot == "panda":
+        raise InputError("a moving utility (a gaussian with path and speed) is planned for the point robot, the "
+                         "drone and the multirotor; not yet for the Panda")
     kernel_count = len(samples.targets) if compressed is None else len(compressed.points)
     problem = PlanProblem(robot=req.robot, samples=samples, sigma=float(sigma), step=float(step), horizon=horizon,
                           agents=agents, solver=_settings(req, spec, seed, agents * horizon, kernel_count),

@@ -213,7 +213,7 @@ class Replanner:
         at = self.weights_at
         if at is not None:  # a moving world: each step against the utility of its time; the past, seen under
             bins, P = time_bins(at, 1, n, self.problem.dt, self.now)  # another utility, is no guide
-            obj = TimeVaryingEMMD(W, P, bins, 1.0)
+            obj = TimeVaryingEMMD.points(W, P, bins, 1.0)
         else:  # the history but its last state (the window's fixed first) as fixed points of the average
             history = self.history[:-1] if self.start is not None else self.history
             if len(history):

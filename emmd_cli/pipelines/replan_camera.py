@@ -8,10 +8,14 @@ kernel's time average (positions and views as targets of weight -1/n, as ``--flo
 starts at the last executed pose (its position and rotation held). A window is warm-started from the previous
 one moved on by what was executed (its new tail retracing its last poses), then solved by AL-NCG with the
 final projection and the exact restoration of a drone's plan: the window's verdict is exact (every step and
-turn, the clearance to the triangles at the waypoints and along the chords, zones). The reported MMD^2 is of
+turn, the clearance to the triangles at the waypoints and along the chords, zones). A window the restoration
+leaves infeasible gives way to that warm start when its exact verdict is feasible. The reported MMD^2 is of
 everything executed plus the window, against the normal target poses of every sample (the drone's ``mmd2``)
 weighted by the utility as known: a hidden term of the spec (``reveal_radius``) joins it once a camera position
-is executed within its radius (of a gaussian's centre, of a region's box).
+is executed within its radius (of a gaussian's centre, of a region's box). In a moving world (a gaussian with
+``path`` and ``speed``) each window's pose is held against the utility of its time, the executed poses still
+fixed history of the average (unlike the point robot's loop: a camera's background coverage is worth keeping),
+and the reported MMD^2 is the window's against the utility at its middle time.
 """
 
 from __future__ import annotations
@@ -58,6 +62,9 @@ class DroneReplanner:
         self.reveals = problem.samples.reveals  # the spec's terms unknown until seen, or None
         self.known: frozenset[int] = frozenset()  # those revealed so far
         self.revealed: list[tuple[int, int]] = []  # (term, executed poses when it was revealed)
+        self.weights_at = problem.samples.weights_at  # t -> weights of a moving world, or None
+        if self.weights_at is not None and self.reveals is not None:  # moving, and learned as it is seen
+            self.weights_at = lambda t: self.reveals.weights(t, self.known)
         self._know(problem.weights if self.reveals is None else self.reveals.weights(0.0, self.known))
 
     def _know(self, weights: np.ndarray) -> None:
@@ -107,11 +114,39 @@ class DroneReplanner:
             self._R = self._R[retraced(len(self._R), k)]
             self._R[0] = self.start_rotation
 
+    @property
+    def now(self) -> float:
+        """Seconds at the window's first pose (the last executed one, or the start)."""
+        return self.problem.dt * max(0, len(self.history) - 1)
+
     def _goal(self) -> tuple:
-        """The window's initial-tour weights and objective goal: the viewpoints, with the history but its last
-        pose (the window's fixed first) as fixed points of the average (:func:`camera.with_flown`)."""
+        """The window's initial-tour weights and objective: the viewpoints, with the history but its last pose
+        (the window's fixed first) as fixed points of the average (:func:`camera.with_flown`); in a moving
+        world each pose against the utility of its time (:func:`camera.goal`), the past, seen under another
+        utility, no guide (as the point robot's loop)."""
         H = self.history[:-1] if self.start is not None and len(self.history) else self.history
-        return camera.with_flown(self.flight, H, self.window + 1)
+        if self.weights_at is not None:
+            world = replace(self.problem, samples=replace(self.problem.samples, weights_at=self.weights_at))
+            return camera.goal(world, self.flight, H, t0=self.now)
+        tour, goal = camera.with_flown(self.flight, H, self.window + 1)
+        return tour, camera.objective(*goal, 1.0, self.problem.camera)
+
+    def _moving(self):
+        """In a moving world, t -> the viewpoint weights t seconds after the window's first pose (the first
+        window's initial path follows them); else None."""
+        at, fl, now = self.weights_at, self.flight, self.now
+        return None if at is None else (lambda t: camera.seen_weights(fl, at(now + t)))
+
+    def _mmd2(self, whole: np.ndarray, window: np.ndarray) -> float:
+        """The MMD^2 of the executed poses plus the window (rows x, y, z, qw, qx, qy, qz) against the utility as
+        known; in a moving world the window's alone against the utility at its middle time."""
+        if self.weights_at is None:
+            return float(self._scorer.mmd2_poses(whole[:, :3], lie.matrix_from_quat(whole[:, 3:])))
+        problem = self.problem
+        at = self.weights_at(self.now + 0.5 * (len(window) - 1) * problem.dt)
+        scorer = camera.objective(problem.targets, self.flight.frame.views, at / at.sum(), problem.sigma,
+                                  problem.camera)
+        return float(scorer.mmd2_poses(window[:, :3], lie.matrix_from_quat(window[:, 3:7])))
 
     def plan(self, deadline_ms: float | None = None) -> Window:
         """The next window from the last executed pose (warm-started), its exact verdict and the MMD^2 of
@@ -119,13 +154,14 @@ class DroneReplanner:
         t0 = time.perf_counter()
         problem, fl = self.problem, self.flight
         fr, cam, n = fl.frame, problem.camera, self.window + 1
-        tour, goal = self._goal()
+        tour, obj = self._goal()
         start_p = None if self.start is None else fr.internal(self.start)
         first = self._P is None
         if first:  # the first window from scratch (its tour where the history, if any, left gaps)
             own = replace(problem, camera=replace(cam, start_rotation=self.start_rotation))
             P0, R0 = drone.initial_poses(own, fr, fl.targets, fl.seen_from.views, tour,
-                                    None if start_p is None else start_p[None], problem.solver.seed)[0]
+                                         None if start_p is None else start_p[None], problem.solver.seed,
+                                         self._moving())[0]
         else:
             P0, R0 = self._P, self._R
         robot = DroneRobot(horizon=n, step=problem.step / fr.scale, turn=cam.turn, Rbar=R0.copy(),
@@ -133,7 +169,6 @@ class DroneReplanner:
                            clearance=fr.clearance, surface=fr.surface.copy(), smooth_p=problem.solver.smoothness,
                            smooth_r=problem.solver.smoothness, room=camera.room(problem, fr),
                            room_margin=ROOM_MARGIN * problem.step / fr.scale)
-        obj = camera.objective(*goal, 1.0, cam)
         settings = replace(problem.solver, max_iter=problem.solver.max_iter if first else self.iterations,
                            deadline=None if deadline_ms is None else time.monotonic() + deadline_ms / 1000.0)
         res = optimize(robot, lambda f: emmd_cost(robot, obj, n), robot.pack(P0, np.zeros_like(P0)), settings)
@@ -148,13 +183,14 @@ class DroneReplanner:
 
         z, verdict, _ = restore(robot, res.z, verdict_of, fr.exact(), lambda z: fr.segment_u(robot.poses(z)[0]),
                                 problem.solver.tol)
+        if not first:
+            z, verdict = _or_moved_on(z, verdict, robot.pack(P0, np.zeros_like(P0)), verdict_of)
         P, R = robot.poses(z)
         self._P, self._R = P.copy(), R.copy()
         X = np.concatenate([P * fr.scale + fr.centre, lie.quat_from_matrix(R)], axis=1)
         new = X[1:] if self.start is not None else X  # from a free start the first pose is where to begin
         whole = np.vstack([self.history, new]) if len(self.history) else X
-        mmd2 = self._scorer.mmd2_poses(whole[:, :3], lie.matrix_from_quat(whole[:, 3:]))
-        return Window(states=new, mmd2=float(mmd2), solve_ms=1e3 * (time.perf_counter() - t0),
+        return Window(states=new, mmd2=self._mmd2(whole, X), solve_ms=1e3 * (time.perf_counter() - t0),
                       feasible=bool(verdict.feasible))
 
     def message(self, msg: dict) -> dict:
@@ -215,7 +251,7 @@ class MultirotorReplanner(DroneReplanner):
         t0 = time.perf_counter()
         problem, fl = self.problem, self.flight
         fr, n = fl.frame, self.window + 1
-        tour, goal = self._goal()
+        tour, obj = self._goal()
         g = replace(problem.gimbal, start_angles=self.angles, start_velocity=self.velocity)
         own = replace(problem, gimbal=g, start=None if self.start is None else self.start[None])
         start_p = None if self.start is None else fr.internal(self.start)
@@ -223,25 +259,36 @@ class MultirotorReplanner(DroneReplanner):
         first = self._z is None
         if first:
             z0 = multirotor._initial_fleet(own, fr, [robot], fl.targets, fl.seen_from.views, tour,
-                                           None if start_p is None else start_p[None], problem.solver.seed)[0]
+                                           None if start_p is None else start_p[None], problem.solver.seed,
+                                           self._moving())[0]
         else:
             C, yaw, pitch = self._z[0].split(self._z[1])
             if start_p is not None:
                 C = C.copy()
                 C[0], C[1] = robot.start_points
             z0 = robot.pack(C, yaw, pitch)
-        obj = camera.objective(*goal, 1.0, problem.camera)
         settings = replace(problem.solver, max_iter=problem.solver.max_iter if first else self.iterations,
                            deadline=None if deadline_ms is None else time.monotonic() + deadline_ms / 1000.0)
         res = optimize(robot, lambda f: emmd_cost(robot, obj, n), z0, settings)
         z, verdict, _ = restore(robot, res.z, lambda z: multirotor.verdict_of(own, fr, robot, z), fr.exact(),
                                 lambda z: fr.segment_u(robot.knots(z)[0]), problem.solver.tol)
+        if not first:
+            z, verdict = _or_moved_on(z, verdict, z0, lambda z: multirotor.verdict_of(own, fr, robot, z))
         self._z = (robot, z)
         P, V, yaw, pitch = multirotor.states(robot, fr, z)
         R = gimbal.camera_rotation(yaw, pitch)
         X = np.concatenate([P, lie.quat_from_matrix(R), gimbal.wrap(yaw)[:, None], pitch[:, None], V], axis=1)
         new = X[1:] if self.start is not None else X
         whole = np.vstack([self.history, new[:, :7]]) if len(self.history) else X[:, :7]
-        mmd2 = self._scorer.mmd2_poses(whole[:, :3], lie.matrix_from_quat(whole[:, 3:]))
-        return Window(states=new, mmd2=float(mmd2), solve_ms=1e3 * (time.perf_counter() - t0),
+        return Window(states=new, mmd2=self._mmd2(whole, X[:, :7]), solve_ms=1e3 * (time.perf_counter() - t0),
                       feasible=bool(verdict.feasible))
+
+
+def _or_moved_on(z: np.ndarray, verdict, z0: np.ndarray, verdict_of) -> tuple:
+    """A window the restoration left infeasible gives way to its warm start, the last window moved on by what
+    was executed (its tail retracing its own path), when that one's exact verdict is feasible."""
+    if verdict.feasible:
+        return z, verdict
+    before = verdict_of(z0)
+    return (z0, before) if before.feasible else (z, verdict)
+
