@@ -264,16 +264,24 @@ def fleet_starts(value, agents: int) -> np.ndarray | None:
 
 
 def with_flown(fl: Flight, H: np.ndarray | None, n: int) -> tuple[np.ndarray, tuple]:
-    """A flight's initial-tour weights and objective goal (targets, views, weights) for n new poses after the
-    flown poses H (h, 7: x, y, z, qw, qx, qy, qz, domain units): H as fixed history in the pose kernel's time
-    average (positions and views as targets of weight -1/n, :func:`emmd_cli.pipelines.point.with_history`),
-    the tour where H left the viewpoints uncovered; without H the flight's own."""
+    """A flight's initial-tour weights and objective goal for n new poses after the flown poses H
+    (:func:`history_goal` on its viewpoints)."""
+    return history_goal(fl.frame, fl.targets, fl.seen_from.views, fl.weights, H, n)
+
+
+def history_goal(fr: CameraFrame, targets: np.ndarray, views: np.ndarray, weights: np.ndarray,
+                 H: np.ndarray | None, n: int) -> tuple[np.ndarray, tuple]:
+    """Initial-tour weights and the objective goal (targets, views, weights) for n new poses against target
+    poses (internal positions ``targets``, ``views``, ``weights``) after the flown poses H (h, 7: x, y, z, qw,
+    qx, qy, qz, domain units): H as fixed history in the pose kernel's time average (positions and views as
+    targets of weight -1/n, :func:`emmd_cli.pipelines.point.with_history`), the tour where H left the targets
+    uncovered; without H the targets' own."""
     if H is None or not len(H):
-        return fl.weights, (fl.targets, fl.seen_from.views, fl.weights)
-    Hp = fl.frame.internal(H[:, :3])
-    W, p = with_history(fl.targets, fl.weights, Hp, n)
-    views = np.vstack([fl.seen_from.views, lie.matrix_from_quat(H[:, 3:])[:, :, 2]])
-    return uncovered(fl.targets, fl.weights, Hp, 1.0, n), (W, views, p)
+        return weights, (targets, views, weights)
+    Hp = fr.internal(H[:, :3])
+    W, p = with_history(targets, weights, Hp, n)
+    views = np.vstack([views, lie.matrix_from_quat(H[:, 3:])[:, :, 2]])
+    return uncovered(targets, weights, Hp, 1.0, n), (W, views, p)
 
 
 def goal(problem: PlanProblem, fl: Flight, H: np.ndarray | None, t0: float | None = None) -> tuple[np.ndarray, object]:

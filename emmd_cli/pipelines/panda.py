@@ -269,7 +269,7 @@ def _robot(problem: PlanProblem, fr: camera.CameraFrame, index: int = 0) -> Pand
                       start=arm.joint_starts[index] if fleet else arm.joint_start, end=arm.joint_end,
                       clearance=fr.clearance, surface=fr.surface.copy(), smoothness=problem.solver.smoothness,
                       room=camera.room(problem, fr), room_margin=ROOM_MARGIN * step, room_scale=step,
-                      base=arm.bases[index] if fleet else None)
+                      base=arm.bases[index] if fleet else None, before=None if fleet else arm.joint_before)
 
 
 def _starts(problem: PlanProblem, fr: camera.CameraFrame, weights: np.ndarray):
@@ -288,13 +288,15 @@ def _starts(problem: PlanProblem, fr: camera.CameraFrame, weights: np.ndarray):
     stages = (Stage(wide, WIDE_SHARE), Stage(1.0, 1.0 - WIDE_SHARE)) if wide > 1.0 else (Stage(),)
     separation = 0.0 if A == 1 else problem.camera.min_separation / fr.scale
 
+    tour, goal = camera.history_goal(fr, fr.targets, fr.views, weights, problem.history, T)
+
     def prepare(seed):
         rs = [_robot(problem, fr, a) for a in range(A)]
         held = seed == problem.solver.seed  # the first start: the arms held at their start configurations
-        z0 = [z if held else _sweep(problem, fr, weights, r, seed + 7919 * a).ravel()
+        z0 = [z if held else _sweep(problem, fr, tour, r, seed + 7919 * a).ravel()
               for a, (r, z) in enumerate(zip(rs, still))]
         own = stages if held else (Stage(),)  # a sweep starts at the object: no wide stage
-        obj = {f: camera.objective(fr.targets, fr.views, weights, f, cam, problem.solver.time_limit)
+        obj = {f: camera.objective(*goal, f, cam, problem.solver.time_limit)
                for f in {1.0, *(st.factor for st in own)}}
         r = rs[0] if A == 1 else ArmFleet(rs, separation, margin=SEPARATION_MARGIN * separation)
         return restarts.Start(r, lambda f: emmd_cost(r, obj[f], A * T), z0[0] if A == 1 else r.pack(z0), stages=own)
@@ -317,7 +319,7 @@ def _finisher(problem: PlanProblem, fr: camera.CameraFrame):
             verdicts = []
             for a, (r, za) in enumerate(zip(arms, parts(z))):
                 Q = r.joints(za)
-                checks = [check_finite(Q[None]), check_joints(Q, r.q_min, r.q_max, r.vstep, r.astep),
+                checks = [check_finite(Q[None]), check_joints(Q, r.q_min, r.q_max, r.vstep, r.astep, r.before),
                           check_fixed("start", Q[0], r.start, float(np.min(r.vstep)), 0, a)]
                 if arm.joint_end is not None:
                     checks.append(check_fixed("end", Q[-1], arm.joint_end, float(np.min(r.vstep)), T - 1))
@@ -345,20 +347,27 @@ def _score(problem: PlanProblem, fr: camera.CameraFrame, robots: list, zs: list,
     poses = [r.poses(z) for r, z in zip(robots, zs)]
     P = np.stack([p for p, _ in poses]) * fr.scale + fr.centre
     R = np.stack([r for _, r in poses])
-    shares, seen = camera.seen_scores(problem, P.reshape(-1, 3), R.reshape(-1, 3, 3))
+    H = problem.history  # --flown: the flown camera poses before the fixed start (h, 7), or None
+    Ps, Rs = (P, R) if H is None else (x[None] for x in camera.flown_poses(H, P[0], R[0]))  # all that was flown
+    shares, seen = camera.seen_scores(problem, Ps.reshape(-1, 3), Rs.reshape(-1, 3, 3))
     interest = problem.weights > problem.weights.min() * (1 + 1e-9)
     robot = robots[0]
     metrics = {
-        **camera.scores(problem, fr, P, R), **shares,
+        **camera.scores(problem, fr, Ps, Rs), **shares,
         "seen_share_of_interest": float(seen[interest].mean()) if interest.any() else None,
         "seen_share_elsewhere": float(seen[~interest].mean()) if (~interest).any() and interest.any() else None,
         "joint_limit_margin": float(min(np.min(Q - robot.q_min), np.min(robot.q_max - Q))),
         "max_velocity_ratio": float(np.max(np.abs(np.diff(Q, axis=1)) / robot.vstep)),
-        "max_acceleration_ratio": float(np.max(np.abs(np.diff(Q, n=2, axis=1)) / robot.astep, initial=0.0)),
+        "max_acceleration_ratio": float(max(np.max(np.abs(np.diff(r.with_before(Qa), n=2, axis=0)) / r.astep,
+                                                   initial=0.0) for r, Qa in zip(robots, Q))),
         **metrics,
     }
     if problem.airspace is not None:
         metrics.update(airspace_metrics(problem.airspace, P), samples_excluded=problem.samples_excluded)
     states = np.concatenate([Q, P, lie.quat_from_matrix(R.reshape(-1, 3, 3)).reshape(*R.shape[:2], 4)], axis=2)
+    if H is not None:  # the new steps after the last flown state (the plan's fixed first, at its velocity)
+        metrics.update(history_steps=len(H) + 1, new_steps=problem.horizon - 1)
+        return Plan(trajectory=Trajectory("panda", states[:, 1:], dt=problem.dt, t0=(len(H) + 1) * problem.dt),
+                    problem=problem, metrics=metrics, config=problem.config())
     return Plan(trajectory=Trajectory("panda", states, dt=problem.dt), problem=problem, metrics=metrics,
                 config=problem.config())

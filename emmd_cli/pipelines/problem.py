@@ -126,10 +126,10 @@ def build_problem(req: PlanRequest) -> PlanProblem:
     history = None
     if flown is not None:
         width = samples.domain.dim + (4 if req.robot in CAMERA_FLOWN else 0)  # poses: x, y, z, qw, qx, qy, qz
-        if flown.shape[1] != width:
+        if req.robot != "panda" and flown.shape[1] != width:
             raise InputError(f"--flown: the flown trajectory is {flown.shape[1] - width + samples.domain.dim}-D but "
                              f"the domain is {samples.domain.dim}-D")
-        history = flown[:-1]
+        history = flown[:-1, -7:] if req.robot == "panda" else flown[:-1]  # a Panda's: its camera poses
     # a resumed plan's automatic bandwidth is that of its new steps: planned at the bandwidth of the whole
     # average, its landscape holds poorer optima (benchmarks/online.py: 1.2-1.9 x the MMD^2 on the bunny)
     sigma = _bandwidth(req, spec, samples, extent, agents * horizon)
@@ -149,7 +149,9 @@ def build_problem(req: PlanRequest) -> PlanProblem:
     if flown is not None and spec.robot.start is not None:
         raise InputError("--flown continues from the last flown state: drop robot.start from the spec")
     problem = pipeline(req.robot).build(problem, spec, req)
-    if flown is not None:  # the plan's fixed start: the last flown state (a camera's position and rotation)
+    if flown is not None and req.robot == "panda":  # the last flown joint angles, moving as the log ended
+        problem = replace(problem, panda=_resumed_arm(problem.panda, flown[-1, :7], last_velocity))
+    elif flown is not None:  # the plan's fixed start: the last flown state (a camera's position and rotation)
         problem = replace(problem, start=flown[-1:, :samples.domain.dim].copy())
         if req.robot == "drone":
             problem = replace(problem, camera=replace(problem.camera, start_rotation=matrix_from_quat(flown[-1, 3:])))
@@ -182,17 +184,18 @@ def _bandwidth(req: PlanRequest, spec, samples, extent: float, n: int) -> float:
     return sigma
 
 
-CAMERA_FLOWN = ("drone", "multirotor")  # camera robots --flown resumes (their states: poses)
+CAMERA_FLOWN = ("drone", "multirotor", "panda")  # camera robots --flown resumes (their history: camera poses)
 
 
 def _flown(req: PlanRequest, agents: int) -> tuple[np.ndarray | None, np.ndarray | None]:
     """The states (H, w) of the ``--flown`` trajectory (any trajectory emmd reads: a point robot's positions,
-    a camera robot's poses x, y, z, qw, qx, qy, qz) and its last velocity (length/s, when it has velocities);
+    a camera robot's poses x, y, z, qw, qx, qy, qz, a Panda's joint angles then its camera's pose) and its last
+    velocity (length/s, when it has velocities; a Panda's joint velocities in rad/s, from its last step);
     (None, None) without one."""
     if req.flown is None:
         return None, None
     if req.robot not in ("point", *CAMERA_FLOWN) or agents != 1:
-        raise InputError("--flown resumes one point robot, drone or multirotor so far (--agents 1)")
+        raise InputError("--flown resumes one point robot, drone, multirotor or Panda so far (--agents 1)")
     if (req.dynamics or "kinematic") != "kinematic":
         raise InputError("--flown resumes the kinematic point robot so far (its velocity is not carried over)")
     if req.robot in CAMERA_FLOWN and req.kernel == "se3":
@@ -201,8 +204,25 @@ def _flown(req: PlanRequest, agents: int) -> tuple[np.ndarray | None, np.ndarray
     if traj.kind != req.robot or traj.agents != 1:
         raise InputError(f"--flown {req.flown}: a {req.robot}'s trajectory of one agent is needed, got "
                          f"{traj.agents} x {traj.kind}")
+    states = np.asarray(traj.states[0], dtype=float)
     last = None if traj.velocities is None else np.asarray(traj.velocities[0, -1], dtype=float)
-    return np.asarray(traj.states[0], dtype=float), last
+    if traj.kind == "panda":
+        last = (states[-1, :7] - states[-2, :7]) / traj.dt if len(states) > 1 else np.zeros(7)
+    return states, last
+
+
+def _resumed_arm(arm, q: np.ndarray, velocity: np.ndarray):
+    """The arm's options resuming at the last flown joint angles q (7,) (inside the joint limits) moving at the
+    log's last joint velocities (rad/s, within the limits): ``joint_before`` one plan step behind at that
+    velocity, so the plan's first acceleration is bounded across the seam."""
+    from emmd_cli.robots.panda import Q_MAX, Q_MIN, V_MAX  # the kinematics' Numba import, only when resuming one
+    if np.any(q < Q_MIN - 1e-9) or np.any(q > Q_MAX + 1e-9):
+        raise InputError(f"--flown: the last flown joint angles {np.round(q, 4).tolist()} are outside the Panda's "
+                         "joint limits")
+    ratio = float(np.max(np.abs(velocity) / V_MAX))
+    if ratio > 1 + 1e-6:
+        raise InputError(f"--flown: the log's last step moves a joint at {ratio:.3g} x its velocity limit")
+    return replace(arm, joint_start=q.copy(), joint_before=q - velocity * arm.dt)
 
 
 def _resumed_gimbal(g, q: np.ndarray, velocity: np.ndarray):

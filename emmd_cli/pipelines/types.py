@@ -88,7 +88,9 @@ class CameraOptions:
 class PandaOptions:
     """The arm: dt (seconds per step), joint_start / joint_end (7,) radians (end may be None),
     tool: 4 x 4 camera frame in the flange frame (metres); a fleet's bases (A, 4, 4), each arm's base pose in
-    the world (metres), and joint_starts (A, 7)."""
+    the world (metres), and joint_starts (A, 7); joint_before (7,): the joint angles one step (dt) before
+    joint_start, where a resumed plan (--flown) continues the flown motion (its acceleration across the seam
+    bounded), else None."""
 
     dt: float
     joint_start: np.ndarray
@@ -96,10 +98,13 @@ class PandaOptions:
     tool: np.ndarray
     bases: np.ndarray | None = None
     joint_starts: np.ndarray | None = None
+    joint_before: np.ndarray | None = None
 
     def as_dict(self) -> dict:
         out = {"dt": self.dt, "joint_start": self.joint_start.tolist(),
                "joint_end": None if self.joint_end is None else self.joint_end.tolist(), "tool": self.tool.tolist()}
+        if self.joint_before is not None:
+            out["joint_before"] = self.joint_before.tolist()
         if self.bases is not None:
             out.update(bases=self.bases.tolist(), joint_starts=self.joint_starts.tolist())
         return out

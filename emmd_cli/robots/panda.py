@@ -10,7 +10,9 @@ objective in the solver's internal units ((x - centre) / scale). Constraints:
 - clearance:        (c - d(x)) / c <= 0 at every camera position and one point per step (see the drone)
 - room:             keep-out zones and fence at 9 points of every segment between camera positions at least
                     ``room_margin`` (in units of ``room_scale``), as for the drone
-A given start configuration is held fixed; an end configuration is an equality.
+A given start configuration is held fixed; an end configuration is an equality. With ``before`` (the joint
+angles one step before the start: a resumed plan's last flown step) the first acceleration
+q_1 - 2 q_0 + before is bounded too, so the motion continues across the seam.
 Running cost: ``smoothness * sum |q_{t+1} - 2 q_t + q_{t-1}|^2`` (joint accelerations).
 After the final projection :meth:`PandaRobot.finish` enforces the joint and velocity limits exactly.
 """
@@ -55,6 +57,7 @@ class PandaRobot:
     room_margin: float = 0.0           # internal units
     room_scale: float = 1.0            # the internal length the room constraint is scaled by
     base: np.ndarray | None = None     # 4 x 4 pose of the arm's base in the world (metres); None: the world
+    before: np.ndarray | None = None   # (7,) joint angles one step before the start (a resumed plan), or None
 
     def __post_init__(self):
         self.vstep = V_MAX * self.dt
@@ -67,6 +70,11 @@ class PandaRobot:
 
     def joints(self, z):
         return z.reshape(self.horizon, 7)
+
+    def with_before(self, Q: np.ndarray) -> np.ndarray:
+        """The joint angles Q (T, 7) with the step before the start first, when there is one (its second
+        differences are every acceleration the bounds hold)."""
+        return Q if self.before is None else np.vstack([self.before, Q])
 
     def _kinematics(self, z):
         """Camera positions (internal units), rotations and Jacobians (J_v in internal units per radian),
@@ -125,7 +133,7 @@ class PandaRobot:
     def inequality(self, z):
         Q = self.joints(z)
         T = self.horizon
-        D, D2 = np.diff(Q, axis=0), np.diff(Q, n=2, axis=0)
+        D, D2 = np.diff(Q, axis=0), np.diff(self.with_before(Q), n=2, axis=0)
         parts = [((Q - self.q_max) / self.range).ravel(), ((self.q_min - Q) / self.range).ravel(),
                  ((D - self.vstep) / self.vstep).ravel(), ((-D - self.vstep) / self.vstep).ravel(),
                  ((D2 - self.astep) / self.astep).ravel(), ((-D2 - self.astep) / self.astep).ravel()]
@@ -140,14 +148,18 @@ class PandaRobot:
         n = T * 7
         m = (T - 1) * 7
         k = 2 * n + 2 * m
-        a = (T - 2) * 7
+        a = D2.size
 
         def vjp(v):
             g = (v[:n] - v[n:2 * n]).reshape(T, 7) / self.range
             gv = (v[2 * n:2 * n + m] - v[2 * n + m:k]).reshape(T - 1, 7) / self.vstep
             g[1:] += gv
             g[:-1] -= gv
-            ga = (v[k:k + a] - v[k + a:k + 2 * a]).reshape(T - 2, 7) / self.astep
+            ga = (v[k:k + a] - v[k + a:k + 2 * a]).reshape(-1, 7) / self.astep
+            if self.before is not None:  # the first row's q_{-1} is the fixed step before
+                g[1] += ga[0]
+                g[0] -= 2.0 * ga[0]
+                ga = ga[1:]
             g[2:] += ga
             g[1:-1] -= 2.0 * ga
             g[:-2] += ga
@@ -172,8 +184,8 @@ class PandaRobot:
         Q = self.joints(z)
         D = np.diff(Q, axis=0)
         v = [np.max((Q - self.q_max) / self.range), np.max((self.q_min - Q) / self.range),
-             np.max(np.abs(D) / self.vstep - 1.0), np.max(np.abs(np.diff(Q, n=2, axis=0)) / self.astep - 1.0,
-                                                         initial=-1.0)]
+             np.max(np.abs(D) / self.vstep - 1.0),
+             np.max(np.abs(np.diff(self.with_before(Q), n=2, axis=0)) / self.astep - 1.0, initial=-1.0)]
         if self.clearance is not None:
             d, _ = self.surface(clearance_points(self.poses(z)[0], self.segment_u))
             v.append(np.max(1.0 - d / self.clearance))

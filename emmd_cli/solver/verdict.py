@@ -311,14 +311,17 @@ def check_fixed(name: str, x: np.ndarray, target: np.ndarray, scale: float, step
 
 
 def check_joints(Q: np.ndarray, q_min: np.ndarray, q_max: np.ndarray, vstep: np.ndarray,
-                 astep: np.ndarray | None = None) -> list[Violation]:
+                 astep: np.ndarray | None = None, before: np.ndarray | None = None) -> list[Violation]:
     """Joint limits (exact, in radians over the range), joint steps |q[t+1] - q[t]| <= v_max dt and, with
-    ``astep``, second differences |q[t+1] - 2 q[t] + q[t-1]| <= a_max dt^2 (ratios to the bounds)."""
+    ``astep``, second differences |q[t+1] - 2 q[t] + q[t-1]| <= a_max dt^2 (ratios to the bounds), with
+    ``before`` (the joint angles one step before Q[0]) from the first step on (q[-1] = before)."""
     excess = np.max(np.maximum(q_min - Q, Q - q_max), axis=1)
     limits = [Violation("joint_limit", int(t), float(excess[t] / np.max(q_max - q_min)), float(excess[t]), 0.0)
               for t in np.flatnonzero(excess > 1e-12)]
     ratio = np.max(np.abs(np.diff(Q, axis=0)) / vstep, axis=1)
     out = limits + _records("velocity", ratio - 1.0, ratio, 1.0)
+    if before is not None:
+        Q = np.vstack([before, Q])
     if astep is not None and len(Q) > 2:
         accel = np.max(np.abs(np.diff(Q, n=2, axis=0)) / astep, axis=1)
         out += _records("joint_acceleration", accel - 1.0, accel, 1.0)

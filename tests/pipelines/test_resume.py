@@ -2,6 +2,7 @@
 NumPy sum), the new steps continue from the last flown state, and the reported MMD^2 is of both."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,6 +11,7 @@ from typer.testing import CliRunner
 from emmd_cli.cli.app import app
 from emmd_cli.objective import EMMD
 from emmd_cli.pipelines.point import uncovered, with_history
+from emmd_cli.robots.panda import A_MAX, Q_MIN, V_MAX
 
 
 def _rbf(A, B, s):
@@ -76,7 +78,8 @@ def test_resume_continues_the_flown_trajectory(tmp_path):
 
 @pytest.mark.parametrize("extra,needle", [(["--robot", "drone"], "a drone's trajectory"),
                                           (["--robot", "multirotor"], "a multirotor's trajectory"),
-                                          (["--robot", "panda"], "point robot, drone or multirotor"),
+                                          (["--robot", "panda"], "a panda's trajectory"),
+                                          (["--robot", "panda", "--agents", "2"], "--agents 1"),
                                           (["--robot", "drone", "--kernel", "se3"], "pose kernel"),
                                           (["--dynamics", "unicycle"], "kinematic"),
                                           (["--flown-missing"], "not found")])
@@ -182,6 +185,48 @@ def test_a_multirotor_resumes_from_its_last_pose_and_velocity(tmp_path):
     fast.write_text("\n".join(lines[:-1] + [",".join(last)]) + "\n")
     r = run("plan", *base, "--flown", fast, "-o", tmp_path / "d.csv")
     assert r.exit_code == 2 and "beyond --max-speed" in r.output
+
+
+PANDA_BOX = Path(__file__).resolve().parents[2] / "examples" / "panda_box.yaml"
+
+
+def _panda_seam(first, second, dt=0.1):
+    """The joint angles of the flown log and the resumed plan joined (the plan's rows after the log's), with
+    every step's and every second difference's largest ratio to Franka's velocity and acceleration limits."""
+    a = np.loadtxt(first, delimiter=",", skiprows=1)
+    b = np.loadtxt(second, delimiter=",", skiprows=1)
+    assert np.allclose(b[:, 0], a[-1, 0] + dt * (1 + np.arange(len(b))))  # t continues
+    Q = np.vstack([a[:, 1:8], b[:, 1:8]])
+    return Q, len(a), np.abs(np.diff(Q, axis=0)) / (V_MAX * dt), np.abs(np.diff(Q, n=2, axis=0)) / (A_MAX * dt * dt)
+
+
+def test_a_panda_resumes_from_its_last_joint_angles_and_velocity(tmp_path):
+    """A Panda resumes at the last flown joint angles moving as the log ended: every joint step and every second
+    difference within Franka's limits across the seam (from the CSVs alone), the flown camera poses history of
+    the time average; a log cut while the arm moves too; a last step faster than the limits is refused."""
+    first, second = tmp_path / "a.csv", tmp_path / "b.csv"
+    base = ["--spec", PANDA_BOX, "--robot", "panda", "-T", "20", "-M", "500", "-q", "--json"]
+    assert run("plan", *base, "-o", first).exit_code == 0
+    r = run("plan", *base, "--flown", first, "-o", second)
+    assert r.exit_code == 0, r.output
+    m = json.loads(r.stdout)
+    assert m["feasible"] and m["history_steps"] == 20 and m["new_steps"] == 20
+    Q, h, speed, accel = _panda_seam(first, second)
+    assert speed.max() <= 1 + 1e-6 and accel.max() <= 1 + 1e-3 and np.all(Q >= Q_MIN - 1e-9)
+    cut = tmp_path / "cut.csv"  # the log cut at step 8, the arm moving
+    cut.write_text("\n".join(first.read_text().splitlines()[:10]) + "\n")
+    r = run("plan", *base, "--flown", cut, "-o", tmp_path / "c.csv")
+    assert r.exit_code == 0, r.output
+    Q, h, speed, accel = _panda_seam(cut, tmp_path / "c.csv")
+    assert speed[h - 2].max() > 0.05  # the log's last step moves
+    assert json.loads(r.stdout)["feasible"] and speed.max() <= 1 + 1e-6 and accel.max() <= 1 + 1e-3
+    fast = tmp_path / "fast.csv"
+    lines = first.read_text().splitlines()
+    last = lines[-1].split(",")
+    last[1] = str(float(lines[-2].split(",")[1]) + 2.0 * V_MAX[0] * 0.1)
+    fast.write_text("\n".join(lines[:-1] + [",".join(last)]) + "\n")
+    r = run("plan", *base, "--flown", fast, "-o", tmp_path / "d.csv")
+    assert r.exit_code == 2 and "velocity limit" in r.output, r.output
 
 
 def test_resume_refuses_another_dimension(tmp_path):

@@ -176,6 +176,13 @@ def panda_zones(rng):
     return robot, z, feasible, obj
 
 
+def panda_resumed(rng):
+    """The arm resuming a flown motion: the step before its start bounds the first acceleration too."""
+    robot, z, feasible, obj = panda(rng)
+    robot.before = READY - 0.05
+    return robot, z, feasible, obj
+
+
 def panda_fleet(rng):
     """Two arms facing each other 1 m apart (arm 1's base turned half round), their skeletons kept 0.1 m
     (2 internal units) apart at the sub-step configurations; feasible: both at the ready pose."""
@@ -189,7 +196,7 @@ def panda_fleet(rng):
     return fleet, fleet.pack([z1, z2]), fleet.pack([f1, f2]), obj
 
 
-ROBOTS = {"panda-fleet": panda_fleet, "panda-zones": panda_zones, "drone-zones": drone_zones, "point": point, "point-free": point_free, "point-zones": point_zones, "unicycle": unicycle,
+ROBOTS = {"panda-fleet": panda_fleet, "panda-zones": panda_zones, "panda-resumed": panda_resumed, "drone-zones": drone_zones, "point": point, "point-free": point_free, "point-zones": point_zones, "unicycle": unicycle,
           "unicycle-no-radius": lambda r: unicycle(r, 0.0), "double-integrator": double_integrator,
           "double-integrator-end-free": lambda r: double_integrator(r, True), "drone": drone, "drone-fixed-start": lambda r: drone(r, True),
           "drone-se3": drone_se3, "panda": panda, "multirotor": multirotor,
