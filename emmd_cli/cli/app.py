@@ -533,7 +533,7 @@ def export(
 def replan(
     input: Optional[str] = typer.Argument(None, help=_INPUT_HELP + " Optional when the spec names a domain."),
     spec: Optional[str] = typer.Option(None, "--spec", help="YAML utility spec (see README)."),
-    robot: str = typer.Option("point", "--robot", help="point (states x,y[,z]), drone (poses x,y,z,qw,qx,qy,qz) or multirotor (x,y,z,qw,qx,qy,qz,yaw,gimbal_pitch,vx,vy,vz)."),
+    robot: str = typer.Option("point", "--robot", help="point (states x,y[,z]), drone (poses x,y,z,qw,qx,qy,qz), multirotor (x,y,z,qw,qx,qy,qz,yaw,gimbal_pitch,vx,vy,vz) or panda (q1..q7,x,y,z,qw,qx,qy,qz: the joint angles are read, the pose is theirs)."),
     window: int = typer.Option(50, "--window", "-W", min=1, help="States per window."),
     serve_mode: bool = typer.Option(False, "--serve", help="Answer JSON lines on stdin with JSON lines on stdout (see README); EOF ends the loop."),
     simulate_steps: Optional[int] = typer.Option(None, "--simulate", help="Run the loop against the spec's world for T executed steps and write the executed trajectory (-o)."),
@@ -547,16 +547,18 @@ def replan(
     json_out: bool = typer.Option(False, "--json", help="With --simulate: print a JSON summary (windows, mmd2, solve times) on stdout."),
     debug: bool = typer.Option(False, "--debug", help=DEBUG_HELP),
 ):
-    """Receding-horizon replanning: windows planned again as states are executed (point robot, drone, multirotor)."""
+    """Receding-horizon replanning: windows planned again as states are executed (point robot, drone, multirotor, Panda)."""
 
     def body():
         from emmd_cli.cli.replan import serve, simulate
         from emmd_cli.io import check_output, trajectory_csv, atomic_write
         from emmd_cli.pipelines.replan import Replanner
         from emmd_cli.pipelines.replan_camera import DroneReplanner, MultirotorReplanner
+        from emmd_cli.pipelines.replan_panda import PandaReplanner
         from emmd_cli.planner import PlanRequest, build_problem
 
-        loops = {"point": Replanner, "drone": DroneReplanner, "multirotor": MultirotorReplanner}
+        loops = {"point": Replanner, "drone": DroneReplanner, "multirotor": MultirotorReplanner,
+                 "panda": PandaReplanner}
         if robot not in loops:
             raise InputError(f"--robot {robot}: the replanning loop is built for {', '.join(loops)} so far")
 

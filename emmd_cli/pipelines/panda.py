@@ -45,7 +45,8 @@ from emmd_cli.robots.fleet import ArmFleet
 from emmd_cli.robots.panda import Q_MAX, Q_MIN, READY, PandaRobot
 from emmd_cli.robots.room import ROOM_MARGIN
 from emmd_cli.trajectory import Trajectory
-from emmd_cli.solver.verdict import check_arm_separation, check_finite, check_fixed, check_joints, merge
+from emmd_cli.solver.verdict import (Verdict, check_arm_separation, check_finite, check_fixed, check_joints,
+                                     merge)
 
 MAX_CAMERA_OFFSET = 1.0  # metres from the flange: beyond, no camera pose of the arm is near the object
 REACH = 1.1  # metres from the shoulder (0, 0, 0.333): beyond this no camera pose is reachable
@@ -233,13 +234,7 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     t0 = time.perf_counter()
     fr = camera.frame(problem)
     arm = problem.panda
-    shoulders = SHOULDER[None] if arm.bases is None else arm.bases[:, :3, :3] @ SHOULDER + arm.bases[:, :3, 3]
-    reachable = np.any(np.linalg.norm(problem.targets[:, None] - shoulders[None], axis=2) <= REACH, axis=1)
-    if not reachable.any():
-        raise InputError(f"the object lies out of the arm's reach (every target is more than {REACH} m from "
-                         "the shoulder); move it closer with robot.object_pose")
-    if problem.airspace is not None:  # no target whose viewpoint lies in a zone or outside the fence
-        reachable &= problem.airspace.allowed(problem.targets)
+    reachable = reachable_targets(problem)
     weights = camera.usable_weights(problem, fr, reachable, "reachable target pose")
     prepare, stages = _starts(problem, fr, weights)
     kept, (z, verdict, rounds) = restarts.solve_each(prepare, problem.solver, stages, _finisher(problem, fr),
@@ -256,6 +251,20 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
                                             for a, b in combinations(range(len(links)), 2))),
                    min_separation_bound=problem.camera.min_separation)
     return _score(problem, fr, robot.agents, robot.split(z), metrics)
+
+
+def reachable_targets(problem: PlanProblem) -> np.ndarray:
+    """Boolean (M,): the target poses within REACH of an arm's shoulder, outside the keep-out zones and inside
+    the fence; InputError when none is within reach."""
+    arm = problem.panda
+    shoulders = SHOULDER[None] if arm.bases is None else arm.bases[:, :3, :3] @ SHOULDER + arm.bases[:, :3, 3]
+    reachable = np.any(np.linalg.norm(problem.targets[:, None] - shoulders[None], axis=2) <= REACH, axis=1)
+    if not reachable.any():
+        raise InputError(f"the object lies out of the arm's reach (every target is more than {REACH} m from "
+                         "the shoulder); move it closer with robot.object_pose")
+    if problem.airspace is not None:  # no target whose viewpoint lies in a zone or outside the fence
+        reachable &= problem.airspace.allowed(problem.targets)
+    return reachable
 
 
 def _robot(problem: PlanProblem, fr: camera.CameraFrame, index: int = 0) -> PandaRobot:
@@ -305,38 +314,43 @@ def _starts(problem: PlanProblem, fr: camera.CameraFrame, weights: np.ndarray):
 
 
 def _finisher(problem: PlanProblem, fr: camera.CameraFrame):
-    """``finish(start, z) -> (z, verdict, rounds)``: the restoration against the exact verdict (joint
-    limits exactly, joint velocities, start and end, the camera's clearance along every segment; a fleet's
-    separation along every joint step, :func:`emmd_cli.solver.verdict.check_arm_separation`)."""
+    """``finish(start, z) -> (z, verdict, rounds)``: :func:`restored` for the start's robot."""
+    return lambda start, z: restored(problem, fr, start.robot, z)
+
+
+def restored(problem: PlanProblem, fr: camera.CameraFrame, robot, z: np.ndarray):
+    """(z, verdict, rounds): the restoration of one arm or an ArmFleet's variables z against the exact verdict
+    (:func:`verdict_of`)."""
+    arms = [robot] if problem.agents == 1 else robot.agents
+    parts = (lambda z: [z]) if problem.agents == 1 else robot.split
+
+    def segment_u(z):
+        return np.concatenate([fr.segment_u(r.poses(za)[0]) for r, za in zip(arms, parts(z))])
+
+    return restore(robot, z, lambda z: verdict_of(problem, fr, robot, z), fr.exact(), segment_u, problem.solver.tol)
+
+
+def verdict_of(problem: PlanProblem, fr: camera.CameraFrame, robot, z: np.ndarray) -> Verdict:
+    """The exact verdict of one arm's or an ArmFleet's variables z: joint limits, velocities and accelerations
+    (from the step before the start, when resumed), start and end, the camera's clearance along every segment,
+    zones; a fleet's separation along every joint step (:func:`emmd_cli.solver.verdict.check_arm_separation`)."""
     arm, T, tol = problem.panda, problem.horizon, problem.solver.tol
-
-    def finish(start, z):
-        robot = start.robot  # one arm, or an ArmFleet
-        arms = [robot] if problem.agents == 1 else robot.agents
-        parts = (lambda z: [z]) if problem.agents == 1 else robot.split
-
-        def verdict_of(z):
-            verdicts = []
-            for a, (r, za) in enumerate(zip(arms, parts(z))):
-                Q = r.joints(za)
-                checks = [check_finite(Q[None]), check_joints(Q, r.q_min, r.q_max, r.vstep, r.astep, r.before),
-                          check_fixed("start", Q[0], r.start, float(np.min(r.vstep)), 0, a)]
-                if arm.joint_end is not None:
-                    checks.append(check_fixed("end", Q[-1], arm.joint_end, float(np.min(r.vstep)), T - 1))
-                verdicts.append(camera.verdict(problem, fr, r.poses(za)[0] * fr.scale + fr.centre, checks))
-            if problem.agents == 1:
-                return verdicts[0]
-            skeletons = [lambda Q, r=r: skeleton(Q, arm.tool, with_jacobian=False, base=r.base)[0] for r in arms]
-            apart = check_arm_separation([r.joints(za) for r, za in zip(arms, parts(z))], skeletons,
-                                         [reach_after(arm.tool)] * len(arms), problem.camera.min_separation)
-            return merge(verdicts, apart, tol)
-
-        def segment_u(z):
-            return np.concatenate([fr.segment_u(r.poses(za)[0]) for r, za in zip(arms, parts(z))])
-
-        return restore(robot, z, verdict_of, fr.exact(), segment_u, tol)
-
-    return finish
+    arms = [robot] if problem.agents == 1 else robot.agents
+    parts = (lambda z: [z]) if problem.agents == 1 else robot.split
+    verdicts = []
+    for a, (r, za) in enumerate(zip(arms, parts(z))):
+        Q = r.joints(za)
+        checks = [check_finite(Q[None]), check_joints(Q, r.q_min, r.q_max, r.vstep, r.astep, r.before),
+                  check_fixed("start", Q[0], r.start, float(np.min(r.vstep)), 0, a)]
+        if arm.joint_end is not None:
+            checks.append(check_fixed("end", Q[-1], arm.joint_end, float(np.min(r.vstep)), T - 1))
+        verdicts.append(camera.verdict(problem, fr, r.poses(za)[0] * fr.scale + fr.centre, checks))
+    if problem.agents == 1:
+        return verdicts[0]
+    skeletons = [lambda Q, r=r: skeleton(Q, arm.tool, with_jacobian=False, base=r.base)[0] for r in arms]
+    apart = check_arm_separation([r.joints(za) for r, za in zip(arms, parts(z))], skeletons,
+                                 [reach_after(arm.tool)] * len(arms), problem.camera.min_separation)
+    return merge(verdicts, apart, tol)
 
 
 def _score(problem: PlanProblem, fr: camera.CameraFrame, robots: list, zs: list, metrics: dict) -> Plan:

@@ -29,6 +29,7 @@ from emmd_cli.initial import auto_bandwidth, moment_bandwidth
 from emmd_cli.pipelines import PIPELINES, pipeline
 from emmd_cli.pipelines.sorties import check_home, transits_of
 from emmd_cli.pipelines.types import PlanProblem, PlanRequest
+from emmd_cli.robots.panda import Q_MAX, Q_MIN, V_MAX
 from emmd_cli.solver.settings import SolverSettings
 from emmd_cli.solver.restarts import default_restarts
 from emmd_cli.sampling import REFERENCE_SEED, build_samples, reference
@@ -215,7 +216,6 @@ def _resumed_arm(arm, q: np.ndarray, velocity: np.ndarray):
     """The arm's options resuming at the last flown joint angles q (7,) (inside the joint limits) moving at the
     log's last joint velocities (rad/s, within the limits): ``joint_before`` one plan step behind at that
     velocity, so the plan's first acceleration is bounded across the seam."""
-    from emmd_cli.robots.panda import Q_MAX, Q_MIN, V_MAX  # the kinematics' Numba import, only when resuming one
     if np.any(q < Q_MIN - 1e-9) or np.any(q > Q_MAX + 1e-9):
         raise InputError(f"--flown: the last flown joint angles {np.round(q, 4).tolist()} are outside the Panda's "
                          "joint limits")

@@ -94,6 +94,15 @@ def shifted_multipliers(m: Multipliers, k: int, robot) -> Multipliers:
     return Multipliers(lam=m.lam, mu=np.concatenate(parts), rho=m.rho)
 
 
+def or_moved_on(z: np.ndarray, verdict, z0: np.ndarray, verdict_of) -> tuple:
+    """A window the restoration left infeasible gives way to its warm start, the last window moved on by what
+    was executed (its tail retracing its own path), when that one's exact verdict is feasible."""
+    if verdict.feasible:
+        return z, verdict
+    before = verdict_of(z0)
+    return (z0, before) if before.feasible else (z, verdict)
+
+
 def parsed(msg, width: int, keys: tuple[str, ...]) -> tuple[np.ndarray, float | None]:
     """A message's executed states (k, width) and its deadline in milliseconds (or None), its keys checked
     against ``keys``; InputError for anything else."""

@@ -28,7 +28,7 @@ import numpy as np
 from emmd_cli.errors import InputError
 from emmd_cli.geometry import gimbal, lie
 from emmd_cli.pipelines import camera, drone, multirotor
-from emmd_cli.pipelines.replan import WINDOW_ITER, Window, parsed, retraced, shifted
+from emmd_cli.pipelines.replan import WINDOW_ITER, Window, or_moved_on, parsed, retraced, shifted
 from emmd_cli.pipelines.types import PlanProblem
 from emmd_cli.trajectory import Trajectory
 from emmd_cli.robots.drone import DroneRobot
@@ -184,7 +184,7 @@ class DroneReplanner:
         z, verdict, _ = restore(robot, res.z, verdict_of, fr.exact(), lambda z: fr.segment_u(robot.poses(z)[0]),
                                 problem.solver.tol)
         if not first:
-            z, verdict = _or_moved_on(z, verdict, robot.pack(P0, np.zeros_like(P0)), verdict_of)
+            z, verdict = or_moved_on(z, verdict, robot.pack(P0, np.zeros_like(P0)), verdict_of)
         P, R = robot.poses(z)
         self._P, self._R = P.copy(), R.copy()
         X = np.concatenate([P * fr.scale + fr.centre, lie.quat_from_matrix(R)], axis=1)
@@ -273,7 +273,7 @@ class MultirotorReplanner(DroneReplanner):
         z, verdict, _ = restore(robot, res.z, lambda z: multirotor.verdict_of(own, fr, robot, z), fr.exact(),
                                 lambda z: fr.segment_u(robot.knots(z)[0]), problem.solver.tol)
         if not first:
-            z, verdict = _or_moved_on(z, verdict, z0, lambda z: multirotor.verdict_of(own, fr, robot, z))
+            z, verdict = or_moved_on(z, verdict, z0, lambda z: multirotor.verdict_of(own, fr, robot, z))
         self._z = (robot, z)
         P, V, yaw, pitch = multirotor.states(robot, fr, z)
         R = gimbal.camera_rotation(yaw, pitch)
@@ -282,13 +282,4 @@ class MultirotorReplanner(DroneReplanner):
         whole = np.vstack([self.history, new[:, :7]]) if len(self.history) else X[:, :7]
         return Window(states=new, mmd2=self._mmd2(whole, X[:, :7]), solve_ms=1e3 * (time.perf_counter() - t0),
                       feasible=bool(verdict.feasible))
-
-
-def _or_moved_on(z: np.ndarray, verdict, z0: np.ndarray, verdict_of) -> tuple:
-    """A window the restoration left infeasible gives way to its warm start, the last window moved on by what
-    was executed (its tail retracing its own path), when that one's exact verdict is feasible."""
-    if verdict.feasible:
-        return z, verdict
-    before = verdict_of(z0)
-    return (z0, before) if before.feasible else (z, verdict)
 

@@ -75,9 +75,9 @@ def test_simulate_writes_a_drone_trajectory(tmp_path):
 
 
 def test_refusals(tmp_path):
-    res = CliRunner().invoke(app, ["replan", "bunny", "--robot", "panda", "--simulate", "5", "-o",
+    res = CliRunner().invoke(app, ["replan", "bunny", "--robot", "rover", "--simulate", "5", "-o",
                                    str(tmp_path / "o.csv")])
-    assert res.exit_code == 2 and "point, drone, multirotor" in res.output
+    assert res.exit_code == 2 and "point, drone, multirotor, panda" in res.output
     se3 = build_problem(PlanRequest(input="bunny", robot="drone", kernel="se3", horizon=11, samples=200,
                                     compress=False))
     with pytest.raises(InputError, match="pose kernel"):
