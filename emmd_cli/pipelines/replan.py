@@ -103,6 +103,17 @@ def or_moved_on(z: np.ndarray, verdict, z0: np.ndarray, verdict_of) -> tuple:
     return (z0, before) if before.feasible else (z, verdict)
 
 
+def answered(loop, msg: dict) -> dict:
+    """A camera robot's loop's ``message``: one JSON message in (``executed`` states, ``deadline_ms``), one
+    answer out, with ``revealed``: the spec's hidden terms these states revealed (their indices)."""
+    executed, deadline = parsed(msg, loop.width, ("executed", "deadline_ms"))
+    before = len(loop.revealed)
+    loop.execute(executed)
+    answer = loop.plan(deadline).as_dict()
+    if len(loop.revealed) > before:
+        answer["revealed"] = [j for j, _ in loop.revealed[before:]]
+    return answer
+
 def parsed(msg, width: int, keys: tuple[str, ...]) -> tuple[np.ndarray, float | None]:
     """A message's executed states (k, width) and its deadline in milliseconds (or None), its keys checked
     against ``keys``; InputError for anything else."""

@@ -28,7 +28,7 @@ import numpy as np
 from emmd_cli.errors import InputError
 from emmd_cli.geometry import gimbal, lie
 from emmd_cli.pipelines import camera, drone, multirotor
-from emmd_cli.pipelines.replan import WINDOW_ITER, Window, or_moved_on, parsed, retraced, shifted
+from emmd_cli.pipelines.replan import WINDOW_ITER, Window, answered, or_moved_on, retraced, shifted
 from emmd_cli.pipelines.types import PlanProblem
 from emmd_cli.trajectory import Trajectory
 from emmd_cli.robots.drone import DroneRobot
@@ -122,8 +122,7 @@ class DroneReplanner:
     def _goal(self) -> tuple:
         """The window's initial-tour weights and objective: the viewpoints, with the history but its last pose
         (the window's fixed first) as fixed points of the average (:func:`camera.with_flown`); in a moving
-        world each pose against the utility of its time (:func:`camera.goal`), the past, seen under another
-        utility, no guide (as the point robot's loop)."""
+        world each pose against the utility of its time, the history still in the average (:func:`camera.goal`)."""
         H = self.history[:-1] if self.start is not None and len(self.history) else self.history
         if self.weights_at is not None:
             world = replace(self.problem, samples=replace(self.problem.samples, weights_at=self.weights_at))
@@ -193,16 +192,7 @@ class DroneReplanner:
         return Window(states=new, mmd2=self._mmd2(whole, X), solve_ms=1e3 * (time.perf_counter() - t0),
                       feasible=bool(verdict.feasible))
 
-    def message(self, msg: dict) -> dict:
-        """One JSON message in (``executed`` poses, ``deadline_ms``), one answer out (with ``revealed``: the
-        spec's hidden terms these poses revealed)."""
-        executed, deadline = parsed(msg, self.width, ("executed", "deadline_ms"))
-        before = len(self.revealed)
-        self.execute(executed)
-        answer = self.plan(deadline).as_dict()
-        if len(self.revealed) > before:
-            answer["revealed"] = [j for j, _ in self.revealed[before:]]
-        return answer
+    message = answered
 
 
 class MultirotorReplanner(DroneReplanner):

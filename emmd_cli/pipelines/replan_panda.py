@@ -28,7 +28,7 @@ from emmd_cli.errors import InputError
 from emmd_cli.geometry import lie
 from emmd_cli.kernels.kinematics import forward
 from emmd_cli.pipelines import camera, panda
-from emmd_cli.pipelines.replan import WINDOW_ITER, Window, or_moved_on, parsed, shifted
+from emmd_cli.pipelines.replan import WINDOW_ITER, Window, answered, or_moved_on, shifted
 from emmd_cli.pipelines.types import PlanProblem
 from emmd_cli.robots.panda import V_MAX
 from emmd_cli.solver.optimize import emmd_cost, optimize
@@ -135,12 +135,4 @@ class PandaReplanner:
         return Window(states=new, mmd2=float(mmd2), solve_ms=1e3 * (time.perf_counter() - t0),
                       feasible=bool(verdict.feasible))
 
-    def message(self, msg: dict) -> dict:
-        """One JSON message in (``executed`` states, ``deadline_ms``), one answer out (with ``revealed``)."""
-        executed, deadline = parsed(msg, self.width, ("executed", "deadline_ms"))
-        before = len(self.revealed)
-        self.execute(executed)
-        answer = self.plan(deadline).as_dict()
-        if len(self.revealed) > before:
-            answer["revealed"] = [j for j, _ in self.revealed[before:]]
-        return answer
+    message = answered
