@@ -22,7 +22,7 @@ import numpy as np
 
 from emmd_cli.errors import InputError
 from emmd_cli.io import atomic_write
-from emmd_cli.drawing import PREVIEW_SUFFIXES, RENDER_SUFFIXES, WEB_SUFFIXES
+from emmd_cli.drawing import PREVIEW_SUFFIXES, RENDER_SUFFIXES
 from emmd_cli.drawing.render_web import write_glb, write_html
 from emmd_cli.drawing.scene import FRUSTUM_COLOUR, PLASMA, UTILITY_LABEL, RenderScene, build_scene, colormap, decimate, \
     face_normals, lambert

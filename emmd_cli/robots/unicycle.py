@@ -30,7 +30,6 @@ import numpy as np
 
 from emmd_cli.geometry.arcs import arc_factor, sagitta_grad
 from emmd_cli.robots.room import add_room_gradient, room_on_segments
-from emmd_cli.solver.problem import no_constraint
 
 @dataclass(frozen=True)
 class UnicycleRobot:
