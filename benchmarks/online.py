@@ -61,8 +61,11 @@ from _common import ROOT, emit, launcher, short_commit
 
 
 def emmd(*args) -> dict:
+    """Run emmd; its JSON (a plan left infeasible, exit 3, is recorded as such: its ``feasible`` is false)."""
     launch, env = launcher(ROOT)
-    p = subprocess.run([*launch, *map(str, args)], capture_output=True, text=True, env=env, check=True)
+    p = subprocess.run([*launch, *map(str, args)], capture_output=True, text=True, env=env)
+    if p.returncode not in (0, 3):
+        raise subprocess.CalledProcessError(p.returncode, p.args, p.stdout, p.stderr)
     return json.loads(p.stdout) if p.stdout.strip() else {}
 
 

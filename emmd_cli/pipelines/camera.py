@@ -145,15 +145,21 @@ def frame(problem: PlanProblem) -> CameraFrame:
 
 def usable_weights(problem: PlanProblem, fr: CameraFrame, allowed: np.ndarray | None = None,
                    what: str = "target pose") -> np.ndarray:
-    """The weights with zeros for targets closer than the clearance to the surface or inside a body
-    (exact: triangles and winding numbers), and for those not ``allowed``."""
+    """The weights with zeros for the targets :func:`usable_targets` leaves out."""
+    weights = np.where(usable_targets(problem, fr, allowed, what), problem.weights, 0.0)
+    return weights / weights.sum()
+
+
+def usable_targets(problem: PlanProblem, fr: CameraFrame, allowed: np.ndarray | None = None,
+                   what: str = "target pose") -> np.ndarray:
+    """Boolean (M,): the targets ``allowed`` and at least the clearance from the surface, outside every body
+    (exact: triangles and winding numbers); InputError when none is."""
     usable = np.ones(len(fr.targets), dtype=bool) if allowed is None else allowed.copy()
     if fr.clearance is not None:
         usable &= fr.query.signed(problem.targets)[0] >= problem.camera.clearance * (1.0 + problem.solver.tol)
     if not usable.any():
         raise InputError(f"every {what} is closer than the clearance to the surface; lower --clearance")
-    weights = np.where(usable, problem.weights, 0.0)
-    return weights / weights.sum()
+    return usable
 
 
 def check_start(problem: PlanProblem, fr: CameraFrame, position: np.ndarray, what: str) -> None:
@@ -286,23 +292,32 @@ def history_goal(fr: CameraFrame, targets: np.ndarray, views: np.ndarray, weight
 
 def goal(problem: PlanProblem, fl: Flight, H: np.ndarray | None, t0: float | None = None) -> tuple[np.ndarray, object]:
     """A flight's initial-tour weights and its objective (internal units, bandwidth 1) for the problem's A T new
-    poses after the flown poses H (:func:`with_flown`). With a moving utility (``problem.samples.weights_at``)
-    each step is held against the viewpoint weights of its time (:class:`TimeVaryingEMMD`, bins of
+    poses after the flown poses H: :func:`target_goal` on its viewpoints."""
+    return target_goal(problem, fl.frame, fl.targets, fl.seen_from.views, fl.weights, fl.seen_from.usable, H, t0)
+
+
+def target_goal(problem: PlanProblem, fr: CameraFrame, targets: np.ndarray, views: np.ndarray, weights: np.ndarray,
+                usable: np.ndarray, H: np.ndarray | None, t0: float | None = None,
+                factor: float = 1.0) -> tuple[np.ndarray, object]:
+    """Initial-tour weights and the objective (bandwidth ``factor`` in internal units) for the problem's A T new
+    poses against target poses (internal ``targets``, ``views``, ``weights``; ``usable`` (M,) those a camera may
+    take) after the flown poses H (:func:`history_goal`). With a moving utility (``problem.samples.weights_at``)
+    each step is held against the usable targets' weights of its time (:class:`TimeVaryingEMMD`, bins of
     ``BIN_STEPS`` steps from ``t0`` seconds, by default the plan's first step's), H counted once in the time
     average, and the tour runs where the time-averaged utility is."""
     A, T, cam, limit = problem.agents, problem.horizon, problem.camera, problem.solver.time_limit
-    tour, (W, views, p) = with_flown(fl, H, A * T)
+    tour, (W, V, p) = history_goal(fr, targets, views, weights, H, A * T)
     at = problem.samples.weights_at
     if at is None:
-        return tour, objective(W, views, p, 1.0, cam, limit)
+        return tour, objective(W, V, p, factor, cam, limit)
     t0 = start_time(problem) if t0 is None else t0
-    bins, P = time_bins(moving_weights(problem, fl), A, T, problem.dt, t0)
+    bins, P = time_bins(lambda t: on_usable(at(t), usable), A, T, problem.dt, t0)
     if H is not None and len(H):
-        _, P = binned_history(fl.targets, P, fl.frame.internal(H[:, :3]), A * T)
+        _, P = binned_history(targets, P, fr.internal(H[:, :3]), A * T)
     else:
-        tour = seen_weights(fl, P[bins].mean(axis=0))
-    crosses = [objective(W, views, q, 1.0, cam, limit) for q in P]
-    return tour, TimeVaryingEMMD(objective(W[:1], views[:1], np.zeros(1), 1.0, cam, limit), crosses, bins)
+        tour = on_usable(P[bins].mean(axis=0), usable)
+    crosses = [objective(W, V, q, factor, cam, limit) for q in P]
+    return tour, TimeVaryingEMMD(objective(W[:1], V[:1], np.zeros(1), factor, cam, limit), crosses, bins)
 
 
 def moving_weights(problem: PlanProblem, fl: Flight):
@@ -324,9 +339,13 @@ def following(problem: PlanProblem, targets: np.ndarray, moving, agents: int, st
 
 
 def seen_weights(fl: Flight, weights: np.ndarray) -> np.ndarray:
-    """The samples' weights (M,) on the flight's viewpoints: zero where a sample has none, summing to 1 (all
-    zero when nothing the weights hold has a viewpoint)."""
-    w = np.where(fl.seen_from.usable, weights, 0.0)
+    """The samples' weights (M,) on the flight's viewpoints (:func:`on_usable`)."""
+    return on_usable(weights, fl.seen_from.usable)
+
+
+def on_usable(weights: np.ndarray, usable: np.ndarray) -> np.ndarray:
+    """The weights (M,) zero where not ``usable``, summing to 1 (all zero when nothing usable has weight)."""
+    w = np.where(usable, weights, 0.0)
     total = w.sum()
     return w / total if total > 0 else w
 

@@ -235,8 +235,9 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     fr = camera.frame(problem)
     arm = problem.panda
     reachable = reachable_targets(problem)
-    weights = camera.usable_weights(problem, fr, reachable, "reachable target pose")
-    prepare, stages = _starts(problem, fr, weights)
+    usable = camera.usable_targets(problem, fr, reachable, "reachable target pose")
+    weights = np.where(usable, problem.weights, 0.0)
+    prepare, stages = _starts(problem, fr, weights / weights.sum(), usable)
     kept, (z, verdict, rounds) = restarts.solve_each(prepare, problem.solver, stages, _finisher(problem, fr),
                                                      progress, log)
     seconds = time.perf_counter() - t0
@@ -281,10 +282,11 @@ def _robot(problem: PlanProblem, fr: camera.CameraFrame, index: int = 0) -> Pand
                       base=arm.bases[index] if fleet else None, before=None if fleet else arm.joint_before)
 
 
-def _starts(problem: PlanProblem, fr: camera.CameraFrame, weights: np.ndarray):
+def _starts(problem: PlanProblem, fr: camera.CameraFrame, weights: np.ndarray, usable: np.ndarray):
     """``prepare(seed) -> Start`` (the first seed holds the arm at its start configuration, the others
-    sweep) and the held start's stages (a wide kernel first when the arm starts far from the object)."""
-    cam, T, A = problem.camera, problem.horizon, problem.agents
+    sweep) and the held start's stages (a wide kernel first when the arm starts far from the object);
+    ``usable`` (M,): the targets a camera may take (a moving utility's weights of every time are kept to them)."""
+    T, A = problem.horizon, problem.agents
     robots = [_robot(problem, fr, a) for a in range(A)]
     still = [np.tile(r.start, T) for r in robots]
     distances = []
@@ -297,7 +299,9 @@ def _starts(problem: PlanProblem, fr: camera.CameraFrame, weights: np.ndarray):
     stages = (Stage(wide, WIDE_SHARE), Stage(1.0, 1.0 - WIDE_SHARE)) if wide > 1.0 else (Stage(),)
     separation = 0.0 if A == 1 else problem.camera.min_separation / fr.scale
 
-    tour, goal = camera.history_goal(fr, fr.targets, fr.views, weights, problem.history, T)
+    goals = {f: camera.target_goal(problem, fr, fr.targets, fr.views, weights, usable, problem.history, factor=f)
+             for f in {1.0, *(st.factor for st in stages)}}
+    tour, obj = goals[1.0][0], {f: g[1] for f, g in goals.items()}
 
     def prepare(seed):
         rs = [_robot(problem, fr, a) for a in range(A)]
@@ -305,8 +309,6 @@ def _starts(problem: PlanProblem, fr: camera.CameraFrame, weights: np.ndarray):
         z0 = [z if held else _sweep(problem, fr, tour, r, seed + 7919 * a).ravel()
               for a, (r, z) in enumerate(zip(rs, still))]
         own = stages if held else (Stage(),)  # a sweep starts at the object: no wide stage
-        obj = {f: camera.objective(*goal, f, cam, problem.solver.time_limit)
-               for f in {1.0, *(st.factor for st in own)}}
         r = rs[0] if A == 1 else ArmFleet(rs, separation, margin=SEPARATION_MARGIN * separation)
         return restarts.Start(r, lambda f: emmd_cost(r, obj[f], A * T), z0[0] if A == 1 else r.pack(z0), stages=own)
 

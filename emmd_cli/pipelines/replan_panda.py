@@ -52,7 +52,8 @@ class PandaReplanner:
         self.window, self.iterations = int(window), int(iterations)
         self.problem = replace(problem, horizon=self.window + 1)
         self.frame = camera.frame(self.problem)
-        self.reachable = panda.reachable_targets(self.problem)
+        self.usable = camera.usable_targets(self.problem, self.frame, panda.reachable_targets(self.problem),
+                                            "reachable target pose")
         arm = problem.panda
         self.history = np.zeros((0, 7))  # the executed joint angles
         self.start, self.before = arm.joint_start.copy(), arm.joint_before
@@ -66,8 +67,7 @@ class PandaReplanner:
         """The world as known: the samples' weights (M,), zero where no camera may be or reach (for the
         objective) and as they are (for the reported MMD^2)."""
         problem = self.problem
-        known = replace(problem, samples=replace(problem.samples, weights=weights / weights.sum()))
-        self.weights = camera.usable_weights(known, self.frame, self.reachable, "reachable target pose")
+        self.weights = camera.on_usable(weights, self.usable)
         self._scorer = camera.objective(problem.targets, self.frame.views, weights / weights.sum(), problem.sigma,
                                         problem.camera)
 
@@ -116,8 +116,7 @@ class PandaReplanner:
         own = replace(problem, panda=replace(problem.panda, joint_start=self.start, joint_before=self.before))
         robot = panda._robot(own, fr)
         H = self._poses(self.history[:-1]) if len(self.history) > 1 else None  # the last is the window's first
-        tour, goal = camera.history_goal(fr, fr.targets, fr.views, self.weights, H, n)
-        obj = camera.objective(*goal, 1.0, problem.camera)
+        tour, obj = camera.target_goal(own, fr, fr.targets, fr.views, self.weights, self.usable, H)
         first = self._Q is None
         z0 = (panda._sweep(own, fr, tour, robot, problem.solver.seed) if first else self._Q).ravel()
         settings = replace(problem.solver, max_iter=problem.solver.max_iter if first else self.iterations,

@@ -22,7 +22,7 @@ import numpy as np
 from emmd_cli.solver.projection import project_linearized
 from emmd_cli.solver.verdict import Verdict
 
-ROUNDS = 6
+ROUNDS = 12  # a drone resumed on the bunny (online.py, seed 1) needed 9: at 6 it ended 0.6 % short of its clearance
 FALLBACKS = ("escape", "reroute")  # robot moves tried in turn when a projection does not lower the worst violation
 
 
