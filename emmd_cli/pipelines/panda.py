@@ -285,7 +285,7 @@ def _robot(problem: PlanProblem, fr: camera.CameraFrame, index: int = 0) -> Pand
 def _starts(problem: PlanProblem, fr: camera.CameraFrame, weights: np.ndarray, usable: np.ndarray):
     """``prepare(seed) -> Start`` (the first seed holds the arm at its start configuration, the others
     sweep) and the held start's stages (a wide kernel first when the arm starts far from the object);
-    ``usable`` (M,): the targets a camera may take (a moving utility's weights of every time are kept to them)."""
+    ``usable`` (M,): the targets a camera may take."""
     T, A = problem.horizon, problem.agents
     robots = [_robot(problem, fr, a) for a in range(A)]
     still = [np.tile(r.start, T) for r in robots]
