@@ -269,12 +269,6 @@ def fleet_starts(value, agents: int) -> np.ndarray | None:
     return start
 
 
-def with_flown(fl: Flight, H: np.ndarray | None, n: int) -> tuple[np.ndarray, tuple]:
-    """A flight's initial-tour weights and objective goal for n new poses after the flown poses H
-    (:func:`history_goal` on its viewpoints)."""
-    return history_goal(fl.frame, fl.targets, fl.seen_from.views, fl.weights, H, n)
-
-
 def history_goal(fr: CameraFrame, targets: np.ndarray, views: np.ndarray, weights: np.ndarray,
                  H: np.ndarray | None, n: int) -> tuple[np.ndarray, tuple]:
     """Initial-tour weights and the objective goal (targets, views, weights) for n new poses against target

@@ -120,15 +120,12 @@ class DroneReplanner:
         return self.problem.dt * max(0, len(self.history) - 1)
 
     def _goal(self) -> tuple:
-        """The window's initial-tour weights and objective: the viewpoints, with the history but its last pose
-        (the window's fixed first) as fixed points of the average (:func:`camera.with_flown`); in a moving
-        world each pose against the utility of its time, the history still in the average (:func:`camera.goal`)."""
+        """The window's initial-tour weights and objective (:func:`camera.goal`): the viewpoints, with the
+        history but its last pose (the window's fixed first) as fixed points of the average; in a moving world
+        each pose against the utility of its time."""
         H = self.history[:-1] if self.start is not None and len(self.history) else self.history
-        if self.weights_at is not None:
-            world = replace(self.problem, samples=replace(self.problem.samples, weights_at=self.weights_at))
-            return camera.goal(world, self.flight, H, t0=self.now)
-        tour, goal = camera.with_flown(self.flight, H, self.window + 1)
-        return tour, camera.objective(*goal, 1.0, self.problem.camera)
+        world = replace(self.problem, samples=replace(self.problem.samples, weights_at=self.weights_at))
+        return camera.goal(world, self.flight, H, t0=self.now)
 
     def _moving(self):
         """In a moving world, t -> the viewpoint weights t seconds after the window's first pose (the first

@@ -30,7 +30,7 @@ from emmd_cli.kernels.kinematics import forward
 from emmd_cli.pipelines import camera, panda
 from emmd_cli.pipelines.replan import WINDOW_ITER, Window, answered, or_moved_on, shifted
 from emmd_cli.pipelines.types import PlanProblem
-from emmd_cli.robots.panda import V_MAX
+from emmd_cli.robots.panda import Q_MAX, Q_MIN, V_MAX
 from emmd_cli.solver.optimize import emmd_cost, optimize
 from emmd_cli.trajectory import Trajectory
 
@@ -56,6 +56,7 @@ class PandaReplanner:
                                             "reachable target pose")
         arm = problem.panda
         self.history = np.zeros((0, 7))  # the executed joint angles
+        self.cameras = np.zeros((0, 7))  # their camera poses x, y, z, qw, qx, qy, qz
         self.start, self.before = arm.joint_start.copy(), arm.joint_before
         self._Q = None  # the last window's joint angles (W + 1, 7)
         self.reveals = problem.samples.reveals
@@ -89,20 +90,20 @@ class PandaReplanner:
         if not len(states):
             return
         Q = states[:, :7]
-        r = panda._robot(self.problem, self.frame)
-        if np.any(Q < r.q_min - 1e-9) or np.any(Q > r.q_max + 1e-9):
+        if np.any(Q < Q_MIN - 1e-9) or np.any(Q > Q_MAX + 1e-9):
             raise InputError("executed joint angles are outside the Panda's joint limits")
         chain = np.vstack([self.start, Q])
         if np.any(np.abs(np.diff(chain, axis=0)) > V_MAX * self.problem.dt * (1 + 1e-6)):
             raise InputError("an executed step moves a joint faster than its velocity limit")
         self.history = np.vstack([self.history, Q])
+        self.cameras = np.vstack([self.cameras, self._poses(Q)])
         self.start, self.before = chain[-1].copy(), chain[-2].copy()
         k = min(len(Q), self.window)
         if self._Q is not None:
             self._Q = shifted(self._Q, k, self.start)
         if self.reveals is not None:  # a hidden term within its radius of a camera position becomes known
             now = self.problem.dt * (len(self.history) - 1)
-            new = self.reveals.by(self._poses(Q)[:, :3], now) - self.known
+            new = self.reveals.by(self.cameras[-len(Q):, :3], now) - self.known
             if new:
                 self.known |= new
                 self.revealed += [(j, len(self.history)) for j in sorted(new)]
@@ -115,7 +116,7 @@ class PandaReplanner:
         problem, fr, n = self.problem, self.frame, self.window + 1
         own = replace(problem, panda=replace(problem.panda, joint_start=self.start, joint_before=self.before))
         robot = panda._robot(own, fr)
-        H = self._poses(self.history[:-1]) if len(self.history) > 1 else None  # the last is the window's first
+        H = self.cameras[:-1] if len(self.cameras) > 1 else None  # the last is the window's first
         tour, obj = camera.target_goal(own, fr, fr.targets, fr.views, self.weights, self.usable, H)
         first = self._Q is None
         z0 = (panda._sweep(own, fr, tour, robot, problem.solver.seed) if first else self._Q).ravel()
@@ -129,7 +130,7 @@ class PandaReplanner:
         self._Q = Q.copy()
         X = np.concatenate([Q, self._poses(Q)], axis=1)
         new = X[1:]  # the first is the fixed start (the last executed state)
-        whole = np.vstack([self._poses(self.history), new[:, 7:]]) if len(self.history) else X[:, 7:]
+        whole = np.vstack([self.cameras, new[:, 7:]]) if len(self.cameras) else X[:, 7:]
         mmd2 = self._scorer.mmd2_poses(whole[:, :3], lie.matrix_from_quat(whole[:, 3:]))
         return Window(states=new, mmd2=float(mmd2), solve_ms=1e3 * (time.perf_counter() - t0),
                       feasible=bool(verdict.feasible))
