@@ -106,18 +106,21 @@ FULL_TWO_OPT_POINTS = 2000  # up to this many points, 2-opt tries every reversal
 TWO_OPT_NEIGHBOURS = 10     # beyond, only reversals that join a point to one of its nearest neighbours
 
 
-def open_tour(P: np.ndarray, first: int, blocked=None) -> np.ndarray:
+def open_tour(P: np.ndarray, first: int, blocked=None, D: np.ndarray | None = None) -> np.ndarray:
     """Open path through all of P (n, d) from ``first``: nearest neighbour, then 2-opt; indices (n,).
 
     ``blocked(A, B) -> bool array`` marks chords A-B that pass too close to an
     obstacle; they count ``BLOCKED_FACTOR`` times their length (an n x n distance
-    matrix: meant for small n). Otherwise distances are Euclidean, computed on the fly.
+    matrix: meant for small n). ``D``: the (n, n) distances to use instead (at least the Euclidean ones:
+    geodesics). Otherwise distances are Euclidean, computed on the fly.
     """
     P = np.ascontiguousarray(P, dtype=np.float64)
-    D = np.empty((0, 0)) if blocked is None else _blocked_distances(P, blocked)
+    if D is None:
+        D = np.empty((0, 0)) if blocked is None else _blocked_distances(P, blocked)
+    D = np.ascontiguousarray(D, dtype=np.float64)
     perm, starts = _kd_blocks(P, BLOCK)
     order = tours.nearest_neighbour_tour(P, D, first, perm, starts)
-    if blocked is not None or len(P) <= FULL_TWO_OPT_POINTS:
+    if D.size or len(P) <= FULL_TWO_OPT_POINTS:
         tours.two_opt(P, D, order, TWO_OPT_PASSES)
     else:
         _, near = cKDTree(P).query(P, k=TWO_OPT_NEIGHBOURS + 1)  # column 0: mostly the point itself
@@ -137,9 +140,16 @@ def _blocked_distances(P: np.ndarray, blocked) -> np.ndarray:
 
 
 def initial_paths(points, weights, agents: int, horizon: int, step: float, rng,
-                  start: np.ndarray | None = None, end: np.ndarray | None = None, blocked=None) -> np.ndarray:
-    """(A, T, d) initial positions whose tour fits in 90 % of the step budget (see :func:`open_tour` for ``blocked``)."""
+                  start: np.ndarray | None = None, end: np.ndarray | None = None, blocked=None,
+                  roadmap=None) -> np.ndarray:
+    """(A, T, d) initial positions whose tour fits in 90 % of the step budget (see :func:`open_tour` for
+    ``blocked``); with a ``roadmap`` (:class:`emmd_cli.geometry.roadmap.Roadmap`) the tour runs around the
+    obstacles instead (:func:`roadmap_paths`)."""
     budget = 0.9 * step * (horizon - 1)
+    if roadmap is not None:
+        paths = roadmap_paths(points, weights, agents, horizon, budget, rng, start, end, roadmap)
+        if paths is not None:
+            return paths
     order_all = spread_points(points, weights, 2 * agents * horizon, rng)
     k = min(len(order_all), agents * horizon)
     for _ in range(8):
@@ -165,4 +175,64 @@ def initial_paths(points, weights, agents: int, horizon: int, step: float, rng,
             # (a sample or target, so a camera stays outside the body it circles)
             path = path[0] + (path - path[0]) * (0.9 * step / longest)
         paths.append(path)
+    return np.stack(paths)
+
+
+ROADMAP_SOURCES = 200  # tour points at most on a roadmap (each a shortest-path tree over the lattice)
+
+
+def roadmap_paths(points, weights, agents: int, horizon: int, budget: float, rng, start, end,
+                  roadmap) -> np.ndarray | None:
+    """(A, T, d) paths on the ``roadmap``'s lattice: spread points it reaches from the starts, in an open tour
+    by geodesic distance, shared out among the agents (each from its start, to its end), as many points as
+    the longest agent's path fits in ``budget``; each path the lattice's shortest paths between its stops,
+    cut at ``budget`` (without a fixed end), resampled to T points. None when a start or an end is off the
+    roadmap (the caller tours without it)."""
+    fixed = [x for x in (start, end) if x is not None]
+    ends = np.vstack(fixed) if fixed else np.zeros((0, points.shape[1]))
+    end_nodes = roadmap.snap(ends)
+    if np.any(end_nodes < 0):
+        return None
+    cand = spread_points(points, weights, min(ROADMAP_SOURCES, 2 * agents * horizon), rng)
+    nodes = roadmap.snap(points[cand])
+    cand, nodes = cand[nodes >= 0], nodes[nodes >= 0]
+    sources, where = np.unique(np.concatenate([nodes, end_nodes]), return_inverse=True)
+    dist, pred = roadmap.shortest(sources)
+    home = where[len(nodes)] if start is not None else None
+    if home is not None:  # the points the first agent's start reaches (the fleet shares one free space)
+        reach = np.isfinite(dist[home][nodes])
+        cand, nodes, where = cand[reach], nodes[reach], np.concatenate([where[:len(reach)][reach], where[len(reach):]])
+    A = agents
+    first_end = len(nodes) + (A if start is not None else 0)
+    k = min(len(nodes), agents * horizon)
+    for _ in range(8):
+        stops = where[:k]
+        G = dist[stops][:, sources[stops]]
+        first = 0
+        if start is not None and k:
+            first = int(np.argmin(dist[where[len(nodes)]][sources[stops]]))
+        order = open_tour(roadmap.points[sources[stops]], first, D=G) if k else np.zeros(0, dtype=int)
+        legs = []
+        for a, piece in enumerate(np.array_split(order, A)):
+            rows = ([where[len(nodes) + a]] if start is not None else []) + [stops[i] for i in piece]
+            if end is not None:
+                rows.append(where[first_end + a])
+            legs.append(rows)
+        length = max((sum(dist[i][sources[j]] for i, j in zip(r[:-1], r[1:])) for r in legs), default=0.0)
+        if length <= budget or k <= 1:
+            break
+        k = max(1, int(k * (budget / length) ** 2 * 0.9))
+    paths = []
+    for a, rows in enumerate(legs):
+        if not rows:
+            rows = [where[0]]
+        pieces = [ends[a:a + 1]] if start is not None else [roadmap.points[sources[rows[:1]]]]
+        for i, j in zip(rows[:-1], rows[1:]):
+            pieces.append(roadmap.path(pred[i], int(sources[j])))
+        if end is not None:
+            pieces.append(ends[len(ends) - A + a:len(ends) - A + a + 1])
+        seg = np.vstack(pieces)
+        if end is None:
+            seg = polyline.truncate(seg, budget)
+        paths.append(polyline.resample(seg, horizon))
     return np.stack(paths)

@@ -1,11 +1,11 @@
-"""The smooth signed distance of :class:`emmd_cli.geometry.clearance.SurfaceDistance` from its k nearest
+"""The smooth surface distance of :class:`emmd_cli.geometry.clearance.SurfaceDistance` from its k nearest
 samples, and its gradient, in one pass per point.
 
-With the k nearest samples s_k (normals n_k, distances d_k ascending) of a point p:
-w_k = softmax(-d_k / tau), u = d_0 - tau log sum_k exp(-(d_k - d_0) / tau) (the soft minimum of the
-d_k), h = sum_k w_k (p - s_k).n_k, distance = u tanh(h / tau). The gradient uses dw_k/dp =
-w_k (gu - unit_k) / tau with gu = sum_k w_k unit_k. Serial: one call holds a few hundred points
-(the clearance points of one trajectory), where threads cost more than they save.
+With the k nearest samples s_j of a point p at distances d_j (ascending): the upper soft minimum
+(log-mean-exp) u = d_0 - tau log((1/k) sum_j exp(-(d_j - d_0) / tau)), which lies in [d_0, d_0 + tau log k]:
+never below the nearest sample's distance d_0, so never below the distance to the surface the samples lie
+on. Its gradient is sum_j w_j (p - s_j) / d_j with w_j = softmax(-d_j / tau). Serial: one call holds a few
+hundred points (the clearance points of one trajectory), where threads cost more than they save.
 """
 
 from __future__ import annotations
@@ -17,43 +17,25 @@ MIN_DISTANCE = 1e-12  # a point on a sample: unit vectors from a distance of at 
 
 
 @njit(cache=True, nogil=True)
-def smooth_distance(X, points, normals, idx, d, tau):
+def smooth_distance(X, points, idx, d, tau):
     """Distance (n,) and gradient (n, 3) at the points X (n, 3) from their neighbours ``idx`` (n, k)
-    at distances ``d`` (n, k, ascending) among ``points`` with ``normals`` (m, 3); ``tau`` a length."""
+    at distances ``d`` (n, k, ascending) among ``points`` (m, 3); ``tau`` a length."""
     n, k = idx.shape
     dist = np.empty(n)
     grad = np.empty((n, 3))
     w = np.empty(k)
-    hk = np.empty(k)
-    unit = np.empty((k, 3))
     for i in range(n):
         d0 = max(d[i, 0], MIN_DISTANCE)
         total = 0.0
         for j in range(k):
-            dj = max(d[i, j], MIN_DISTANCE)
-            w[j] = np.exp(-(dj - d0) / tau)
+            w[j] = np.exp(-(max(d[i, j], MIN_DISTANCE) - d0) / tau)
             total += w[j]
-            s = idx[i, j]
-            h = 0.0
-            for c in range(3):
-                diff = X[i, c] - points[s, c]
-                unit[j, c] = diff / dj
-                h += diff * normals[s, c]
-            hk[j] = h
-        u = d0 - tau * np.log(total)
-        gu = np.zeros(3)
-        hsum = 0.0
-        for j in range(k):
-            w[j] /= total
-            hsum += w[j] * hk[j]
-            for c in range(3):
-                gu[c] += w[j] * unit[j, c]
-        th = np.tanh(hsum / tau)
-        scale = u * (1.0 - th * th) / tau
+        dist[i] = d0 - tau * np.log(total / k)
         for c in range(3):
-            gh = 0.0
-            for j in range(k):
-                gh += w[j] * normals[idx[i, j], c] + w[j] * hk[j] * (gu[c] - unit[j, c]) / tau
-            grad[i, c] = th * gu[c] + scale * gh
-        dist[i] = u * th
+            grad[i, c] = 0.0
+        for j in range(k):
+            dj = max(d[i, j], MIN_DISTANCE)
+            s = idx[i, j]
+            for c in range(3):
+                grad[i, c] += (w[j] / total) * (X[i, c] - points[s, c]) / dj
     return dist, grad

@@ -1,6 +1,6 @@
 """``warm_up(*names)``: compile (or load from Numba's cache) kernel families on tiny inputs, so that
 JIT start-up is not counted as solving. Names: ``rbf``, ``tours``, ``pose``, ``se3``, ``kinematics``, ``segments``,
-``softmin``; None
+``softmin``, ``polygon``; None
 entries are skipped.
 
 A family whose kernels are not in the cache yet is compiled in a child process first, and this process then
@@ -22,7 +22,7 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from emmd_cli.kernels import cells, kinematics, pose, rbf, se3, segments, softmin, tours
+from emmd_cli.kernels import cells, kinematics, polygon, pose, rbf, se3, segments, softmin, tours
 from emmd_cli.kernels.common import sample_blocks
 
 
@@ -72,7 +72,11 @@ def _segments() -> None:
 def _softmin() -> None:
     P = np.eye(3)
     idx = np.array([[0, 1], [1, 2]], dtype=np.intp)
-    softmin.smooth_distance(np.zeros((2, 3)), P, P, idx, np.ones((2, 2)), 0.5)
+    softmin.smooth_distance(np.zeros((2, 3)), P, idx, np.ones((2, 2)), 0.5)
+
+
+def _polygon() -> None:
+    polygon.polygon_signed(np.zeros((1, 2)), np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]))
 
 
 def _tours() -> None:
@@ -85,11 +89,11 @@ def _tours() -> None:
 
 
 FAMILIES = {"rbf": _rbf, "tours": _tours, "pose": _pose, "se3": _se3, "kinematics": _kinematics, "segments": _segments,
-            "softmin": _softmin}
+            "softmin": _softmin, "polygon": _polygon}
 
 
 MODULES = {"rbf": (rbf, cells), "tours": (tours,), "pose": (pose,), "se3": (se3,), "kinematics": (kinematics,),
-           "segments": (segments,), "softmin": (softmin,)}
+           "segments": (segments,), "softmin": (softmin,), "polygon": (polygon,)}
 CHILD = "EMMD_WARM_UP_CHILD"  # set in the child process that fills the cache
 
 _LOADED: set[str] = set()  # families already compiled or loaded in this process

@@ -155,8 +155,25 @@ def _first_run_note(quiet: bool) -> None:
 
 
 def _solver_log(record) -> None:
+    worst = f"  worst {record.worst.describe()}" if record.worst is not None else ""
+    event = {"stall": "  STALLED", "feasibility": "  after the feasibility phase"}.get(record.event, "")
     _err(f"restart {record.attempt}  outer {record.outer:3d}  it {record.iterations:5d}  objective {record.cost:.6g}  "
-         f"violation {record.violation:.3g}  rho {record.rho:.3g}  step {record.step:.3g}")
+         f"violation {record.violation:.3g}  rho {record.rho:.3g}  step {record.step:.3g}{worst}{event}")
+
+
+def _stall_note(metrics: dict) -> str | None:
+    """One line on a solve that stalled: how often, what the feasibility phases did, where it was worst."""
+    rows = [r for r in metrics.get("solver_trace", ()) if r["stalls"]]
+    if not rows:
+        return None
+    stalls, phases = sum(r["stalls"] for r in rows), sum(r["feasibility_phases"] for r in rows)
+    ended = [r for r in rows if r["stop_reason"] == "stalled"]
+    worst = next((r["worst"] for r in reversed(rows) if r["worst"] is not None), None)
+    at = "" if worst is None else " (worst at the end: " + ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else
+                                                                       f"{k} {v}" for k, v in worst.items()) + ")"
+    return (f"note: the solver stalled {stalls} time{'s' if stalls != 1 else ''} on an infeasible iterate; "
+            f"{phases} feasibility phase{'s' if phases != 1 else ''} ran"
+            + (f", {len(ended)} start{'s' if len(ended) != 1 else ''} ended stalled" if ended else "") + at)
 
 
 DEBUG_HELP = "On an error, print the traceback too."
@@ -376,6 +393,9 @@ def _plan(req, out: str | None, fmt: str | None, preview: str | None, json_out: 
     if verbose:
         _err("wall seconds: " + ", ".join(f"{k} {v:.3f}" for k, v in wall.items()))
     _quick_exit = True  # the outputs are in place: the process may end without the teardown
+    note = _stall_note(m)
+    if note is not None and not quiet:
+        _err(note)
     if not quiet:
         _err(f"planned {m['agents']}x{m['horizon']} {prob.robot} steps on {prob.domain.source}: "
              f"MMD^2 {m['mmd2']:.4g}, coverage {m['coverage']:.1%}, length {m['length']:.4g}, "

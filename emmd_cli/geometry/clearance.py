@@ -82,11 +82,12 @@ class ExactSurface(_Linearizable):
 
 
 class SurfaceDistance(_Linearizable):
-    """``dist, grad = surface(X)`` for points X (n, 3); ``freeze(X)`` switches to the linearization at X."""
+    """``dist, grad = surface(X)`` for points X (n, 3); ``freeze(X)`` switches to the linearization at X.
+    ``inside(X) -> (n,) bool``: the exact inside test (None: a point cloud, nothing inside)."""
 
-    def __init__(self, points: np.ndarray, normals: np.ndarray):
+    def __init__(self, points: np.ndarray, inside=None):
         self.points = np.ascontiguousarray(points, dtype=float)
-        self.normals = np.ascontiguousarray(normals, dtype=float)
+        self.inside = inside
         # leaves of 64 on sliding-midpoint splits: 3x faster queries than the default tree, measured on
         # the turbine (benchmarks/robustness.py)
         self.tree = cKDTree(self.points, leafsize=64, balanced_tree=False, compact_nodes=False)
@@ -116,6 +117,14 @@ class SurfaceDistance(_Linearizable):
         if self._key == key:
             return self._val
         d, idx = self.tree.query(X, k=NEIGHBOURS)
-        self._key, self._val = key, smooth_distance(np.ascontiguousarray(X, dtype=float), self.points, self.normals,
-                                                    idx, d, self.tau)
+        u, g = smooth_distance(np.ascontiguousarray(X, dtype=float), self.points, idx, d, self.tau)
+        if self.inside is not None:
+            sign = np.where(self.inside(X), -1.0, 1.0)
+            u, g = sign * u, sign[:, None] * g
+        self._key, self._val = key, (u, g)
         return self._val
+
+    def margin(self) -> float:
+        """The part of the smooth distance's excess over the nearest sample's distance that is known in advance,
+        tau log k (see the module docstring)."""
+        return self.tau * float(np.log(NEIGHBOURS))

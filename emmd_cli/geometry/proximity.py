@@ -69,6 +69,12 @@ class MeshQuery:
         return tree
 
     @cached_property
+    def _winding(self):
+        tree = igl.FastWindingNumberBVH()
+        tree.init(self.V, self.F)
+        return tree
+
+    @cached_property
     def _centres(self) -> tuple[cKDTree, np.ndarray]:
         tri = self.V[self.F]
         c = tri.mean(axis=1)
@@ -86,9 +92,10 @@ class MeshQuery:
         return self.closest(X)[0]
 
     def winding(self, X: np.ndarray) -> np.ndarray:
-        """Generalized winding number of each point (1 inside a closed outward body, 0 outside)."""
+        """Generalized winding number of each point (1 inside a closed outward body, 0 outside): libigl's fast
+        winding number on a hierarchy built once (the same numbers as ``igl.fast_winding_number``)."""
         X = np.ascontiguousarray(np.reshape(X, (-1, 3)), dtype=np.float64)
-        return igl.fast_winding_number(self.V, self.F, X) if len(X) else np.zeros(0)
+        return self._winding.winding_number(X) if len(X) else np.zeros(0)
 
     def inside(self, X: np.ndarray) -> np.ndarray:
         return self.winding(X) > INSIDE

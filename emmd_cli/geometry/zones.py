@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from emmd_cli.errors import InputError
+from emmd_cli.kernels.polygon import polygon_signed
 
 
 def _combine(q: np.ndarray, gq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -81,8 +82,14 @@ POINT_EDGE_PAIRS = 1 << 22  # (point, edge) pairs held at once by the polygon te
 
 
 def _polygon_signed(P: np.ndarray, poly: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Signed distance (n,) of 2-D points to a simple polygon (negative inside) and its gradient (n, 2),
-    in chunks of points of at most POINT_EDGE_PAIRS pairs."""
+    """Signed distance (n,) of 2-D points to a simple polygon (negative inside) and its gradient (n, 2):
+    :func:`emmd_cli.kernels.polygon.polygon_signed` (the same arithmetic as :func:`_polygon_signed_chunk`)."""
+    return polygon_signed(np.ascontiguousarray(P, dtype=np.float64), np.ascontiguousarray(poly, dtype=np.float64))
+
+
+def _polygon_signed_numpy(P: np.ndarray, poly: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_polygon_signed` in NumPy, in chunks of points of at most POINT_EDGE_PAIRS pairs (the kernel's
+    reference in tests)."""
     step = max(1, POINT_EDGE_PAIRS // len(poly))
     if len(P) <= step:
         return _polygon_signed_chunk(P, poly)

@@ -130,16 +130,17 @@ def frame(problem: PlanProblem) -> CameraFrame:
     seed) and the exact geometry."""
     dom = problem.domain
     if dom.draw is None:
-        dense, dense_normals = dom.surface, problem.normals
+        dense = dom.surface
     else:
-        pts, nrm, _ = dom.draw(max(CLEARANCE_SAMPLES, len(dom.surface)), np.random.default_rng(DENSE_SEED))
-        dense, dense_normals = pts, (-nrm if problem.samples.flipped else nrm)
+        dense = dom.draw(max(CLEARANCE_SAMPLES, len(dom.surface)), np.random.default_rng(DENSE_SEED))[0]
     query = MeshQuery(*dom.mesh) if dom.mesh is not None else SampleQuery(dom.surface)
     query.closest(problem.targets[:1])  # build the trees now, before restarts share them
+    query.inside(problem.targets[:1])
     centre, scale = problem.targets.mean(axis=0), problem.sigma
     c = problem.camera.clearance
+    inside = None if dom.mesh is None else (lambda X: query.inside(X * scale + centre))
     return CameraFrame(centre=centre, scale=scale, targets=(problem.targets - centre) / scale,
-                       views=-problem.normals, surface=SurfaceDistance((dense - centre) / scale, dense_normals),
+                       views=-problem.normals, surface=SurfaceDistance((dense - centre) / scale, inside),
                        clearance=c / scale if c > 0 else None, query=query)
 
 

@@ -98,7 +98,8 @@ def initial_poses(problem: PlanProblem, fr: camera.CameraFrame, targets: np.ndar
 def kernels(problem: PlanProblem) -> tuple[str | None, ...]:
     """The kernel families :func:`solve` runs (:func:`emmd_cli.kernels.warmup.warm_up` names)."""
     cam = problem.camera
-    return "pose", "tours", "segments", "softmin", "se3" if cam.kernel == "se3" and cam.sigma_roll is not None else None
+    return "pose", "tours", "segments", "softmin", "se3" if cam.kernel == "se3" and cam.sigma_roll is not None else None, \
+        "polygon" if problem.airspace is not None else None
 
 
 def solve(problem: PlanProblem, progress=None, log=None) -> Plan:

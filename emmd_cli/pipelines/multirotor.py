@@ -105,7 +105,8 @@ def build(problem: PlanProblem, spec, req) -> PlanProblem:
 def kernels(problem: PlanProblem) -> tuple[str | None, ...]:
     """The kernel families :func:`solve` runs (:func:`emmd_cli.kernels.warmup.warm_up` names)."""
     cam = problem.camera
-    return "pose", "tours", "segments", "softmin", "se3" if cam.kernel == "se3" and cam.sigma_roll is not None else None
+    return "pose", "tours", "segments", "softmin", "se3" if cam.kernel == "se3" and cam.sigma_roll is not None else None, \
+        "polygon" if problem.airspace is not None else None
 
 
 def initial_angles(views: np.ndarray, g: GimbalOptions, dt: float) -> tuple[np.ndarray, np.ndarray]:

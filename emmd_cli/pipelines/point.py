@@ -19,6 +19,7 @@ from emmd_cli import defaults
 from emmd_cli.solver import restarts
 from emmd_cli.errors import InputError, positive
 from emmd_cli.geometry.airspace import Airspace
+from emmd_cli.geometry.roadmap import Roadmap
 from emmd_cli.geometry.zones import lowest_on_segments
 from emmd_cli.initial import initial_paths
 from emmd_cli.kernels.warmup import warm_up
@@ -159,6 +160,7 @@ class PointSetup:
     centre: np.ndarray
     scale: float
     internal_targets: np.ndarray
+    roadmap: Roadmap | None = None  # the free space among zones the initial tour ran on (shared by the restarts)
 
     def to_domain(self, z: np.ndarray) -> np.ndarray:
         """(A, T, d) positions in domain units."""
@@ -178,7 +180,8 @@ class PointSetup:
 
 def setup(targets, weights, sigma: float, step: float, horizon: int, agents: int = 1, start=None, end=None,
           bounds=None, smoothness: float = defaults.SMOOTHNESS, seed: int = 0,
-          motion: MotionOptions | None = None, dt: float = 1.0, airspace: Airspace | None = None) -> PointSetup:
+          motion: MotionOptions | None = None, dt: float = 1.0, airspace: Airspace | None = None,
+          roadmap: Roadmap | None = None) -> PointSetup:
     """The planner's point-robot set-up, shared with the baselines that optimize another metric:
     internal frame (centre = sample mean, scale = sigma), constraints, initial tour (seed + 1); a
     double integrator when ``motion`` is given (its bounds MOTION_MARGIN inside the stated ones)."""
@@ -198,24 +201,26 @@ def setup(targets, weights, sigma: float, step: float, horizon: int, agents: int
                        start=internal(start), end=internal(end), lo=lo, hi=hi, smoothness=smoothness,
                        room=room, room_margin=ROOM_MARGIN * step / scale)
     W = internal(targets)
+    if room is not None and roadmap is None:  # a tour around the zones, on a roadmap of the free space
+        roadmap = zone_roadmap(room, W, robot.step, robot.room_margin, None if lo is None else (lo, hi))
     X0 = initial_paths(W, np.asarray(weights, dtype=float), agents, horizon, robot.step,
-                       np.random.default_rng(seed + 1), robot.start, robot.end)
+                       np.random.default_rng(seed + 1), robot.start, robot.end, roadmap=roadmap)
     if lo is not None:
         X0 = np.clip(X0, lo, hi)
-    if room is not None:  # a tour through the samples may cross a zone: start from one that goes around
+    if room is not None:  # what the roadmap could not route (a start off it): rerouted at T steps
         X0 = robot.states(robot.reroute(X0.ravel()))
     if motion is None:
-        return PointSetup(robot=robot, z0=X0.ravel(), centre=centre, scale=scale, internal_targets=W)
+        return PointSetup(robot=robot, z0=X0.ravel(), centre=centre, scale=scale, internal_targets=W, roadmap=roadmap)
     keep = 1.0 - MOTION_MARGIN
     if unicycle:
         uni = UnicycleRobot(agents=agents, horizon=horizon, step=keep * robot.step,
                             turn=keep * motion.max_turn_rate * dt, radius=motion.min_turn_radius / scale / keep,
-                            reverse=motion.reverse, start=robot.start,
+                            reverse=motion.reverse, start=robot.start, end=robot.end,
                             start_heading=(None if motion.start_heading is None
                                            else np.full(agents, motion.start_heading)),
                             room=room, room_margin=robot.room_margin, smoothness=smoothness)
         return PointSetup(robot=uni, z0=_with_headings(X0, motion.start_heading).ravel(), centre=centre, scale=scale,
-                          internal_targets=W)
+                          internal_targets=W, roadmap=roadmap)
     di = DoubleIntegratorRobot(agents=agents, horizon=horizon, dim=robot.dim, dt=dt, step=keep * robot.step,
                                accel=keep * motion.max_accel * dt * dt / scale, start=robot.start, end=robot.end,
                                end_free=motion.end_free, lo=lo, hi=hi, smoothness=smoothness, room=room,
@@ -223,7 +228,19 @@ def setup(targets, weights, sigma: float, step: float, horizon: int, agents: int
     C0 = control_points(X0)
     if lo is not None:
         C0 = np.clip(C0, lo, hi)
-    return PointSetup(robot=di, z0=C0.ravel(), centre=centre, scale=scale, internal_targets=W)
+    return PointSetup(robot=di, z0=C0.ravel(), centre=centre, scale=scale, internal_targets=W, roadmap=roadmap)
+
+
+TOUR_CLEARANCE = 0.5  # the initial tour among zones keeps this many step bounds from them where it can (resampling
+TOUR_MARGINS = 2.0    # cuts its corners), and at least this many room margins (narrow passages)
+
+
+def zone_roadmap(room, targets: np.ndarray, step: float, margin: float, box) -> Roadmap:
+    """The roadmap the initial tour among zones runs on (internal units): over the box (else the targets'
+    bounding box grown by two steps), keeping TOUR_MARGINS margins from the zones and preferring
+    TOUR_CLEARANCE steps."""
+    lo, hi = box if box is not None else (targets.min(axis=0) - 2 * step, targets.max(axis=0) + 2 * step)
+    return Roadmap(lo, hi, lambda X: room(X)[0], TOUR_MARGINS * margin, 0.25 * step, prefer=TOUR_CLEARANCE * step)
 
 
 def _with_box(room, lo: np.ndarray, hi: np.ndarray):
@@ -335,7 +352,7 @@ def point_verdict(problem: PlanProblem, paths: np.ndarray, velocities: np.ndarra
 
 def kernels(problem: PlanProblem) -> tuple[str, ...]:
     """The kernel families :func:`solve` runs (:func:`emmd_cli.kernels.warmup.warm_up` names)."""
-    return ("rbf", "tours")
+    return ("rbf", "tours") + (("polygon",) if problem.airspace is not None else ())
 
 
 def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
@@ -350,10 +367,13 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     targets, weights = problem.kernel_samples
     tour_weights = weights if problem.history is None else uncovered(targets, weights, problem.history, problem.sigma, n)
 
+    shared = {}  # what every start's set-up shares (the roadmap among zones)
+
     def prepare(seed):
         ps = setup(targets, tour_weights, problem.sigma, problem.step, problem.horizon, problem.agents,
                    problem.start, problem.end, problem.bounds, s.smoothness, seed, problem.motion, problem.dt,
-                   problem.airspace)
+                   problem.airspace, shared.get("roadmap"))
+        shared["roadmap"] = ps.roadmap
         if problem.samples.weights_at is not None and problem.motion is None:
             ps = replace(ps, z0=following(ps, problem, seed).ravel())
 

@@ -18,7 +18,8 @@ def solver_metrics(problem: PlanProblem, res: RestartsResult, verdict: Verdict, 
                    seconds: float) -> dict:
     """The exact verdict of the plan (feasible, the largest violation relative to its bound, the
     violations), the restarts (each start's objective and violation after screening), solver counts,
-    and the resolved sizes."""
+    the solver's trace (one row per start and part of its solve: :func:`emmd_cli.solver.restarts.trace_rows`;
+    ``stalled``: whether any part stalled) and the resolved sizes."""
     outcome = res.outcome
     return {
         "max_violation": verdict.worst,
@@ -36,6 +37,8 @@ def solver_metrics(problem: PlanProblem, res: RestartsResult, verdict: Verdict, 
         "iterations": outcome.iterations,
         "evaluations": outcome.evaluations,
         "stop_reason": outcome.stop_reason,
+        "solver_trace": list(res.traces),
+        "stalled": any(row["stalls"] for row in res.traces),
         "bandwidth": problem.sigma,
         "max_step_bound": problem.step,
         "standoff": problem.standoff,

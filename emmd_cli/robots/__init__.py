@@ -12,8 +12,8 @@ from typing import Protocol
 
 import numpy as np
 
+from emmd_cli.solver.blocks import Part
 from emmd_cli.solver.problem import Block
-
 
 
 class Robot(Protocol):
@@ -29,7 +29,8 @@ class Robot(Protocol):
     - ``recentre(z)``: a re-parametrization between outer iterations that leaves every pose unchanged;
     - ``freeze(z)``: linearize the clearance at z (None restores the exact function);
     - ``finish(z)``: an exact last pass after the projection (the panda's limit clipping);
-    - ``projection_rounds``: rounds of the final projection.
+    - ``projection_rounds``: rounds of the final projection;
+    - ``layout()``: the named parts of the equality and inequality values (:mod:`emmd_cli.solver.blocks`).
     """
 
     projection_rounds: int
@@ -52,6 +53,8 @@ class Robot(Protocol):
 
     def finish(self, z: np.ndarray) -> np.ndarray: ...
 
+    def layout(self) -> tuple[list[Part], list[Part]]: ...
+
 
 def acceleration_cost(X: np.ndarray) -> tuple[float, np.ndarray]:
     """sum_t |x_{t+1} - 2 x_t + x_{t-1}|^2 over a (T, k) sequence and its gradient (T, k)."""
@@ -61,3 +64,9 @@ def acceleration_cost(X: np.ndarray) -> tuple[float, np.ndarray]:
     g[1:-1] -= 4 * A
     g[:-2] += 2 * A
     return float(np.sum(A * A)), g
+
+
+def clearance_parts(T: int) -> list[Part]:
+    """The parts of a clearance block over :func:`emmd_cli.geometry.clearance.clearance_points` of T waypoints:
+    the waypoints, then one point of each segment."""
+    return [Part("clearance", (T,), ("step",)), Part("clearance_segment", (T - 1,), ("step",))]

@@ -33,7 +33,8 @@ from typing import Callable
 import numpy as np
 
 from emmd_cli.geometry.spline import curve_points, curve_weights
-from emmd_cli.robots.room import ROOM_U
+from emmd_cli.robots.room import ROOM_POINTS, ROOM_U
+from emmd_cli.solver.blocks import Part
 from emmd_cli.solver.problem import no_constraint
 
 
@@ -148,6 +149,20 @@ class DoubleIntegratorRobot:
             w[T], w[T - 1] = 1.0, -1.0
             rows.append((C[:, T] - C[:, T - 1], w))
         return rows
+
+    def layout(self) -> tuple[list[Part], list[Part]]:
+        """The parts of :meth:`equality` (the rows of :meth:`_fixed`) and :meth:`inequality`."""
+        A, n, d = self.shape
+        T = self.horizon
+        names = (["start", "start"] if self.start is not None else []) + (["end"] if self.end is not None else []) \
+            + (["rest_end"] if not self.end_free else [])
+        eq = [Part(name, (A, d), ("agent", "coord"), (("row", k),)) for k, name in enumerate(names)]
+        ineq = [Part("speed", (A, T), ("agent", "step")), Part("accel", (A, T - 1), ("agent", "step"))]
+        if self.lo is not None:
+            ineq += [Part(name, (A, n, d), ("agent", "control", "coord")) for name in ("bounds_lo", "bounds_hi")]
+        if self.room is not None:
+            ineq.append(Part("room", (A, T - 1, ROOM_POINTS), ("agent", "step", "point")))
+        return eq, ineq
 
     def equality(self, z: np.ndarray):
         rows = self._fixed(self.controls(z))

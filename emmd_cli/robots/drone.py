@@ -27,8 +27,9 @@ import numpy as np
 from emmd_cli.geometry import detour, lie
 from emmd_cli.geometry.clearance import clearance_points, waypoint_gradient
 
-from emmd_cli.robots import acceleration_cost
-from emmd_cli.robots.room import add_room_gradient, room_on_segments
+from emmd_cli.robots import acceleration_cost, clearance_parts
+from emmd_cli.robots.room import ROOM_POINTS, add_room_gradient, room_on_segments
+from emmd_cli.solver.blocks import Part
 from emmd_cli.solver.problem import no_constraint
 
 
@@ -202,6 +203,16 @@ class DroneRobot:
         waypoints by a few per cent of a step, where the linear model is accurate and needs no queries."""
         if self.surface is not None:
             self.surface.freeze(None if z is None else clearance_points(self.split(z)[0], self.segment_u))
+
+    def layout(self) -> tuple[list[Part], list[Part]]:
+        """No equalities; the parts of :meth:`inequality` (:mod:`emmd_cli.solver.blocks`)."""
+        T = self.horizon
+        ineq = [Part("step", (T - 1,), ("step",)), Part("turn", (T - 1,), ("step",))]
+        if self.clearance is not None:
+            ineq += clearance_parts(T)
+        if self.room is not None:
+            ineq.append(Part("room", (T - 1, ROOM_POINTS), ("step", "point")))
+        return [], ineq
 
     def inequality(self, z):
         P, R = self.poses(z)

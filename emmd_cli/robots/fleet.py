@@ -19,6 +19,7 @@ from itertools import combinations
 import numpy as np
 
 from emmd_cli.robots.arm_links import closest_links
+from emmd_cli.solver.blocks import Part, agent_parts
 
 
 def closest_approach(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -144,6 +145,20 @@ class FleetRobot:
 
         return np.concatenate(values), vjp, zs
 
+    def layout(self) -> tuple[list[Part], list[Part]]:
+        """Every agent's parts, then the separation of every two agents over every step."""
+        layouts = [a.layout() for a in self.agents]
+        eq = [p for k, (e, _) in enumerate(layouts) for p in agent_parts(e, k)]
+        ineq = [p for k, (_, g) in enumerate(layouts) for p in agent_parts(g, k)]
+        return eq, ineq + self._separation_parts()
+
+    def _separation_parts(self) -> list[Part]:
+        if self.separation <= 0 or len(self.agents) < 2:
+            return []
+        steps = self.agents[0].horizon - 1
+        return [Part("separation", (steps,), ("step",), (("agent", a), ("other", b)))
+                for a, b in combinations(range(len(self.agents)), 2)]
+
     def equality(self, z):
         values, vjp, _ = self._blocks("equality", z)
         return values, vjp
@@ -219,6 +234,13 @@ class ArmFleet(FleetRobot):
         X, J = zip(*(a.links(c, jacobian=jacobian) for a, c in zip(self.agents, C)))
         pairs = [(a, b, closest_links(X[a], X[b])) for a, b in combinations(range(len(self.agents)), 2)]
         return Qs, f, t, nxt, J, pairs
+
+    def _separation_parts(self) -> list[Part]:
+        if self.separation <= 0:
+            return []
+        configurations = LINK_SUBSTEPS * (self.agents[0].horizon - 1) + 1
+        return [Part("separation", (configurations,), ("configuration",), (("agent", a), ("other", b)))
+                for a, b in combinations(range(len(self.agents)), 2)]
 
     def inequality(self, z):
         values, vjp, _ = self._blocks("inequality", z)

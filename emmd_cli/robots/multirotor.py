@@ -37,7 +37,9 @@ import numpy as np
 from emmd_cli.geometry import gimbal
 from emmd_cli.geometry.clearance import clearance_points, waypoint_gradient
 from emmd_cli.geometry.spline import curve_points, curve_weights
-from emmd_cli.robots.room import ROOM_U
+from emmd_cli.robots import clearance_parts
+from emmd_cli.robots.room import ROOM_POINTS, ROOM_U
+from emmd_cli.solver.blocks import Part
 from emmd_cli.solver.problem import no_constraint
 
 
@@ -183,6 +185,20 @@ class MultirotorRobot:
             return self.pack(gC, np.zeros(self.horizon), np.zeros(self.horizon)) * self._mask
 
         return values.ravel(), vjp
+
+    def layout(self) -> tuple[list[Part], list[Part]]:
+        """The parts of :meth:`equality` and :meth:`inequality` (:mod:`emmd_cli.solver.blocks`)."""
+        T = self.horizon
+        eq = [Part(name, (3,), ("coord",)) for name, on in (("rest_start", self.start is None),
+                                                             ("rest_end", not self.end_free)) if on]
+        ineq = [Part(name, (n,), ("step",)) for name, n in (("speed", T), ("climb", T), ("accel", T - 1),
+                                                             ("yaw_rate", T - 1), ("pitch_rate", T - 1),
+                                                             ("gimbal_lo", T), ("gimbal_hi", T))]
+        if self.clearance is not None:
+            ineq += clearance_parts(T)
+        if self.room is not None:
+            ineq.append(Part("room", (T - 1, ROOM_POINTS), ("step", "point")))
+        return eq, ineq
 
     def inequality(self, z):
         C, yaw, pitch = self.split(z)

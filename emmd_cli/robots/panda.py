@@ -26,8 +26,9 @@ import numpy as np
 from emmd_cli.geometry.clearance import clearance_points, waypoint_gradient
 from emmd_cli.kernels.kinematics import forward
 from emmd_cli.robots.arm_links import skeleton
-from emmd_cli.robots import acceleration_cost
-from emmd_cli.robots.room import add_room_gradient, room_on_segments
+from emmd_cli.robots import acceleration_cost, clearance_parts
+from emmd_cli.robots.room import ROOM_POINTS, add_room_gradient, room_on_segments
+from emmd_cli.solver.blocks import Part
 from emmd_cli.solver.problem import no_constraint
 
 Q_MIN = np.array([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973])
@@ -129,6 +130,20 @@ class PandaRobot:
             return g.ravel() * self._mask
 
         return (Q[-1] - self.end) / self.range, vjp
+
+    def layout(self) -> tuple[list[Part], list[Part]]:
+        """The parts of :meth:`equality` and :meth:`inequality` (:mod:`emmd_cli.solver.blocks`)."""
+        T = self.horizon
+        eq = [] if self.end is None else [Part("end", (7,), ("joint",))]
+        accels = T - 1 if self.before is not None else T - 2
+        shapes = (("joint_hi", T), ("joint_lo", T), ("velocity_hi", T - 1), ("velocity_lo", T - 1),
+                  ("accel_hi", accels), ("accel_lo", accels))
+        ineq = [Part(name, (n, 7), ("step", "joint")) for name, n in shapes]
+        if self.clearance is not None:
+            ineq += clearance_parts(T)
+        if self.room is not None:
+            ineq.append(Part("room", (T - 1, ROOM_POINTS), ("step", "point")))
+        return eq, ineq
 
     def inequality(self, z):
         Q = self.joints(z)

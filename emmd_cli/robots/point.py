@@ -25,7 +25,8 @@ from typing import Callable
 import numpy as np
 
 from emmd_cli.geometry import detour
-from emmd_cli.robots.room import add_room_gradient, room_on_segments
+from emmd_cli.robots.room import ROOM_POINTS, add_room_gradient, room_on_segments
+from emmd_cli.solver.blocks import Part
 from emmd_cli.solver.problem import no_constraint
 
 
@@ -95,6 +96,18 @@ class PointRobot:
         grad[:, 1:] += 2.0 * self.smoothness * D
         grad[:, :-1] -= 2.0 * self.smoothness * D
         return self.smoothness * float(np.sum(D * D)), grad.ravel()
+
+    def layout(self) -> tuple[list[Part], list[Part]]:
+        """The parts of :meth:`equality` and :meth:`inequality` (:mod:`emmd_cli.solver.blocks`)."""
+        A, T, d = self.shape
+        fixed = [Part(name, (A, d), ("agent", "coord")) for name, x in (("start", self.start), ("end", self.end))
+                 if x is not None]
+        ineq = [Part("step", (A, T - 1), ("agent", "step"))]
+        if self.lo is not None:
+            ineq += [Part(name, (A, T, d), ("agent", "step", "coord")) for name in ("bounds_lo", "bounds_hi")]
+        if self.room is not None:
+            ineq.append(Part("room", (A, T - 1, ROOM_POINTS), ("agent", "step", "point")))
+        return fixed, ineq
 
     def equality(self, z: np.ndarray):
         X = self.states(z)

@@ -13,10 +13,13 @@ radius s / |D|; it strays at most |c| tan(|D| / 4) / 2 (its sagitta) from the ch
 - forward:         -(c . n) / l <= 0                          (unless reverse is allowed)
 - speed:           (|c|^2 g(D)^2 - l^2) / l^2 <= 0
 - turn rate:       (D^2 - w^2) / w^2 <= 0
-- turn radius:     (r^2 D^2 - |c|^2 g(D)^2) / l^2 <= 0        (r the least radius, internal; when given)
+- turn radius:     (r sqrt(D^2 + RADIUS_SMOOTHING^2) - |c| g(D)) / l <= 0   (r the least radius, internal; when
+                   given): linear in the arc length, so that a robot turning at (nearly) no speed is pushed to
+                   speed up as much as to turn less (the squared form's gradient in the speed vanishes there);
+                   conservative by r RADIUS_SMOOTHING / l at most, and the verdict's measure (in step bounds)
 - room (zones, fence and box): the room at 9 points of each chord at least l / 16 plus the sagitta bound
   (the Lipschitz bound then keeps the whole arc clear), as :class:`emmd_cli.robots.point.PointRobot` does
-- start: (x_0 - start) / l = 0 (and the heading, when given).
+- start: (x_0 - start) / l = 0 (and the heading, when given); end: (x_{T-1} - end) / l = 0 when given.
 
 Running cost: ``smoothness * sum_k (|c_k|^2 + D_k^2)``. Implements :class:`emmd_cli.robots.Robot`.
 """
@@ -29,7 +32,11 @@ from typing import Callable
 import numpy as np
 
 from emmd_cli.geometry.arcs import arc_factor, sagitta_grad
-from emmd_cli.robots.room import add_room_gradient, room_on_segments
+from emmd_cli.robots.room import ROOM_POINTS, add_room_gradient, room_on_segments
+from emmd_cli.solver.blocks import Part
+
+RADIUS_SMOOTHING = 1e-9  # radians: |D| is smoothed as sqrt(D^2 + this^2) in the turn-radius constraint
+
 
 @dataclass(frozen=True)
 class UnicycleRobot:
@@ -43,6 +50,7 @@ class UnicycleRobot:
     reverse: bool = False
     start: np.ndarray | None = None  # (A, 2)
     start_heading: np.ndarray | None = None  # (A,) radians
+    end: np.ndarray | None = None    # (A, 2)
     room: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None  # internal X -> (r, grad)
     room_margin: float = 0.0
     smoothness: float = 0.0
@@ -71,10 +79,12 @@ class UnicycleRobot:
         return None
 
     def finish(self, z):
-        """The start made exact (the solver meets equalities to its tolerance)."""
+        """The start and the end made exact (the solver meets equalities to its tolerance)."""
         S = self.states(z).copy()
         if self.start is not None:
             S[:, 0, :2] = self.start
+        if self.end is not None:
+            S[:, -1, :2] = self.end
         if self.start_heading is not None:
             S[:, 0, 2] = self.start_heading
         return S.ravel()
@@ -95,6 +105,24 @@ class UnicycleRobot:
         g[:, :-1, 2] -= 2 * self.smoothness * D
         return self.smoothness * float(np.sum(C * C) + np.sum(D * D)), g.ravel()
 
+    def layout(self) -> tuple[list[Part], list[Part]]:
+        """The parts of :meth:`equality` and :meth:`inequality` (:mod:`emmd_cli.solver.blocks`)."""
+        A, T = self.agents, self.horizon
+        steps = (A, T - 1)
+        eq = [Part("on_arc", steps, ("agent", "step"))]
+        if self.start is not None:
+            eq.append(Part("start", (A, 2), ("agent", "coord")))
+        if self.start_heading is not None:
+            eq.append(Part("start_heading", (A,), ("agent",)))
+        if self.end is not None:
+            eq.append(Part("end", (A, 2), ("agent", "coord")))
+        names = ["speed", "turn_rate"] + (["turn_radius"] if self.radius > 0 else []) \
+            + ([] if self.reverse else ["forward"])
+        ineq = [Part(name, steps, ("agent", "step")) for name in names]
+        if self.room is not None:
+            ineq.append(Part("room", (A, T - 1, ROOM_POINTS), ("agent", "step", "point")))
+        return eq, ineq
+
     def equality(self, z):
         X, C, D, n = self._parts(z)
         perp = np.stack([-n[..., 1], n[..., 0]], axis=-1)
@@ -104,6 +132,8 @@ class UnicycleRobot:
             parts.append(((X[:, 0] - self.start) / self.step).ravel())
         if self.start_heading is not None:
             parts.append(self.states(z)[:, 0, 2] - self.start_heading)
+        if self.end is not None:
+            parts.append(((X[:, -1] - self.end) / self.step).ravel())
         m = lateral.size
 
         def vjp(v):
@@ -120,6 +150,9 @@ class UnicycleRobot:
                 k += 2 * self.agents
             if self.start_heading is not None:
                 out[:, 0, 2] += v[k:k + self.agents]
+                k += self.agents
+            if self.end is not None:
+                out[:, -1, :2] += v[k:k + 2 * self.agents].reshape(self.agents, 2) / self.step
             return out.ravel()
 
         return np.concatenate(parts), vjp
@@ -132,7 +165,9 @@ class UnicycleRobot:
         s2 = c2 * g * g
         parts = [((s2 - l2) / l2).ravel(), ((D * D - w2) / w2).ravel()]
         if self.radius > 0:
-            parts.append(((self.radius ** 2 * D * D - s2) / l2).ravel())
+            chord = np.sqrt(c2)
+            turn = np.sqrt(D * D + RADIUS_SMOOTHING ** 2)
+            parts.append(((self.radius * turn - chord * g) / self.step).ravel())
         if not self.reverse:
             parts.append((-np.sum(C * n, axis=-1) / self.step).ravel())
         if self.room is not None:
@@ -151,9 +186,9 @@ class UnicycleRobot:
             gD += c2 * 2 * g * dg * vs
             gD += 2 * D * next(pieces).reshape(D.shape) / w2              # turn rate
             if self.radius > 0:
-                vr = next(pieces).reshape(D.shape) / l2
-                gC -= (2 * g * g * vr)[..., None] * C
-                gD += (2 * self.radius ** 2 * D - c2 * 2 * g * dg) * vr
+                vr = next(pieces).reshape(D.shape) / self.step
+                gC -= (g * vr / np.where(chord > 0, chord, 1.0))[..., None] * C
+                gD += (self.radius * D / turn - chord * dg) * vr
             if not self.reverse:
                 vf = next(pieces).reshape(D.shape) / self.step
                 gC -= vf[..., None] * n

@@ -167,7 +167,7 @@ def _stop_reason(history: list, f: float, f_new: float, ftol: float, rtol: float
 def minimize(fun_grad, z0: np.ndarray, max_iter: int, gtol: float = 1e-6,
              beta: str = "polak-ribiere", ftol: float = 1e-12, rtol: float = 0.0,
              window: int = 10, backtrack: bool = False, step: float | None = None,
-             deadline: float | None = None) -> NCGResult:
+             deadline: float | None = None, tiny: float = 0.0, patience: int = 0) -> NCGResult:
     """Minimize a smooth function given as ``fun_grad(z) -> (f, grad)``.
 
     Stops when the largest gradient entry is <= ``gtol`` ("gradient"), when an
@@ -175,8 +175,9 @@ def minimize(fun_grad, z0: np.ndarray, max_iter: int, gtol: float = 1e-6,
     last ``window`` iterations together lowered it by less than ``rtol * max(1, |f|)``
     ("converged"), when
     the line search fails twice in a row ("line search failed") or after
-    ``max_iter`` iterations ("iterations"), or once ``deadline`` (``time.monotonic()``) has passed
-    ("time limit"). ``backtrack``: scale-aware first steps from ``step``
+    ``max_iter`` iterations ("iterations"), once ``deadline`` (``time.monotonic()``) has passed
+    ("time limit"), or after ``patience`` accepted steps in a row whose largest entry is below ``tiny``
+    ("stalled"; patience 0: never). ``backtrack``: scale-aware first steps from ``step``
     (the last step of the previous call) and a backtracking fallback, see the module docstring.
     """
     rule = BETA_RULES[beta]
@@ -189,6 +190,7 @@ def minimize(fun_grad, z0: np.ndarray, max_iter: int, gtol: float = 1e-6,
     it = 0
     history = [f]
     stiff = False  # backtrack: the last step needed the fallback, so this one goes straight to it
+    small = 0      # accepted steps in a row below ``tiny``
     while it < max_iter:
         if np.max(np.abs(g)) <= gtol:
             reason = "gradient"
@@ -215,7 +217,8 @@ def minimize(fun_grad, z0: np.ndarray, max_iter: int, gtol: float = 1e-6,
         z = z + alpha * d
         step = alpha * float(np.max(np.abs(d)))
         it += 1
-        stop = _stop_reason(history, f, f_new, ftol, rtol, window)
+        small = small + 1 if step < tiny else 0
+        stop = "stalled" if patience and small >= patience else _stop_reason(history, f, f_new, ftol, rtol, window)
         if stop is not None:
             f, g, reason = f_new, g_new, stop
             break

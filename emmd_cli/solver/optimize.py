@@ -45,6 +45,7 @@ class OptimizeResult:
     evaluations: int
     stop_reason: str
     multipliers: lagrangian.Multipliers | None = None
+    traces: tuple[lagrangian.Trace, ...] = ()  # one per stage solved
 
 
 def emmd_cost(robot: Robot, objective, n: int) -> Cost:
@@ -81,10 +82,12 @@ def optimize(robot: Robot, cost_for: Callable[[float], Cost], z0: np.ndarray, se
     """
     z, multipliers = np.asarray(z0, dtype=float), start
     iterations = evaluations = 0
+    traces = []
     reason = "iterations"
     for stage in stages:
         problem = Problem(cost=cost_for(stage.factor), equality=robot.equality, inequality=robot.inequality,
-                          violation=robot.violation, recentre=robot.recentre)
+                          violation=robot.violation, recentre=robot.recentre, layout=getattr(robot, "layout", None),
+                          reroute=getattr(robot, "reroute", None))
         options = replace(settings, max_iter=max(1, int(round(stage.share * settings.max_iter))))
         done = iterations
 
@@ -97,6 +100,7 @@ def optimize(robot: Robot, cost_for: Callable[[float], Cost], z0: np.ndarray, se
 
         res = lagrangian.run(problem, z, options, start=multipliers, callback=callback)
         z, multipliers = res.z, res.multipliers
+        traces.append(res.trace)
         iterations += res.iterations
         evaluations += res.evaluations
         reason = res.stop_reason
@@ -105,4 +109,4 @@ def optimize(robot: Robot, cost_for: Callable[[float], Cost], z0: np.ndarray, se
     if project:
         z = projected(robot, z, settings)
     return OptimizeResult(z=z, violation=float(robot.violation(z)), iterations=iterations, evaluations=evaluations,
-                          stop_reason=reason, multipliers=multipliers)
+                          stop_reason=reason, multipliers=multipliers, traces=tuple(traces))

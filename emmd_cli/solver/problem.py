@@ -22,13 +22,17 @@ def no_constraint(z: np.ndarray) -> Block:
 class Problem:
     """Minimize ``cost(z) -> (f, grad)`` subject to ``equality(z)`` = 0 and ``inequality(z)`` <= 0 (blocks;
     None: none); ``violation(z)`` is the reported violation measure (default: the largest |h| or g), and
-    ``recentre(z)`` a re-parametrization between outer iterations that changes nothing the cost sees."""
+    ``recentre(z)`` a re-parametrization between outer iterations that changes nothing the cost sees;
+    ``layout()`` names the constraint entries (:mod:`emmd_cli.solver.blocks`), and ``reroute(z)`` is a
+    feasibility phase's other start (a path moved around what it is stuck in)."""
 
     cost: Callable[[np.ndarray], tuple[float, np.ndarray]]
     equality: ConstraintFn | None = None
     inequality: ConstraintFn | None = None
     violation: Callable[[np.ndarray], float] | None = None
     recentre: Callable[[np.ndarray], np.ndarray] | None = None
+    layout: Callable[[], tuple] | None = None
+    reroute: Callable[[np.ndarray], np.ndarray] | None = None
 
     def blocks(self, z: np.ndarray) -> tuple[Block, Block]:
         """The equality and inequality blocks at z (empty ones for None)."""

@@ -6,7 +6,9 @@ its initial tour. ``run(prepare, settings, stages)`` builds K starts (tour seeds
 solves each for ``SCREEN_ITERATIONS`` iterations, and continues the one with the lowest
 objective for the rest of the budget (among those violating no bound by more than
 ``SCREEN_VIOLATION``, which the continuation and the restoration remove; the least
-violated if none). Every step is deterministic, so the choice is too. Default K by
+violated if none). A start whose screening stalled (:mod:`emmd_cli.solver.lagrangian`: its feasibility
+phases could not free it) has failed: it is kept only when every start stalled. Every step is
+deterministic, so the choice is too. Default K by
 problem size: :func:`default_restarts`.
 
 ``solve_each(prepare, settings, stages, finish)`` (the Panda's) instead solves the starts by
@@ -53,14 +55,26 @@ class Start:
 
 @dataclass(frozen=True)
 class RestartsResult:
-    """The start kept, its outcome over screening and continuation, and every start's screening
-    objective and violation."""
+    """The start kept, its outcome over screening and continuation, every start's screening
+    objective and violation, and the solver traces (:func:`trace_rows`)."""
 
     start: Start
     outcome: OptimizeResult
     kept: int
     screen_objectives: list[float]
     screen_violations: list[float]
+    traces: tuple = ()
+
+
+def trace_rows(outcomes: list[tuple[int, str, OptimizeResult]]) -> tuple[dict, ...]:
+    """One row per (start, part of the solve) and stage: ``restart``, ``part`` ("screen", "continue", "solve"
+    or "round r"), the stop reason and the :class:`emmd_cli.solver.lagrangian.Trace` fields."""
+    return tuple({"restart": i, "part": part, "stop_reason": out.stop_reason, **t.as_dict()}
+                 for i, part, out in outcomes for t in out.traces)
+
+
+def _failed(out: OptimizeResult) -> bool:
+    return out.stop_reason == "stalled"
 
 
 def tour_seeds(seed: int, k: int) -> list[int]:
@@ -115,7 +129,8 @@ def run(prepare: Callable[[int], Start], settings, stages: tuple[Stage, ...] = (
     if k == 1:
         out = optimize(starts[0].robot, starts[0].cost_for, starts[0].z0, settings, starts[0].stages or stages,
                        progress, log)
-        return RestartsResult(starts[0], out, 0, [_objective(starts[0], out.z)], [out.violation])
+        return RestartsResult(starts[0], out, 0, [_objective(starts[0], out.z)], [out.violation],
+                              trace_rows([(0, "solve", out)]))
     screen = max(1, min(SCREEN_ITERATIONS, math.ceil(0.25 * settings.max_iter)))
     rest = max(1, settings.max_iter - screen)
     counter = _Progress(k + 1, k * screen + rest, progress)
@@ -128,14 +143,16 @@ def run(prepare: Callable[[int], Start], settings, stages: tuple[Stage, ...] = (
     screened = _each(one, k, settings)
     objectives = [_objective(s, o.z) for s, o in zip(starts, screened)]
     violations = [o.violation for o in screened]
-    least = min(violations)
-    kept = min((i for i in range(k) if violations[i] <= max(least, SCREEN_VIOLATION)), key=lambda i: (objectives[i], i))
+    alive = [i for i in range(k) if not _failed(screened[i])] or list(range(k))
+    least = min(violations[i] for i in alive)
+    kept = min((i for i in alive if violations[i] <= max(least, SCREEN_VIOLATION)), key=lambda i: (objectives[i], i))
     s, first = starts[kept], screened[kept]
     final = optimize(s.robot, s.cost_for, first.z, replace(settings, max_iter=rest), ((s.stages or stages)[-1],),
                      counter.slot(k), _logged(log, kept))
     out = replace(final, iterations=first.iterations + final.iterations,
                   evaluations=first.evaluations + final.evaluations)
-    return RestartsResult(s, out, kept, objectives, violations)
+    rows = trace_rows([(i, "screen", o) for i, o in enumerate(screened)] + [(kept, "continue", final)])
+    return RestartsResult(s, out, kept, objectives, violations, rows)
 
 
 def halving_rounds(k: int) -> int:
@@ -179,7 +196,7 @@ def solve_each(prepare: Callable[[int], Start], settings, stages: tuple[Stage, .
                            _logged(log, i), project=False, start=None if before is None else before.multipliers)
             if before is not None:
                 out = replace(out, iterations=before.iterations + out.iterations,
-                              evaluations=before.evaluations + out.evaluations)
+                              evaluations=before.evaluations + out.evaluations, traces=before.traces + out.traces)
             return out
 
         for j, out in enumerate(_each(one, len(alive_ids), settings)):
@@ -189,6 +206,7 @@ def solve_each(prepare: Callable[[int], Start], settings, stages: tuple[Stage, .
         scores.update({i: _objective(starts[i], outcomes[i].z) for i in alive_ids})
         alive_ids = sorted(alive_ids, key=lambda i: (scores[i], i))
     objectives = [scores[i] for i in range(k)]
+    rows = trace_rows([(i, f"rounds 0-{reached[i]}", outcomes[i]) for i in range(k)])
     finished = {}
     for i in sorted(range(k), key=lambda i: (-reached[i], objectives[i], i)):
         finished[i] = finish(starts[i], projected(starts[i].robot, outcomes[i].z, settings))
@@ -196,5 +214,6 @@ def solve_each(prepare: Callable[[int], Start], settings, stages: tuple[Stage, .
             break
     kept = next((i for i in finished if finished[i][1].feasible),
                 min(finished, key=lambda i: (finished[i][1].worst, objectives[i], i)))
-    result = RestartsResult(starts[kept], outcomes[kept], kept, objectives, [outcomes[i].violation for i in range(k)])
+    result = RestartsResult(starts[kept], outcomes[kept], kept, objectives, [outcomes[i].violation for i in range(k)],
+                            rows)
     return result, finished[kept]

@@ -16,9 +16,11 @@ from emmd_cli.robots.point import PointRobot
 
 
 def _sphere(rng, n=300, radius=3.0, centre=(0.0, 0.0, 0.0)):
+    """A sphere known by samples, with its exact inside test."""
     nrm = rng.normal(size=(n, 3))
     nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
-    return SurfaceDistance(np.asarray(centre) + radius * nrm, nrm)
+    centre = np.asarray(centre, dtype=float)
+    return SurfaceDistance(centre + radius * nrm, lambda X: np.linalg.norm(X - centre, axis=1) < radius)
 
 
 def point(rng):
@@ -56,9 +58,10 @@ def unicycle(rng, radius=0.3):
 
     space = Airspace(zones=(Box(np.array([2.0, 2.0]), np.array([3.0, 3.0])),))
     robot = UnicycleRobot(agents=2, horizon=6, step=0.3, turn=0.6, radius=radius, start=np.zeros((2, 2)),
-                          start_heading=np.zeros(2), room=space.room, room_margin=0.02, smoothness=0.1)
+                          start_heading=np.zeros(2), end=np.array([[1.0, 0.0], [1.0, 0.0]]), room=space.room,
+                          room_margin=0.02, smoothness=0.1)
     feasible = np.zeros((2, 6, 3))
-    feasible[..., 0] = np.linspace(0.0, 1.0, 6)  # straight along x at heading 0
+    feasible[..., 0] = np.linspace(0.0, 1.0, 6)  # straight along x at heading 0, to the end
     z = feasible + 0.1 * rng.normal(size=feasible.shape)
     return robot, z.ravel(), feasible.ravel(), EMMD(rng.normal(size=(30, 2)), np.full(30, 1 / 30), 0.5)
 
@@ -303,3 +306,16 @@ def test_panda_finish_is_exact(rng):
     Q = robot.finish((READY + 3.0 * rng.normal(size=(5, 7))).ravel()).reshape(5, 7)
     assert np.all(Q >= robot.q_min) and np.all(Q <= robot.q_max)
     assert np.all(np.abs(np.diff(Q, axis=0)) <= robot.vstep + 1e-15)
+
+
+def test_layout_names_every_constraint_entry(case, rng):
+    """The layout adds up to the constraint values, and the worst entry it names is the largest value."""
+    from emmd_cli.solver.blocks import worst
+
+    robot, z, feasible, _ = case
+    (h, _), (g, _) = robot.equality(z), robot.inequality(z)
+    eq, ineq = robot.layout()
+    assert sum(p.size for p in eq) == len(h) and sum(p.size for p in ineq) == len(g)
+    w = worst(robot.layout(), h, g)
+    assert w.value == pytest.approx(max(np.max(np.abs(h), initial=-np.inf), np.max(g, initial=-np.inf)))
+    assert w.name in {p.name for p in eq + ineq}

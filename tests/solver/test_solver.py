@@ -72,3 +72,24 @@ def test_al_does_not_call_a_failed_line_search_early_convergence():
     assert res.stop_reason == "no progress" and res.iterations == 0
     assert res.outer_iterations == 12 > lagrangian.STALLS
     np.testing.assert_array_equal(res.z, np.ones(2))
+
+
+def _stuck(reroute=None):
+    """min z^2 s.t. 1 - z^2 <= 0 from z = 0: the constraint's gradient vanishes there, so the augmented
+    Lagrangian cannot move (a stall); from z = 2 it converges to |z| = 1."""
+    return Problem(cost=lambda z: (float(z @ z), 2 * z),
+                   inequality=lambda z: (np.array([1.0 - z[0] ** 2]), lambda v: np.array([-2.0 * z[0] * v[0]])),
+                   reroute=reroute)
+
+
+def test_a_stall_enters_the_feasibility_phase_and_resumes_from_a_rerouted_iterate():
+    res = lagrangian.run(_stuck(lambda z: z + 2.0), np.zeros(1), SolverSettings(max_iter=500, tol=1e-6, gtol=1e-8))
+    assert res.trace.stalls >= 1 and res.trace.phases >= 1
+    assert res.max_violation <= 1e-6 and abs(res.z[0]) == pytest.approx(1.0, abs=1e-4)
+    assert res.stop_reason != "stalled"
+
+
+def test_a_stall_no_phase_can_free_ends_the_solve_stalled():
+    res = lagrangian.run(_stuck(), np.zeros(1), SolverSettings(max_iter=500, tol=1e-6))
+    assert res.stop_reason == "stalled" and res.trace.stalls >= 1
+    assert res.trace.worst is None  # no layout: the trace names no constraint

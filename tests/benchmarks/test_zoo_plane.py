@@ -1,0 +1,132 @@
+"""Tests of benchmarks/zoo_plane.py, the planar problems of the zoo: deterministic, every witness certified
+by the independent checker (also read back from its CSV), a witness pushed into a wall or past a bound
+fails it, and every spec is one the planner's spec model accepts."""
+
+import io
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from shapely.geometry import Point, Polygon
+
+from emmd_cli.spec import parse_spec
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+import zoo_plane  # noqa: E402  (benchmarks/ is not a package)
+
+
+@pytest.fixture(scope="module")
+def problems():
+    return zoo_plane.problems()
+
+
+def feasible(problems):
+    return [p for p in problems if p.expect == "feasible"]
+
+
+def first(problems, dynamics, klass="walls"):
+    return next(p for p in feasible(problems) if p.klass == f"plane-{klass}-{dynamics}")
+
+
+def test_problems_are_deterministic(problems):
+    again = zoo_plane.problems()
+    assert [p.name for p in again] == [p.name for p in problems]
+    for p, q in zip(problems, again):
+        assert (p.files, p.args, p.check, p.seeds, p.expect, p.reason) == (q.files, q.args, q.check, q.seeds,
+                                                                           q.expect, q.reason)
+        assert (p.witness is None and q.witness is None) or np.array_equal(p.witness, q.witness)
+
+
+def test_every_class_and_dynamics_has_its_problems(problems):
+    names = [p.name for p in problems]
+    assert len(set(names)) == len(names)
+    for klass in zoo_plane.CLASSES:
+        for dynamics in zoo_plane.DYNAMICS:
+            group = [p for p in problems if p.klass == f"plane-{klass}-{dynamics}"]
+            assert len(group) == zoo_plane.PER_PAIR
+            assert all(p.seeds == ((0, 1, 2) if klass in ("walls", "zones") else (0,)) for p in group)
+    horizons = {p.check["horizon"] for p in problems}
+    assert {30, 60, 100, 150, 300} <= horizons
+    extents = [p.check["extent"] for p in problems]
+    assert min(extents) <= 0.05 * 1.01 and max(extents) >= 5000 * 0.99
+    ratios = [p.check["step"] / p.check["extent"] for p in problems]
+    assert min(ratios) >= 1 / 60 * 0.99 and max(ratios) <= 1 / 15 * 1.01
+    assert any(p.check["end"] is not None for p in problems) and any(p.check["end"] is None for p in problems)
+
+
+def test_the_known_hard_case_is_in_the_zoo(problems):
+    p = next(p for p in problems if p.tags.get("known_hard"))
+    assert p.klass == "plane-walls-unicycle" and p.check["lo"] == [0.0, 0.0] and p.check["hi"] == [1.0, 1.0]
+    args = " ".join(p.args)
+    for option in ("--horizon 300", "--bandwidth 0.04", "--dt 0.1", "--max-speed 0.4", "--max-turn-rate 2.0",
+                   "--min-turn-radius 0.05"):
+        assert option in args
+    wall = Polygon(p.check["zones"][0])
+    assert len(p.check["zones"][0]) > 4 and not wall.equals(wall.convex_hull)  # a non-convex prism
+    assert wall.bounds[3] - wall.bounds[1] == pytest.approx(0.8)
+
+
+def test_every_witness_passes_the_checker_also_from_its_csv(problems):
+    for p in feasible(problems):
+        verdict = zoo_plane.check(p, p.witness_columns, p.witness)
+        assert verdict["feasible"], (p.name, verdict["violations"][:3])
+        assert verdict["min_room"] >= zoo_plane.ROOM * p.check["step"]
+        rows = np.loadtxt(io.StringIO(p.witness_csv()), delimiter=",", skiprows=1)
+        head = p.witness_csv().splitlines()[0].split(",")
+        assert zoo_plane.check(p, head[1:], rows[:, 1:])["feasible"], p.name
+
+
+@pytest.mark.parametrize("dynamics", zoo_plane.DYNAMICS)
+def test_a_witness_pushed_into_a_wall_fails(problems, dynamics):
+    p = first(problems, dynamics)
+    W = p.witness.copy()
+    k = len(W) // 2
+    W[k, :2] = Polygon(p.check["zones"][0]).representative_point().coords[0]
+    verdict = zoo_plane.check(p, p.witness_columns, W)
+    assert not verdict["feasible"]
+    assert any(v["constraint"] == "keep_out[0]" and v["step"] in (k - 1, k) for v in verdict["violations"])
+
+
+def test_a_witness_past_its_bounds_fails(problems):
+    p = first(problems, "double-integrator")
+    W = p.witness.copy()
+    W[:, 2:] *= 2.0  # velocities no longer match the positions, and too fast
+    constraints = {v["constraint"] for v in zoo_plane.check(p, p.witness_columns, W)["violations"]}
+    assert {"knots", "speed"} <= constraints
+    p = first(problems, "unicycle")
+    W = p.witness.copy()
+    W[1:, 2] += 0.3  # the first step no longer an arc along its headings
+    constraints = {v["constraint"] for v in zoo_plane.check(p, p.witness_columns, W)["violations"]}
+    assert "arc" in constraints
+    p = first(problems, "kinematic")
+    W = p.witness.copy()
+    W[1:] += 2 * p.check["step"] * np.array([1.0, 0.0])
+    constraints = {v["constraint"] for v in zoo_plane.check(p, p.witness_columns, W)["violations"]}
+    assert "step" in constraints
+
+
+def test_every_spec_parses_and_matches_its_check(problems):
+    for p in problems:
+        data = yaml.safe_load(p.files["spec.yaml"])
+        spec = parse_spec(data)
+        assert spec.robot.start[:2] == p.check["start"]
+        assert len(data.get("keep_out", [])) == len(p.check["zones"])
+        assert p.args[:4] == ["--spec", "spec.yaml", "--horizon", str(p.check["horizon"])]
+
+
+def test_infeasible_problems_say_why(problems):
+    bad = [p for p in problems if p.expect == "infeasible"]
+    assert len(bad) >= 6
+    assert {p.reason for p in bad} == {"keep-out", "geofence", "reach"}
+    for p in bad:
+        assert p.witness is None and p.klass == "plane-infeasible"
+        start = np.asarray(p.check["start"])
+        if p.reason == "keep-out":
+            assert any(Polygon(z).contains(Point(start)) for z in p.check["zones"])
+        elif p.reason == "geofence":
+            assert not Polygon(p.check["fence"]).contains(Point(start))
+        else:
+            reach = (p.check["horizon"] - 1) * p.check["step"]
+            assert np.linalg.norm(np.asarray(p.check["end"]) - start) > reach

@@ -1,0 +1,20 @@
+"""The polygon signed-distance kernel against the NumPy code it replaced, on random and on adversarial
+points (vertices, edges, outside the bounding box), for convex and non-convex polygons."""
+
+import numpy as np
+import pytest
+
+from emmd_cli.geometry import zones
+
+
+@pytest.mark.parametrize("m", [3, 7, 12, 40])
+def test_matches_numpy(m):
+    rng = np.random.default_rng(m)
+    ang = np.sort(rng.uniform(0, 2 * np.pi, m))
+    poly = np.stack([np.cos(ang), np.sin(ang)], axis=1) * rng.uniform(0.5, 1.5, size=(m, 1))  # star-shaped
+    edges = poly + rng.uniform(size=(m, 1)) * (np.roll(poly, -1, axis=0) - poly)
+    P = np.vstack([rng.uniform(-2, 2, size=(2000, 2)), poly, edges, [[50.0, -50.0]]])
+    d, g = zones._polygon_signed(P, poly)
+    d_ref, g_ref = zones._polygon_signed_numpy(P, poly)
+    np.testing.assert_array_equal(d, d_ref)
+    np.testing.assert_allclose(g, g_ref, atol=1e-15)
