@@ -232,6 +232,7 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", default=None, help="plan seeds to use instead of each problem's (comma-separated)")
     ap.add_argument("--jobs", type=int, default=1, help="plans run side by side (1: timings undisturbed)")
     ap.add_argument("--out", default=None, help="JSON output (default benchmarks/results/zoo.json)")
+    ap.add_argument("--keep", default=None, help="plan in this folder and keep it (default: a temporary one)")
     args = ap.parse_args(argv)
     problems = all_problems()
     if args.match:
@@ -242,7 +243,8 @@ def main(argv=None) -> int:
             for s in ([int(x) for x in args.seeds.split(",")] if args.seeds else p.seeds)]
     print(f"zoo: {len(problems)} problems, {len(runs)} plans", file=sys.stderr)
     t0 = time.perf_counter()
-    with tempfile.TemporaryDirectory(prefix="emmd-zoo-") as tmp:
+    with tempfile.TemporaryDirectory(prefix="emmd-zoo-") as scratch:
+        tmp = args.keep or scratch
         def one(item):
             module, problem, seed = item
             rec = run_one(module, problem, seed, Path(tmp))
@@ -264,7 +266,7 @@ def main(argv=None) -> int:
         from _common import machine
         payload_full["machine"] = machine()
         path.write_text(json.dumps(payload_full, indent=1, sort_keys=True, default=float))
-    print(json.dumps({"targets": payload["targets"], "summary": table}, indent=1, default=float))
+    print(json.dumps({"targets": payload["targets"], "summary": table, "records": records}, indent=1, default=float))
     return 0
 
 

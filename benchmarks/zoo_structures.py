@@ -991,7 +991,7 @@ def _drone_problem(name, structure, s, fmt, st, zones=None, band=None, agents=No
         witness = witness[0] if agents == 1 else witness  # one agent's CSV has no agent column
     args = [*head, "--robot", "drone", "--horizon", str(T), "--standoff", repr(st["standoff"]),
             "--max-step", repr(st["max_step"])]
-    if st["extent"] > 500 and agents is None and zones is None:
+    if T == 100 and agents is None and zones is None:  # the drone target: T = 100, 20,000 samples
         args += ["--samples", "20000"]
     if agents is not None:
         args += ["--agents", str(agents)]

@@ -183,25 +183,32 @@ ROADMAP_SOURCES = 200  # tour points at most on a roadmap (each a shortest-path 
 
 def roadmap_paths(points, weights, agents: int, horizon: int, budget: float, rng, start, end,
                   roadmap) -> np.ndarray | None:
-    """(A, T, d) paths on the ``roadmap``'s lattice: spread points it reaches from the starts, in an open tour
-    by geodesic distance, shared out among the agents (each from its start, to its end), as many points as
-    the longest agent's path fits in ``budget``; each path the lattice's shortest paths between its stops,
-    cut at ``budget`` (without a fixed end), resampled to T points. None when a start or an end is off the
-    roadmap (the caller tours without it)."""
+    """(A, T, d) paths on the ``roadmap``'s lattice: spread points among those the starts reach within the
+    budget (all it reaches when none does; every point without a start), in an open tour by geodesic distance,
+    shared out among the agents (each from its start, to its end), as many points as the longest agent's path
+    fits in ``budget``; each path the lattice's shortest paths between its stops, cut at ``budget`` (without a
+    fixed end), resampled to T points. None when a start or an end is off the roadmap (the caller tours
+    without it)."""
     fixed = [x for x in (start, end) if x is not None]
     ends = np.vstack(fixed) if fixed else np.zeros((0, points.shape[1]))
     end_nodes = roadmap.snap(ends)
     if np.any(end_nodes < 0):
         return None
+    weights = np.asarray(weights, dtype=float)
+    if start is not None:  # where the starts can get to: the tour's stops are drawn from there
+        home = np.min(roadmap.shortest(end_nodes[:agents])[0], axis=0)
+        nodes = roadmap.snap(points)
+        reach = np.where(nodes >= 0, home[np.maximum(nodes, 0)], np.inf)
+        for limit in (budget, np.inf):
+            near = np.where(np.isfinite(reach) & (reach <= limit), weights, 0.0)
+            if near.sum() > 0:
+                weights = near
+                break
     cand = spread_points(points, weights, min(ROADMAP_SOURCES, 2 * agents * horizon), rng)
     nodes = roadmap.snap(points[cand])
     cand, nodes = cand[nodes >= 0], nodes[nodes >= 0]
     sources, where = np.unique(np.concatenate([nodes, end_nodes]), return_inverse=True)
     dist, pred = roadmap.shortest(sources)
-    home = where[len(nodes)] if start is not None else None
-    if home is not None:  # the points the first agent's start reaches (the fleet shares one free space)
-        reach = np.isfinite(dist[home][nodes])
-        cand, nodes, where = cand[reach], nodes[reach], np.concatenate([where[:len(reach)][reach], where[len(reach):]])
     A = agents
     first_end = len(nodes) + (A if start is not None else 0)
     k = min(len(nodes), agents * horizon)

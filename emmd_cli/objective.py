@@ -94,18 +94,23 @@ def self_sum_grad(X: np.ndarray, sigma: float) -> tuple[float, np.ndarray]:
 
 
 SKIP_MIN_EXTENT = 10.0  # block skipping pays off when the samples span >= 10 bandwidths
-SKIP_BLOCK = 16
+SKIP_BLOCKS = ((10_000, 256), (None, 1024))  # samples per skip block: up to 10,000 samples, then beyond
 
 
 def block_size(W3: np.ndarray, sigma: float) -> int:
-    """Samples per skip block: small blocks for domains many bandwidths wide, else one block.
+    """Samples per skip block: blocks of 256 (1,024 from 10,000 samples) for domains many bandwidths wide,
+    else one block.
 
-    Measured on this project's benchmark machine: blocks of <= 16 make the bunny
-    objective (span 20 sigma) 1.8x faster, but cost 25 % where nothing can be
-    skipped, so small domains keep a single block.
+    The inner loop over a block's samples vectorizes; a block's bounding box lets far blocks be skipped. Blocks
+    of 16 (the earlier choice) skip more but leave loops too short to vectorize: measured on the 2-core AMD EPYC
+    (T = 100 trajectory points, cross sums with gradients), 256 and 1,024 were 1.2-3.6x faster than 16 for the
+    pose kernel on the turbine, the bunny and a 445-piece structure at 2,000, 20,000 and 100,000 samples, and for
+    the RBF kernel on two box domains at 2,000 and 20,000 samples.
     """
     span = float(np.max(np.ptp(W3, axis=0))) if len(W3) else 0.0
-    return SKIP_BLOCK if span >= SKIP_MIN_EXTENT * sigma else max(1, len(W3))
+    if span < SKIP_MIN_EXTENT * sigma:
+        return max(1, len(W3))
+    return next(block for limit, block in SKIP_BLOCKS if limit is None or len(W3) < limit)
 
 
 class EMMD:

@@ -72,7 +72,7 @@ def _segments() -> None:
 def _softmin() -> None:
     P = np.eye(3)
     idx = np.array([[0, 1], [1, 2]], dtype=np.intp)
-    softmin.smooth_distance(np.zeros((2, 3)), P, idx, np.ones((2, 2)), 0.5)
+    softmin.smooth_distance(np.zeros((2, 3)), P, P, idx, np.ones((2, 2)), 0.5)
 
 
 def _polygon() -> None:

@@ -1,16 +1,28 @@
 """Distances for the clearance constraint, in the solver's internal units, and where they are taken.
 
-:class:`SurfaceDistance`, the solver's smooth signed distance to a surface known by dense
-samples with outward normals:
+:class:`SurfaceDistance`, the solver's smooth signed distance to a surface known by dense samples:
+with the k nearest samples s_j of a point p, u = the soft minimum of |p - s_j| (smooth where a hard minimum
+has kinks that stall line searches; tau is half the median sample spacing;
+:func:`emmd_cli.kernels.softmin.smooth_distance`), signed by the exact inside test of the mesh (libigl's
+generalized winding number on a cached hierarchy, :meth:`emmd_cli.geometry.proximity.MeshQuery.inside`):
+distance = u outside, -u inside, so a point that slipped into a thin part is pushed out instead of resting on
+the part's axis, where an unsigned distance peaks. The test runs only for the points that lie behind the
+tangent plane of one of their k nearest samples (inside, beside a rim, behind an open sheet, near an edge);
+a point in front of all of them is outside (a winding number costs tens of microseconds a point near the
+surface). Samples on faces hidden inside another body (bodies that touch or overlap, coincident faces) are
+left out (:meth:`SurfaceDistance.on_mesh`): their tangent planes would call points inside that body outside.
+A point cloud has no inside: there the distance is u.
+Lengths in whatever units the samples are given.
 
-With the k nearest samples s_k (normals n_k) of a point p and soft-min weights
-w_k = softmax(-|p - s_k| / tau): u = soft-min of |p - s_k| (smooth where a hard
-minimum has kinks that stall line searches), h = sum w_k (p - s_k).n_k (signed
-height over the local tangent planes), distance = u tanh(h / tau). Inside a body
-it is negative, so a point that slipped into a thin part is pushed out instead of
-resting on the part's axis, where an unsigned distance peaks. tau is half the
-median sample spacing. Lengths in whatever units the samples are given. The arithmetic is
-:func:`emmd_cli.kernels.softmin.smooth_distance`.
+How it agrees with the exact distance d to the triangles (its exact twin, :class:`ExactSurface`), outside:
+u lies in [d_0 - tau log k, d_0], d_0 the nearest sample's distance, and every sample lies on the surface, so
+d_0 >= d. The smooth distance is **conservative by at most the margin tau log k** (:meth:`SurfaceDistance.margin`):
+where the exact distance has more slack than that, it reports no violation. It may exceed the exact distance
+by d_0 - d (about rho^2 / (2 d) for a foot point rho from its nearest sample; at most the samples' covering
+radius): that much the solver may be optimistic, and the restoration's exact projection repairs it. An earlier
+form signed u by tanh(h / tau), h the height over the nearest samples' tangent planes: beside the edge of a
+thin plate, in its plane, h vanishes and so did the distance, a violation no step could reduce (the phantom of
+issue 33).
 
 :class:`ExactSurface`: the exact signed distance to the mesh's triangles (negative inside,
 :class:`emmd_cli.geometry.proximity.MeshQuery`), used by the restoration after the solve and by the
@@ -30,6 +42,8 @@ from scipy.spatial import cKDTree
 from emmd_cli.kernels.softmin import smooth_distance
 
 NEIGHBOURS = 6
+HIDDEN_PROBE = 1e-6  # a sample is on a hidden face when the point this x the mesh's extent along its normal is inside
+SIGN_REACH = 0.5     # a point keeps its inside/outside sign while it moves less than this x its distance
 
 
 def clearance_points(P: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
@@ -83,10 +97,12 @@ class ExactSurface(_Linearizable):
 
 class SurfaceDistance(_Linearizable):
     """``dist, grad = surface(X)`` for points X (n, 3); ``freeze(X)`` switches to the linearization at X.
-    ``inside(X) -> (n,) bool``: the exact inside test (None: a point cloud, nothing inside)."""
+    ``normals``: the samples' outward normals; ``inside(X) -> (n,) bool``: the exact inside test (None: a
+    point cloud, nothing inside)."""
 
-    def __init__(self, points: np.ndarray, inside=None):
+    def __init__(self, points: np.ndarray, normals: np.ndarray, inside=None):
         self.points = np.ascontiguousarray(points, dtype=float)
+        self.normals = np.ascontiguousarray(normals, dtype=float)
         self.inside = inside
         # leaves of 64 on sliding-midpoint splits: 3x faster queries than the default tree, measured on
         # the turbine (benchmarks/robustness.py)
@@ -95,11 +111,22 @@ class SurfaceDistance(_Linearizable):
         self.spacing = float(np.median(self.tree.query(probe, k=2)[0][:, 1]))
         self.tau = 0.5 * self.spacing
         self._key = None
+        self._signs = {}  # number of points -> (points, signs, reach) of the last call with as many
+
+    @classmethod
+    def on_mesh(cls, points: np.ndarray, normals: np.ndarray, query, centre: np.ndarray,
+                scale: float) -> "SurfaceDistance":
+        """The smooth distance in internal units ((x - centre) / scale) to a mesh (``query``:
+        :class:`emmd_cli.geometry.proximity.MeshQuery`, mesh units) known by samples on its faces, with its exact
+        inside test; samples on faces hidden inside another body are left out."""
+        extent = float(np.ptp(query.V, axis=0).max())
+        seen = ~query.inside(points + HIDDEN_PROBE * extent * normals)
+        return cls((points[seen] - centre) / scale, normals[seen], lambda X: query.inside(X * scale + centre))
 
     def copy(self) -> "SurfaceDistance":
         """The same surface (tree shared) with its own cache and linearization: one per concurrent solve."""
         twin = copy.copy(self)
-        twin._key, twin._lin = None, None
+        twin._key, twin._lin, twin._signs = None, None, {}
         return twin
 
     def unsigned(self, X: np.ndarray) -> np.ndarray:
@@ -117,14 +144,32 @@ class SurfaceDistance(_Linearizable):
         if self._key == key:
             return self._val
         d, idx = self.tree.query(X, k=NEIGHBOURS)
-        u, g = smooth_distance(np.ascontiguousarray(X, dtype=float), self.points, idx, d, self.tau)
+        u, g, height = smooth_distance(np.ascontiguousarray(X, dtype=float), self.points, self.normals, idx, d,
+                                       self.tau)
         if self.inside is not None:
-            sign = np.where(self.inside(X), -1.0, 1.0)
+            sign = self._signs_of(X, u, np.flatnonzero(height <= 0))
             u, g = sign * u, sign[:, None] * g
         self._key, self._val = key, (u, g)
         return self._val
 
+    def _signs_of(self, X: np.ndarray, u: np.ndarray, unclear: np.ndarray) -> np.ndarray:
+        """+1 outside, -1 inside: the exact test for the ``unclear`` points, unless the last call with as many
+        points found the same point's sign and it has moved less than SIGN_REACH x (its distance then less two
+        sample spacings) since: it cannot have crossed the surface (the line searches move points little, and
+        a winding number near the surface costs tens of microseconds)."""
+        sign = np.ones(len(X))
+        ask = unclear
+        known = self._signs.get(len(X))
+        if known is not None and len(unclear):
+            X0, s0, reach = known
+            still = np.linalg.norm(X[unclear] - X0[unclear], axis=1) < reach[unclear]
+            sign[unclear[still]] = s0[unclear[still]]
+            ask = unclear[~still]
+        if len(ask):
+            sign[ask[self.inside(X[ask])]] = -1.0
+        self._signs[len(X)] = (X.copy(), sign, SIGN_REACH * np.maximum(0.0, np.abs(u) - 2.0 * self.spacing))
+        return sign
+
     def margin(self) -> float:
-        """The part of the smooth distance's excess over the nearest sample's distance that is known in advance,
-        tau log k (see the module docstring)."""
+        """How far the smooth distance may lie below the nearest sample's, tau log k (see the module docstring)."""
         return self.tau * float(np.log(NEIGHBOURS))

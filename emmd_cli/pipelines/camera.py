@@ -130,18 +130,19 @@ def frame(problem: PlanProblem) -> CameraFrame:
     seed) and the exact geometry."""
     dom = problem.domain
     if dom.draw is None:
-        dense = dom.surface
+        dense, dense_normals = dom.surface, problem.normals
     else:
-        dense = dom.draw(max(CLEARANCE_SAMPLES, len(dom.surface)), np.random.default_rng(DENSE_SEED))[0]
+        pts, nrm, _ = dom.draw(max(CLEARANCE_SAMPLES, len(dom.surface)), np.random.default_rng(DENSE_SEED))
+        dense, dense_normals = pts, (-nrm if problem.samples.flipped else nrm)
     query = MeshQuery(*dom.mesh) if dom.mesh is not None else SampleQuery(dom.surface)
     query.closest(problem.targets[:1])  # build the trees now, before restarts share them
-    query.inside(problem.targets[:1])
+
     centre, scale = problem.targets.mean(axis=0), problem.sigma
     c = problem.camera.clearance
-    inside = None if dom.mesh is None else (lambda X: query.inside(X * scale + centre))
+    surface = (SurfaceDistance((dense - centre) / scale, dense_normals) if dom.mesh is None else
+               SurfaceDistance.on_mesh(dense, dense_normals, query, centre, scale))
     return CameraFrame(centre=centre, scale=scale, targets=(problem.targets - centre) / scale,
-                       views=-problem.normals, surface=SurfaceDistance((dense - centre) / scale, inside),
-                       clearance=c / scale if c > 0 else None, query=query)
+                       views=-problem.normals, surface=surface, clearance=c / scale if c > 0 else None, query=query)
 
 
 def usable_weights(problem: PlanProblem, fr: CameraFrame, allowed: np.ndarray | None = None,

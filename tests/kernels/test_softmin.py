@@ -1,7 +1,7 @@
 """The smooth surface distance kernel against a plain NumPy reference and finite differences, and the
-smooth signed distance against its exact twin on adversarial geometry: never below the exact distance
-outside (so no phantom violation), above it by at most the documented margin, signed by the exact inside
-test."""
+smooth signed distance against its exact twin on adversarial geometry: below the exact distance outside by at
+most the documented margin (so no phantom violation where the exact test has more slack), above it by no more
+than the nearest sample is, signed by the exact inside test."""
 
 import numpy as np
 import pytest
@@ -20,7 +20,7 @@ def reference(X, points, tau):
     e = np.exp(-(d - d[:, :1]) / tau)
     w = e / e.sum(axis=1, keepdims=True)
     unit = (X[:, None, :] - points[idx]) / d[..., None]
-    return d[:, 0] - tau * np.log(e.mean(axis=1)), np.einsum("tk,tkj->tj", w, unit)
+    return d[:, 0] - tau * np.log(e.sum(axis=1)), np.einsum("tk,tkj->tj", w, unit)
 
 
 @pytest.fixture(scope="module")
@@ -28,7 +28,7 @@ def sphere():
     rng = np.random.default_rng(3)
     n = rng.normal(size=(3000, 3))
     n /= np.linalg.norm(n, axis=1, keepdims=True)
-    return SurfaceDistance(2.0 * n, lambda X: np.linalg.norm(X, axis=1) < 2.0)
+    return SurfaceDistance(2.0 * n, n, lambda X: np.linalg.norm(X, axis=1) < 2.0)
 
 
 @pytest.mark.parametrize("radius", [0.5, 1.97, 2.0, 2.03, 4.0])
@@ -48,14 +48,16 @@ def test_gradient_matches_finite_differences(sphere):
     X = rng.normal(size=(30, 3))
     X *= rng.uniform(1.9, 2.1, size=(30, 1)) / np.linalg.norm(X, axis=1, keepdims=True)
     _, idx = sphere.tree.query(X, k=NEIGHBOURS)
-    _, g = smooth_distance(X, sphere.points, idx, np.linalg.norm(X[:, None] - sphere.points[idx], axis=2), sphere.tau)
+    _, g, _ = smooth_distance(X, sphere.points, sphere.normals, idx,
+                              np.linalg.norm(X[:, None] - sphere.points[idx], axis=2), sphere.tau)
     h = 1e-6 * sphere.tau
     for c in range(3):
         E = np.zeros_like(X)
         E[:, c] = h
         # the same neighbours on both sides: differentiate the kernel at fixed neighbour sets
-        plus, minus = (smooth_distance(Y, sphere.points, idx, np.linalg.norm(Y[:, None] - sphere.points[idx], axis=2),
-                                       sphere.tau)[0] for Y in (X + E, X - E))
+        plus, minus = (smooth_distance(Y, sphere.points, sphere.normals, idx,
+                                       np.linalg.norm(Y[:, None] - sphere.points[idx], axis=2), sphere.tau)[0]
+                       for Y in (X + E, X - E))
         np.testing.assert_allclose((plus - minus) / (2 * h), g[:, c], rtol=1e-5, atol=1e-6)
 
 
@@ -67,7 +69,8 @@ def test_sign_inside_and_outside(sphere):
 def test_a_point_cloud_has_no_inside():
     rng = np.random.default_rng(0)
     n = rng.normal(size=(500, 3))
-    surface = SurfaceDistance(n / np.linalg.norm(n, axis=1, keepdims=True))
+    n = n / np.linalg.norm(n, axis=1, keepdims=True)
+    surface = SurfaceDistance(n, n)
     assert surface(np.zeros((1, 3)))[0][0] > 0.5
 
 
@@ -99,16 +102,27 @@ def _sliver():
     return trimesh.util.concatenate([plate, trimesh.Trimesh(V, F, process=False)])
 
 
-@pytest.mark.parametrize("build", [_plates, _coincident, _sliver], ids=["plates-needle", "coincident", "slivers"])
-def test_never_below_the_exact_distance_outside(build):
+def _sheet():
+    """An open square sheet, outward normal +z only (an open shell's piece)."""
+    return trimesh.Trimesh([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], [[0, 1, 2], [0, 2, 3]], process=False)
+
+
+RIM = np.array([[1.0 + t, 0.0, 0.0] for t in (0.05, 0.1, 0.2)])     # beside the first plate's rim, in its plane
+BEHIND = np.array([[0.2, 0.1, -t] for t in (0.05, 0.1, 0.2)])       # behind the open sheet, where the old
+                                                                     # tangent-plane sign said "inside"
+
+
+@pytest.mark.parametrize("build,beside", [(_plates, RIM), (_sheet, BEHIND), (_coincident, None), (_sliver, None)],
+                         ids=["plates-needle", "open-sheet", "coincident", "slivers"])
+def test_within_the_margin_of_the_exact_distance(build, beside):
     """At points near edges, corners, plate rims and beside a plate in its own plane (where the tangent-plane
-    sign vanished): outside points get at least the exact distance, at most the documented margin more
-    (tau log k plus the nearest sample's excess over the exact distance); inside points are negative."""
+    sign vanished): outside points get at least the exact distance less the documented margin tau log k, at most
+    the nearest sample's distance; inside points are negative."""
     mesh = build()
     rng = np.random.default_rng(7)
-    dense, _ = trimesh.sample.sample_surface(mesh, 20_000, seed=2)
+    dense, faces = trimesh.sample.sample_surface(mesh, 20_000, seed=2)
     query = MeshQuery(np.asarray(mesh.vertices), np.asarray(mesh.faces))
-    surface = SurfaceDistance(dense, query.inside)
+    surface = SurfaceDistance.on_mesh(dense, mesh.face_normals[faces], query, np.zeros(3), 1.0)
     exact = ExactSurface(query, np.zeros(3), 1.0)
     V = np.asarray(mesh.vertices)
     edges = V[mesh.edges_unique]
@@ -116,15 +130,14 @@ def test_never_below_the_exact_distance_outside(build):
     near = np.vstack([V, on_edges])[rng.choice(len(V) + len(on_edges), 600)]
     c = 0.1
     X = near + rng.normal(size=near.shape) * rng.uniform(0.2, 3.0, size=(len(near), 1)) * c
-    beside = np.array([[1.0 + t, 0.0, 0.0] for t in (0.05, 0.1, 0.2)])  # a plate's rim, in its plane
-    X = np.vstack([X, beside])
+    X = X if beside is None else np.vstack([X, beside])
     d_s, _ = surface(X)
     d_e, _ = exact(X)
     outside = d_e > 0
     d0 = surface.tree.query(X)[0]
-    assert np.all(d_s[outside] >= d_e[outside] - 1e-12)
-    assert np.all(d_s[outside] <= d0[outside] + surface.margin() + 1e-12)
-    assert np.all(d_s[~outside & ~np.isclose(d_e, 0)] < 0)
-    # the phantom: beside the rim in the plate's plane the clearance c holds, and the smooth distance says so
-    holds = d_e[-3:] >= c * (1 + 1e-3)
-    assert np.all(d_s[-3:][holds] >= c)
+    assert np.all(d_s[outside] >= d_e[outside] - surface.margin() - 1e-12)
+    assert np.all(d_s[outside] <= d0[outside] + 1e-12)
+    assert np.all(d_s[d_e < -surface.margin()] < 0)  # inside (nearer the surface u may be negative itself)
+    if beside is not None:  # the phantom: the clearance c holds with more slack than the margin, and d_s says so
+        holds = d_e[-len(beside):] >= c + surface.margin()
+        assert holds.any() and np.all(d_s[-len(beside):][holds] >= c)

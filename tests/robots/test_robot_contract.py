@@ -20,7 +20,7 @@ def _sphere(rng, n=300, radius=3.0, centre=(0.0, 0.0, 0.0)):
     nrm = rng.normal(size=(n, 3))
     nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
     centre = np.asarray(centre, dtype=float)
-    return SurfaceDistance(centre + radius * nrm, lambda X: np.linalg.norm(X - centre, axis=1) < radius)
+    return SurfaceDistance(centre + radius * nrm, nrm, lambda X: np.linalg.norm(X - centre, axis=1) < radius)
 
 
 def point(rng):
