@@ -1,4 +1,7 @@
-"""Signed distance of 2-D points to a simple polygon, and its gradient, in one pass over the edges per point.
+"""Signed distances to keep-out zones and their gradients: to a simple polygon (2-D), and to the nearest of
+many axis-aligned boxes (2-D or 3-D), one pass over the edges or boxes per point.
+
+:func:`polygon_signed`:
 
 For each point p and polygon vertices v_0..v_{m-1} (closed: edge j runs from v_j to v_{j+1 mod m}): the
 distance to the nearest edge (the first such edge among ties, as NumPy's argmin), the unit gradient
@@ -48,4 +51,49 @@ def polygon_signed(P, poly):
         dist[i] = sign * d
         grad[i, 0] = gx * scale
         grad[i, 1] = gy * scale
+    return dist, grad
+
+
+@njit(parallel=True, cache=True, nogil=True)
+def boxes_signed(P, lo, hi):
+    """The least signed distance (n,) of the points P (n, d) to the boxes [lo_k, hi_k] (K, d), and its gradient
+    (n, d): the box formula of :class:`emmd_cli.geometry.zones.Box` for each box (outside: the length of the
+    positive parts of |x - c| - h; inside: their largest, along that axis), the first box among ties."""
+    n, d = P.shape
+    K = lo.shape[0]
+    dist = np.empty(n)
+    grad = np.zeros((n, d))
+    for i in prange(n):
+        q = np.empty(d)  # per point: the threads share nothing
+        best, arg = np.inf, 0
+        for k in range(K):
+            out = 0.0
+            for a in range(d):
+                q[a] = abs(P[i, a] - 0.5 * (lo[k, a] + hi[k, a])) - 0.5 * (hi[k, a] - lo[k, a])
+                if q[a] > 0:
+                    out += q[a] * q[a]
+            if out > 0:
+                value = np.sqrt(out)
+            else:
+                value = q[0]
+                for a in range(1, d):
+                    value = max(value, q[a])
+            if value < best:
+                best, arg = value, k
+        dist[i] = best
+        out, top, axis = 0.0, -np.inf, 0
+        for a in range(d):
+            c = 0.5 * (lo[arg, a] + hi[arg, a])
+            q[a] = abs(P[i, a] - c) - 0.5 * (hi[arg, a] - lo[arg, a])
+            if q[a] > 0:
+                out += q[a] * q[a]
+            if q[a] > top:
+                top, axis = q[a], a
+        for a in range(d):
+            side = P[i, a] - 0.5 * (lo[arg, a] + hi[arg, a])
+            sgn = 1.0 if side > 0 else (-1.0 if side < 0 else 0.0)
+            if out > 0:
+                grad[i, a] = (q[a] / np.sqrt(out) if q[a] > 0 else 0.0) * sgn
+            elif a == axis:
+                grad[i, a] = sgn
     return dist, grad

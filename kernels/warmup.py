@@ -77,6 +77,8 @@ def _softmin() -> None:
 
 def _polygon() -> None:
     polygon.polygon_signed(np.zeros((1, 2)), np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]))
+    for d in (2, 3):
+        polygon.boxes_signed(np.zeros((1, d)), np.zeros((2, d)), np.ones((2, d)))
 
 
 def _tours() -> None:

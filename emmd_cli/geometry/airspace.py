@@ -10,11 +10,16 @@ fence (positive inside), so a point is allowed where r >= 0. Lengths in domain u
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from emmd_cli.errors import InputError
+from emmd_cli.kernels.polygon import boxes_signed
 from emmd_cli.geometry.zones import Box, Cylinder, MeshZone, Prism, Zone, check_polygon, polygon_leaves
+
+
+CROSSING_SAMPLES = 17  # points per segment where the zone barrier looks for a segment deep in a zone
 
 
 @dataclass(frozen=True)
@@ -33,8 +38,23 @@ class Airspace:
             out.append(("geofence", inside))
         return out
 
+    @cached_property
+    def _boxes(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The boxes' corners stacked (K, d) when there are several (one kernel call for all), else None."""
+        boxes = [z for z in self.zones if isinstance(z, Box)]
+        return (np.array([b.lo for b in boxes], float), np.array([b.hi for b in boxes], float)) if len(boxes) > 1 \
+            else None
+
     def room(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        parts = [signed(X) for _, signed in self.parts()]
+        """The smallest room over every zone and the fence at points X (n, d), and its gradient (the boxes
+        together by :func:`emmd_cli.kernels.polygon.boxes_signed` when there are several)."""
+        if self._boxes is None:
+            parts = [signed(X) for _, signed in self.parts()]
+        else:
+            X = np.ascontiguousarray(X, dtype=np.float64)
+            parts = [boxes_signed(X, *self._boxes)]
+            parts += [z.signed(X) for z in self.zones if not isinstance(z, Box)]
+            parts += [signed(X) for name, signed in self.parts() if name == "geofence"]
         D = np.stack([d for d, _ in parts], axis=1)
         k = np.argmin(D, axis=1)
         rows = np.arange(len(X))
@@ -47,6 +67,22 @@ class Airspace:
             return r / scale, g
 
         return room
+
+    def internal_crossings(self, centre: np.ndarray, scale: float, depth: float):
+        """For internal paths P (A, T, d) ((X - centre) / scale): how many of their segments come more than
+        ``depth`` (internal units) into a zone or beyond the fence, by the room at CROSSING_SAMPLES points of each
+        (spaced a sixteenth of it: a wall an eighth of a step thick cannot slip between them): a robot's zone
+        barrier (:mod:`emmd_cli.solver.lagrangian`), which no step may raise, so no segment tunnels through a
+        wall thinner than a step, where the penalty (the depth of the points inside) is too weak to stop it."""
+        u = np.linspace(0.0, 1.0, CROSSING_SAMPLES)[:, None]
+
+        def crossings(P):
+            X = P * scale + centre
+            on = X[:, :-1, None] + u * np.diff(X, axis=1)[:, :, None]
+            low = self.room(on.reshape(-1, X.shape[-1]))[0].reshape(on.shape[:-1]).min(axis=-1)
+            return int(np.count_nonzero(low < -depth * scale))
+
+        return crossings
 
     def as_dict(self) -> dict:
         """The zones and the fence, JSON-ready (as the spec writes them; a mesh zone as its clearance)."""

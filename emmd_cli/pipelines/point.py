@@ -197,9 +197,11 @@ def setup(targets, weights, sigma: float, step: float, horizon: int, agents: int
     if unicycle and lo is not None:  # the box too, as room: an arc bulges beyond its chord
         room = _with_box(room, lo, hi)
 
+    crossings = (None if airspace is None else
+                 airspace.internal_crossings(centre, scale, BARRIER_DEPTH * ROOM_MARGIN * step / scale))
     robot = PointRobot(agents=agents, horizon=horizon, dim=targets.shape[1], step=step / scale,
                        start=internal(start), end=internal(end), lo=lo, hi=hi, smoothness=smoothness,
-                       room=room, room_margin=ROOM_MARGIN * step / scale)
+                       room=room, room_margin=ROOM_MARGIN * step / scale, crossings=crossings)
     W = internal(targets)
     if room is not None and roadmap is None:  # a tour around the zones, on a roadmap of the free space
         roadmap = zone_roadmap(room, W, robot.step, robot.room_margin, None if lo is None else (lo, hi))
@@ -218,19 +220,22 @@ def setup(targets, weights, sigma: float, step: float, horizon: int, agents: int
                             reverse=motion.reverse, start=robot.start, end=robot.end,
                             start_heading=(None if motion.start_heading is None
                                            else np.full(agents, motion.start_heading)),
-                            room=room, room_margin=robot.room_margin, smoothness=smoothness)
+                            room=room, room_margin=robot.room_margin, smoothness=smoothness, crossings=crossings)
         return PointSetup(robot=uni, z0=_with_headings(X0, motion.start_heading).ravel(), centre=centre, scale=scale,
                           internal_targets=W, roadmap=roadmap)
     di = DoubleIntegratorRobot(agents=agents, horizon=horizon, dim=robot.dim, dt=dt, step=keep * robot.step,
                                accel=keep * motion.max_accel * dt * dt / scale, start=robot.start, end=robot.end,
                                end_free=motion.end_free, lo=lo, hi=hi, smoothness=smoothness, room=room,
-                               room_margin=robot.room_margin)
+                               room_margin=robot.room_margin, crossings=crossings)
     C0 = control_points(X0)
     if lo is not None:
         C0 = np.clip(C0, lo, hi)
+    if robot.start is not None:  # held fixed: at rest at the start
+        C0[:, 0] = C0[:, 1] = robot.start
     return PointSetup(robot=di, z0=C0.ravel(), centre=centre, scale=scale, internal_targets=W, roadmap=roadmap)
 
 
+BARRIER_DEPTH = 0.5   # a segment deeper than this many room margins in a zone counts for the zone barrier
 TOUR_CLEARANCE = 0.5  # the initial tour among zones keeps this many step bounds from them where it can (resampling
 TOUR_MARGINS = 2.0    # cuts its corners), and at least this many room margins (narrow passages)
 

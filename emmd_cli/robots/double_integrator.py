@@ -15,7 +15,8 @@ whole curve in the box. Constraints, scaled by their bounds (l = vmax dt, alpha 
 - speed:  (|c_{k+1} - c_k|^2 - l^2) / l^2 <= 0                       (T per agent)
 - accel:  (|c_{k+2} - 2 c_{k+1} + c_k|^2 - alpha^2) / alpha^2 <= 0   (T - 1 per agent)
 - bounds: (lo - c) / l <= 0 and (c - hi) / l <= 0
-- start at rest: (c_0 - start) / l = (c_1 - start) / l = 0; end at rest: (c_T - c_{T-1}) / l = 0 unless
+- start at rest: c_0 = c_1 = start, held fixed (those variables never move: an equality there fought the
+  acceleration bound and the objective's pull, and stalled); end at rest: (c_T - c_{T-1}) / l = 0 unless
   ``end_free``; end position: (p_{T-1} - end) / l = 0.
 
 - room (zones, fence): the room at ROOM_POINTS points of each step's piece of curve at least l / 16: the
@@ -80,6 +81,7 @@ class DoubleIntegratorRobot:
     projection_rounds: int = 1
     room: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None  # internal X -> (r, grad)
     room_margin: float = 0.0
+    crossings: Callable[[np.ndarray], int] | None = None  # knot paths (A, T, d) -> chords through zones
 
     @property
     def shape(self) -> tuple[int, int, int]:
@@ -101,18 +103,29 @@ class DoubleIntegratorRobot:
         """All agents' knot positions (A T, d) in one time average; no rotations."""
         return knots(self.controls(z), self.dt)[0].reshape(-1, self.dim), None
 
+    def _held(self, g: np.ndarray) -> np.ndarray:
+        """A gradient (A, T + 1, d) with the fixed start's control points held (zero), flattened."""
+        if self.start is not None:
+            g = g.copy()
+            g[:, :2] = 0.0
+        return g.ravel()
+
     def chain(self, z: np.ndarray, gP: np.ndarray, gD=None) -> np.ndarray:
         g = np.asarray(gP).reshape(self.agents, self.horizon, self.dim)
         out = np.zeros(self.shape)
         out[:, :-1] += 0.5 * g
         out[:, 1:] += 0.5 * g
-        return out.ravel()
+        return self._held(out)
 
     def recentre(self, z: np.ndarray) -> np.ndarray:
         return z
 
     def freeze(self, z) -> None:
         return None
+
+    def through_zones(self, z: np.ndarray) -> int:
+        """How many of the paths' chords enter a zone or leave the fence (``crossings``; 0 without it)."""
+        return 0 if self.crossings is None else self.crossings(self.poses(z)[0].reshape(self.agents, self.horizon, -1))
 
     def finish(self, z: np.ndarray) -> np.ndarray:
         """The rests and the end position made exact (the solver meets equalities to its tolerance)."""
@@ -130,16 +143,11 @@ class DoubleIntegratorRobot:
         grad = np.zeros(self.shape)
         grad[:, 1:] += 2.0 * self.smoothness * D
         grad[:, :-1] -= 2.0 * self.smoothness * D
-        return self.smoothness * float(np.sum(D * D)), grad.ravel()
+        return self.smoothness * float(np.sum(D * D)), self._held(grad)
 
     def _fixed(self, C: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
         """Equality rows as (value (A, d), weights (T + 1,) of the control points it is linear in)."""
         T, rows = self.horizon, []
-        if self.start is not None:
-            for k in (0, 1):
-                w = np.zeros(T + 1)
-                w[k] = 1.0
-                rows.append((C[:, k] - self.start, w))
         if self.end is not None:
             w = np.zeros(T + 1)
             w[T - 1] = w[T] = 0.5
@@ -154,8 +162,7 @@ class DoubleIntegratorRobot:
         """The parts of :meth:`equality` (the rows of :meth:`_fixed`) and :meth:`inequality`."""
         A, n, d = self.shape
         T = self.horizon
-        names = (["start", "start"] if self.start is not None else []) + (["end"] if self.end is not None else []) \
-            + (["rest_end"] if not self.end_free else [])
+        names = (["end"] if self.end is not None else []) + (["rest_end"] if not self.end_free else [])
         eq = [Part(name, (A, d), ("agent", "coord"), (("row", k),)) for k, name in enumerate(names)]
         ineq = [Part("speed", (A, T), ("agent", "step")), Part("accel", (A, T - 1), ("agent", "step"))]
         if self.lo is not None:
@@ -172,7 +179,7 @@ class DoubleIntegratorRobot:
         values = np.stack([r for r, _ in rows]) / self.step  # (n, A, d)
 
         def vjp(v):
-            return np.einsum("nk,nad->akd", W, v.reshape(values.shape)).ravel()
+            return self._held(np.einsum("nk,nad->akd", W, v.reshape(values.shape)))
 
         return values.ravel(), vjp
 
@@ -207,7 +214,7 @@ class DoubleIntegratorRobot:
                 B = curve_weights(ROOM_U)
                 for j in range(3):
                     out[:, j:self.horizon - 1 + j] += np.einsum("atkd,k->atd", g, B[:, j])
-            return out.ravel()
+            return self._held(out)
 
         return np.concatenate(parts), vjp
 
@@ -219,6 +226,8 @@ class DoubleIntegratorRobot:
         if self.horizon > 1:
             v.append(np.max(np.linalg.norm(np.diff(C, n=2, axis=1), axis=2)) / self.accel - 1.0)
         v += [np.max(np.linalg.norm(r, axis=1)) / self.step for r, _ in self._fixed(C)]
+        if self.start is not None:
+            v.append(np.max(np.linalg.norm(C[:, :2] - self.start[:, None], axis=2)) / self.step)
         if self.lo is not None:
             v.append(np.max(np.maximum(self.lo - C, C - self.hi)) / self.step)
         if self.room is not None:

@@ -46,6 +46,7 @@ class PointRobot:
     projection_rounds: int = 1
     room: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None  # internal X -> (r, grad)
     room_margin: float = 0.0         # the room kept at each point (internal length; l / 16 keeps segments clear)
+    crossings: Callable[[np.ndarray], int] | None = None  # paths (A, T, d) -> segments through zones
 
     @property
     def shape(self) -> tuple[int, int, int]:
@@ -85,6 +86,10 @@ class PointRobot:
 
     def freeze(self, z) -> None:
         return None
+
+    def through_zones(self, z: np.ndarray) -> int:
+        """How many of the paths' chords enter a zone or leave the fence (``crossings``; 0 without it)."""
+        return 0 if self.crossings is None else self.crossings(self.poses(z)[0].reshape(self.agents, self.horizon, -1))
 
     def finish(self, z: np.ndarray) -> np.ndarray:
         return z

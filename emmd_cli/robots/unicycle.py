@@ -56,6 +56,7 @@ class UnicycleRobot:
     smoothness: float = 0.0
     projection_rounds: int = 1
     dim: int = 2
+    crossings: Callable[[np.ndarray], int] | None = None  # paths (A, T, 2) -> chords through zones
 
     @property
     def shape(self) -> tuple[int, int, int]:
@@ -77,6 +78,10 @@ class UnicycleRobot:
 
     def freeze(self, z) -> None:
         return None
+
+    def through_zones(self, z: np.ndarray) -> int:
+        """How many of the paths' chords enter a zone or leave the fence (``crossings``; 0 without it)."""
+        return 0 if self.crossings is None else self.crossings(self.poses(z)[0].reshape(self.agents, self.horizon, -1))
 
     def finish(self, z):
         """The start and the end made exact (the solver meets equalities to its tolerance)."""

@@ -23,6 +23,9 @@ row without a step on a *feasible* iterate end the solve with "no progress", but
 of the budget only at a measured stationary point (the largest gradient entry at most gtol): a failed line
 search is not convergence.
 
+With a ``problem.barrier`` (what no step may add to: a path's chords through zones) a trial point that counts more
+than the inner solve's start is refused (an infinite augmented Lagrangian: the line search shortens its step).
+
 ``run(problem, z0, settings) -> ALResult`` with iterations, evaluations, the stopping reason and a
 :class:`Trace` (the ``-v`` log's and ``--json``'s ``solver_trace``), as in pymanopt.
 """
@@ -185,7 +188,11 @@ def run(problem: Problem, z0: np.ndarray, settings: SolverSettings | None = None
     mu = start.mu if start.mu is not None and start.mu.shape == g.shape else np.zeros_like(g)
     rho = start.rho or opt.rho0
 
+    base = None  # the barrier's count at the start of the inner solve
+
     def lagrangian(z):
+        if base is not None and problem.barrier(z) > base:
+            return float("inf"), np.zeros_like(z)
         f, df = problem.cost(z)
         (h, hvjp), (g, gvjp) = problem.blocks(z)
         val, grad = f, df.copy()
@@ -209,6 +216,7 @@ def run(problem: Problem, z0: np.ndarray, settings: SolverSettings | None = None
     last_step = None
     while iterations < opt.max_iter and outer < opt.max_outer:
         tiny = STALL_STEP * max(1.0, float(np.max(np.abs(z), initial=0.0)))
+        base = None if problem.barrier is None else problem.barrier(z)
         inner = minimize(lagrangian, z, min(opt.inner_iter, opt.max_iter - iterations), opt.gtol, opt.beta,
                          rtol=opt.rtol, window=opt.window, backtrack=opt.backtrack, step=last_step,
                          deadline=opt.deadline, tiny=tiny, patience=STALL_PATIENCE)

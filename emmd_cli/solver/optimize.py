@@ -83,11 +83,12 @@ def optimize(robot: Robot, cost_for: Callable[[float], Cost], z0: np.ndarray, se
     z, multipliers = np.asarray(z0, dtype=float), start
     iterations = evaluations = 0
     traces = []
+    barrier = robot.through_zones if getattr(robot, "crossings", None) is not None else None
     reason = "iterations"
     for stage in stages:
         problem = Problem(cost=cost_for(stage.factor), equality=robot.equality, inequality=robot.inequality,
                           violation=robot.violation, recentre=robot.recentre, layout=getattr(robot, "layout", None),
-                          reroute=getattr(robot, "reroute", None))
+                          reroute=getattr(robot, "reroute", None), barrier=barrier)
         options = replace(settings, max_iter=max(1, int(round(stage.share * settings.max_iter))))
         done = iterations
 

@@ -23,8 +23,10 @@ class Problem:
     """Minimize ``cost(z) -> (f, grad)`` subject to ``equality(z)`` = 0 and ``inequality(z)`` <= 0 (blocks;
     None: none); ``violation(z)`` is the reported violation measure (default: the largest |h| or g), and
     ``recentre(z)`` a re-parametrization between outer iterations that changes nothing the cost sees;
-    ``layout()`` names the constraint entries (:mod:`emmd_cli.solver.blocks`), and ``reroute(z)`` is a
-    feasibility phase's other start (a path moved around what it is stuck in)."""
+    ``layout()`` names the constraint entries (:mod:`emmd_cli.solver.blocks`), ``reroute(z)`` is a feasibility
+    phase's other start (a path moved around what it is stuck in), and ``barrier(z) -> int`` counts what no
+    step may add to (the chords through zones: the augmented Lagrangian never lets a path tunnel through a
+    wall thinner than a step, where the penalty, proportional to the depth, is too weak to stop it)."""
 
     cost: Callable[[np.ndarray], tuple[float, np.ndarray]]
     equality: ConstraintFn | None = None
@@ -33,6 +35,7 @@ class Problem:
     recentre: Callable[[np.ndarray], np.ndarray] | None = None
     layout: Callable[[], tuple] | None = None
     reroute: Callable[[np.ndarray], np.ndarray] | None = None
+    barrier: Callable[[np.ndarray], int] | None = None
 
     def blocks(self, z: np.ndarray) -> tuple[Block, Block]:
         """The equality and inequality blocks at z (empty ones for None)."""
