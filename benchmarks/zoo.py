@@ -8,8 +8,9 @@ both build every problem from fixed seeds, with its witness certified by their o
 Per problem and plan seed this script records: the exit code (a problem infeasible by construction must exit 2
 up front, its message naming the reason), the independent checker's verdict of the plan, the solve time, the
 stop reason, the solver's stall flags and trace (``--json``'s ``solver_trace``: stalls, feasibility phases, NCG
-iterations at the penalty cap), and the score of the plan and of the witness by ``emmd evaluate`` with the same
-samples and bandwidth (the seen area share with occlusion for camera robots, MMD^2 for point robots). It
+iterations at the penalty cap), and the score of the plan (its ``--json``) and of the witness (``emmd evaluate``
+with the same samples and bandwidth): the seen area share with occlusion for camera robots, MMD^2 for point
+robots. It
 prints one summary row per class on stderr and writes everything as JSON (``benchmarks/results/zoo.json``, or
 ``--out``).
 
@@ -139,9 +140,8 @@ def run_one(module, problem, seed: int, workdir: Path) -> dict:
     rec.update(certified=bool(verdict["feasible"]),
                independent_violations=[v["constraint"] for v in verdict["violations"][:5]])
     (folder / "witness.csv").write_text(problem.witness_csv())
-    bandwidth = js.get("bandwidth")
-    rec.update(score=score(problem, folder, "plan.csv", bandwidth, seed),
-               witness_score=score(problem, folder, "witness.csv", bandwidth, seed))
+    rec.update(score=js.get("seen_area_share") if problem.robot in CAMERA_ROBOTS else js.get("mmd2"),
+               witness_score=score(problem, folder, "witness.csv", js.get("bandwidth"), seed))
     return rec
 
 

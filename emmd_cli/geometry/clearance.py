@@ -110,6 +110,7 @@ class SurfaceDistance(_Linearizable):
         probe = self.points[:: max(1, len(self.points) // 2000)]
         self.spacing = float(np.median(self.tree.query(probe, k=2)[0][:, 1]))
         self.tau = 0.5 * self.spacing
+        self.exact = None  # its exact twin (ExactSurface), for the diagnostics
         self._key = None
         self._signs = {}  # number of points -> (points, signs, reach) of the last call with as many
 

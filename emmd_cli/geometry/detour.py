@@ -17,6 +17,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from emmd_cli.geometry import polyline
+from emmd_cli.geometry.clearance import clearance_points
 
 # the lattices tried in turn, small and fine first: (how far the box reaches beyond the two ends in
 # clearances, and in distances between them; the lattice spacing in clearances). A finer lattice passes
@@ -162,6 +163,27 @@ def clear_stretches(P: np.ndarray, bad_of, ends_of, lattice_distance, clearance:
         if moved is not None:
             P = moved
     return P
+
+
+def around_surface(P: np.ndarray, surface, clearance: float, step: float, segment_u: np.ndarray | None = None) -> np.ndarray:
+    """A camera path P (T, 3) with each stretch of segments too near a surface (``surface(X) -> (d, grad)``, its
+    smooth signed distance at the waypoints and at each segment's point ``segment_u``, the midpoint by
+    default; ``surface.unsigned`` the distance the lattice searches with) replaced by the shortest detour that
+    keeps ``clearance``, between the nearest waypoints on either side that keep ANCHOR_CLEARANCE clearances,
+    over as many steps of at most ``step`` as it needs (:func:`clear_stretches`): for an initial tour whose chords
+    pass through the structure, and the restoration. Unsigned distances suffice off the path: a clear lattice
+    edge never crosses the surface, so the lattice points joined to the (outside) ends are all outside."""
+    T = len(P)
+
+    def distances(P):  # waypoints, then each segment's point nearest the mesh
+        return surface(clearance_points(P, segment_u))[0]
+
+    def bad_of(P):
+        d = distances(P)
+        return (d[T:] < clearance) | (d[:T - 1] < clearance) | (d[1:T] < clearance)
+
+    return clear_stretches(P, bad_of, lambda P: distances(P)[:T] >= ANCHOR_CLEARANCE * clearance, surface.unsigned,
+                           clearance, step)
 
 
 def _around(segment: int, ends: np.ndarray) -> tuple[int, int]:

@@ -21,7 +21,7 @@ from emmd_cli import defaults
 from emmd_cli.geometry import lie
 from emmd_cli.geometry.clearance import ExactSurface, SurfaceDistance
 from emmd_cli.errors import SMALLEST_LENGTH, InputError, length_in_range, positive
-from emmd_cli.geometry import polyline
+from emmd_cli.geometry import detour, polyline
 from emmd_cli.geometry.sensor import DEFAULT_RANGE_FACTOR, camera_visibility, seen_shares, sensor_model
 from emmd_cli.metrics import max_step
 from emmd_cli.objective import SE3EMMD, PoseEMMD, TimeVaryingEMMD, windowed_mmd2
@@ -141,6 +141,7 @@ def frame(problem: PlanProblem) -> CameraFrame:
     c = problem.camera.clearance
     surface = (SurfaceDistance((dense - centre) / scale, dense_normals) if dom.mesh is None else
                SurfaceDistance.on_mesh(dense, dense_normals, query, centre, scale))
+    surface.exact = ExactSurface(query, centre, scale)
     return CameraFrame(centre=centre, scale=scale, targets=(problem.targets - centre) / scale,
                        views=-problem.normals, surface=surface, clearance=c / scale if c > 0 else None, query=query)
 
@@ -412,6 +413,16 @@ def seen_scores(problem: PlanProblem, P: np.ndarray, R: np.ndarray) -> tuple[dic
                                    mesh=problem.domain.mesh)
     shares = seen_shares(free, seen, problem.weights, sensor_model(max_range, occlusion=seen is not None))
     return {**shares, "coverage": shares["seen_area_share"]}, (free if seen is None else seen)
+
+
+def clear_tours(paths: np.ndarray, fr: CameraFrame, step: float) -> np.ndarray:
+    """Initial camera paths (A, T, 3), internal units, with every stretch that passes too near the structure (a
+    chord through it, which the tour could not avoid) detoured round it (:func:`emmd_cli.geometry.detour.around_surface`):
+    a waypoint left inside a body is pushed towards the nearest face, which its neighbours on the far side may
+    not allow (the solver stalled there)."""
+    if fr.clearance is None:
+        return paths
+    return np.stack([detour.around_surface(P, fr.surface, fr.clearance, step) for P in paths])
 
 
 def chord_blocker(fr: CameraFrame):

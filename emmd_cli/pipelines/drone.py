@@ -80,8 +80,9 @@ def initial_poses(problem: PlanProblem, fr: camera.CameraFrame, targets: np.ndar
     ``views``; in a moving world (``moving(t)``: the targets' weights at t seconds) :func:`camera.following`."""
     rng = np.random.default_rng(seed + 1)
     if moving is None:
-        paths = initial_paths(targets, weights, problem.agents, problem.horizon, problem.step / fr.scale, rng,
-                              starts, blocked=camera.chord_blocker(fr))
+        paths = camera.clear_tours(initial_paths(targets, weights, problem.agents, problem.horizon,
+                                                 problem.step / fr.scale, rng, starts, blocked=camera.chord_blocker(fr)),
+                                   fr, problem.step / fr.scale)
     else:
         paths = camera.following(problem, targets, moving, problem.agents, starts, rng)
     usable = np.flatnonzero(weights > 0)

@@ -193,8 +193,8 @@ def _initial_fleet(problem: PlanProblem, fr: camera.CameraFrame, robots: list, t
     rng = np.random.default_rng(seed + 1)
     step = min(robots[0].step, robots[0].climb)
     if moving is None:
-        P0 = initial_paths(targets, weights, len(robots), problem.horizon, step, rng, starts,
-                           blocked=camera.chord_blocker(fr))
+        P0 = camera.clear_tours(initial_paths(targets, weights, len(robots), problem.horizon, step, rng, starts,
+                                              blocked=camera.chord_blocker(fr)), fr, step)
     else:
         P0 = camera.following(problem, targets, moving, len(robots), starts, rng)
     usable = np.flatnonzero(weights > 0)

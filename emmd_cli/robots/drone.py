@@ -167,20 +167,7 @@ class DroneRobot:
         if self.clearance is None or self.surface is None:
             return z
         P, Phi = self.split(z)
-        c, T = self.clearance, len(P)
-
-        def distances(P):  # waypoints, then each segment's point nearest the mesh
-            return self.surface(clearance_points(P, self.segment_u))[0]
-
-        def bad_of(P):
-            d = distances(P)
-            return (d[T:] < c) | (d[:T - 1] < c) | (d[1:T] < c)
-
-        # unsigned distances suffice off the path: a clear lattice edge never crosses the surface, so the
-        # lattice points joined to the (outside) ends are all outside
-        P = detour.clear_stretches(P, bad_of, lambda P: distances(P)[:T] >= detour.ANCHOR_CLEARANCE * c,
-                                   self.surface.unsigned, c, self.step)
-        return self.pack(P, Phi)
+        return self.pack(detour.around_surface(P, self.surface, self.clearance, self.step, self.segment_u), Phi)
 
     # --- cost ------------------------------------------------------------------------------------
     def running_cost(self, z):

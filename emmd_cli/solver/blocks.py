@@ -37,20 +37,25 @@ def agent_parts(parts: list[Part], agent: int) -> list[Part]:
 
 @dataclass(frozen=True)
 class Worst:
-    """The most violated constraint entry: its part's name, where (axis -> index), its scaled value, and
-    whether it is an equality."""
+    """The most violated constraint entry: its part's name, where (axis -> index), its scaled value (the smooth
+    one the solver sees), whether it is an equality, its position in the equality or inequality values, and the
+    same entry with exact geometry where an exact test exists (``exact``; None: none, or the same)."""
 
     name: str
     where: dict
     value: float
     equality: bool = False
+    index: int = 0
+    exact: float | None = None
 
     def describe(self) -> str:
         at = " ".join(f"{axis} {index}" for axis, index in self.where.items())
-        return f"{self.name}{' ' + at if at else ''} ({self.value:.3g})"
+        value = f"{self.value:.3g}" if self.exact is None else f"smooth {self.value:.3g}, exact {self.exact:.3g}"
+        return f"{self.name}{' ' + at if at else ''} ({value})"
 
     def as_dict(self) -> dict:
-        return {"constraint": self.name, **{k: int(v) for k, v in self.where.items()}, "value": float(self.value)}
+        out = {"constraint": self.name, **{k: int(v) for k, v in self.where.items()}, "value": float(self.value)}
+        return out if self.exact is None else {**out, "exact": float(self.exact)}
 
 
 def _locate(parts: list[Part], flat: int) -> tuple[Part, dict]:
@@ -82,4 +87,4 @@ def worst(layout: tuple[list[Part], list[Part]], h: np.ndarray, g: np.ndarray) -
         return None
     value, is_eq, i = best
     part, where = _locate(eq if is_eq else ineq, i)
-    return Worst(part.name, where, value, is_eq)
+    return Worst(part.name, where, value, is_eq, i)

@@ -33,7 +33,7 @@ than the inner solve's start is refused (an infinite augmented Lagrangian: the l
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
@@ -122,11 +122,15 @@ def max_violation(problem: Problem, z: np.ndarray) -> float:
 
 
 def worst_entry(problem: Problem, z: np.ndarray) -> Worst | None:
-    """The most violated constraint entry at z, named by the problem's layout (None without one)."""
+    """The most violated constraint entry at z, named by the problem's layout (None without one), with its exact
+    value when it is a clearance entry and the problem has exact geometry."""
     if problem.layout is None:
         return None
     (h, _), (g, _) = problem.blocks(z)
-    return worst(problem.layout(), h, g)
+    w = worst(problem.layout(), h, g)
+    if w is not None and not w.equality and w.name.startswith("clearance") and problem.exact is not None:
+        w = replace(w, exact=float(problem.exact(z)[w.index]))
+    return w
 
 
 @dataclass(frozen=True)

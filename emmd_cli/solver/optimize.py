@@ -64,6 +64,24 @@ def emmd_cost(robot: Robot, objective, n: int) -> Cost:
     return cost
 
 
+def exact_inequality(robot) -> Callable[[np.ndarray], np.ndarray] | None:
+    """The robot's inequality values with its clearance surface's exact twin in place of the smooth one (None
+    without a clearance surface that has one)."""
+    surface = getattr(robot, "surface", None)
+    if getattr(surface, "exact", None) is None:
+        return None
+
+    def values(z):
+        saved = robot.surface
+        robot.surface = saved.exact
+        try:
+            return robot.inequality(z)[0]
+        finally:
+            robot.surface = saved
+
+    return values
+
+
 def projected(robot: Robot, z: np.ndarray, settings: SolverSettings) -> np.ndarray:
     """The final projection onto the robot's constraints and its exact last pass (``robot.finish``)."""
     return robot.finish(project_linearized(robot, z, settings.tol, robot.projection_rounds, after=robot.recentre))
@@ -88,7 +106,7 @@ def optimize(robot: Robot, cost_for: Callable[[float], Cost], z0: np.ndarray, se
     for stage in stages:
         problem = Problem(cost=cost_for(stage.factor), equality=robot.equality, inequality=robot.inequality,
                           violation=robot.violation, recentre=robot.recentre, layout=getattr(robot, "layout", None),
-                          reroute=getattr(robot, "reroute", None), barrier=barrier)
+                          reroute=getattr(robot, "reroute", None), barrier=barrier, exact=exact_inequality(robot))
         options = replace(settings, max_iter=max(1, int(round(stage.share * settings.max_iter))))
         done = iterations
 

@@ -26,7 +26,8 @@ class Problem:
     ``layout()`` names the constraint entries (:mod:`emmd_cli.solver.blocks`), ``reroute(z)`` is a feasibility
     phase's other start (a path moved around what it is stuck in), and ``barrier(z) -> int`` counts what no
     step may add to (the chords through zones: the augmented Lagrangian never lets a path tunnel through a
-    wall thinner than a step, where the penalty, proportional to the depth, is too weak to stop it)."""
+    wall thinner than a step, where the penalty, proportional to the depth, is too weak to stop it); ``exact(z)``
+    the inequality values with exact geometry (the diagnostics name a clearance entry's exact value)."""
 
     cost: Callable[[np.ndarray], tuple[float, np.ndarray]]
     equality: ConstraintFn | None = None
@@ -36,6 +37,7 @@ class Problem:
     layout: Callable[[], tuple] | None = None
     reroute: Callable[[np.ndarray], np.ndarray] | None = None
     barrier: Callable[[np.ndarray], int] | None = None
+    exact: Callable[[np.ndarray], np.ndarray] | None = None
 
     def blocks(self, z: np.ndarray) -> tuple[Block, Block]:
         """The equality and inequality blocks at z (empty ones for None)."""

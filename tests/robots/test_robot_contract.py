@@ -319,3 +319,31 @@ def test_layout_names_every_constraint_entry(case, rng):
     w = worst(robot.layout(), h, g)
     assert w.value == pytest.approx(max(np.max(np.abs(h), initial=-np.inf), np.max(g, initial=-np.inf)))
     assert w.name in {p.name for p in eq + ineq}
+
+
+def test_the_worst_clearance_entry_names_its_exact_value(rng):
+    """A drone inside the clearance of a sampled sphere: the diagnostics name the clearance entry with its smooth
+    value and the same entry by the exact distance (the surface's exact twin: the sphere's own distance)."""
+    from emmd_cli.solver.lagrangian import worst_entry
+    from emmd_cli.solver.optimize import exact_inequality
+    from emmd_cli.solver.problem import Problem
+
+    robot, _, _, _ = drone(rng)
+
+    class Sphere:  # the exact signed distance to the sphere of radius 3 the samples lie on
+        def __call__(self, X):
+            r = np.linalg.norm(X, axis=1)
+            return r - 3.0, X / r[:, None]
+
+    robot.surface.exact = Sphere()
+    P = np.tile([0.0, 0.0, 3.2], (robot.horizon, 1)) + 0.01 * rng.normal(size=(robot.horizon, 3))  # 0.2 < 0.7 away
+    z = robot.pack(P, np.zeros_like(P))
+    problem = Problem(cost=lambda z: (0.0, np.zeros_like(z)), inequality=robot.inequality, layout=robot.layout,
+                      exact=exact_inequality(robot))
+    w = worst_entry(problem, z)
+    assert w.name.startswith("clearance") and w.exact is not None
+    points = np.vstack([P, 0.5 * (P[:-1] + P[1:])])
+    exact = (robot.clearance - (np.linalg.norm(points, axis=1) - 3.0)) / robot.clearance
+    offset = 2 * (robot.horizon - 1)  # the steps' and turns' entries come first
+    assert w.exact == pytest.approx(exact[w.index - offset], rel=1e-9)
+    assert abs(w.exact - w.value) < 0.5  # the smooth stand-in within its margin of the exact value
