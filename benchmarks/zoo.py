@@ -26,7 +26,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import re
 import statistics
 import subprocess
@@ -36,10 +35,8 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-import numpy as np
-
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import ROOT, emit, short_commit  # noqa: E402
+from _common import ROOT, machine, short_commit  # noqa: E402
 import independent_check  # noqa: E402
 import zoo_plane  # noqa: E402
 import zoo_structures  # noqa: E402
@@ -180,8 +177,8 @@ def summary(records: list) -> dict:
             if scores and witness:
                 ratios.append(statistics.median(s / w if w else math.inf for s, w in zip(scores, witness)) if camera
                               else statistics.median(w / s if s else math.inf for s, w in zip(scores, witness)))
-            if len(scores) > 1:
-                spread.append(min(scores) / max(scores) if camera else min(scores) / max(scores))
+            if len(scores) > 1 and max(scores) > 0:  # the worst seed over the best (either way round: min / max)
+                spread.append(min(scores) / max(scores))
         row["vs_witness_median"] = _median(ratios)  # > 1: the plan beats the witness (seen share, or 1/MMD^2)
         row["worst_over_best_seed"] = min(spread) if spread else None
         out[klass] = row
@@ -245,6 +242,7 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="emmd-zoo-") as scratch:
         tmp = args.keep or scratch
+
         def one(item):
             module, problem, seed = item
             rec = run_one(module, problem, seed, Path(tmp))
@@ -260,12 +258,10 @@ def main(argv=None) -> int:
     payload = {"commit": short_commit(), "problems": len(problems), "plans": len(runs),
                "seconds": time.perf_counter() - t0, "summary": table, "targets": targets(records),
                "records": records}
-    if args.out or not (args.slice or args.match or args.seeds):
+    if args.out or not (args.slice or args.match or args.seeds):  # a full run lands in results/
         path = Path(args.out) if args.out else ROOT / "benchmarks" / "results" / "zoo.json"
-        payload_full = {"benchmark": "zoo", **payload}
-        from _common import machine
-        payload_full["machine"] = machine()
-        path.write_text(json.dumps(payload_full, indent=1, sort_keys=True, default=float))
+        path.write_text(json.dumps({"benchmark": "zoo", "machine": machine(), **payload}, indent=1, sort_keys=True,
+                                   default=float))
     print(json.dumps({"targets": payload["targets"], "summary": table, "records": records}, indent=1, default=float))
     return 0
 

@@ -12,6 +12,11 @@ and the unicycle, PER_PAIR problems each:
 - ``corridor``: two rooms joined by one or two corridors 2-6 step bounds wide, hot spots in both rooms;
 - ``zones``: random convex and non-convex keep-out prisms and a geofence polygon with a notch.
 
+A fifth class, ``fleet`` (``plane-fleet-kinematic``, listed last), is for the kinematic point only: 6 problems
+of 2 or 3 agents (``--agents``) in one plan, in walls and zones scenes (the builders above), one start per
+agent (``robot.start``: one row per agent, FLEET_APART of the extent apart), ends for two of them, horizons of
+60 to 200 steps per agent; its witness (A, T, 2) is one kinematic witness per agent from its own start.
+
 Every problem is placed at a scale from millimetres to kilometres (boxes 0.05 to 5,000 wide), with a
 horizon of 30 to 300 steps, a step bound of extent/60 to extent/15, a start (always) and sometimes an end.
 Problems that are infeasible by construction (a start in a wall or outside the fence, an end out of reach)
@@ -26,7 +31,8 @@ straight piece and arc split into equal steps, every step an exact arc (unicycle
 most SPEED of every bound, keeps ROOM step bounds from the zones and the fence, and passes :func:`check`.
 
 :func:`check` is the independent verdict of a trajectory (the planner's CSV or a witness); it imports nothing
-from ``emmd_cli``. Lengths are in each problem's units, angles in radians (headings counter-clockwise from
+from ``emmd_cli``; a fleet's states are (A, T, w), every agent checked as one robot (point-robot agents have
+no separation bound). Lengths are in each problem's units, angles in radians (headings counter-clockwise from
 +x, unwrapped), times in seconds.
 """
 
@@ -58,7 +64,7 @@ PER_PAIR = 6                                   # problems per (class, dynamics)
 HORIZONS = (30, 60, 100, 150, 300, 200)        # steps
 SCALES = (0.05, 1.0, 5000.0, 0.4, 30.0, 700.0)  # the box's longest side, in the problem's units
 DTS = (0.1, 0.25, 0.5, 1.0)                    # seconds per step (double integrator, unicycle)
-SEEDS = {"walls": (0, 1, 2), "zones": (0, 1, 2)}  # plan seeds; (0,) for the other classes
+SEEDS = {"walls": (0, 1, 2), "zones": (0, 1, 2), "fleet": (0, 1, 2)}  # plan seeds; (0,) for the other classes
 
 SPEED = 0.95     # the witness uses at most this fraction of every step, speed, acceleration and turn bound
 ROOM = 0.03      # ... and keeps at least this many step bounds from every zone and the fence
@@ -646,10 +652,9 @@ def _polyline(legs: list[np.ndarray], start, end, cut, v: Vehicle) -> np.ndarray
     return P if len(P) >= 2 else None
 
 
-def _witness(scene: Scene, v: Vehicle, T: int, rng, with_end: bool):
-    """(start, end or None, witness states) for the scene, or None when this draw does not give one: a random
-    start on the lattice's largest piece, goals at the hot spots and at 1-2 random nodes, an end (``with_end``)
-    within about half of what the horizon reaches; fewer goals when the whole path does not fit."""
+def _field(scene: Scene, v: Vehicle):
+    """(lattice, chords' region, arcs' region) of the witness for the scene and vehicle, or None when the
+    lattice's largest piece has fewer than 20 nodes."""
     h = scene.extent / GRID
     zone_room = max(NODE * h, ARC_ROOM * RADIUS * v.min_turn_radius)
     lattice = _lattice(scene, _allowed(scene, zone_room, NODE * h), h)
@@ -657,8 +662,21 @@ def _witness(scene: Scene, v: Vehicle, T: int, rng, with_end: bool):
         return None
     cut = _allowed(scene, CUT * zone_room, CUT * NODE * h)
     arcs = _allowed(scene, 2 * ROOM * v.step, 2 * ROOM * v.step)
+    return lattice, cut, arcs
+
+
+def _witness(scene: Scene, v: Vehicle, T: int, rng, with_end: bool, start: int | None = None, field=None):
+    """(start, end or None, witness states) for the scene, or None when this draw does not give one: a random
+    start on the lattice's largest piece (or the lattice node ``start``), goals at the hot spots and at 1-2
+    random nodes, an end (``with_end``) within about half of what the horizon reaches; fewer goals when the
+    whole path does not fit. ``field``: :func:`_field`'s answer when already known."""
+    field = _field(scene, v) if field is None else field
+    if field is None:
+        return None
+    lattice, cut, arcs = field
     pts = lattice.points[lattice.main]
-    start = int(lattice.main[rng.integers(len(pts))])
+    if start is None:
+        start = int(lattice.main[rng.integers(len(pts))])
     near = [int(lattice.main[np.argmin(np.linalg.norm(pts - np.asarray(c), axis=1))]) for c, _ in scene.hot]
     goals = near + [int(g) for g in rng.choice(lattice.main, size=int(rng.integers(1, 3)))]
     sources = [start] + goals
@@ -806,11 +824,36 @@ def check(problem: ZooProblem, columns, states: np.ndarray, tol: float = 1e-3) -
     touching a boundary is allowed, entering by more than EPS x the extent is not), and the dynamics' bounds
     (see :func:`_double_integrator_curve` and :func:`_unicycle_arcs`).
 
+    A fleet's (``check["agents"]`` = A) ``states`` are (A, T, len(columns)), agent by agent as the CSV's
+    ``agent`` column orders them; every agent is checked as one robot from its own start to its own end (the
+    rows of ``check["start"]`` and ``check["end"]``). Point-robot agents have no separation bound (the
+    planner keeps none: ``--min-separation`` is the drones', multirotors' and arms'), so none is checked.
+
     Returns ``feasible``, ``violations`` (``constraint``, ``step``, ``amount``: the relative excess over a
-    bound, or a residual or breach in step bounds), ``usage`` (the largest value / bound of each bound) and
-    ``min_room`` (the least distance from the path to a zone or to the fence's boundary; 0 when it touches or
-    breaches one)."""
+    bound, or a residual or breach in step bounds; a fleet's also ``agent``), ``usage`` (the largest value /
+    bound of each bound) and ``min_room`` (the least distance from the path to a zone or to the fence's
+    boundary; 0 when it touches or breaches one)."""
     c = problem.check
+    agents = c.get("agents")
+    if agents is None:
+        return _check_one(c, columns, states, tol)
+    S = np.asarray(states, dtype=float)
+    if S.ndim != 3 or len(S) != agents:
+        return {"feasible": False, "violations": [{"constraint": "shape", "step": 0, "amount": math.inf, "agent": 0}],
+                "usage": {}, "min_room": -math.inf}
+    violations, usage, room = [], {}, math.inf
+    for a in range(agents):
+        one = dict(c, start=c["start"][a], end=None if c["end"] is None else c["end"][a])
+        verdict = _check_one(one, columns, S[a], tol)
+        violations += [dict(v, agent=a) for v in verdict["violations"]]
+        for name, u in verdict["usage"].items():
+            usage[name] = max(usage.get(name, 0.0), u)
+        room = min(room, verdict["min_room"])
+    return {"feasible": not violations, "violations": violations, "usage": usage, "min_room": room}
+
+
+def _check_one(c: dict, columns, states: np.ndarray, tol: float) -> dict:
+    """:func:`check` of one robot's trajectory (T, len(columns)) against the check data ``c``."""
     cols = list(columns)
     S = np.asarray(states, dtype=float)
     report = _Report(tol)
@@ -852,9 +895,9 @@ def _flow(value) -> str:
 def _spec(scene: Scene, v: Vehicle, start, end, heading, title: str) -> str:
     """The spec YAML, one line per entry as the examples are written: domain box, utility (uniform 0.2
     plus the hot spots), zones, fence, robot."""
-    robot = {"start": [float(start[0]), float(start[1])] + ([float(heading)] if heading is not None else [])}
+    robot = {"start": _point(start) + ([float(heading)] if heading is not None else [])}
     if end is not None:
-        robot["end"] = [float(end[0]), float(end[1])]
+        robot["end"] = _point(end)
     if v.dynamics == "kinematic":
         robot.update(max_step=v.step, dt=v.dt)
     if v.end_free:
@@ -871,9 +914,17 @@ def _spec(scene: Scene, v: Vehicle, start, end, heading, title: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _args(v: Vehicle, T: int, bandwidth: float | None) -> list:
-    """The ``emmd plan`` arguments: the spec, the horizon, the dynamics and their bounds."""
+def _point(p) -> list:
+    """A point [x, y], or one row per agent [[x, y], ...] (a fleet's (A, 2))."""
+    p = np.asarray(p, dtype=float)
+    return [float(p[0]), float(p[1])] if p.ndim == 1 else [[float(q[0]), float(q[1])] for q in p]
+
+
+def _args(v: Vehicle, T: int, bandwidth: float | None, agents: int | None = None) -> list:
+    """The ``emmd plan`` arguments: the spec, the horizon, the agents of a fleet, the dynamics and their bounds."""
     args = ["--spec", "spec.yaml", "--horizon", str(T)]
+    if agents is not None:
+        args += ["--agents", str(agents)]
     if v.dynamics == "double-integrator":
         args += ["--dynamics", v.dynamics, "--dt", repr(v.dt), "--max-speed", repr(v.max_speed),
                  "--max-accel", repr(v.max_accel)]
@@ -887,25 +938,31 @@ def _args(v: Vehicle, T: int, bandwidth: float | None) -> list:
     return args
 
 
-def _check_data(scene: Scene, v: Vehicle, T: int, start, end, heading) -> dict:
-    """What :func:`check` needs, in the problem's units."""
-    return {"dynamics": v.dynamics, "horizon": T, "lo": list(scene.lo), "hi": list(scene.hi),
+def _check_data(scene: Scene, v: Vehicle, T: int, start, end, heading, agents: int | None = None) -> dict:
+    """What :func:`check` needs, in the problem's units (a fleet's: ``agents``, and ``start`` and ``end`` one
+    row per agent)."""
+    data = {"dynamics": v.dynamics, "horizon": T, "lo": list(scene.lo), "hi": list(scene.hi),
             "extent": scene.extent, "zones": [zone_polygon(z).tolist() for z in scene.zones],
             "fence": None if scene.fence is None else [list(p) for p in scene.fence],
-            "step": v.step, "dt": v.dt, "start": [float(start[0]), float(start[1])], "start_heading": heading,
-            "end": None if end is None else [float(end[0]), float(end[1])], "max_speed": v.max_speed,
+            "step": v.step, "dt": v.dt, "start": _point(start), "start_heading": heading,
+            "end": None if end is None else _point(end), "max_speed": v.max_speed,
             "max_accel": v.max_accel, "max_turn_rate": v.max_turn_rate, "min_turn_radius": v.min_turn_radius,
             "reverse": False, "end_free": v.end_free}
+    if agents is not None:
+        data["agents"] = agents
+    return data
 
 
 def _problem(name: str, klass: str, scene: Scene, v: Vehicle, T: int, start, end, heading, witness,
-             bandwidth=None, expect: str = "feasible", reason: str = "", seeds=(0,), tags=None) -> ZooProblem:
-    """The ZooProblem record of a scene, vehicle and request."""
+             bandwidth=None, expect: str = "feasible", reason: str = "", seeds=(0,), tags=None,
+             agents: int | None = None) -> ZooProblem:
+    """The ZooProblem record of a scene, vehicle and request (``agents``: a fleet's, start and end (A, 2))."""
+    title = f"{name}: {scene.shape}" + ("" if agents is None else f", {agents} agents")
     return ZooProblem(name=name, klass=klass, robot="point",
-                      files={"spec.yaml": _spec(scene, v, start, end, heading, f"{name}: {scene.shape}")},
-                      args=_args(v, T, bandwidth), witness=witness, witness_columns=COLUMNS[v.dynamics],
-                      dt=v.dt, check=_check_data(scene, v, T, start, end, heading), expect=expect, reason=reason,
-                      seeds=seeds, tags=dict(tags or {}))
+                      files={"spec.yaml": _spec(scene, v, start, end, heading, title)},
+                      args=_args(v, T, bandwidth, agents), witness=witness, witness_columns=COLUMNS[v.dynamics],
+                      dt=v.dt, check=_check_data(scene, v, T, start, end, heading, agents), expect=expect,
+                      reason=reason, seeds=seeds, tags=dict(tags or {}))
 
 
 def _certified(problem: ZooProblem) -> bool:
@@ -966,6 +1023,57 @@ def _feasible(klass: str, dynamics: str, i: int) -> ZooProblem:
     raise RuntimeError(f"no certified witness for plane/{klass}/{dynamics}/{i} in {ATTEMPTS} draws")
 
 
+FLEET = (("walls", 2), ("zones", 3), ("walls", 3), ("zones", 2), ("walls", 2), ("zones", 3))  # (scene, agents)
+FLEET_HORIZONS = (60, 100, 150, 200, 100, 150)  # steps per agent
+FLEET_WALLS = ("zigzag", "L", "T")              # the main wall of the fleet's walls scenes 0, 2, 4
+FLEET_APART = 0.15                              # the agents' starts at least this share of the extent apart
+
+
+def _fleet(i: int) -> ZooProblem:
+    """Fleet problem i (kinematic point robots, ``--agents`` A): a walls or zones scene (their builders), one
+    start per agent (lattice nodes FLEET_APART of the extent apart), ends for problems 4 and 5; the witness
+    (A, T, 2) one kinematic witness per agent from its own start (:func:`_witness`); the first certified draw."""
+    klass, agents = FLEET[i]
+    for attempt in range(ATTEMPTS):
+        rng = _rng("plane", "fleet", "kinematic", i, attempt)
+        scale = SCALES[i % len(SCALES)]
+        origin = [round(float(u), 2) * scale for u in rng.uniform(-2, 2, 2)]
+        swap, flips = bool(rng.random() < 0.5), [bool(f) for f in rng.random(2) < 0.5]
+        step, T = 1.0 / float(rng.uniform(15, 60)), FLEET_HORIZONS[i]
+        scene = _walls(rng, FLEET_WALLS[i // 2], False) if klass == "walls" else _zones(rng)
+        if scene is None:
+            continue
+        scene = _placed(scene, scale, origin, swap, flips)
+        v = _vehicle(rng, "kinematic", step * scale, scene.passage, scene.extent, i)
+        field = _field(scene, v)
+        if field is None:
+            continue
+        lattice = field[0]
+        for _ in range(50):
+            nodes = [int(n) for n in rng.choice(lattice.main, size=agents, replace=False)]
+            pts = lattice.points[nodes]
+            gaps = np.linalg.norm(pts[:, None] - pts[None], axis=-1)[np.triu_indices(agents, 1)]
+            if gaps.min() >= FLEET_APART * scene.extent:
+                break
+        else:
+            continue
+        got = [_witness(scene, v, T, rng, with_end=i >= 4, start=n, field=field) for n in nodes]
+        if any(g is None for g in got):
+            continue
+        start = np.array([g[0] for g in got])
+        end = None if i < 4 else np.array([g[1] for g in got])
+        W = np.stack([g[2] for g in got])
+        name = f"plane/fleet/kinematic/{i}"
+        tags = {"scale": scene.extent, "T": T, "dynamics": "kinematic", "shape": scene.shape, "scene": klass,
+                "agents": agents, "end": end is not None,
+                "witness_length": float(np.sum(np.linalg.norm(np.diff(W, axis=1), axis=-1)))}
+        problem = _problem(name, "plane-fleet-kinematic", scene, v, T, start, end, None, W,
+                           seeds=SEEDS["fleet"], tags=tags, agents=agents)
+        if _certified(problem):
+            return problem
+    raise RuntimeError(f"no certified witness for plane/fleet/kinematic/{i} in {ATTEMPTS} draws")
+
+
 INFEASIBLE = (  # (case, class, dynamics, reason: a word of the planner's error message)
     ("start-in-wall", "walls", "kinematic", "keep-out"),
     ("start-in-wall", "maze", "unicycle", "keep-out"),
@@ -1013,7 +1121,7 @@ def _infeasible(case: str, klass: str, dynamics: str, reason: str) -> ZooProblem
 
 
 def problems() -> list[ZooProblem]:
-    """Every plane problem: PER_PAIR feasible ones per (class, dynamics), then the infeasible ones
-    (deterministic: the same list on every call)."""
+    """Every plane problem: PER_PAIR feasible ones per (class, dynamics), the infeasible ones, then the
+    fleet's (last, so that the others keep their places; deterministic: the same list on every call)."""
     out = [_feasible(k, d, i) for k in CLASSES for d in DYNAMICS for i in range(PER_PAIR)]
-    return out + [_infeasible(*case) for case in INFEASIBLE]
+    return out + [_infeasible(*case) for case in INFEASIBLE] + [_fleet(i) for i in range(len(FLEET))]

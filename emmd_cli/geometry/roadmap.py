@@ -52,7 +52,7 @@ class Roadmap:
             cols.append(index[dst[keep]])
             near = np.minimum(room[src[keep]], room[dst[keep]])
             crowded = 1.0 + CROWDING * np.clip(1.0 - near / prefer, 0.0, 1.0) if prefer > 0 else 1.0
-            lengths.append(float(np.linalg.norm(np.asarray(off) * steps)) * crowded)
+            lengths.append(np.full(len(near), float(np.linalg.norm(np.asarray(off) * steps))) * crowded)
         n = len(self.points)
         self.graph = coo_matrix((np.concatenate(lengths), (np.concatenate(rows), np.concatenate(cols))),
                                 shape=(n, n)).tocsr()

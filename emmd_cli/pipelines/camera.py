@@ -19,7 +19,8 @@ from scipy.ndimage import uniform_filter1d
 from emmd_cli import defaults
 
 from emmd_cli.geometry import lie
-from emmd_cli.geometry.clearance import ExactSurface, SurfaceDistance
+from emmd_cli.geometry.clearance import ExactSurface, SurfaceDistance, clearance_points
+from emmd_cli.geometry.roadmap import Roadmap
 from emmd_cli.errors import SMALLEST_LENGTH, InputError, length_in_range, positive
 from emmd_cli.geometry import detour, polyline
 from emmd_cli.geometry.sensor import DEFAULT_RANGE_FACTOR, camera_visibility, seen_shares, sensor_model
@@ -31,6 +32,7 @@ from emmd_cli.pipelines.types import CameraOptions, PlanProblem, PlanRequest
 from emmd_cli.geometry.proximity import MeshQuery, SampleQuery
 from emmd_cli.geometry.viewpoints import Viewpoints, viewpoints
 from emmd_cli.geometry.visibility import as_occluder
+from emmd_cli.initial import initial_paths, roadmap_paths
 from emmd_cli.solver.verdict import Verdict, check_airspace, check_clearance, check_finite, judge
 
 CLEARANCE_SAMPLES = 20_000  # dense surface samples (at least) for the clearance k-d tree
@@ -415,14 +417,48 @@ def seen_scores(problem: PlanProblem, P: np.ndarray, R: np.ndarray) -> tuple[dic
     return {**shares, "coverage": shares["seen_area_share"]}, (free if seen is None else seen)
 
 
-def clear_tours(paths: np.ndarray, fr: CameraFrame, step: float) -> np.ndarray:
+def clear_tours(paths: np.ndarray, fr: CameraFrame, step: float, retour=None) -> np.ndarray:
     """Initial camera paths (A, T, 3), internal units, with every stretch that passes too near the structure (a
     chord through it, which the tour could not avoid) detoured round it (:func:`emmd_cli.geometry.detour.around_surface`):
     a waypoint left inside a body is pushed towards the nearest face, which its neighbours on the far side may
-    not allow (the solver stalled there)."""
+    not allow (the solver stalled there). Where a detour does not fit the path's steps, ``retour()`` (when
+    given) tours again on a roadmap round the structure (:func:`roadmap_tours`)."""
     if fr.clearance is None:
         return paths
-    return np.stack([detour.around_surface(P, fr.surface, fr.clearance, step) for P in paths])
+    out = np.stack([detour.around_surface(P, fr.surface, fr.clearance, step) for P in paths])
+    if retour is not None and any(_too_near(fr, P) for P in out):
+        out = retour()
+    return out
+
+
+def _too_near(fr: CameraFrame, P: np.ndarray) -> bool:
+    """Whether a waypoint or a segment's midpoint of P (T, 3) is nearer the structure than the clearance."""
+    return bool(np.any(fr.surface(clearance_points(P))[0] < fr.clearance))
+
+
+ROADMAP_SPACING = 0.5  # the camera roadmap's lattice spacing, in clearances (it grows to fit MAX_NODES)
+
+
+def camera_roadmap(fr: CameraFrame, room, margin: float) -> Roadmap:
+    """A roadmap of the free space round the structure (internal units): over the targets' bounding box grown by
+    two clearances, free where the smooth distance keeps the clearance and the zones' room keeps ``margin``."""
+    lo, hi = fr.targets.min(axis=0) - 2 * fr.clearance, fr.targets.max(axis=0) + 2 * fr.clearance
+
+    def distance(X):
+        d = fr.surface(X)[0]
+        return d if room is None else np.minimum(d, room(X)[0] - margin + fr.clearance)
+
+    return Roadmap(lo, hi, distance, fr.clearance, ROADMAP_SPACING * fr.clearance)
+
+
+def roadmap_tours(problem: PlanProblem, fr: CameraFrame, roadmap: Roadmap, targets: np.ndarray, weights: np.ndarray,
+                  agents: int, step: float, seed: int, starts=None) -> np.ndarray:
+    """Initial camera paths (A, T, 3) on the roadmap (:func:`emmd_cli.initial.roadmap_paths`): spread targets in
+    geodesic order, as many as fit the budget."""
+    paths = roadmap_paths(targets, weights, agents, problem.horizon, 0.9 * step * (problem.horizon - 1),
+                          np.random.default_rng(seed + 1), starts, None, roadmap)
+    return paths if paths is not None else initial_paths(targets, weights, agents, problem.horizon, step,
+                                                         np.random.default_rng(seed + 1), starts)
 
 
 def chord_blocker(fr: CameraFrame):

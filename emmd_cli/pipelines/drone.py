@@ -74,15 +74,19 @@ def limit_turns(R: np.ndarray, turn: float) -> np.ndarray:
 
 
 def initial_poses(problem: PlanProblem, fr: camera.CameraFrame, targets: np.ndarray, views: np.ndarray,
-                  weights: np.ndarray, starts, seed: int, moving=None) -> list[tuple[np.ndarray, np.ndarray]]:
+                  weights: np.ndarray, starts, seed: int, moving=None, roadmap=None) -> list[tuple[np.ndarray, np.ndarray]]:
     """Every agent's initial positions (T, 3) and rotations (T, 3, 3), internal units, from tour seed ``seed``
     (spread targets shared out among the agents), through the ``targets`` (internal units) looking along
-    ``views``; in a moving world (``moving(t)``: the targets' weights at t seconds) :func:`camera.following`."""
+    ``views``, detoured round the structure (:func:`camera.clear_tours`; ``roadmap()``: the roadmap to tour on
+    where a detour does not fit); in a moving world (``moving(t)``: the targets' weights at t seconds)
+    :func:`camera.following`."""
     rng = np.random.default_rng(seed + 1)
     if moving is None:
-        paths = camera.clear_tours(initial_paths(targets, weights, problem.agents, problem.horizon,
-                                                 problem.step / fr.scale, rng, starts, blocked=camera.chord_blocker(fr)),
-                                   fr, problem.step / fr.scale)
+        step = problem.step / fr.scale
+        retour = None if roadmap is None else (
+            lambda: camera.roadmap_tours(problem, fr, roadmap(), targets, weights, problem.agents, step, seed, starts))
+        paths = camera.clear_tours(initial_paths(targets, weights, problem.agents, problem.horizon, step, rng, starts,
+                                                 blocked=camera.chord_blocker(fr)), fr, step, retour)
     else:
         paths = camera.following(problem, targets, moving, problem.agents, starts, rng)
     usable = np.flatnonzero(weights > 0)
@@ -116,10 +120,17 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     H = problem.history  # --flown: the poses flown before the fixed start (h, 7), or None
     tour_weights, obj = camera.goal(problem, fl, H)
 
+    shared = {}  # the roadmap round the structure, built when a start needs it
+
+    def roadmap():
+        if "roadmap" not in shared:
+            shared["roadmap"] = camera.camera_roadmap(fr, camera.room(problem, fr), ROOM_MARGIN * problem.step / fr.scale)
+        return shared["roadmap"]
+
     def prepare(seed):
         robots, z0 = [], []
         for a, (P0, R0) in enumerate(initial_poses(problem, fr, targets, views, tour_weights, starts, seed,
-                                                   camera.moving_weights(problem, fl))):
+                                                   camera.moving_weights(problem, fl), roadmap)):
             robots.append(DroneRobot(horizon=T, step=problem.step / fr.scale, turn=cam.turn, Rbar=R0,
                                      fixed_position=None if starts is None else starts[a],
                                      fixed_rotation=cam.start_rotation is not None, clearance=fr.clearance,

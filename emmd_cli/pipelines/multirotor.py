@@ -186,15 +186,17 @@ def motion_metrics(P: np.ndarray, V: np.ndarray, R: np.ndarray, yaw: np.ndarray,
 
 
 def _initial_fleet(problem: PlanProblem, fr: camera.CameraFrame, robots: list, targets, views, weights, starts,
-                   seed: int, moving=None) -> list[np.ndarray]:
+                   seed: int, moving=None, roadmap=None) -> list[np.ndarray]:
     """Initial variables of every agent: tours through spread targets shared out among the agents
     (:func:`emmd_cli.initial.initial_paths`), each agent looking as its nearest target does; in a moving world
     (``moving(t)``: the targets' weights at t seconds) :func:`camera.following`."""
     rng = np.random.default_rng(seed + 1)
     step = min(robots[0].step, robots[0].climb)
     if moving is None:
+        retour = None if roadmap is None else (
+            lambda: camera.roadmap_tours(problem, fr, roadmap(), targets, weights, len(robots), step, seed, starts))
         P0 = camera.clear_tours(initial_paths(targets, weights, len(robots), problem.horizon, step, rng, starts,
-                                              blocked=camera.chord_blocker(fr)), fr, step)
+                                              blocked=camera.chord_blocker(fr)), fr, step, retour)
     else:
         P0 = camera.following(problem, targets, moving, len(robots), starts, rng)
     usable = np.flatnonzero(weights > 0)
@@ -232,10 +234,18 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
     H = problem.history  # --flown: the poses flown before the fixed start (h, 7), or None
     tour_weights, obj = camera.goal(problem, fl, H)
 
+    shared = {}  # the roadmap round the structure, built when a start needs it
+
     def prepare(seed):
         robots = [_robot(problem, fr, None if starts is None else starts[a]) for a in range(A)]
+
+        def roadmap():
+            if "roadmap" not in shared:
+                shared["roadmap"] = camera.camera_roadmap(fr, camera.room(problem, fr), robots[0].room_margin)
+            return shared["roadmap"]
+
         z0 = _initial_fleet(problem, fr, robots, targets, views, tour_weights, starts, seed,
-                            camera.moving_weights(problem, fl))
+                            camera.moving_weights(problem, fl), roadmap)
         if A == 1:
             return restarts.Start(robots[0], lambda f: emmd_cost(robots[0], obj, T), z0[0])
         fleet = FleetRobot(robots, problem.camera.min_separation / fr.scale, margin=robots[0].accel / 4.0)

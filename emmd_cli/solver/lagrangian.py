@@ -6,9 +6,11 @@ Problem: minimize f(z) subject to h(z) = 0 and g(z) <= 0. The inner problem
     L(z) = f + lam.h + rho/2 |h|^2 + 1/(2 rho) sum(max(0, mu + rho g)^2 - mu^2)
 
 is minimized by :func:`emmd_cli.solver.ncg.minimize`, warm-started from the last iterate. Outer updates:
-lam += rho h, mu = max(0, mu + rho g), and rho *= gamma only when the violation did not shrink by the factor
-tau (not after an inner solve that took no step: then nothing could shrink it, and a growing rho only
-stiffens the next search), up to ``rho_max``.
+lam += rho h, mu = max(0, mu + rho g), and rho grows only when the violation did not shrink by the factor tau
+(not after an inner solve that took no step: then nothing could shrink it, and a growing rho only stiffens the
+next search), up to ``rho_max``: by gamma when it did not shrink by the factor STALL_DECREASE either, by
+sqrt(gamma) when it shrank by less than tau asks (a violation falling steadily but slowly does not drive rho
+to its cap in a few outer iterations, where NCG crawls).
 
 A **stall** is an infeasible iterate the augmented Lagrangian cannot move towards feasibility: an inner
 solve that takes no step, or STALL_PATIENCE accepted steps in a row smaller than STALL_STEP x max(1, |z|)
@@ -290,7 +292,7 @@ def run(problem: Problem, z0: np.ndarray, settings: SolverSettings | None = None
             continue
         no_step = 0
         if raise_rho:
-            rho = min(rho * opt.gamma, opt.rho_max)
+            rho = min(rho * (opt.gamma if viol > STALL_DECREASE * prev_viol else np.sqrt(opt.gamma)), opt.rho_max)
         prev_viol = viol
     if no_step:  # the outer iterations ran out while no inner solve could take a step
         reason = "no progress"

@@ -1,6 +1,7 @@
 """Tests of benchmarks/zoo_plane.py, the planar problems of the zoo: deterministic, every witness certified
 by the independent checker (also read back from its CSV), a witness pushed into a wall or past a bound
-fails it, and every spec is one the planner's spec model accepts."""
+fails it, the fleet's witnesses (A, T, 2) pass it agent by agent, and every spec is one the planner's spec
+model accepts."""
 
 import io
 import sys
@@ -14,6 +15,7 @@ from shapely.geometry import Point, Polygon
 from emmd_cli.spec import parse_spec
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+import independent_check  # noqa: E402
 import zoo_plane  # noqa: E402  (benchmarks/ is not a package)
 
 
@@ -28,6 +30,10 @@ def feasible(problems):
 
 def first(problems, dynamics, klass="walls"):
     return next(p for p in feasible(problems) if p.klass == f"plane-{klass}-{dynamics}")
+
+
+def fleet(problems):
+    return [p for p in problems if p.klass == "plane-fleet-kinematic"]
 
 
 def test_problems_are_deterministic(problems):
@@ -56,6 +62,26 @@ def test_every_class_and_dynamics_has_its_problems(problems):
     assert any(p.check["end"] is not None for p in problems) and any(p.check["end"] is None for p in problems)
 
 
+def test_the_fleet_class_has_its_problems(problems):
+    group = fleet(problems)
+    assert len(group) == len(zoo_plane.FLEET) == 6
+    assert [p.name for p in problems[-6:]] == [f"plane/fleet/kinematic/{i}" for i in range(6)]
+    assert {p.tags["scene"] for p in group} == {"walls", "zones"} and {p.tags["agents"] for p in group} == {2, 3}
+    assert {p.check["horizon"] for p in group} <= set(range(60, 201)) and {60, 200} <= {p.check["horizon"]
+                                                                                     for p in group}
+    assert sorted(p.check["extent"] for p in group) == pytest.approx(sorted(zoo_plane.SCALES))
+    for p in group:
+        A = p.tags["agents"]
+        assert p.robot == "point" and p.check["dynamics"] == "kinematic" and p.seeds == (0, 1, 2)
+        assert p.args[4:6] == ["--agents", str(A)] and p.check["agents"] == A
+        assert p.witness.shape == (A, p.check["horizon"], 2) and p.witness_columns == ("x", "y")
+        starts = np.asarray(p.check["start"])
+        assert starts.shape == (A, 2) and np.array_equal(p.witness[:, 0], starts)
+        assert min(np.linalg.norm(starts[a] - starts[b]) for a in range(A) for b in range(a)) > 0
+        if p.check["end"] is not None:
+            assert np.array_equal(p.witness[:, -1], np.asarray(p.check["end"]))
+
+
 def test_the_known_hard_case_is_in_the_zoo(problems):
     p = next(p for p in problems if p.tags.get("known_hard"))
     assert p.klass == "plane-walls-unicycle" and p.check["lo"] == [0.0, 0.0] and p.check["hi"] == [1.0, 1.0]
@@ -73,9 +99,54 @@ def test_every_witness_passes_the_checker_also_from_its_csv(problems):
         verdict = zoo_plane.check(p, p.witness_columns, p.witness)
         assert verdict["feasible"], (p.name, verdict["violations"][:3])
         assert verdict["min_room"] >= zoo_plane.ROOM * p.check["step"]
+        if p.witness.ndim == 3:
+            continue  # the fleet's: test_the_fleet_witnesses_pass_the_checker_also_from_their_csv
         rows = np.loadtxt(io.StringIO(p.witness_csv()), delimiter=",", skiprows=1)
         head = p.witness_csv().splitlines()[0].split(",")
         assert zoo_plane.check(p, head[1:], rows[:, 1:])["feasible"], p.name
+
+
+def test_the_fleet_witnesses_pass_the_checker_also_from_their_csv(problems, tmp_path):
+    for p in fleet(problems):
+        A, T = p.witness.shape[:2]
+        verdict = zoo_plane.check(p, p.witness_columns, p.witness, tol=1e-9)
+        assert verdict["feasible"], (p.name, verdict["violations"][:3])
+        assert all(u <= zoo_plane.SPEED * (1 + 1e-9) for u in verdict["usage"].values())
+        text = p.witness_csv()
+        assert text.splitlines()[0] == "agent,t,x,y" and len(text.splitlines()) == 1 + A * T
+        (tmp_path / "witness.csv").write_text(text)
+        names, states = independent_check.read_plan_csv(tmp_path / "witness.csv")  # as the zoo's runner reads
+        assert names == ["x", "y"] and states.shape == (A, T, 2)
+        assert zoo_plane.check(p, names, states)["feasible"], p.name
+
+
+def test_a_fleet_witness_pushed_into_a_wall_or_misshapen_fails(problems):
+    for p in fleet(problems):
+        A, T = p.witness.shape[:2]
+        a, k = A - 1, T // 2
+        W = p.witness.copy()
+        W[a, k] = Polygon(p.check["zones"][0]).representative_point().coords[0]
+        verdict = zoo_plane.check(p, p.witness_columns, W)
+        assert not verdict["feasible"], p.name
+        assert any(v["constraint"] == "keep_out[0]" and v["agent"] == a and v["step"] in (k - 1, k)
+                   for v in verdict["violations"]), p.name
+        assert all(v["agent"] == a for v in verdict["violations"])  # the other agents still pass
+        W = p.witness.copy()
+        W[0, 0] = p.witness[1, 0]  # agent 0 from agent 1's start
+        assert any(v["constraint"] == "start" and v["agent"] == 0
+                   for v in zoo_plane.check(p, p.witness_columns, W)["violations"])
+        for bad in (p.witness[0], p.witness[:-1], p.witness[:, :-1]):  # one agent, one too few, a step short
+            verdict = zoo_plane.check(p, p.witness_columns, bad)
+            assert not verdict["feasible"] and verdict["violations"][0]["constraint"] == "shape"
+
+
+def test_fleet_agents_have_no_separation_bound(problems):
+    p = next(p for p in fleet(problems) if p.check["end"] is None)
+    W = p.witness.copy()
+    W[1, 1:] = W[0, 1:]  # agent 1 jumps onto agent 0's path and shares it: only its first step is too long
+    constraints = {(v["constraint"], v["agent"], v["step"]) for v in zoo_plane.check(p, p.witness_columns,
+                                                                                     W)["violations"]}
+    assert constraints <= {("step", 1, 0)} | {(f"keep_out[{i}]", 1, 0) for i in range(len(p.check["zones"]))}
 
 
 @pytest.mark.parametrize("dynamics", zoo_plane.DYNAMICS)
@@ -111,7 +182,11 @@ def test_every_spec_parses_and_matches_its_check(problems):
     for p in problems:
         data = yaml.safe_load(p.files["spec.yaml"])
         spec = parse_spec(data)
-        assert spec.robot.start[:2] == p.check["start"]
+        if "agents" in p.check:  # a fleet: one start (and end) per agent
+            assert spec.robot.start == p.check["start"] and len(spec.robot.start) == p.check["agents"]
+            assert spec.robot.end == p.check["end"]
+        else:
+            assert spec.robot.start[:2] == p.check["start"]
         assert len(data.get("keep_out", [])) == len(p.check["zones"])
         assert p.args[:4] == ["--spec", "spec.yaml", "--horizon", str(p.check["horizon"])]
 
