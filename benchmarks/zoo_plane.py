@@ -12,10 +12,17 @@ and the unicycle, PER_PAIR problems each:
 - ``corridor``: two rooms joined by one or two corridors 2-6 step bounds wide, hot spots in both rooms;
 - ``zones``: random convex and non-convex keep-out prisms and a geofence polygon with a notch.
 
-A fifth class, ``fleet`` (``plane-fleet-kinematic``, listed last), is for the kinematic point only: 6 problems
-of 2 or 3 agents (``--agents``) in one plan, in walls and zones scenes (the builders above), one start per
-agent (``robot.start``: one row per agent, FLEET_APART of the extent apart), ends for two of them, horizons of
-60 to 200 steps per agent; its witness (A, T, 2) is one kinematic witness per agent from its own start.
+A fifth class, ``fleet`` (``plane-fleet-kinematic``, after the infeasible ones), is for the kinematic point
+only: 6 problems of 2 or 3 agents (``--agents``) in one plan, in walls and zones scenes (the builders above),
+one start per agent (``robot.start``: one row per agent, FLEET_APART of the extent apart), ends for two of
+them, horizons of 60 to 200 steps per agent; its witness (A, T, 2) is one kinematic witness per agent from its
+own start.
+
+A sixth class, ``sweep`` (``plane-sweep-kinematic``, after the fleet's), is for the kinematic point only: 12
+problems, two scenes each at the horizons SWEEP_HORIZONS (30 to 300 steps): the yard of the example
+``examples/obstacles_2d.yaml`` (copied as data: :data:`YARD`, its start [2, 2], max_step 1, dt 1) and a zones
+scene (the builder, a fixed seed, 30 wide, a step bound of extent / 40); each tagged ``T`` and ``crosses``
+(whether (T - 1) step bounds reach the lattice's geodesic distance from the start to its farthest node).
 
 Every problem is placed at a scale from millimetres to kilometres (boxes 0.05 to 5,000 wide), with a
 horizon of 30 to 300 steps, a step bound of extent/60 to extent/15, a start (always) and sometimes an end.
@@ -665,11 +672,13 @@ def _field(scene: Scene, v: Vehicle):
     return lattice, cut, arcs
 
 
-def _witness(scene: Scene, v: Vehicle, T: int, rng, with_end: bool, start: int | None = None, field=None):
+def _witness(scene: Scene, v: Vehicle, T: int, rng, with_end: bool, start: int | None = None, field=None,
+             origin=None):
     """(start, end or None, witness states) for the scene, or None when this draw does not give one: a random
     start on the lattice's largest piece (or the lattice node ``start``), goals at the hot spots and at 1-2
     random nodes, an end (``with_end``) within about half of what the horizon reaches; fewer goals when the
-    whole path does not fit. ``field``: :func:`_field`'s answer when already known."""
+    whole path does not fit. ``field``: :func:`_field`'s answer when already known; ``origin``: the spec's
+    start point (the path leaves from it to the node ``start``) instead of the start node's position."""
     field = _field(scene, v) if field is None else field
     if field is None:
         return None
@@ -694,7 +703,8 @@ def _witness(scene: Scene, v: Vehicle, T: int, rng, with_end: bool, start: int |
             nodes = [start] + chosen + ([] if end is None else [end])
             if len(nodes) < 2:
                 continue
-            P = _polyline(_paths(lattice, pred, sources, nodes), _rounded(lattice.points[start]),
+            first = _rounded(lattice.points[start]) if origin is None else np.asarray(origin, dtype=float)
+            P = _polyline(_paths(lattice, pred, sources, nodes), first,
                           None if end is None else _rounded(lattice.points[end]), cut, v)
             if P is None:
                 continue
@@ -1074,6 +1084,71 @@ def _fleet(i: int) -> ZooProblem:
     raise RuntimeError(f"no certified witness for plane/fleet/kinematic/{i} in {ATTEMPTS} draws")
 
 
+SWEEP_HORIZONS = (30, 60, 100, 150, 200, 300)  # steps: each sweep scene at every one of them
+SWEEP_SEED = 0       # the internal seed of the sweep's zones scene
+SWEEP_SCALE = 30.0   # ... its box's longest side
+SWEEP_STEPS = 40     # ... its step bound: the extent / SWEEP_STEPS
+
+# The yard of the example examples/obstacles_2d.yaml, copied here as data (the zoo reads no example file): a
+# 40 x 30 m box, a wall box, an L-shaped shed prism and a geofence with a notch; the utility uniform 0.2 plus
+# two gaussians (sigma 3, weight 1) behind the wall; the start [2, 2], max_step 1.0, dt 1.0.
+YARD = Scene(lo=(0.0, 0.0), hi=(40.0, 30.0),
+             zones=({"box": {"lo": [19.0, 4.0], "hi": [21.0, 26.0]}},  # a wall
+                    {"prism": {"polygon": [[26.0, 22.0], [36.0, 22.0], [36.0, 28.0], [34.0, 28.0], [34.0, 24.0],
+                                           [26.0, 24.0]]}}),  # an L-shaped shed
+             fence=((1.0, 1.0), (39.0, 1.0), (39.0, 29.0), (24.0, 29.0), (20.0, 27.5), (16.0, 29.0), (1.0, 29.0)),
+             hot=(((8.0, 15.0), 3.0), ((32.0, 15.0), 3.0)), passage=1.0,
+             shape="the yard of the example examples/obstacles_2d.yaml (a wall, an L-shaped shed, a notched fence)")
+YARD_START = (2.0, 2.0)
+YARD_ROBOT = Vehicle("kinematic", step=1.0, dt=1.0)
+
+
+def _sweep_scenes() -> list[tuple[str, Scene, Vehicle, np.ndarray | None]]:
+    """The sweep's two scenes (key, scene, kinematic vehicle, the spec's start or None): the yard (its start
+    YARD_START), and a zones-class scene (:func:`_zones`, seed SWEEP_SEED) at scale SWEEP_SCALE with a step
+    bound of its extent / SWEEP_STEPS (its start: the lattice node nearest the box's low corner)."""
+    scene = _placed(_zones(_rng("plane", "sweep", "zones", SWEEP_SEED)), SWEEP_SCALE, [0.0, 0.0], False,
+                    [False, False])
+    v = Vehicle("kinematic", step=_sig(scene.extent / SWEEP_STEPS, 6), dt=1.0)
+    return [("yard", YARD, YARD_ROBOT, np.array(YARD_START)), ("zones", scene, v, None)]
+
+
+def _sweep() -> list[ZooProblem]:
+    """The sweep class (``plane-sweep-kinematic``): each of :func:`_sweep_scenes` at every horizon of
+    SWEEP_HORIZONS, in that order (``plane/sweep/kinematic/<i>``); the witness the kinematic one from the
+    start (:func:`_witness`, the first certified draw); tagged ``T`` and ``crosses``: whether (T - 1) step
+    bounds reach the geodesic distance (the witness lattice's, Dijkstra) from the start to its farthest node."""
+    out = []
+    for key, scene, v, origin in _sweep_scenes():
+        field = _field(scene, v)
+        if field is None:
+            raise RuntimeError(f"no lattice for the sweep's {key} scene")
+        lattice = field[0]
+        pts = lattice.points[lattice.main]
+        aim = np.asarray(scene.lo) if origin is None else origin
+        node = int(lattice.main[np.argmin(np.linalg.norm(pts - aim, axis=1))])
+        start = _rounded(lattice.points[node]) if origin is None else origin
+        dist = dijkstra(lattice.graph, directed=False, indices=node)
+        farthest = float(np.max(dist[lattice.main])) + float(np.linalg.norm(lattice.points[node] - start))
+        for T in SWEEP_HORIZONS:
+            i = len(out)
+            name = f"plane/sweep/kinematic/{i}"
+            for attempt in range(ATTEMPTS):
+                got = _witness(scene, v, T, _rng("plane", "sweep", key, attempt), with_end=False, start=node,
+                               field=field, origin=origin)
+                if got is None:
+                    continue
+                tags = {"T": T, "crosses": bool((T - 1) * v.step >= farthest)}
+                problem = _problem(name, "plane-sweep-kinematic", scene, v, T, got[0], None, None, got[2],
+                                   tags=tags)
+                if _certified(problem):
+                    out.append(problem)
+                    break
+            else:
+                raise RuntimeError(f"no certified witness for {name} in {ATTEMPTS} draws")
+    return out
+
+
 INFEASIBLE = (  # (case, class, dynamics, reason: a word of the planner's error message)
     ("start-in-wall", "walls", "kinematic", "keep-out"),
     ("start-in-wall", "maze", "unicycle", "keep-out"),
@@ -1121,7 +1196,9 @@ def _infeasible(case: str, klass: str, dynamics: str, reason: str) -> ZooProblem
 
 
 def problems() -> list[ZooProblem]:
-    """Every plane problem: PER_PAIR feasible ones per (class, dynamics), the infeasible ones, then the
-    fleet's (last, so that the others keep their places; deterministic: the same list on every call)."""
+    """Every plane problem: PER_PAIR feasible ones per (class, dynamics), the infeasible ones, the fleet's,
+    then the sweep's (each class added after the others, so that they keep their places; deterministic: the
+    same list on every call)."""
     out = [_feasible(k, d, i) for k in CLASSES for d in DYNAMICS for i in range(PER_PAIR)]
-    return out + [_infeasible(*case) for case in INFEASIBLE] + [_fleet(i) for i in range(len(FLEET))]
+    out += [_infeasible(*case) for case in INFEASIBLE] + [_fleet(i) for i in range(len(FLEET))]
+    return out + _sweep()

@@ -33,6 +33,7 @@ from emmd_cli.geometry.proximity import MeshQuery, SampleQuery
 from emmd_cli.geometry.viewpoints import Viewpoints, viewpoints
 from emmd_cli.geometry.visibility import as_occluder
 from emmd_cli.initial import initial_paths, roadmap_paths
+from emmd_cli.robots.room import BARRIER_DEPTH, room_on_segments
 from emmd_cli.solver.verdict import Verdict, check_airspace, check_clearance, check_finite, judge
 
 CLEARANCE_SAMPLES = 20_000  # dense surface samples (at least) for the clearance k-d tree
@@ -390,6 +391,13 @@ def room(problem: PlanProblem, fr: CameraFrame):
     return None if problem.airspace is None else problem.airspace.internal_room(fr.centre, fr.scale)
 
 
+def crossings(problem: PlanProblem, fr: CameraFrame, margin: float):
+    """The zone barrier's count for a camera robot whose room margin is ``margin`` (internal units), or None
+    without zones (:meth:`emmd_cli.geometry.airspace.Airspace.internal_crossings`)."""
+    return None if problem.airspace is None else problem.airspace.internal_crossings(fr.centre, fr.scale,
+                                                                                     BARRIER_DEPTH * margin)
+
+
 def scores(problem: PlanProblem, fr: CameraFrame, P: np.ndarray, R: np.ndarray) -> dict:
     """Metrics of camera poses (positions P (T, 3) in domain units, rotations R (T, 3, 3); a fleet's (A, T, 3)
     and (A, T, 3, 3) in one time average) that every camera robot reports: MMD^2 against every requested
@@ -417,23 +425,25 @@ def seen_scores(problem: PlanProblem, P: np.ndarray, R: np.ndarray) -> tuple[dic
     return {**shares, "coverage": shares["seen_area_share"]}, (free if seen is None else seen)
 
 
-def clear_tours(paths: np.ndarray, fr: CameraFrame, step: float, retour=None) -> np.ndarray:
+def clear_tours(paths: np.ndarray, fr: CameraFrame, step: float, retour=None, zones=None) -> np.ndarray:
     """Initial camera paths (A, T, 3), internal units, with every stretch that passes too near the structure (a
     chord through it, which the tour could not avoid) detoured round it (:func:`emmd_cli.geometry.detour.around_surface`):
     a waypoint left inside a body is pushed towards the nearest face, which its neighbours on the far side may
-    not allow (the solver stalled there). Where a detour does not fit the path's steps, ``retour()`` (when
-    given) tours again on a roadmap round the structure (:func:`roadmap_tours`)."""
-    if fr.clearance is None:
-        return paths
-    out = np.stack([detour.around_surface(P, fr.surface, fr.clearance, step) for P in paths])
-    if retour is not None and any(_too_near(fr, P) for P in out):
+    not allow (the solver stalled there). Where a detour does not fit the path's steps, or a path enters a
+    zone (``zones``: the room in internal units, X -> (r, grad)), ``retour()`` (when given) tours again on a
+    roadmap round the structure and the zones (:func:`roadmap_tours`)."""
+    out = paths if fr.clearance is None else np.stack([detour.around_surface(P, fr.surface, fr.clearance, step)
+                                                       for P in paths])
+    if retour is not None and any(_blocked(fr, P, zones) for P in out):
         out = retour()
     return out
 
 
-def _too_near(fr: CameraFrame, P: np.ndarray) -> bool:
-    """Whether a waypoint or a segment's midpoint of P (T, 3) is nearer the structure than the clearance."""
-    return bool(np.any(fr.surface(clearance_points(P))[0] < fr.clearance))
+def _blocked(fr: CameraFrame, P: np.ndarray, zones) -> bool:
+    """Whether a waypoint or a segment's midpoint of P (T, 3) is nearer the structure than the clearance, or a
+    segment enters a zone (at its room points)."""
+    near = fr.clearance is not None and bool(np.any(fr.surface(clearance_points(P))[0] < fr.clearance))
+    return near or (zones is not None and bool(np.any(room_on_segments(zones, P)[0] < 0)))
 
 
 ROADMAP_SPACING = 0.5  # the camera roadmap's lattice spacing, in clearances (it grows to fit MAX_NODES)

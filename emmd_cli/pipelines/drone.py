@@ -86,7 +86,8 @@ def initial_poses(problem: PlanProblem, fr: camera.CameraFrame, targets: np.ndar
         retour = None if roadmap is None else (
             lambda: camera.roadmap_tours(problem, fr, roadmap(), targets, weights, problem.agents, step, seed, starts))
         paths = camera.clear_tours(initial_paths(targets, weights, problem.agents, problem.horizon, step, rng, starts,
-                                                 blocked=camera.chord_blocker(fr)), fr, step, retour)
+                                                 blocked=camera.chord_blocker(fr)), fr, step, retour,
+                                   camera.room(problem, fr))
     else:
         paths = camera.following(problem, targets, moving, problem.agents, starts, rng)
     usable = np.flatnonzero(weights > 0)
@@ -136,7 +137,8 @@ def solve(problem: PlanProblem, progress=None, log=None) -> Plan:
                                      fixed_rotation=cam.start_rotation is not None, clearance=fr.clearance,
                                      surface=fr.surface.copy(), smooth_p=problem.solver.smoothness,
                                      smooth_r=problem.solver.smoothness, room=camera.room(problem, fr),
-                                     room_margin=ROOM_MARGIN * problem.step / fr.scale))
+                                     room_margin=ROOM_MARGIN * problem.step / fr.scale,
+                                     crossings=camera.crossings(problem, fr, ROOM_MARGIN * problem.step / fr.scale)))
             z0.append(robots[-1].pack(P0, np.zeros_like(P0)))
         if A == 1:
             return restarts.Start(robots[0], lambda f: emmd_cost(robots[0], obj, T), z0[0])

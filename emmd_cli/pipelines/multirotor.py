@@ -130,15 +130,15 @@ def _robot(problem: PlanProblem, fr: camera.CameraFrame, start_p) -> MultirotorR
     keep = 1.0 - MOTION_MARGIN
     step, climb, accel = (keep * v for v in (g.max_speed * dt / s, g.max_climb_rate * dt / s, g.max_accel * dt * dt / s))
     lo, hi = g.pitch_range
+    margin = ROOM_MARGIN * float(np.hypot(step, climb)) + accel / 8.0
     return MultirotorRobot(horizon=problem.horizon, dt=dt, step=step, climb=climb, accel=accel,
                            yaw_step=keep * g.max_yaw_rate * dt, pitch_step=keep * g.max_pitch_rate * dt,
                            pitch_range=(lo, hi), start=start_p,
                            start_angles=None if g.start_angles is None else np.asarray(g.start_angles),
                            start_velocity=None if g.start_velocity is None else np.asarray(g.start_velocity) / s,
                            end_free=g.end_free, clearance=fr.clearance, surface=fr.surface.copy(),
-                           room=camera.room(problem, fr),
-                           room_margin=ROOM_MARGIN * float(np.hypot(step, climb)) + accel / 8.0,
-                           smoothness=problem.solver.smoothness)
+                           room=camera.room(problem, fr), room_margin=margin,
+                           crossings=camera.crossings(problem, fr, margin), smoothness=problem.solver.smoothness)
 
 
 def verdict_of(problem: PlanProblem, fr: camera.CameraFrame, robot: MultirotorRobot, z: np.ndarray):
@@ -196,7 +196,8 @@ def _initial_fleet(problem: PlanProblem, fr: camera.CameraFrame, robots: list, t
         retour = None if roadmap is None else (
             lambda: camera.roadmap_tours(problem, fr, roadmap(), targets, weights, len(robots), step, seed, starts))
         P0 = camera.clear_tours(initial_paths(targets, weights, len(robots), problem.horizon, step, rng, starts,
-                                              blocked=camera.chord_blocker(fr)), fr, step, retour)
+                                              blocked=camera.chord_blocker(fr)), fr, step, retour,
+                                camera.room(problem, fr))
     else:
         P0 = camera.following(problem, targets, moving, len(robots), starts, rng)
     usable = np.flatnonzero(weights > 0)

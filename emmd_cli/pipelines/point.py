@@ -32,7 +32,7 @@ from emmd_cli.solver.restoration import restore
 from emmd_cli.geometry.spline import curve_points, from_knots
 from emmd_cli.robots.double_integrator import DoubleIntegratorRobot, control_points, knots
 from emmd_cli.robots.point import PointRobot
-from emmd_cli.robots.room import ROOM_MARGIN
+from emmd_cli.robots.room import BARRIER_DEPTH, ROOM_MARGIN
 from emmd_cli.geometry.arcs import arcs
 from emmd_cli.robots.unicycle import UnicycleRobot
 from emmd_cli.trajectory import Trajectory
@@ -235,7 +235,6 @@ def setup(targets, weights, sigma: float, step: float, horizon: int, agents: int
     return PointSetup(robot=di, z0=C0.ravel(), centre=centre, scale=scale, internal_targets=W, roadmap=roadmap)
 
 
-BARRIER_DEPTH = 0.5   # a segment deeper than this many room margins in a zone counts for the zone barrier
 TOUR_CLEARANCE = 0.5  # the initial tour among zones keeps this many step bounds from them where it can (resampling
 TOUR_MARGINS = 2.0    # cuts its corners), and at least this many room margins (narrow passages)
 

@@ -66,6 +66,7 @@ class DroneRobot:
     segment_u: np.ndarray | None = None       # where on each segment clearance is taken (None: midpoints)
     room: object = None                       # keep-out zones and fence: internal X -> (r, grad), or None
     room_margin: float = 0.0                  # the room kept at 9 points of each segment (l / 16 keeps it clear)
+    crossings: object = None                  # paths (A, T, 3) -> segments deep in a zone (the zone barrier)
     smooth_p: float = 1e-3
     smooth_r: float = 1e-3
     projection_rounds: int = 3
@@ -184,6 +185,10 @@ class DroneRobot:
     # --- constraints -----------------------------------------------------------------------------
     def equality(self, z):
         return no_constraint(z)
+
+    def through_zones(self, z: np.ndarray) -> int:
+        """How many segments come deep into a zone (``crossings``; 0 without it)."""
+        return 0 if self.crossings is None else self.crossings(self.split(z)[0][None])
 
     def freeze(self, z: np.ndarray | None) -> None:
         """Linearize the clearance distance at ``z`` (None restores it): the final projection moves

@@ -95,6 +95,14 @@ class FleetRobot:
         for a, za in zip(self.agents, [None] * len(self.agents) if z is None else self.split(z)):
             a.freeze(za)
 
+    @property
+    def crossings(self):
+        """The agents' zone barrier (:meth:`through_zones`), or None."""
+        return getattr(self.agents[0], "crossings", None)
+
+    def through_zones(self, z) -> int:
+        return sum(a.through_zones(za) for a, za in zip(self.agents, self.split(z)))
+
     # the restoration swaps every agent's clearance surface, clearance and segment points at once
     @property
     def surface(self):

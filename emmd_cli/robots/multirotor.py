@@ -68,6 +68,7 @@ class MultirotorRobot:
     segment_u: np.ndarray | None = None
     room: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None  # internal X -> (r, grad)
     room_margin: float = 0.0
+    crossings: Callable[[np.ndarray], int] | None = None  # knot paths (A, T, 3) -> chords deep in a zone
     smoothness: float = 1e-3
     projection_rounds: int = 3
     _mask: np.ndarray = field(init=False, repr=False)
@@ -139,6 +140,10 @@ class MultirotorRobot:
         if not self.end_free:
             C[-2] = C[-1] = 0.5 * (C[-2] + C[-1])
         return self.pack(C, yaw, pitch)
+
+    def through_zones(self, z: np.ndarray) -> int:
+        """How many chords between knots come deep into a zone (``crossings``; 0 without it)."""
+        return 0 if self.crossings is None else self.crossings(self.knots(z)[0][None])
 
     def freeze(self, z: np.ndarray | None) -> None:
         """Linearize the clearance distance at ``z`` (None restores it), as the drone does."""

@@ -14,6 +14,7 @@ import numpy as np
 ROOM_POINTS = 9
 ROOM_U = np.linspace(0.0, 1.0, ROOM_POINTS)
 ROOM_MARGIN = 1.0 / 16 + 2e-3  # room kept at the points of a segment, in step bounds
+BARRIER_DEPTH = 0.5            # a segment deeper than this many room margins in a zone counts for the zone barrier
 
 
 def room_on_segments(room, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

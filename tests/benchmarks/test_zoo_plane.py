@@ -65,7 +65,7 @@ def test_every_class_and_dynamics_has_its_problems(problems):
 def test_the_fleet_class_has_its_problems(problems):
     group = fleet(problems)
     assert len(group) == len(zoo_plane.FLEET) == 6
-    assert [p.name for p in problems[-6:]] == [f"plane/fleet/kinematic/{i}" for i in range(6)]
+    assert [p.name for p in problems[-18:-12]] == [f"plane/fleet/kinematic/{i}" for i in range(6)]
     assert {p.tags["scene"] for p in group} == {"walls", "zones"} and {p.tags["agents"] for p in group} == {2, 3}
     assert {p.check["horizon"] for p in group} <= set(range(60, 201)) and {60, 200} <= {p.check["horizon"]
                                                                                      for p in group}
@@ -80,6 +80,63 @@ def test_the_fleet_class_has_its_problems(problems):
         assert min(np.linalg.norm(starts[a] - starts[b]) for a in range(A) for b in range(a)) > 0
         if p.check["end"] is not None:
             assert np.array_equal(p.witness[:, -1], np.asarray(p.check["end"]))
+
+
+def sweep(problems):
+    return [p for p in problems if p.klass == "plane-sweep-kinematic"]
+
+
+def test_the_sweep_class_has_its_problems_last(problems):
+    group = sweep(problems)
+    assert len(group) == 12 and [p.name for p in problems[-12:]] == [p.name for p in group]
+    assert [p.name for p in group] == [f"plane/sweep/kinematic/{i}" for i in range(12)]
+    assert [p.check["horizon"] for p in group] == [30, 60, 100, 150, 200, 300] * 2
+    for p in group:
+        T = p.check["horizon"]
+        assert p.robot == "point" and p.check["dynamics"] == "kinematic" and p.seeds == (0,)
+        assert p.expect == "feasible" and p.check["end"] is None and p.witness.shape == (T, 2)
+        assert p.args == ["--spec", "spec.yaml", "--horizon", str(T)]
+        assert set(p.tags) == {"T", "crosses"} and p.tags["T"] == T and isinstance(p.tags["crosses"], bool)
+        assert np.array_equal(p.witness[0], np.asarray(p.check["start"]))
+    yard, zones = group[:6], group[6:]
+    for scene in (yard, zones):  # one scene at six horizons: the same spec but for the title
+        assert len({p.files["spec.yaml"].split("\n", 1)[1] for p in scene}) == 1
+        assert len({repr(dict(p.check, horizon=0)) for p in scene}) == 1
+        crosses = [p.tags["crosses"] for p in scene]
+        assert crosses == sorted(crosses) and crosses[0] is False and crosses[-1] is True  # monotone in T
+    data = yaml.safe_load(yard[0].files["spec.yaml"])  # examples/obstacles_2d.yaml, copied as data
+    assert "examples/obstacles_2d.yaml" in yard[0].files["spec.yaml"].splitlines()[0]
+    assert data["domain"] == {"box": {"lo": [0, 0], "hi": [40, 30]}}
+    assert data["utility"] == [{"type": "uniform", "weight": 0.2},
+                               {"type": "gaussian", "center": [8, 15], "sigma": 3, "weight": 1},
+                               {"type": "gaussian", "center": [32, 15], "sigma": 3, "weight": 1}]
+    assert data["keep_out"] == [{"box": {"lo": [19, 4], "hi": [21, 26]}},
+                                {"prism": {"polygon": [[26, 22], [36, 22], [36, 28], [34, 28], [34, 24], [26, 24]]}}]
+    assert data["geofence"] == {"polygon": [[1, 1], [39, 1], [39, 29], [24, 29], [20, 27.5], [16, 29], [1, 29]]}
+    assert data["robot"] == {"start": [2, 2], "max_step": 1.0, "dt": 1.0}
+    assert zones[0].check["extent"] == pytest.approx(30.0) and zones[0].check["fence"] is not None
+    assert zones[0].check["step"] == pytest.approx(30.0 / 40)
+
+
+def test_the_sweep_witnesses_pass_the_checker_and_cross_when_tagged(problems):
+    for p in sweep(problems):
+        verdict = zoo_plane.check(p, p.witness_columns, p.witness, tol=1e-9)
+        assert verdict["feasible"], (p.name, verdict["violations"][:3])
+        assert verdict["min_room"] >= zoo_plane.ROOM * p.check["step"]
+        assert all(u <= zoo_plane.SPEED * (1 + 1e-9) for u in verdict["usage"].values())
+        rows = np.loadtxt(io.StringIO(p.witness_csv()), delimiter=",", skiprows=1)
+        assert zoo_plane.check(p, ["x", "y"], rows[:, 1:])["feasible"], p.name
+    scenes = zoo_plane._sweep_scenes()
+    for j, (key, scene, v, origin) in enumerate(scenes):  # crosses: the lattice's geodesic to its farthest node
+        lattice = zoo_plane._field(scene, v)[0]
+        start = np.asarray(sweep(problems)[6 * j].check["start"])
+        node = lattice.main[np.argmin(np.linalg.norm(lattice.points[lattice.main] - start, axis=1))]
+        dist = zoo_plane.dijkstra(lattice.graph, directed=False, indices=node)[lattice.main]
+        far = float(dist.max())
+        assert far >= np.linalg.norm(lattice.points[lattice.main] - lattice.points[node], axis=1).max() - 1e-9
+        for p in sweep(problems)[6 * j:6 * j + 6]:
+            reach = (p.check["horizon"] - 1) * p.check["step"]
+            assert p.tags["crosses"] == (reach >= far + np.linalg.norm(lattice.points[node] - start)), p.name
 
 
 def test_the_known_hard_case_is_in_the_zoo(problems):
