@@ -157,9 +157,9 @@ def initial_paths(points, weights, agents: int, horizon: int, step: float, rng,
         first = int(np.argmin(np.sum((P - start[0]) ** 2, axis=1))) if start is not None else 0
         tour = P[open_tour(P, first, blocked)]
         length = polyline.length(tour)
-        if length <= agents * budget or k <= 2:
+        if length <= agents * budget or k <= max(2, agents):
             break
-        k = max(2, int(k * (agents * budget / length) ** 2 * 0.9))
+        k = max(2, agents, int(k * (agents * budget / length) ** 2 * 0.9))  # a point for every agent at least
     pieces = np.array_split(np.arange(len(tour)), agents)
     paths = []
     for a, piece in enumerate(pieces):
@@ -226,9 +226,9 @@ def roadmap_paths(points, weights, agents: int, horizon: int, budget: float, rng
                 rows.append(where[first_end + a])
             legs.append(rows)
         length = max((sum(dist[i][sources[j]] for i, j in zip(r[:-1], r[1:])) for r in legs), default=0.0)
-        if length <= budget or k <= 1:
+        if length <= budget or k <= agents:
             break
-        k = max(1, int(k * (budget / length) ** 2 * 0.9))
+        k = max(agents, int(k * (budget / length) ** 2 * 0.9))  # a stop for every agent at least
     paths = []
     for a, rows in enumerate(legs):
         if not rows:
