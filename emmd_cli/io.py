@@ -23,7 +23,7 @@ import numpy as np
 from emmd_cli import signals
 from emmd_cli.errors import InputError
 from emmd_cli.text import (csv_lines, decode_text, header_names, input_file, read_bytes, read_text, source_name,
-                           strict_json)
+                           strict_json, was_read)
 from emmd_cli.pipelines.sorties import Sortie, sortie_trajectory, vehicle_speeds
 from emmd_cli.trajectory import AXES, QUATERNION, Trajectory, axes, columns, kind_of, kind_of_width
 
@@ -104,6 +104,9 @@ def atomic_write(path: str, write) -> None:
     """Call ``write(file_object)`` on a temporary file beside ``path``, then rename it into place (inside
     :func:`all_or_nothing`: when the block ends without an error)."""
     p = Path(path)
+    if was_read(path):  # the last line of defence: an input the command's early checks did not list
+        raise InputError(f"output {path} is also an input: writing it would replace the input; choose another "
+                         "output")
     try:
         tmp, fd = _temporary_beside(p)
     except OSError as err:
@@ -292,13 +295,28 @@ def _real(arr, path: str, key: str) -> np.ndarray:
     return np.asarray(arr, dtype=float)
 
 
+FOREIGN = {  # suffixes of files a user may hand a trajectory reader by mistake: what they hold
+    ".las": "a LAS point cloud", ".laz": "a LAZ point cloud", ".e57": "an E57 scan", ".pcd": "a PCD point cloud",
+    ".kml": "a KML file", ".kmz": "a KMZ (zipped KML) file", ".geojson": "a GeoJSON file", ".tif": "a GeoTIFF",
+    ".tiff": "a GeoTIFF", ".stl": "a mesh", ".obj": "a mesh", ".ply": "a mesh or point cloud", ".glb": "a 3-D scene",
+    ".gltf": "a 3-D scene", ".off": "a mesh", ".plan": "a QGroundControl mission", ".waypoints": "a MAVLink mission",
+    ".ulg": "a PX4 flight log", ".tlog": "a MAVLink telemetry log", ".bag": "a ROS 1 bag", ".mcap": "a ROS 2 bag file",
+    ".db3": "a ROS 2 bag file", ".png": "an image", ".jpg": "an image", ".jpeg": "an image", ".pdf": "a PDF",
+    ".html": "a web page", ".zip": "a zip archive", ".yaml": "a YAML file", ".yml": "a YAML file",
+    ".json": "a JSON file", ".npy": "a NumPy array (samples?)"}
+
+
 def read_trajectory(path: str) -> tuple[Trajectory, float | None]:
     """The trajectory in a CSV or NPZ file written by ``emmd plan`` (``-``: standard input, either
     format, told apart by the zip signature), and the stored bandwidth (NPZ only). Quaternions are
-    normalized."""
+    normalized. A file whose suffix names another format (:data:`FOREIGN`) is refused by that name."""
     p = Path(path)
     if path != "-":
         input_file(path, "trajectory file")
+        if p.suffix.lower() in FOREIGN:
+            raise InputError(f"{path} is {FOREIGN[p.suffix.lower()]}, not a trajectory: give the CSV or NPZ that "
+                             "emmd plan writes (--flown, evaluate and render also read .plan and .waypoints "
+                             "missions, PX4 .ulg logs and ROS 2 bag folders)")
     bw = None
     data = read_bytes(path) if path == "-" else None
     if (data is not None and data.startswith(NPZ_MAGIC)) or (data is None and p.suffix.lower() == ".npz"):

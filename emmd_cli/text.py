@@ -9,7 +9,8 @@ a socket, a regular file or a terminal (any other device is refused) and is read
 ``MAX_INPUT_BYTES``. Readers that open a file by name (NumPy, trimesh, the mesh cache's hash) call
 :func:`input_file` first; the rest read through :func:`read_bytes`. CSV text is also bounded in
 lines (``MAX_CSV_ROWS``) and values (``MAX_CSV_VALUES``), counted before it is split
-(:func:`csv_lines`).
+(:func:`csv_lines`). Every file read is remembered by device and inode (:func:`was_read`), so no output can
+replace an input of the same command, whatever path, symlink or hard link names it.
 """
 
 from __future__ import annotations
@@ -26,6 +27,21 @@ MAX_INPUT_BYTES = 2 << 30        # 2 GiB: the largest input file or standard inp
 MAX_CSV_ROWS = 10_000_000        # lines of a CSV file (header, comments and blank lines included)
 MAX_CSV_VALUES = 100_000_000     # comma-separated values of a CSV file: 800 MB as float64
 _CHUNK = 1 << 24                 # bytes per read of a bounded read
+_read: set[tuple[int, int]] = set()  # (device, inode) of every file read since forget_reads()
+
+
+def forget_reads() -> None:
+    """Start a command: no file read yet."""
+    _read.clear()
+
+
+def was_read(path: str) -> bool:
+    """Whether ``path`` is (a link to) a file this command has read."""
+    try:
+        st = os.stat(path)
+    except (OSError, ValueError):  # missing: an output not written yet
+        return False
+    return (st.st_dev, st.st_ino) in _read
 
 
 def source_name(path: str) -> str:
@@ -77,7 +93,9 @@ def input_file(path: str, what: str = "file") -> int:
         raise InputError(f"{what} not found: {path}") from None
     except OSError as err:
         raise InputError(f"cannot read {path}: {err.strerror or err}") from None
-    return _check_file(st, str(path), MAX_INPUT_BYTES, "an input file")
+    size = _check_file(st, str(path), MAX_INPUT_BYTES, "an input file")
+    _read.add((st.st_dev, st.st_ino))
+    return size
 
 
 def _check_stdin(limit: int, kind: str) -> None:
@@ -120,7 +138,9 @@ def read_bytes(path: str, limit: int | None = None, kind: str = "an input file")
         # non-blocking: opening a FIFO does not wait for a writer (it is refused below)
         fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
         with os.fdopen(fd, "rb") as fh:
-            _check_file(os.fstat(fd), source, limit, kind)
+            st = os.fstat(fd)
+            _check_file(st, source, limit, kind)
+            _read.add((st.st_dev, st.st_ino))
             return _read_at_most(fh, source, limit, kind)
     except FileNotFoundError:
         raise InputError(f"file not found: {path}") from None
@@ -135,7 +155,8 @@ def decode_text(data: bytes, path: str) -> str:
     try:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError as err:
-        raise InputError(f"cannot read {source_name(path)}: {err}") from None
+        raise InputError(f"cannot read {source_name(path)}: not UTF-8 text (byte {err.start} is {data[err.start]:#04x}; "
+                         "a binary file?)") from None
 
 
 def read_text(path: str, limit: int | None = None, kind: str = "an input file") -> str:

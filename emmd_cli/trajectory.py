@@ -30,6 +30,8 @@ JOINTS = tuple(f"q{i}" for i in range(1, 8))
 WIDTHS = {"point": tuple(range(2, MAX_DIM + 1)), "drone": (7,), "multirotor": (7,), "panda": (14,)}  # state columns per kind
 KINDS = tuple(WIDTHS)
 
+MAX_COORDINATE = 1e100  # the largest state value read: squared distances of such values stay finite
+
 
 def axes(d: int) -> tuple[str, ...]:
     """Coordinate names of d-dimensional positions: x,y[,z], or x1..xd beyond three."""
@@ -85,6 +87,11 @@ class Trajectory:
         if self.states.ndim != 3 or self.states.shape[-1] not in widths:
             raise InputError(f"a {self.kind} trajectory needs states of shape (agents, steps, "
                              f"{' or '.join(map(str, widths))}), got {self.states.shape}")
+        with np.errstate(invalid="ignore"):
+            big = np.abs(self.states) > MAX_COORDINATE  # NaN is not (the readers name it)
+        if np.any(big):
+            raise InputError(f"the trajectory's values reach {float(np.max(np.abs(self.states[big]))):.3g}, beyond "
+                             f"+-{MAX_COORDINATE:g}: distances between its states would overflow")
 
     @property
     def columns(self) -> tuple[str, ...]:

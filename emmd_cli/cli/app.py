@@ -94,6 +94,9 @@ def _guard(fn, debug: bool = False):
     """Run a command body: InputError or a missing optional extra -> message + exit 2; anything
     unexpected -> exit 1 (``--debug`` or EMMD_DEBUG=1: with its traceback)."""
     debug = debug or bool(os.environ.get("EMMD_DEBUG"))
+    from emmd_cli.text import forget_reads
+
+    forget_reads()
     try:
         with warnings.catch_warnings():
             if not debug:  # NumPy's overflow and cast warnings are not messages; --debug shows them
@@ -177,54 +180,6 @@ def _stall_note(metrics: dict) -> str | None:
 
 
 DEBUG_HELP = "On an error, print the traceback too."
-
-
-def _bandwidth(value: Optional[str]):
-    if value is None or value in ("auto", "moments"):
-        return value
-    try:
-        bw = float(value)
-    except ValueError:
-        raise InputError(f"--bandwidth must be a positive length, 'auto' or 'moments', got {value!r}") from None
-    if not (bw > 0 and bw != float("inf")):
-        raise InputError(f"--bandwidth must be a positive length, 'auto' or 'moments', got {value!r}")
-    return bw
-
-
-def _pair(name: str, value: Optional[str]):
-    """Two comma-separated numbers ``A,B`` as floats, or None."""
-    if value is None:
-        return None
-    try:
-        a, b = (float(v) for v in value.split(","))
-    except ValueError:
-        raise InputError(f"--{name} takes two numbers MIN,MAX, got {value!r}") from None
-    return a, b
-
-
-def _numbers(name: str, value: Optional[str]):
-    """Comma-separated numbers as a tuple of floats, or None."""
-    if value is None:
-        return None
-    try:
-        return tuple(float(v) for v in value.split(","))
-    except ValueError:
-        raise InputError(f"--{name} takes comma-separated numbers, got {value!r}") from None
-
-
-def _georef(origin: Optional[str], crs: Optional[str]):
-    """The frame of --origin LAT,LON,ALT or --crs EPSG:CODE (not both), or None."""
-    if origin is not None and crs is not None:
-        raise InputError("give --origin or --crs, not both")
-    if origin is not None:
-        from emmd_cli.exchange.georef import parse_origin
-
-        return parse_origin(origin)
-    if crs is not None:
-        from emmd_cli.exchange.georef import Projected
-
-        return Projected(crs)
-    return None
 
 
 _ORIGIN_HELP = ("The plan's frame as a local tangent plane: x east, y north, z up, metres, origin at LAT,LON "
@@ -319,13 +274,14 @@ def plan(
     debug: bool = typer.Option(False, "--debug", help=DEBUG_HELP),
 ):
     """Plan an ergodic coverage trajectory and write it as CSV or NPZ."""
+    values = dict(locals())  # the options by parameter name, as emmd batch passes a job's
 
     def body():
+        from emmd_cli.cli.options import plan_request
         from pathlib import Path
 
         from emmd_cli.drawing import RENDER_SUFFIXES
         from emmd_cli.io import check_not_input, check_output
-        from emmd_cli.planner import PlanRequest
 
         out = output if output is not None else (None if json_out else "-")
         if out == "-" and json_out:
@@ -334,18 +290,8 @@ def plan(
             raise InputError(f"--format {fmt.value} does not match the output {out}: --format is for -o -")
         check_output(out)
         check_output(preview, RENDER_SUFFIXES, "preview")
-        check_not_input([out, preview], _inputs(spec, input))
-        req = PlanRequest(input=input, spec=spec, horizon=horizon, samples=samples, bandwidth=_bandwidth(bandwidth),
-                          standoff=standoff, max_step=max_step, agents=agents, seed=seed, max_iter=max_iter,
-                          robot=robot.value, kernel=kernel.value, max_turn=max_turn, clearance=clearance,
-                          flip_normals=flip_normals or None, restarts=restarts, workers=workers, compress=compress,
-                          cache=cache, time_limit=time_limit, sigma_roll=sigma_roll, dt=dt,
-                          dynamics=None if dynamics is None else dynamics.value, max_speed=max_speed,
-                          max_accel=max_accel, max_turn_rate=max_turn_rate, min_turn_radius=min_turn_radius,
-                          reverse=reverse, max_climb_rate=max_climb_rate, max_yaw_rate=max_yaw_rate,
-                          max_pitch_rate=max_pitch_rate, gimbal_pitch=_pair("gimbal-pitch", gimbal_pitch),
-                          max_flight_time=max_flight_time, home=_numbers("home", home), flown=flown,
-                          flown_frame=_georef(origin, crs), min_separation=min_separation)
+        check_not_input([out, preview], _inputs(spec, input, flown))
+        req = plan_request(values)
         if max_flight_time is not None and out in (None, "-"):
             raise InputError("--max-flight-time writes one file per sortie beside -o: give -o OUT.csv or OUT.npz")
         _plan(req, out, fmt.value if fmt is not None else None, preview, json_out, quiet, verbose)
@@ -452,6 +398,7 @@ def evaluate(
     """Score a trajectory: mmd2, emmd, coverage, length, max_step."""
 
     def body():
+        from emmd_cli.cli.options import georef_option
         from emmd_cli.cli.evaluate import evaluate_trajectory
 
         if samples_file is not None and input is not None:
@@ -465,7 +412,7 @@ def evaluate(
                 raise InputError(f"--{name} must be positive, got {val}")
         m = evaluate_trajectory(trajectory, input=input, samples_file=samples_file, spec=spec, count=count,
                                 standoff=standoff, bandwidth=bandwidth, radius=radius, seed=seed, occlusion=occlusion,
-                                georef=_georef(origin, crs))
+                                georef=georef_option(origin, crs))
         if json_out:
             print(strict_json(m, sort_keys=True))
         else:
@@ -496,6 +443,7 @@ def compare(
     """Run the baselines and E-MMD on the same task and score them with the same metrics."""
 
     def body():
+        from emmd_cli.cli.options import bandwidth_option
         from emmd_cli.cli.compare import compare as run_compare
         from emmd_cli.io import check_not_input, check_output
         from emmd_cli.planner import PlanRequest
@@ -508,7 +456,7 @@ def compare(
         names = [m.strip() for m in chosen.split(",") if m.strip()]
         if not names:
             raise InputError("--methods needs at least one method")
-        req = PlanRequest(input=input, spec=spec, horizon=horizon, samples=samples, bandwidth=_bandwidth(bandwidth),
+        req = PlanRequest(input=input, spec=spec, horizon=horizon, samples=samples, bandwidth=bandwidth_option(bandwidth),
                           standoff=standoff, max_step=max_step, seed=seed, robot=robot.value)
         note = (lambda name: _err(f"running {name} ...")) if not quiet else None
         result = run_compare(req, names, note)
@@ -536,13 +484,14 @@ def export(
     """Write a plan as a mission an autopilot, a GIS or ROS reads (georeferenced with --origin or --crs)."""
 
     def body():
+        from emmd_cli.cli.options import georef_option
         from emmd_cli.exchange.export import export as export_plan
         from emmd_cli.io import check_not_input
 
         if output == "-":
             raise InputError("-o -: export writes files, not stdout")
         check_not_input([output], [plan_file])
-        written = export_plan(plan_file, output, fmt, _georef(origin, crs), units, altitude_mode, split)
+        written = export_plan(plan_file, output, fmt, georef_option(origin, crs), units, altitude_mode, split)
         if not quiet:
             _err(f"wrote {', '.join(written)}")
 
@@ -570,8 +519,9 @@ def replan(
     """Receding-horizon replanning: windows planned again as states are executed (point robot, drone, multirotor, Panda)."""
 
     def body():
+        from emmd_cli.cli.options import bandwidth_option
         from emmd_cli.cli.replan import serve, simulate
-        from emmd_cli.io import check_output, trajectory_csv, atomic_write
+        from emmd_cli.io import all_or_nothing, atomic_write, check_not_input, check_output, trajectory_csv
         from emmd_cli.pipelines.replan import Replanner
         from emmd_cli.pipelines.replan_camera import DroneReplanner, MultirotorReplanner
         from emmd_cli.pipelines.replan_panda import PandaReplanner
@@ -587,21 +537,24 @@ def replan(
         if simulate_steps is not None and output is None:
             raise InputError("--simulate writes the executed trajectory: give -o OUT.csv")
         check_output(output)
+        check_not_input([output], _inputs(spec, input))
         req = PlanRequest(input=input, spec=spec, robot=robot, horizon=window + 1, samples=samples,
-                          bandwidth=_bandwidth(bandwidth), max_step=max_step, seed=seed, compress=False)
+                          bandwidth=bandwidth_option(bandwidth), max_step=max_step, seed=seed, compress=False)
         planner = loops[robot](build_problem(req), window, iterations)
         if serve_mode:
             serve(planner)
             return
         traj, reports = simulate(planner, simulate_steps, execute)
         text = trajectory_csv(traj)
-        atomic_write(output, lambda fh: fh.write(text.encode()))
-        if json_out:
-            times = sorted(r["solve_ms"] for r in reports)
-            sys.stdout.write(json.dumps({"windows": len(reports), "steps": simulate_steps,
-                                         "mmd2": reports[-1]["mmd2"], "all_feasible": all(r["feasible"] for r in reports),
-                                         "median_solve_ms": times[len(times) // 2],
-                                         "revealed": [{"term": j, "step": k} for j, k in planner.revealed]}) + "\n")
+        with all_or_nothing():  # the trajectory lands only when the summary reached stdout too
+            atomic_write(output, lambda fh: fh.write(text.encode()))
+            if json_out:
+                times = sorted(r["solve_ms"] for r in reports)
+                sys.stdout.write(json.dumps({"windows": len(reports), "steps": simulate_steps, "mmd2": reports[-1]["mmd2"],
+                                             "all_feasible": all(r["feasible"] for r in reports),
+                                             "median_solve_ms": times[len(times) // 2],
+                                             "revealed": [{"term": j, "step": k} for j, k in planner.revealed]}) + "\n")
+                sys.stdout.flush()
 
     _guard(body, debug)
 
@@ -624,6 +577,7 @@ def render(
     """
 
     def body():
+        from emmd_cli.cli.options import georef_option
         from emmd_cli.io import check_not_input, check_output
         from emmd_cli.drawing.render import RENDER_SUFFIXES, render_file
         from emmd_cli.drawing.scene import load_scene
@@ -632,7 +586,7 @@ def render(
             raise InputError("-o -: render writes a file (.png, .html, .glb, ...), not stdout")
         check_output(output, RENDER_SUFFIXES, "output")
         check_not_input([output], _inputs(spec, trajectory, input))
-        scene = load_scene(trajectory, input, spec, title, _georef(origin, crs))
+        scene = load_scene(trajectory, input, spec, title, georef_option(origin, crs))
         if not quiet:
             for note in scene.notes:
                 _err(note)

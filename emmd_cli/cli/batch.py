@@ -34,7 +34,7 @@ from emmd_cli import signals
 from emmd_cli.errors import InputError
 from emmd_cli.io import atomic_write, plan_npz, read_trajectory
 from emmd_cli.cli.jobs import Job
-from emmd_cli.pipelines.types import PlanRequest
+from emmd_cli.cli.options import plan_request
 from emmd_cli.planner import build_problem, solve
 from emmd_cli.text import strict_json
 
@@ -91,17 +91,8 @@ def run_job(payload: dict, threads: int | None = None) -> Outcome:
 
 
 def request(options: dict):
-    """``emmd plan``'s keyword arguments (by parameter name) -> a PlanRequest."""
-    o = dict(options)
-    bandwidth = o.pop("bandwidth", None)
-    if bandwidth not in (None, "auto"):
-        try:
-            bandwidth = float(bandwidth)
-        except ValueError:
-            raise InputError(f"bandwidth must be a positive length or 'auto', got {bandwidth!r}") from None
-    if "flip_normals" in o:
-        o["flip_normals"] = o["flip_normals"] or None
-    return PlanRequest(bandwidth=bandwidth, **o)
+    """``emmd plan``'s keyword arguments (by parameter name) -> a PlanRequest, converted as plan converts them."""
+    return plan_request(options)
 
 
 # --- where the jobs run ---------------------------------------------------------------------------

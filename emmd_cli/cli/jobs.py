@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import difflib
 import itertools
+import math
 import re
 from dataclasses import dataclass, field
 from enum import Enum
@@ -26,6 +27,7 @@ from pathlib import Path
 
 import yaml
 
+from emmd_cli.cli.options import plan_request
 from emmd_cli.domains.load import resolve_input
 from emmd_cli.errors import InputError
 from emmd_cli.spec import load_yaml, resolve_spec
@@ -33,6 +35,7 @@ from emmd_cli.text import input_file
 
 NOT_PER_JOB = {"output", "json_out", "preview", "quiet", "verbose", "debug"}
 TOP_KEYS = {"jobs", "defaults", "sweep"}
+MAX_JOBS = 100_000  # jobs one batch runs (its records and summary hold one row each)
 
 
 @dataclass(frozen=True)
@@ -66,7 +69,10 @@ def _argv(key: str, value, param) -> list[str]:
             return [f"--{key}"]
         off = [o for o in getattr(param, "secondary_opts", []) if o.startswith("--")]
         return off[:1]
-    if isinstance(value, bool) or isinstance(value, (list, dict)) or value is None:
+    if isinstance(value, list) and value and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                                 for v in value):
+        value = ",".join(repr(v) for v in value)  # --home X,Y,Z and --gimbal-pitch MIN,MAX as lists
+    elif isinstance(value, bool) or isinstance(value, (list, dict)) or value is None:
         value = repr(value)  # no option of plan takes these: the parser names the bad value
     return [f"--{key}", str(value)]
 
@@ -114,6 +120,10 @@ def _sweep_value(key: str, value, i: int, command, table: dict, base: Path) -> d
     where = f"sweep.{key}[{i}]"
     options = _options({key: value}, command, table, where, base)
     _check_files(options, where)
+    try:
+        plan_request(options)
+    except InputError as err:
+        raise InputError(f"{where}: {err}") from None
     return options
 
 
@@ -143,6 +153,9 @@ def load_jobs(text: str, command, base: Path) -> list[Job]:
     jobs = doc["jobs"]
     if not isinstance(jobs, list) or not jobs:
         raise InputError("jobs: expected a non-empty list of mappings")
+    count = len(jobs) * math.prod(len(values) for values in sweeps)
+    if count > MAX_JOBS:
+        raise InputError(f"JOBS.yaml expands to {count} jobs, more than the {MAX_JOBS} one batch runs: split it")
     out = []
     for i, entry in enumerate(jobs):
         where = f"jobs[{i}]"
@@ -151,6 +164,10 @@ def load_jobs(text: str, command, base: Path) -> list[Job]:
         if "input" not in merged and "spec" not in merged:
             raise InputError(f"{where}: needs 'input' (or a 'spec' that names the domain)")
         _check_files(merged, where)
+        try:  # converted as emmd plan converts its options (lists of numbers, frames, lengths and rates)
+            plan_request(merged)
+        except InputError as err:
+            raise InputError(f"{where}: {err}") from None
         stem = entry.get("name") or Path(str(merged.get("input") or merged.get("spec"))).stem
         for combo in itertools.product(*sweeps) if sweeps else [()]:
             options = dict(merged)

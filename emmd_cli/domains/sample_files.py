@@ -143,9 +143,10 @@ def _load_numpy(path: str):
 
 def _as_float(arr, path: str) -> np.ndarray:
     kind = np.asarray(arr).dtype.kind
-    if kind in "bc":
-        raise InputError(f"{path}: the array holds {'booleans' if kind == 'b' else 'complex numbers'}, "
-                         "not real coordinates")
+    if kind not in "fiu":  # booleans, complex numbers, dates, durations, strings, objects
+        what = {"b": "booleans", "c": "complex numbers", "M": "dates", "m": "durations"}.get(
+            kind, f"{np.asarray(arr).dtype} values")
+        raise InputError(f"{path}: the array holds {what}, not real coordinates")
     try:
         return np.asarray(arr, dtype=float)
     except (TypeError, ValueError):

@@ -168,7 +168,9 @@ def kmz_bytes(mission: Mission, georef, altitude_mode: str = "relative", takeoff
     waypoints), a stop at the point (no corner cutting) on straight legs, and for a camera mission (pitch
     not None) a gimbal turn to its pitch (degrees, positive up) and a photo on arrival.
 
-    Speeds: ``waypointSpeed`` is the mission's speed into the waypoint, and the global speeds its largest,
+    Speeds: ``waypointSpeed`` is the speed of the leg *out of* the waypoint, to the next one (DJI's WPML
+    reference: "the speed from the current waypoint to the next"; the last waypoint repeats its leg in), the
+    mission's 3-D leg speed, as the aircraft flies the straight leg; the global speeds are its largest,
     each *clamped to DJI's 1..15 m/s* (a slower or faster plan flies at the bound). ``takeoff_height``:
     the take-off security height (metres above the start; default the larger of 1.5 m and the first
     waypoint's height above the start), clamped to DJI's 1.2..1500 m. The mission declares an M30-class
@@ -178,7 +180,8 @@ def kmz_bytes(mission: Mission, georef, altitude_mode: str = "relative", takeoff
     T = len(lat)
     if T < 2:
         raise InputError(f"a DJI wayline needs at least two waypoints, this mission has {T}")
-    speeds = np.clip(np.asarray(mission.speeds, dtype=float), *SPEED_RANGE)
+    legs_out = np.append(mission.speeds[1:], mission.speeds[-1:])  # speeds[k]: the leg into k
+    speeds = np.clip(np.asarray(legs_out, dtype=float), *SPEED_RANGE)
     top = float(np.clip(np.max(mission.speeds), *SPEED_RANGE))
     takeoff = max(TAKEOFF_DEFAULT, float(relative[0])) if takeoff_height is None else float(takeoff_height)
     if not np.isfinite(takeoff):

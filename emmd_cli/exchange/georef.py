@@ -37,6 +37,24 @@ def need(module: str):
         raise InputError(f"this needs the optional package '{module.split('.')[0]}': {EXPORT_EXTRA}") from None
 
 
+TANGENT_REACH = 1_000_000.0      # metres from its origin a local tangent plane is used over (1000 km)
+HEIGHTS = (-12_000.0, 100_000.0)  # metres: from the deepest trench to the edge of space
+
+
+def _on_earth(lat, lon, h):
+    """Geodetic coordinates (degrees, metres) checked to be finite and in range; InputError otherwise (a
+    mission file holding them would misfly)."""
+    lat, lon, h = (np.asarray(v, dtype=float) for v in (lat, lon, h))
+    if not (np.all(np.isfinite(lat)) and np.all(np.isfinite(lon)) and np.all(np.isfinite(h))
+            and np.all(np.abs(lat) <= 90) and np.all(np.abs(lon) <= 180)):
+        raise InputError("the plan does not map to latitudes and longitudes on the Earth in this frame: are "
+                         "--origin or --crs and --units right?")
+    if np.any(h < HEIGHTS[0]) or np.any(h > HEIGHTS[1]):
+        raise InputError(f"the plan reaches a height of {float(h[np.argmax(np.abs(h))]):.6g} m, outside "
+                         f"{HEIGHTS[0]:g} to {HEIGHTS[1]:g} m: are --origin or --crs and --units right?")
+    return lat, lon, h
+
+
 @dataclass(frozen=True)
 class LocalTangent:
     """ENU metres about a geodetic origin (degrees, metres)."""
@@ -54,8 +72,11 @@ class LocalTangent:
     def to_geodetic(self, P: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Latitudes, longitudes (degrees) and heights (metres) of ENU points P (n, 3)."""
         P = np.asarray(P, dtype=float)
+        if not np.all(np.abs(P) <= TANGENT_REACH):  # NaN too
+            raise InputError(f"the plan reaches beyond {TANGENT_REACH / 1000:g} km of --origin, farther than a "
+                             "local tangent plane holds: are --origin and --units right?")
         lon, lat, h = self._transformer().transform(P[:, 0], P[:, 1], P[:, 2], direction="INVERSE")
-        return np.asarray(lat), np.asarray(lon), np.asarray(h)
+        return _on_earth(lat, lon, h)
 
     def from_geodetic(self, lat, lon, alt) -> np.ndarray:
         """ENU points (n, 3) of latitudes, longitudes (degrees) and heights (metres)."""
@@ -85,8 +106,9 @@ class Projected:
 
     def to_geodetic(self, P: np.ndarray):
         P = np.asarray(P, dtype=float)
-        lon, lat = self._transformer().transform(P[:, 0], P[:, 1])
-        return np.asarray(lat), np.asarray(lon), P[:, 2].copy()
+        with np.errstate(all="ignore"):
+            lon, lat = self._transformer().transform(P[:, 0], P[:, 1])
+        return _on_earth(lat, lon, P[:, 2].copy())
 
     def from_geodetic(self, lat, lon, alt) -> np.ndarray:
         x, y = self._transformer().transform(np.asarray(lon, float), np.asarray(lat, float), direction="INVERSE")

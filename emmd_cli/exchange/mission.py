@@ -15,11 +15,15 @@ import numpy as np
 
 from emmd_cli.errors import InputError
 from emmd_cli.geometry import gimbal
+from emmd_cli.geometry.airspace import from_spec
 from emmd_cli.io import read_sorties, read_trajectory
 from emmd_cli.pipelines.sorties import sortie_trajectory
+from emmd_cli.spec import parse_spec
 from emmd_cli.trajectory import Trajectory
 
 UNITS = {"m": 1.0, "mm": 1e-3, "cm": 1e-2, "ft": 0.3048, "in": 0.0254}  # metres per unit
+MAX_SPEED = 1000.0  # m/s: the fastest leg a mission may hold (three times a fast airliner's)
+MAX_COORDINATE = 1e8  # metres: the largest coordinate (a projected CRS's northings reach 1e7)
 
 
 @dataclass(frozen=True)
@@ -49,6 +53,14 @@ class Mission:
     def __post_init__(self):
         if self.home is None:
             object.__setattr__(self, "home", np.array([self.positions[0, 0], self.positions[0, 1], 0.0]))
+
+    @property
+    def ground_speeds(self) -> np.ndarray:
+        """(T,) m/s: the horizontal speed of the leg into each waypoint (the first: the first leg's)."""
+        if len(self.t) < 2:
+            return np.zeros(len(self.t))
+        legs = np.linalg.norm(np.diff(self.positions[:, :2], axis=0), axis=1) / np.diff(self.t)
+        return np.concatenate([legs[:1], legs])
 
     @property
     def duration(self) -> float:
@@ -86,11 +98,50 @@ def from_trajectory(traj: Trajectory, config: dict | None = None, units: str = "
     if traj.kind == "panda":
         joints = traj.joints[0]
         qdot = np.gradient(joints, dt, axis=0) if T > 1 else np.zeros_like(joints)
-    space = (config or {}).get("airspace") or {}
+    space = _stored_airspace(config, traj.positions.shape[-1])
     zones = tuple(_scaled(z, s) for z in space.get("keep_out", []) if "mesh" not in z)
     fence = None if space.get("geofence") is None else _scaled({"prism": space["geofence"]}, s)["prism"]
-    return Mission(kind=traj.kind, t=t, positions=P, speeds=speeds, quaternions=quats, yaw=yaw, pitch=pitch,
-                   joints=joints, joint_velocities=qdot, zones=zones, fence=fence)
+    return _checked(Mission(kind=traj.kind, t=t, positions=P, speeds=speeds, quaternions=quats, yaw=yaw,
+                            pitch=pitch, joints=joints, joint_velocities=qdot, zones=zones, fence=fence))
+
+
+def _stored_airspace(config, dim: int) -> dict:
+    """A plan's stored zones and fence (``config["airspace"]``), checked as strictly as a spec's (the same
+    schema and geometry checks; mesh zones, stored by their clearance only, are left out); InputError naming
+    what is wrong."""
+    if config is None:
+        return {}
+    if not isinstance(config, dict):
+        raise InputError(f"the plan's stored config is a {type(config).__name__}, not a mapping")
+    space = config.get("airspace") or {}
+    if not isinstance(space, dict) or set(space) - {"keep_out", "geofence"}:
+        raise InputError("the plan's stored airspace must be a mapping of keep_out and geofence")
+    keep_out = space.get("keep_out") or []
+    if not isinstance(keep_out, list) or not all(isinstance(z, dict) for z in keep_out):
+        raise InputError("the plan's stored keep_out must be a list of zones (mappings)")
+    shapes = [z for z in keep_out if "mesh" not in z]
+    checked = parse_spec({"keep_out": shapes, "geofence": space.get("geofence")}, source="the plan's stored zones")
+    from_spec(checked, dim)
+    return {"keep_out": shapes, "geofence": space.get("geofence")}
+
+
+def _checked(m: Mission) -> Mission:
+    """``m`` if every value is finite and within its field's range (InputError otherwise): no mission file
+    gets an infinite speed, a position at NaN or a gimbal pitched past straight down or up."""
+    for name in ("t", "positions", "quaternions", "yaw", "pitch", "joints", "joint_velocities"):
+        v = getattr(m, name)
+        if v is not None and not np.all(np.isfinite(v)):
+            raise InputError(f"the plan's {name.replace('_', ' ')} are not all finite numbers")
+    if np.any(np.abs(m.positions) > MAX_COORDINATE):
+        raise InputError(f"the plan reaches a coordinate of {float(np.max(np.abs(m.positions))):.4g} m, beyond "
+                         f"{MAX_COORDINATE:g} m: is --units right?")
+    if np.any(m.speeds > MAX_SPEED):
+        raise InputError(f"the plan flies a leg at {float(np.max(m.speeds)):.4g} m/s, faster than {MAX_SPEED:g} m/s: "
+                         "is --units right?")
+    if m.pitch is not None and np.any(np.abs(m.pitch) > np.pi / 2 + 1e-9):
+        raise InputError(f"the plan's gimbal pitch reaches {np.degrees(float(np.max(np.abs(m.pitch)))):.4g} degrees, "
+                         "past straight up or down (-90 to 90)")
+    return m
 
 
 def _scaled(zone: dict, s: float) -> dict:
@@ -107,8 +158,7 @@ def sorties_of(path: str, units: str = "m") -> list[Mission]:
                          "-o PLAN.npz): a CSV does not hold the split")
     traj, _ = read_trajectory(path)
     sorties, home, speed, climb = read_sorties(path)
-    with np.load(path, allow_pickle=False) as z:
-        config = json.loads(str(z["config_json"])) if "config_json" in z.files else {}
+    config = stored_config(path)
     return [from_trajectory(sortie_trajectory(traj, home, s, speed, climb), config, units) for s in sorties]
 
 
@@ -124,12 +174,16 @@ def read_plan_npz(path: str, units: str = "m") -> list[Mission]:
     """The missions of a plan NPZ written by ``emmd plan -o PLAN.npz``, one per agent (its zones from the stored
     config), or of its CSV."""
     traj, _ = read_trajectory(path)
-    config = {}
-    if path.lower().endswith(".npz"):
-        with np.load(path, allow_pickle=False) as z:
-            if "config_json" in z.files:
-                try:
-                    config = json.loads(str(z["config_json"]))
-                except json.JSONDecodeError:
-                    raise InputError(f"{path}: its config_json is not JSON") from None
+    config = stored_config(path) if path.lower().endswith(".npz") else {}
     return [from_trajectory(agent(traj, a), config, units) for a in range(traj.agents)]
+
+
+def stored_config(path: str):
+    """The resolved settings a plan NPZ stores (``config_json``; {} without them), as decoded JSON."""
+    with np.load(path, allow_pickle=False) as z:
+        if "config_json" not in z.files:
+            return {}
+        try:
+            return json.loads(str(z["config_json"]))
+        except (json.JSONDecodeError, RecursionError):
+            raise InputError(f"{path}: its config_json is not JSON") from None

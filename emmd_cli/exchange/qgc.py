@@ -2,8 +2,10 @@
 written and read back.
 
 Items, in order, with their MAV_CMD numbers: a take-off (NAV_TAKEOFF, 22) at home to the first waypoint's
-altitude; then per waypoint a speed change (DO_CHANGE_SPEED, 178: ground speed, the mean speed of the leg
-into it, when it differs from the last one set by more than SPEED_STEP), the waypoint (NAV_WAYPOINT, 16:
+altitude; then per waypoint a speed change (DO_CHANGE_SPEED, 178, speed type 1: ground speed, the mean
+*horizontal* speed of the leg into it, which is what ArduPilot's WPNAV_SPEED and PX4's cruise speed govern
+(the climb is the autopilot's own); set when it differs from the last one set by more than SPEED_STEP, not
+for a vertical leg), the waypoint (NAV_WAYPOINT, 16:
 hold 0 s, yaw = the compass heading of the camera or of travel, degrees, 0 north, clockwise), and for
 camera robots the gimbal (DO_GIMBAL_MANAGER_PITCHYAW, 1000: pitch in degrees, positive up; yaw 0, i.e.
 along the vehicle's heading, which the waypoint sets) and one photo (IMAGE_START_CAPTURE, 2000). Frames:
@@ -48,11 +50,11 @@ def items(mission: Mission, georef, altitude_mode: str = "relative") -> tuple[li
     frame = FRAME_GLOBAL_RELATIVE_ALT if altitude_mode == "relative" else FRAME_GLOBAL
     heading = compass_heading(mission.yaw) if mission.yaw is not None else np.full(len(lat), math.nan)
     out = [(NAV_TAKEOFF, frame, (0.0, 0.0, 0.0, math.nan, home[0], home[1], float(alt[0])))]
-    speed = None
+    speed, ground = None, mission.ground_speeds
     for k in range(len(lat)):
-        if speed is None or abs(mission.speeds[k] - speed) > SPEED_STEP:
-            speed = float(mission.speeds[k])
-            out.append((DO_CHANGE_SPEED, FRAME_MISSION, (1.0, max(speed, 0.0), -1.0, 0.0, 0.0, 0.0, 0.0)))
+        if ground[k] > 0 and (speed is None or abs(ground[k] - speed) > SPEED_STEP):  # a vertical leg keeps it
+            speed = float(ground[k])
+            out.append((DO_CHANGE_SPEED, FRAME_MISSION, (1.0, speed, -1.0, 0.0, 0.0, 0.0, 0.0)))
         out.append((NAV_WAYPOINT, frame, (0.0, 0.0, 0.0, float(heading[k]), float(lat[k]), float(lon[k]), float(alt[k]))))
         if mission.pitch is not None:
             out.append((DO_GIMBAL_MANAGER_PITCHYAW, FRAME_MISSION,

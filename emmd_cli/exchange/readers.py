@@ -17,7 +17,8 @@ from emmd_cli.errors import InputError
 from emmd_cli.exchange import qgc
 from emmd_cli.exchange.georef import LocalTangent, enu_yaw, need
 from emmd_cli.exchange.ros2 import read_bag
-from emmd_cli.io import read_text, read_trajectory
+from emmd_cli.io import read_trajectory
+from emmd_cli.text import input_file, read_text
 from emmd_cli.geometry import gimbal, lie
 from emmd_cli.trajectory import Trajectory
 
@@ -59,7 +60,7 @@ def read_mission(path: str, georef=None, dt: float = 1.0) -> Trajectory:
     wp, home = reader(path, text)
     h = wp["alt"] + home[2] if wp["relative"] else wp["alt"]
     P = georef.from_geodetic(wp["lat"], wp["lon"], h)
-    legs = np.linalg.norm(np.diff(P, axis=0), axis=1)
+    legs = np.linalg.norm(np.diff(P[:, :2], axis=0), axis=1)  # the speed items are ground (horizontal) speeds
     speed = wp["speed"][1:]
     ok = (legs > 0) & np.isfinite(speed) & (speed > 0)
     dt = float(np.median(legs[ok] / speed[ok])) if ok.any() else 1.0
@@ -85,6 +86,7 @@ def read_ulog(path: str, georef=None, dt: float = 1.0) -> Trajectory:
     coordinates of the EKF's origin (``ref_lat``, ``ref_lon``, ``ref_alt``) into that frame; without it they
     stay relative to the EKF's origin."""
     pyulog = need("pyulog")
+    input_file(path, "flight log")  # pyulog opens it by name: a regular file within the size limit
     try:
         log = pyulog.ULog(path, [ULOG_TOPIC])
         data = log.get_dataset(ULOG_TOPIC).data

@@ -28,7 +28,7 @@ from emmd_cli.metrics import max_step
 from emmd_cli.objective import SE3EMMD, PoseEMMD, TimeVaryingEMMD, windowed_mmd2
 from emmd_cli.pipelines.point import (airspace_metrics, binned_history, drawn_in_time, per_agent, start_time,
                                      time_bins, uncovered, with_history)
-from emmd_cli.pipelines.types import CameraOptions, PlanProblem, PlanRequest
+from emmd_cli.pipelines.types import CAMERA_REACH, CameraOptions, PlanProblem, PlanRequest, reach_of
 from emmd_cli.geometry.proximity import MeshQuery, SampleQuery
 from emmd_cli.geometry.viewpoints import Viewpoints, viewpoints
 from emmd_cli.geometry.visibility import as_occluder
@@ -98,9 +98,31 @@ def options(problem: PlanProblem, spec, req: PlanRequest, start_rotation: np.nda
         if separation is not None and not (np.isfinite(separation) and separation >= 0):
             raise InputError(f"--min-separation must be a length of 0 or more, got {separation}")
         separation = float(clearance if separation is None else separation)
+        fleet_fits(problem, separation)
     return CameraOptions(kernel=req.kernel, turn=float(turn) if turns else None, clearance=clearance, sigma_r=sigma_r,
                          start_rotation=start_rotation, sigma_roll=None if sigma_roll is None else float(sigma_roll),
                          min_separation=separation)
+
+
+def fleet_fits(problem: PlanProblem, separation: float) -> None:
+    """Refuse, before any solving, a separation (a length) that the fleet's agents cannot keep at once in the
+    space they fly in (the geofence's box, else the domain's reach, :func:`reach_of`): two agents need it within
+    the box's diagonal, and A agents need A balls of diameter ``separation`` inside the box grown by half of it
+    (a packing bound, taken at density 1: it never refuses a fleet that fits)."""
+    lo, hi = reach_of(problem, CAMERA_REACH)
+    fence = problem.airspace.fence if problem.airspace is not None else None
+    where = "the domain's reach"
+    if fence is not None:
+        lo, hi = lo.copy(), hi.copy()
+        lo[:2], hi[:2] = fence.polygon.min(axis=0), fence.polygon.max(axis=0)
+        if fence.z is not None:
+            lo[2], hi[2] = fence.z
+        where = "the geofence"
+    side = hi - lo
+    ball = np.pi / 6 * separation ** 3  # the volume of a ball of diameter ``separation``
+    if separation > np.linalg.norm(side) or problem.agents * ball > np.prod(side + separation):
+        raise InputError(f"--min-separation {separation:g}: {problem.agents} agents cannot keep it at once inside "
+                         f"{where} (a box of {np.round(side, 4).tolist()})")
 
 
 @dataclass(frozen=True)

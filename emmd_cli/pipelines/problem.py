@@ -28,7 +28,7 @@ from emmd_cli.geometry.airspace import from_spec
 from emmd_cli.initial import auto_bandwidth, moment_bandwidth
 from emmd_cli.pipelines import PIPELINES, pipeline
 from emmd_cli.pipelines.sorties import check_home, transits_of
-from emmd_cli.pipelines.types import PlanProblem, PlanRequest
+from emmd_cli.pipelines.types import CAMERA_REACH, PlanProblem, PlanRequest, reach_of
 from emmd_cli.robots.panda import Q_MAX, Q_MIN, V_MAX
 from emmd_cli.solver.settings import SolverSettings
 from emmd_cli.solver.restarts import default_restarts
@@ -153,6 +153,7 @@ def build_problem(req: PlanRequest) -> PlanProblem:
     if flown is not None and req.robot == "panda":  # the last flown joint angles, moving as the log ended
         problem = replace(problem, panda=_resumed_arm(problem.panda, flown[-1, :7], last_velocity))
     elif flown is not None:  # the plan's fixed start: the last flown state (a camera's position and rotation)
+        _check_resumed_start(problem, flown[-1, :samples.domain.dim], req.flown)
         problem = replace(problem, start=flown[-1:, :samples.domain.dim].copy())
         if req.robot == "drone":
             problem = replace(problem, camera=replace(problem.camera, start_rotation=matrix_from_quat(flown[-1, 3:])))
@@ -186,6 +187,21 @@ def _bandwidth(req: PlanRequest, spec, samples, extent: float, n: int) -> float:
 
 
 CAMERA_FLOWN = ("drone", "multirotor", "panda")  # camera robots --flown resumes (their history: camera poses)
+MAX_FLOWN = 50_000  # flown states a plan resumes from (benchmarks: 200,000 took 85 s for T = 50)
+
+
+def _check_resumed_start(problem: PlanProblem, p: np.ndarray, source: str) -> None:
+    """Refuse, before any solving, a flown log whose last position ``p`` (d,) the plan cannot start from:
+    outside the robot bounds (a camera robot: far outside its surface's reach) or inside a zone."""
+    lo, hi = reach_of(problem, CAMERA_REACH)
+    if np.any(p < lo) or np.any(p > hi):
+        where = "the robot bounds" if problem.bounds is not None else "the domain's reach"
+        raise InputError(f"--flown {source}: its last position {np.round(p, 6).tolist()} lies outside {where} "
+                         f"({(np.round(lo, 6) + 0.0).tolist()} to {(np.round(hi, 6) + 0.0).tolist()}): a log in "
+                         "another frame? (see --origin)")
+    if problem.airspace is not None and not problem.airspace.allowed(p[None]).all():
+        raise InputError(f"--flown {source}: its last position {np.round(p, 6).tolist()} lies in a keep-out zone "
+                         "or outside the geofence")
 
 
 def _flown(req: PlanRequest, agents: int) -> tuple[np.ndarray | None, np.ndarray | None]:
@@ -202,6 +218,10 @@ def _flown(req: PlanRequest, agents: int) -> tuple[np.ndarray | None, np.ndarray
     if req.robot in CAMERA_FLOWN and req.kernel == "se3":
         raise InputError(f"--flown resumes a {req.robot} planned with the pose kernel (--kernel pose) so far")
     traj, _ = load_trajectory(req.flown, req.flown_frame, req.dt or 1.0)
+    if traj.horizon > MAX_FLOWN:
+        raise InputError(f"--flown {req.flown}: {traj.horizon} flown states, more than the {MAX_FLOWN} a plan resumes "
+                         "from (each is a term of every evaluation); keep every k-th row, or resample a log with a "
+                         "larger --dt")
     if traj.kind != req.robot or traj.agents != 1:
         raise InputError(f"--flown {req.flown}: a {req.robot}'s trajectory of one agent is needed, got "
                          f"{traj.agents} x {traj.kind}")

@@ -15,6 +15,7 @@ Point robots (kinematic, one agent); lengths in the domain's units, times in sec
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, replace
 
@@ -23,22 +24,22 @@ import numpy as np
 from emmd_cli.errors import InputError
 from emmd_cli.objective import EMMD, TimeVaryingEMMD
 from emmd_cli.pipelines.point import following, point_verdict, setup, time_bins, with_history
-from emmd_cli.pipelines.types import PlanProblem
+from emmd_cli.pipelines.types import CAMERA_REACH, PlanProblem, reach_of
 from emmd_cli.trajectory import Trajectory
 from emmd_cli.solver.lagrangian import Multipliers
 from emmd_cli.solver.optimize import emmd_cost, optimize, projected
 
 WINDOW_ITER = 40   # NCG iterations per window (warm-started: a window moves little between messages)
-BLOCK = 1 << 20    # kernel pairs per block of the history's sums
+MAX_EXECUTED = 10_000    # executed states per message
+MAX_HISTORY = 100_000    # executed states over one loop (each window's cost grows with them)
+MAX_SAMPLES = 100_000    # samples of a message's new world
 
 
 def _kernel_sum(A: np.ndarray, B: np.ndarray, wB: np.ndarray, sigma: float) -> float:
-    """sum_a sum_b wB_b k(a, b) for the RBF kernel of bandwidth sigma, in blocks of at most BLOCK pairs."""
-    total, rows = 0.0, max(1, BLOCK // max(1, len(B)))
-    for i in range(0, len(A), rows):
-        d2 = np.sum((A[i:i + rows, None, :] - B[None]) ** 2, axis=2)
-        total += float(np.exp(-0.5 * d2 / sigma ** 2).sum(axis=0) @ wB)
-    return total
+    """sum_a sum_b wB_b k(a, b) for the RBF kernel of bandwidth sigma (the objective's parallel kernels)."""
+    if not len(A) or not len(B):
+        return 0.0
+    return EMMD(B, wB, sigma).cross_grad(A)[0]
 
 
 def retraced(n: int, k: int) -> np.ndarray:
@@ -106,7 +107,8 @@ def or_moved_on(z: np.ndarray, verdict, z0: np.ndarray, verdict_of) -> tuple:
 def answered(loop, msg: dict) -> dict:
     """A camera robot's loop's ``message``: one JSON message in (``executed`` states, ``deadline_ms``), one
     answer out, with ``revealed``: the spec's hidden terms these states revealed (their indices)."""
-    executed, deadline = parsed(msg, loop.width, ("executed", "deadline_ms"))
+    executed, deadline = parsed(msg, loop.width, ("executed", "deadline_ms"), reach_of(loop.problem, CAMERA_REACH),
+                                len(loop.history))
     before = len(loop.revealed)
     loop.execute(executed)
     answer = loop.plan(deadline).as_dict()
@@ -114,21 +116,62 @@ def answered(loop, msg: dict) -> dict:
         answer["revealed"] = [j for j, _ in loop.revealed[before:]]
     return answer
 
-def parsed(msg, width: int, keys: tuple[str, ...]) -> tuple[np.ndarray, float | None]:
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
+
+
+def number_rows(value, width: int | None, name: str, limit: int) -> np.ndarray:
+    """A message's list of rows of ``width`` numbers (``width`` None: a list of numbers; a real NumPy array of
+    that shape too) as floats; InputError for anything else: another shape, more than ``limit`` rows, a value
+    that is no number (a boolean, null, a string) or not finite."""
+    what = f"a list of states of {width} numbers" if width is not None else "a list of numbers"
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind not in "fiu" or value.ndim != (1 if width is None else 2) or \
+                (width is not None and value.size and value.shape[1] != width):
+            raise InputError(f"'{name}' must be {what}")
+        value = value.tolist()
+    rows = value if width is not None else [value]
+    if not isinstance(value, list) or (width is not None and not all(isinstance(r, list) and len(r) == width
+                                                                       for r in value)):
+        raise InputError(f"'{name}' must be {what}")
+    if len(value) > limit:
+        raise InputError(f"'{name}' holds {len(value)} rows, more than the {limit} a message may hold")
+    if not all(_is_number(v) for r in rows for v in r):
+        raise InputError(f"'{name}' holds a value that is not a number (true, false, null, a string or a list)")
+    try:
+        out = np.array(value, dtype=float).reshape(-1, width) if width is not None else np.array(value, float)
+    except OverflowError:
+        out = np.array([np.inf])
+    if not np.all(np.isfinite(out)):
+        raise InputError(f"'{name}' must hold finite numbers")
+    return out
+
+
+def parsed(msg, width: int, keys: tuple[str, ...], reach=None,
+           executed_so_far: int = 0) -> tuple[np.ndarray, float | None]:
     """A message's executed states (k, width) and its deadline in milliseconds (or None), its keys checked
-    against ``keys``; InputError for anything else."""
+    against ``keys``, its states against the limits and ``reach`` (lo, hi): the box the robot's first
+    coordinates can be in; InputError for anything else."""
     if not isinstance(msg, dict):
         raise InputError("a message is a JSON object")
     unknown = set(msg) - set(keys)
     if unknown:
         raise InputError(f"unknown keys {sorted(unknown)} (known: {', '.join(keys)})")
-    executed = np.asarray(msg.get("executed", []), dtype=float)
-    if executed.size and (executed.ndim != 2 or executed.shape[1] != width):
-        raise InputError(f"'executed' must be a list of states of {width} numbers, got shape {list(executed.shape)}")
+    executed = number_rows(msg.get("executed", []), width, "executed", MAX_EXECUTED)
+    if executed_so_far + len(executed) > MAX_HISTORY:
+        raise InputError(f"the loop has executed {executed_so_far} states: {len(executed)} more pass the "
+                         f"{MAX_HISTORY} one loop may hold; start a new loop from the last state")
+    if reach is not None and len(executed):
+        lo, hi = reach
+        P = executed[:, :len(lo)]
+        bad = np.flatnonzero(np.any((P < lo) | (P > hi), axis=1))
+        if len(bad):
+            raise InputError(f"executed state {int(bad[0])} lies outside the domain's reach "
+                             f"({(np.round(lo, 6) + 0.0).tolist()} to {(np.round(hi, 6) + 0.0).tolist()})")
     deadline = msg.get("deadline_ms")
-    if deadline is not None and not (isinstance(deadline, (int, float)) and deadline > 0):
+    if deadline is not None and not (_is_number(deadline) and math.isfinite(deadline) and deadline > 0):
         raise InputError("'deadline_ms' must be a positive number")
-    return executed.reshape(-1, width), deadline
+    return executed, deadline
 
 
 @dataclass
@@ -200,12 +243,12 @@ class Replanner:
         if not np.all(np.isfinite(states)):
             raise InputError("executed states must be finite")
         s = self.problem.sigma
-        for x in states:
+        if len(states):  # sum over new pairs: 2 k(new, old) + k(new, new), the diagonal once
             if len(self.history):
-                self._self_h += 2.0 * _kernel_sum(x[None], self.history, np.ones(len(self.history)), s)
-            self._self_h += 1.0
-            self._cross_h += _kernel_sum(x[None], self.samples, self.weights, s)
-            self.history = np.vstack([self.history, x[None]])
+                self._self_h += 2.0 * _kernel_sum(states, self.history, np.ones(len(self.history)), s)
+            self._self_h += _kernel_sum(states, states, np.ones(len(states)), s)
+            self._cross_h += _kernel_sum(states, self.samples, self.weights, s)
+            self.history = np.vstack([self.history, states])
         if len(states) and self.reveals is not None:  # what these states saw becomes known
             new = self.reveals.by(states, self.now) - self.known
             if new:
@@ -288,14 +331,18 @@ class Replanner:
 
     def message(self, msg: dict) -> dict:
         """One JSON message in, one answer out (see :mod:`emmd_cli.cli.replan`)."""
-        executed, deadline = parsed(msg, self.dim, ("executed", "samples", "weights", "time", "deadline_ms"))
-        if ("samples" in msg) != ("weights" in msg) and "samples" in msg:
-            msg = {**msg, "weights": np.ones(len(msg["samples"]))}
+        executed, deadline = parsed(msg, self.dim, ("executed", "samples", "weights", "time", "deadline_ms"),
+                                    reach_of(self.problem), len(self.history))
+        if "weights" in msg and "samples" not in msg:
+            raise InputError("'weights' come with the 'samples' they weigh")
         if "samples" in msg:
+            samples = number_rows(msg["samples"], self.dim, "samples", MAX_SAMPLES)
+            weights = (number_rows(msg["weights"], None, "weights", MAX_SAMPLES) if "weights" in msg
+                       else np.ones(len(samples)))
             self.weights_at = self.reveals = None  # the world is what the messages say from now on
-            self._set_samples(np.asarray(msg["samples"], float), np.asarray(msg["weights"], float))
+            self._set_samples(samples, weights)
         if "time" in msg:
-            if not (isinstance(msg["time"], (int, float)) and np.isfinite(msg["time"])):
+            if not (_is_number(msg["time"]) and np.isfinite(msg["time"])):
                 raise InputError("'time' must be a finite number of seconds")
             self.time = float(msg["time"])
         before = len(self.revealed)

@@ -251,3 +251,20 @@ class Plan:
     @property
     def feasible(self) -> bool:
         return bool(self.metrics["feasible"])
+
+
+CAMERA_REACH = 2.0  # a camera robot's positions lie within its domain's box grown by 2 diagonals
+
+
+def reach_of(problem: PlanProblem, around: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """The box a robot's positions may lie in: its bounds (with a relative tolerance of 1e-9), else the box of the
+    domain and its targets grown on every side by ``around`` times its diagonal (a camera flies outside it)."""
+    if problem.bounds is not None:
+        lo, hi = (np.asarray(b, float) for b in problem.bounds)
+        tol = 1e-9 * max(1.0, float(np.max(hi - lo)))
+        return lo - tol, hi + tol
+    domain = problem.samples.domain
+    P = np.vstack([domain.mesh[0] if domain.mesh is not None else domain.surface, problem.samples.targets])
+    lo, hi = np.min(P, axis=0), np.max(P, axis=0)
+    grow = around * float(np.linalg.norm(hi - lo)) + 1e-9 * max(1.0, float(np.max(np.abs(P))))
+    return lo - grow, hi + grow

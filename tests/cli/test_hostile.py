@@ -926,3 +926,352 @@ def test_sigterm_inside_a_long_kernel_call_ends_within_a_second(tmp_path):
     r = finished(p, 60, "the kernel call after SIGTERM")
     assert r.exit_code == 143 and "returned" not in r.stdout, info(r)
     assert time.monotonic() - t0 < 1.5
+
+
+# ================================================================================== round three
+# The newer surfaces: flown logs, replanning (--serve, --simulate), exports and batch (issue 38).
+
+FLOWN = "t,x,y\n0,0.2,0.2\n1,0.3,0.3\n2,0.4,0.35\n"
+
+
+def _round3_files(folder):
+    folder = Path(folder)
+    write(folder, "spec.csv", BOX)  # a spec may have any name: the output guard must know it by inode
+    write(folder, "box.yaml", BOX)
+    write(folder, "flown.csv", FLOWN)
+    np.savez(folder / "flown.npz", kind=np.array("point"), trajectory=np.array([[0.2, 0.2], [0.3, 0.3]]))
+    (folder / "flown_link.csv").symlink_to("flown.csv")
+    os.link(folder / "flown.csv", folder / "flown_hard.csv")
+
+
+ONTO_INPUT_3 = {
+    "plan-onto-flown-csv": ["plan", "--spec", "box.yaml", *TINY, "--flown", "flown.csv", "-o", "flown.csv"],
+    "plan-onto-flown-npz": ["plan", "--spec", "box.yaml", *TINY, "--flown", "flown.npz", "-o", "flown.npz"],
+    "plan-onto-flown-symlink": ["plan", "--spec", "box.yaml", *TINY, "--flown", "flown_link.csv", "-o",
+                                "flown.csv"],
+    "plan-onto-flown-hard-link": ["plan", "--spec", "box.yaml", *TINY, "--flown", "flown.csv", "-o",
+                                  "flown_hard.csv"],
+    "replan-onto-spec": ["replan", "--spec", "spec.csv", "--simulate", "20", "--window", "10", "--samples", "200",
+                         "-o", "spec.csv"],
+}
+
+
+@pytest.mark.parametrize("name", list(ONTO_INPUT_3))
+def test_round3_output_onto_an_input(tmp_path, monkeypatch, name):
+    monkeypatch.chdir(tmp_path)
+    _round3_files(tmp_path)
+    before = snapshot(tmp_path)
+    untouched(run(*ONTO_INPUT_3[name]), tmp_path, before, ["also an input"])
+
+
+def test_every_file_read_is_guarded_when_written(tmp_path, monkeypatch):
+    """The last line of defence: an output naming any file the command read (by device and inode) is refused
+    at the write, even where the command's own early check does not list that input."""
+    from emmd_cli import io as io_module, text as text_module_
+
+    monkeypatch.chdir(tmp_path)
+    write(tmp_path, "a.csv", POINTS)
+    os.link(tmp_path / "a.csv", tmp_path / "b.csv")
+    text_module_.forget_reads()
+    text_module_.read_text("a.csv")
+    with pytest.raises(Exception, match="also an input"):
+        io_module.atomic_write("b.csv", lambda fh: fh.write(b"x"))
+    assert (tmp_path / "a.csv").read_text() == POINTS and not list(tmp_path.glob(".b.csv*"))
+
+
+def _serve(tmp_path, lines, window="5"):
+    spec = write(tmp_path, "box.yaml", BOX)
+    t0 = time.monotonic()
+    r = run("replan", "--spec", spec, "--serve", "--window", window, "--samples", "200", "--iterations", "5",
+            input="".join(line + "\n" for line in lines))
+    assert r.exit_code == 0, info(r)
+    answers = [json.loads(a) for a in r.stdout.splitlines()]
+    assert len(answers) == len(lines), info(r)
+    return answers, time.monotonic() - t0
+
+
+GOOD = json.dumps({"executed": [[0.5, 0.5]]})
+SERVE_REFUSED = {  # message -> a word the error names
+    "arrays-100000-deep": ("[" * 100_000 + "]" * 100_000, "deep"),
+    "objects-5000-deep": ('{"a":' * 5000 + "1" + "}" * 5000, "deep"),
+    "state-at-1e29": (json.dumps({"executed": [[1e29, 0.5]]}), "outside"),
+    "weights-without-samples": (json.dumps({"weights": [1.0, 2.0]}), "samples"),
+    "negative-weights": (json.dumps({"samples": [[0.1, 0.1], [0.2, 0.2]], "weights": [1, -2]}), "non-negative"),
+    "booleans-as-coordinates": (json.dumps({"executed": [[True, False]]}), "not a number"),
+    "duplicate-key": ('{"executed": [[0.5, 0.5]], "executed": [[0.6, 0.6]]}', "twice"),
+    "nan": ('{"executed": [[NaN, 0.5]]}', "NaN"),
+    "too-many-states": (json.dumps({"executed": [[0.5, 0.5]] * 100_000}), "more than"),
+    "huge-integer": ('{"executed": [[1' + "0" * 400 + ', 0.5]]}', "finite"),
+    "ragged": (json.dumps({"executed": [[0.5, 0.5], [0.5]]}), "list of states"),
+}
+
+
+def test_serve_refuses_each_bad_message_and_goes_on(tmp_path):
+    """Every bad message gets one {"error": ...} naming its cause; the loop answers the next good one; the whole
+    exchange (one deep and one 100,000-state message among them) takes well under a minute."""
+    names = list(SERVE_REFUSED)
+    lines = [GOOD] + [SERVE_REFUSED[n][0] for n in names] + [GOOD]
+    answers, seconds = _serve(tmp_path, lines)
+    assert "window" in answers[0] and "window" in answers[-1]
+    for name, answer in zip(names, answers[1:-1]):
+        assert set(answer) == {"error"}, (name, answer)
+        assert SERVE_REFUSED[name][1].lower() in answer["error"].lower(), (name, answer)
+    assert seconds < 60
+
+
+def test_serve_message_longer_than_the_line_limit(tmp_path, monkeypatch):
+    from emmd_cli.cli import replan as replan_cli
+
+    monkeypatch.setattr(replan_cli, "MAX_LINE_BYTES", 1000)
+    answers, _ = _serve(tmp_path, [json.dumps({"executed": [[0.5, 0.5]] * 200}), GOOD])
+    assert "longer than" in answers[0]["error"] and "window" in answers[1]
+
+
+def test_serve_history_sums_match_a_plain_reference(tmp_path):
+    """The executed states' kernel sums, now added a batch at a time, equal the pairwise NumPy sums."""
+    from emmd_cli.pipelines.replan import Replanner
+    from emmd_cli.planner import PlanRequest, build_problem
+
+    spec = write(tmp_path, "box.yaml", BOX)
+    loop = Replanner(build_problem(PlanRequest(spec=str(spec), horizon=6, samples=200)), 5, 5)
+    X = np.random.default_rng(3).random((37, 2))
+    loop.execute(X[:20])
+    loop.execute(X[20:])
+    s = loop.problem.sigma
+    K = np.exp(-0.5 * np.sum((X[:, None] - X[None]) ** 2, axis=2) / s ** 2)
+    C = np.exp(-0.5 * np.sum((X[:, None] - loop.samples[None]) ** 2, axis=2) / s ** 2) @ loop.weights
+    assert loop._self_h == pytest.approx(K.sum(), rel=1e-9)
+    assert loop._cross_h == pytest.approx(C.sum(), rel=1e-9)
+
+
+def _stored_plan(tmp_path, name="p.npz", robot=()):
+    path = tmp_path / name
+    domain = ["bunny"] if robot else ["--spec", write(tmp_path, "box.yaml", BOX)]  # a camera robot needs a mesh
+    ok(run("plan", *domain, *TINY, *robot, "-o", path))
+    return dict(np.load(path))
+
+
+def _with(base, path, **changes):
+    np.savez(path, **{**base, **{k: (np.array(json.dumps(v)) if k == "config_json" else v)
+                                 for k, v in changes.items()}})
+    return path
+
+
+CORRUPT_PLANS = {  # name -> (changes to the stored plan, a word the error names)
+    "config-a-list": (dict(config_json=[1, 2]), "mapping"),
+    "zone-a-string": (dict(config_json={"airspace": {"keep_out": ["abc"]}}), "zones"),
+    "nan-radius": (dict(config_json={"airspace": {"keep_out": [{"cylinder": {"center": [0, 0], "radius": "NaN",
+                                                                               "z": [0, 1]}}]}}), "radius"),
+    "two-vertex-fence": (dict(config_json={"airspace": {"geofence": {"polygon": [[0, 0], [1, 1]]}}}), "polygon"),
+    "3000-zones": (dict(config_json={"airspace": {"keep_out": [{"box": {"lo": [0, 0], "hi": [0.1, 0.1]}}] * 3000}}),
+                   "1000"),
+    "coordinate-1e300": (dict(trajectory=np.array([[0.2, 0.2], [1e300, 0.3], [0.4, 0.4]])), "1e+300"),
+    "coordinate-nan": (dict(trajectory=np.array([[0.2, 0.2], [np.nan, 0.3], [0.4, 0.4]])), "finite"),
+}
+
+
+@pytest.mark.parametrize("suffix", [".plan", ".waypoints", ".kmz"])
+@pytest.mark.parametrize("name", list(CORRUPT_PLANS))
+def test_export_refuses_a_corrupt_stored_plan(tmp_path, name, suffix):
+    base = _stored_plan(tmp_path)
+    changes, needle = CORRUPT_PLANS[name]
+    plan = _with(base, tmp_path / "bad.npz", **changes)
+    before = snapshot(tmp_path)
+    untouched(run("export", plan, "-o", tmp_path / f"m{suffix}", "--origin", "47,8,400"), tmp_path, before, [needle])
+
+
+def test_export_refuses_a_gimbal_past_straight_down(tmp_path):
+    base = _stored_plan(tmp_path, robot=("--robot", "multirotor"))
+    gimbal = base["gimbal"].copy()
+    gimbal[..., 1] = 5.0  # radians: 286.5 degrees
+    plan = _with(base, tmp_path / "bad.npz", gimbal=gimbal)
+    before = snapshot(tmp_path)
+    untouched(run("export", plan, "-o", tmp_path / "m.plan", "--origin", "47,8,400"), tmp_path, before, ["pitch"])
+
+
+def _bounded_mission(path):
+    """Every number of an exported .plan or .waypoints finite, latitudes and longitudes in range."""
+    if path.suffix == ".plan":
+        doc = strict_json(path.read_text())
+        for item in doc["mission"]["items"]:
+            params = [p for p in item["params"] if p is not None]
+            assert all(math.isfinite(p) for p in params), item
+            if item["command"] == 16:
+                lat, lon = item["params"][4], item["params"][5]
+                assert abs(lat) <= 90 and abs(lon) <= 180, item
+    else:
+        for row in path.read_text().splitlines()[1:]:
+            values = [float(v) for v in row.split("\t")]
+            assert all(math.isfinite(v) for v in values), row
+            assert abs(values[8]) <= 90 and abs(values[9]) <= 180, row
+
+
+EXTREME = st.one_of(st.sampled_from([0.0, -1.0, 1e-300, 1e8, 1e12, 1e300, -1e300, math.nan, math.inf]),
+                    st.floats(min_value=-1e6, max_value=1e6))
+CONFIGS = st.one_of(
+    st.none(), st.integers(), st.text(max_size=5), st.lists(st.integers(), max_size=3),
+    st.fixed_dictionaries({"airspace": st.one_of(
+        st.none(), st.text(max_size=3), st.lists(st.integers(), max_size=2),
+        st.fixed_dictionaries({"keep_out": st.lists(st.one_of(
+            st.text(max_size=3),
+            st.fixed_dictionaries({"box": st.fixed_dictionaries({"lo": st.lists(EXTREME, min_size=2, max_size=3),
+                                                                 "hi": st.lists(EXTREME, min_size=2, max_size=3)})}),
+            st.fixed_dictionaries({"cylinder": st.fixed_dictionaries({"center": st.lists(EXTREME, min_size=2,
+                                                                                         max_size=2),
+                                                                      "radius": EXTREME,
+                                                                      "z": st.lists(EXTREME, min_size=2,
+                                                                                    max_size=2)})})), max_size=3),
+            "geofence": st.one_of(st.none(), st.fixed_dictionaries({"polygon": st.lists(
+                st.lists(EXTREME, min_size=2, max_size=2), max_size=4)}))}))}))
+
+
+@pytest.fixture(scope="module")
+def stored_plans(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("stored")
+    return folder, _stored_plan(folder), _stored_plan(folder, "m.npz", ("--robot", "multirotor"))
+
+
+@settings(max_examples=40, deadline=None)
+@given(data=st.data())
+def test_export_and_evaluate_property(stored_plans, data):
+    """Random, corrupt and extreme plans into export and evaluate: exit 0 with a mission whose every number is
+    finite and in range (a score of finite numbers), or exit 2 with one error line; never anything else."""
+    folder, point, multirotor = stored_plans
+    base = dict(data.draw(st.sampled_from([point, multirotor])))
+    T = base["trajectory"].shape[0]
+    traj = base["trajectory"].copy()
+    for _ in range(data.draw(st.integers(0, 3))):
+        traj[data.draw(st.integers(0, T - 1)), data.draw(st.integers(0, traj.shape[1] - 1))] = data.draw(EXTREME)
+    changes = {"trajectory": traj, "config_json": data.draw(CONFIGS)}
+    if "gimbal" in base and data.draw(st.booleans()):
+        g = base["gimbal"].copy()
+        g[data.draw(st.integers(0, T - 1)), 1] = data.draw(EXTREME)
+        changes["gimbal"] = g
+    if data.draw(st.booleans()):
+        changes["dt"] = np.float64(data.draw(EXTREME))
+    plan = _with(base, folder / "x.npz", **changes)
+    out = folder / f"x{data.draw(st.sampled_from(['.plan', '.waypoints', '.kmz', '.geojson']))}"
+    out.unlink(missing_ok=True)
+    r = run("export", plan, "-o", out, "--origin", "47,8,400", "-q")
+    assert r.exit_code in (0, 2), info(r)
+    if r.exit_code == 2:
+        bad(r, 2)
+        assert not out.exists()
+    elif out.suffix in (".plan", ".waypoints"):
+        _bounded_mission(out)
+    r = run("evaluate", plan, "--json")
+    assert r.exit_code in (0, 2), info(r)
+    if r.exit_code == 0:
+        strict_json(r.stdout)
+    else:
+        bad(r, 2)
+
+
+def test_batch_takes_list_options_in_the_command_line_forms(tmp_path):
+    from emmd_cli.cli.app import app
+    from emmd_cli.cli.batch import request
+    from emmd_cli.cli.jobs import load_jobs
+    import typer
+
+    command = typer.main.get_command(app).commands["plan"]
+    jobs = load_jobs("jobs:\n  - {input: bunny, robot: multirotor, home: [30, -60, 10], gimbal-pitch: '-90,30'}\n"
+                     "  - {input: bunny, robot: multirotor, home: '30,-60,10', gimbal-pitch: [-90, 30]}\n",
+                     command, tmp_path)
+    for job in jobs:
+        req = request(job.options)
+        assert req.home == (30.0, -60.0, 10.0) and req.gimbal_pitch == (-90.0, 30.0)
+
+
+def test_batch_checks_every_job_before_any_runs(tmp_path):
+    jobs = write(tmp_path, "jobs.yaml", QUICK_JOBS + "jobs:\n  - {input: bunny}\n  - {input: bunny, max-speed: -1}\n")
+    before = snapshot(tmp_path)
+    untouched(run("batch", jobs, "-d", tmp_path / "out", "-q"), tmp_path, before, ["jobs[1]", "max-speed"])
+
+
+def test_batch_of_1e8_jobs_is_refused_at_once(tmp_path):
+    sweep = "".join(f"  {k}: [{', '.join(str(i + 2) for i in range(100))}]\n"
+                    for k in ("seed", "horizon", "samples", "max-iter"))
+    jobs = write(tmp_path, "jobs.yaml", "jobs: [{input: bunny}]\nsweep:\n" + sweep)
+    t0 = time.monotonic()
+    before = snapshot(tmp_path)
+    untouched(run("batch", jobs, "-d", tmp_path / "out", "-q"), tmp_path, before, ["100000000 jobs"])
+    assert time.monotonic() - t0 < 30
+
+
+UP_FRONT = {  # name -> (arguments, files, a word the error names)
+    "flown-ends-outside-the-bounds": (["plan", "--spec", "box.yaml", *TINY, "--flown", "out.csv"],
+                                      {"out.csv": "t,x,y\n0,0.2,0.2\n1,1.3,0.3\n"}, "outside the robot bounds"),
+    "flown-5000-km-away": (["plan", "--spec", "box.yaml", *TINY, "--flown", "far.csv"],
+                           {"far.csv": "t,x,y\n0,5.0e6,0.2\n1,5.1e6,0.3\n"}, "outside"),
+    "flown-in-a-zone": (["plan", "--spec", "zoned.yaml", *TINY, "--flown", "f.csv"],
+                        {"zoned.yaml": BOX + "keep_out: [{box: {lo: [0.25, 0.25], hi: [0.5, 0.5]}}]\n",
+                         "f.csv": "t,x,y\n0,0.1,0.1\n1,0.3,0.3\n"}, "keep-out"),
+    "separation-beyond-the-fence": (["plan", "bunny", "--spec", "fence.yaml", "--robot", "multirotor", "--agents",
+                                     "2", "--min-separation", "50", *TINY],
+                                    {"fence.yaml": "geofence: {polygon: [[-3, -3], [3, -3], [3, 3], [-3, 3]], "
+                                                   "z: [-3, 4]}\n"}, "min-separation"),
+    "separation-beyond-the-domain": (["plan", "bunny", "--robot", "drone", "--agents", "3", "--min-separation",
+                                      "1e6", *TINY], {}, "min-separation"),
+    "simulate-10-million": (["replan", "--spec", "box.yaml", "--simulate", "10000000", "--window", "10",
+                             "--samples", "200"], {}, "at most"),
+    "flown-over-the-row-limit": (["plan", "--spec", "box.yaml", *TINY, "--flown", "long.csv"],
+                                 {"long.csv": "t,x,y\n" + "".join(f"{i},0.5,0.5\n" for i in range(50_001))},
+                                 "50000"),
+    "evaluate-1e300": (["evaluate", "huge.csv", "--spec", "box.yaml"], {"huge.csv": "t,x,y\n0,0.2,0.2\n1,1e300,0.3\n"},
+                       "overflow"),
+    "flown-a-las-file": (["plan", "--spec", "box.yaml", *TINY, "--flown", "x.las"], {"x.las": b"LASF\x01\x02\xff"},
+                         "LAS point cloud"),
+    "evaluate-a-kmz": (["evaluate", "m.kmz", "--spec", "box.yaml"], {"m.kmz": b"PK\x03\x04\xff\xfe"}, "KMZ"),
+    "export-a-qgc-plan": (["export", "real.plan", "--origin", "47,8,0"],
+                          {"real.plan": '{"fileType": "Plan", "mission": {"items": []}}'}, "QGroundControl mission"),
+    "binary-csv": (["evaluate", "bin.csv", "--spec", "box.yaml"], {"bin.csv": b"t,x\xc3\x28\n"}, "UTF-8"),
+}
+
+
+@pytest.mark.parametrize("name", list(UP_FRONT))
+def test_refused_up_front(tmp_path, monkeypatch, name):
+    monkeypatch.chdir(tmp_path)
+    args, files, needle = UP_FRONT[name]
+    write(tmp_path, "box.yaml", BOX)
+    for f, content in files.items():
+        write(tmp_path, f, content)
+    out, before = existing(tmp_path, "o.plan" if args[0] == "export" else "o.csv")
+    t0 = time.monotonic()
+    r = run(*args, *([] if args[0] == "evaluate" else ["-o", out]))
+    bad(r, 2, [needle])
+    assert out.read_bytes() == ORIGINAL and listing(tmp_path) == before
+    assert time.monotonic() - t0 < 60
+
+
+def test_datetime_samples_are_refused(tmp_path):
+    traj = write(tmp_path, "t.csv", STEPS)
+    dates = write(tmp_path, "d.npy", np.array(["2020-01-01", "2021-01-01"], dtype="datetime64[D]").reshape(2, 1)
+                  .repeat(2, axis=1))
+    before = snapshot(tmp_path)
+    untouched(run("evaluate", traj, "--samples", dates), tmp_path, before, ["dates"])
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="no /dev/full")
+def test_replan_onto_a_full_stdout_writes_nothing(tmp_path):
+    spec = write(tmp_path, "box.yaml", BOX)
+    with open("/dev/full", "w") as full:
+        r = subprocess.run([EMMD, "replan", "--spec", str(spec), "--simulate", "20", "--window", "10", "--samples",
+                            "200", "-o", str(tmp_path / "x.csv"), "--json"], stdout=full, stderr=subprocess.PIPE,
+                           text=True, timeout=120)
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    assert not (tmp_path / "x.csv").exists() and listing(tmp_path) == ["box.yaml"]
+
+
+def test_export_speeds_follow_each_formats_semantics(tmp_path):
+    """A .plan's speed items are ground (horizontal) speeds of the leg into each waypoint; a WPML waypointSpeed is
+    the 3-D speed of the leg out of it (documented in the writers)."""
+    from emmd_cli.exchange import qgc
+    from emmd_cli.exchange.georef import parse_origin
+    from emmd_cli.exchange.mission import Mission
+
+    P = np.array([[0.0, 0, 10], [3, 4, 10], [3, 4, 22], [6, 8, 22]])  # 5 m level, 12 m straight up, 5 m level
+    t = np.arange(4.0)
+    m = Mission(kind="point", t=t, positions=P, speeds=np.array([5.0, 5.0, 12.0, 5.0]))
+    items, _ = qgc.items(m, parse_origin("47,8,400"))
+    speeds = [p[1] for cmd, _, p in items if cmd == qgc.DO_CHANGE_SPEED]
+    assert speeds == [pytest.approx(5.0)]  # the vertical leg sets no ground speed of 12

@@ -157,7 +157,8 @@ def test_mission_config_speeds_and_takeoff_height():
     assert (text(config, "wpml:droneInfo/wpml:droneEnumValue"), text(config, "wpml:droneInfo/wpml:droneSubEnumValue")) == ("67", "0")
     assert float(text(config, "wpml:globalTransitionalSpeed")) == 15.0
     speeds = np.array([float(s.text) for s in root.findall(".//wpml:waypointSpeed", NS)])
-    np.testing.assert_allclose(speeds, np.clip(m.speeds, 1, 15), atol=1e-3)
+    out_of = np.append(m.speeds[1:], m.speeds[-1])  # each waypoint's speed is the leg out of it (m.speeds: into)
+    np.testing.assert_allclose(speeds, np.clip(out_of, 1, 15), atol=1e-3)
     # the default take-off height: the first waypoint's height above the start (5 m here)
     assert float(text(config, "wpml:takeOffSecurityHeight")) == pytest.approx(5.0, abs=1e-3)
     low = point_mission()
