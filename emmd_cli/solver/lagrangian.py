@@ -20,7 +20,10 @@ the model): minimize the squared constraint excess alone, 1/2 (|h|^2 + |max(0, g
 and from ``problem.reroute(iterate)`` when the problem has one (a path rerouted around a wall it is stuck in),
 and from the best iterate met so far; the least violated result wins. When it is at most half as violated as
 the stalled iterate the solve resumes from it with fresh multipliers (at most MAX_PHASES phases a solve);
-otherwise the solve ends with "stalled" and leaves the iterate to the restoration. ``STALLS`` inner solves in a
+otherwise the solve ends with "stalled" and leaves the iterate to the restoration. A final solve
+(``fall_back``) that ends FALL_BACK tolerances violated (more than the restoration is for) although it met an
+iterate within tolerance (a phase's result, the start) returns the best such iterate (the least cost), its
+trace marked ``fell_back``. ``STALLS`` inner solves in a
 row without a step on a *feasible* iterate end the solve with "no progress", but in the first ``EARLY_SHARE``
 of the budget only at a measured stationary point (the largest gradient entry at most gtol): a failed line
 search is not convergence.
@@ -53,6 +56,7 @@ STALL_DECREASE = 0.9   # two penalty raises that leave the violation above this 
 MAX_PHASES = 3         # feasibility phases in one solve at most
 PHASE_SHARE = 0.25     # a phase takes at most this share of the budget (and PHASE_ITERATIONS) ...
 PHASE_ITERATIONS = 300  # ... NCG iterations on the squared excess
+FALL_BACK = 10         # a solve ending this many tolerances violated returns its best iterate within tolerance
 
 
 @dataclass
@@ -95,11 +99,13 @@ class Trace:
     phase_iterations: int = 0
     longest_stall: int = 0
     worst: Worst | None = None
+    fell_back: bool = False  # the solve ended off tolerance and returned its best iterate within it
 
     def as_dict(self) -> dict:
         return {"outer": self.outer, "rho": self.rho, "rho_cap_iterations": self.rho_cap_iterations,
                 "stalls": self.stalls, "feasibility_phases": self.phases, "phase_iterations": self.phase_iterations,
-                "longest_stall": self.longest_stall, "worst": None if self.worst is None else self.worst.as_dict()}
+                "longest_stall": self.longest_stall, "fell_back": self.fell_back,
+                "worst": None if self.worst is None else self.worst.as_dict()}
 
 
 @dataclass
@@ -183,8 +189,11 @@ def feasibility_phase(problem: Problem, z: np.ndarray, anchor: np.ndarray | None
 
 
 def run(problem: Problem, z0: np.ndarray, settings: SolverSettings | None = None,
-        start: Multipliers | None = None, callback: Callable[[Record], None] | None = None) -> ALResult:
-    """Solve ``problem`` from ``z0``; ``callback(record)`` after each outer step and each feasibility phase."""
+        start: Multipliers | None = None, callback: Callable[[Record], None] | None = None,
+        fall_back: bool = False) -> ALResult:
+    """Solve ``problem`` from ``z0``; ``callback(record)`` after each outer step and each feasibility phase;
+    ``fall_back``: a final solve, which returns its best iterate within tolerance rather than end FALL_BACK
+    tolerances violated (a screening or an early stage ends where it is)."""
     opt = settings or SolverSettings()
     t0 = time.perf_counter()
     z = np.array(z0, dtype=float)
@@ -219,6 +228,17 @@ def run(problem: Problem, z0: np.ndarray, settings: SolverSettings | None = None
     raises = []        # the violation before each penalty raise in a row (cleared by one that was not needed)
     stalled_for = 0    # NCG iterations since the violation last fell by the factor STALL_DECREASE
     anchor, anchor_viol = z.copy(), max_violation(problem, z)
+    kept = None  # (cost, z) of the best iterate within tolerance met so far: never ended worse than it
+
+    def keep(z, viol):
+        nonlocal kept, evaluations
+        if viol <= opt.tol:
+            f = float(problem.cost(z)[0])
+            evaluations += 1
+            if kept is None or f < kept[0]:
+                kept = (f, z.copy())
+
+    keep(z, anchor_viol)
     last_step = None
     while iterations < opt.max_iter and outer < opt.max_outer:
         tiny = STALL_STEP * max(1.0, float(np.max(np.abs(z), initial=0.0)))
@@ -238,6 +258,7 @@ def run(problem: Problem, z0: np.ndarray, settings: SolverSettings | None = None
         viol = max_violation(problem, z)
         if viol < anchor_viol:
             anchor, anchor_viol = z.copy(), viol
+        keep(z, viol)
         stalled_for = 0 if viol <= STALL_DECREASE * min(prev_viol, np.inf) or viol <= opt.tol \
             else stalled_for + inner.iterations
         lam = lam + rho * h
@@ -282,6 +303,7 @@ def run(problem: Problem, z0: np.ndarray, settings: SolverSettings | None = None
             raises.clear()
             if phase.violation < anchor_viol:
                 anchor, anchor_viol = z.copy(), phase.violation
+            keep(z, phase.violation)
             continue
         if inner.iterations == 0:  # no step on a feasible iterate: rho stays
             no_step += 1
@@ -296,6 +318,9 @@ def run(problem: Problem, z0: np.ndarray, settings: SolverSettings | None = None
         prev_viol = viol
     if no_step:  # the outer iterations ran out while no inner solve could take a step
         reason = "no progress"
+    if fall_back and kept is not None and max_violation(problem, z) > FALL_BACK * opt.tol:  # it wandered off
+        z = kept[1]
+        trace.fell_back = True
     trace.longest_stall = max(trace.longest_stall, stalled_for if reason != "converged" else 0)
     trace.outer, trace.rho, trace.worst = outer, float(rho), worst_entry(problem, z)
     f, _ = problem.cost(z)

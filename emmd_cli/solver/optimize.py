@@ -117,7 +117,8 @@ def optimize(robot: Robot, cost_for: Callable[[float], Cost], z0: np.ndarray, se
             if log is not None:
                 log(record)
 
-        res = lagrangian.run(problem, z, options, start=multipliers, callback=callback)
+        res = lagrangian.run(problem, z, options, start=multipliers, callback=callback,
+                             fall_back=project and stage is stages[-1])
         z, multipliers = res.z, res.multipliers
         traces.append(res.trace)
         iterations += res.iterations

@@ -7,7 +7,9 @@ solves each for ``SCREEN_ITERATIONS`` iterations, and continues the one with the
 objective for the rest of the budget (among those violating no bound by more than
 ``SCREEN_VIOLATION``, which the continuation and the restoration remove; the least
 violated if none). A start whose screening stalled (:mod:`emmd_cli.solver.lagrangian`: its feasibility
-phases could not free it) has failed: it is kept only when every start stalled. Every step is
+phases could not free it) has failed: it is kept only when every start stalled. A continuation that ends
+stalled or FALLBACK_VIOLATION tolerances violated hands the budget on: the next start (by the same order) is
+continued too, and the less violated of the two (then the lower objective) is kept. Every step is
 deterministic, so the choice is too. Default K by
 problem size: :func:`default_restarts`.
 
@@ -39,6 +41,7 @@ SEED_STRIDE = 1_000_003  # tour seeds seed + k * stride never collide with the n
 SCREEN_ITERATIONS = 50   # each start's iterations before the best is chosen (at most a quarter of the cap)
 SCREEN_VIOLATION = 0.5   # after screening, violations up to half a bound are left to the continuation
 WORK_LARGE = 2e7         # horizon x agents x samples above which the default is one start
+FALLBACK_VIOLATION = 10  # a continuation ending this many tolerances violated (or stalled) tries the next start
 
 
 @dataclass
@@ -146,12 +149,26 @@ def run(prepare: Callable[[int], Start], settings, stages: tuple[Stage, ...] = (
     alive = [i for i in range(k) if not _failed(screened[i])] or list(range(k))
     least = min(violations[i] for i in alive)
     kept = min((i for i in alive if violations[i] <= max(least, SCREEN_VIOLATION)), key=lambda i: (objectives[i], i))
+    def proceed(i):
+        s = starts[i]
+        return optimize(s.robot, s.cost_for, screened[i].z, replace(settings, max_iter=rest),
+                        ((s.stages or stages)[-1],), counter.slot(k), _logged(log, i))
+
+    final, done = proceed(kept), [(kept, "continue")]
+    finals = {kept: final}
+    others = sorted((i for i in alive if i != kept), key=lambda i: (violations[i] > max(least, SCREEN_VIOLATION),
+                                                                     objectives[i], i))
+    for i in others:  # a continuation that stalled infeasible hands its budget on to the next start
+        if not (_failed(final) or final.violation > FALLBACK_VIOLATION * settings.tol):
+            break
+        finals[i] = proceed(i)
+        done.append((i, "fallback"))
+        if (finals[i].violation, _objective(starts[i], finals[i].z)) < (final.violation, _objective(starts[kept], final.z)):
+            kept, final = i, finals[i]
     s, first = starts[kept], screened[kept]
-    final = optimize(s.robot, s.cost_for, first.z, replace(settings, max_iter=rest), ((s.stages or stages)[-1],),
-                     counter.slot(k), _logged(log, kept))
-    out = replace(final, iterations=first.iterations + final.iterations,
-                  evaluations=first.evaluations + final.evaluations)
-    rows = trace_rows([(i, "screen", o) for i, o in enumerate(screened)] + [(kept, "continue", final)])
+    out = replace(final, iterations=first.iterations + sum(f.iterations for f in finals.values()),
+                  evaluations=first.evaluations + sum(f.evaluations for f in finals.values()))
+    rows = trace_rows([(i, "screen", o) for i, o in enumerate(screened)] + [(i, part, finals[i]) for i, part in done])
     return RestartsResult(s, out, kept, objectives, violations, rows)
 
 

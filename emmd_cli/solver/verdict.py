@@ -189,24 +189,49 @@ def check_arcs(P: np.ndarray, th: np.ndarray, dt: float, motion, scale: float, r
     return out
 
 
-CURVE_POINTS = 17  # points per step where a double integrator's curve is certified clear
+CURVE_POINTS = 17  # points per step where a double integrator's curve is first tested clear
+CURVE_BISECTIONS = 24  # halvings of a span the first test cannot certify, before it counts as touching
 
 
 def check_curve_room(P: np.ndarray, V: np.ndarray, dt: float, room, scale: float, agent: int = 0) -> list[Violation]:
     """A double integrator's curve (knot positions P (T, d), velocities V (T, d)) kept out of the zones and in
-    the fence: its pieces rebuilt from the control points c_k = p_k - v_k dt / 2, c_{k+1} = p_k + v_k dt / 2,
-    and each certified clear when the room at CURVE_POINTS points is at least half their greatest spacing
-    along the curve (the speed is linear in time, so at most dt max(|v_k|, |v_k+1|) / 16 apart): the
-    Lipschitz bound, which never passes a breach."""
+    the fence: its pieces rebuilt from the control points c_k = p_k - v_k dt / 2, c_{k+1} = p_k + v_k dt / 2.
+    The room is 1-Lipschitz and the speed linear in time, so along a span of a piece of length at most
+    S du (S = dt max(|v_k|, |v_k+1|)) the room is at least (r0 + r1 - S du) / 2 from its ends' rooms: a span
+    is certified clear by that bound, and a span it cannot certify is halved (at most CURVE_BISECTIONS times)
+    until each half is certified or a point inside a zone is found. A step is a violation by the depth of
+    the deepest point found (relative to ``scale``), or, where the bisections ran out (the curve touching a
+    zone), by the bound's shortfall, which is below S 2^-24. Never passes a breach; passes every clear curve
+    but one that touches a zone to within that."""
     C = from_knots(P, V, dt)[None]
     u = np.linspace(0.0, 1.0, CURVE_POINTS)
-    on = curve_points(C, u)[0]                                         # (T - 1, K, d)
-    r = room(on.reshape(-1, P.shape[1]))[0].reshape(on.shape[:-1]).min(axis=1)
+    d = P.shape[1]
+    r = room(curve_points(C, u)[0].reshape(-1, d))[0].reshape(len(P) - 1, CURVE_POINTS)
     speed = np.linalg.norm(V, axis=1)
-    need = 0.5 * dt * np.maximum(speed[:-1], speed[1:]) / (CURVE_POINTS - 1)
-    short = need - r
-    return [Violation("keep_out", int(t), float(max(short[t] / scale, 1e-12)), float(r[t]), 0.0, agent, "curve")
-            for t in np.flatnonzero(short > 0)]
+    S = dt * np.maximum(speed[:-1], speed[1:])                              # (T - 1,) length per unit u
+    deepest = np.minimum(r.min(axis=1), 0.0)
+    shortfall = np.zeros(len(P) - 1)
+    t, k = np.nonzero(0.5 * (r[:, :-1] + r[:, 1:]) < 0.5 * S[:, None] / (CURVE_POINTS - 1))
+    u0, u1 = u[k], u[k + 1]
+    r0, r1 = r[t, k], r[t, k + 1]
+    weights = C[0]
+    for _ in range(CURVE_BISECTIONS):
+        if not len(t):
+            break
+        um = 0.5 * (u0 + u1)
+        B = np.stack([0.5 * (1 - um) ** 2, 0.5 * (1 + 2 * um - 2 * um * um), 0.5 * um * um], axis=1)
+        X = B[:, :1] * weights[t] + B[:, 1:2] * weights[t + 1] + B[:, 2:] * weights[t + 2]
+        rm = room(X)[0]
+        np.minimum.at(deepest, t, np.minimum(rm, 0.0))
+        t, u0, u1, r0, r1 = (np.concatenate([t, t]), np.concatenate([u0, um]), np.concatenate([um, u1]),
+                             np.concatenate([r0, rm]), np.concatenate([rm, r1]))
+        live = (0.5 * (r0 + r1) < 0.5 * S[t] * (u1 - u0)) & (deepest[t] == 0.0)  # a breach needs no more halving
+        t, u0, u1, r0, r1 = t[live], u0[live], u1[live], r0[live], r1[live]
+    np.maximum.at(shortfall, t, 0.5 * S[t] * (u1 - u0) - 0.5 * (r0 + r1))
+    amount = np.where(deepest < 0, -deepest, shortfall) / scale
+    low = np.where(deepest < 0, deepest, r.min(axis=1))
+    return [Violation("keep_out", int(i), float(max(amount[i], 1e-12)), float(low[i]), 0.0, agent, "curve")
+            for i in np.flatnonzero((deepest < 0) | (shortfall > 0))]
 
 
 def check_curve_clearance(P: np.ndarray, V: np.ndarray, dt: float, query, clearance: float) -> list[Violation]:

@@ -90,9 +90,9 @@ def old_initial_paths(points, weights, agents, horizon, step, rng, start=None, e
         first = int(np.argmin(np.sum((P - start[0]) ** 2, axis=1))) if start is not None else 0
         tour = P[old_tour(P, first, blocked)]
         length = polyline.length(tour)
-        if length <= agents * budget or k <= 2:
+        if length <= agents * budget or k <= max(2, agents):  # a stop for every agent (4ec59df)
             break
-        k = max(2, int(k * (agents * budget / length) ** 2 * 0.9))
+        k = max(2, agents, int(k * (agents * budget / length) ** 2 * 0.9))
     pieces = np.array_split(np.arange(len(tour)), agents)
     paths = []
     for a, piece in enumerate(pieces):

@@ -132,3 +132,34 @@ def test_an_end_the_horizon_cannot_reach_is_refused(tmp_path):
                             "robot": {"start": [0, 0], "end": [1, 1], "max_step": 0.05}})
     with pytest.raises(InputError, match="more than the horizon can reach"):
         build_problem(PlanRequest(spec=spec, horizon=10, samples=200))
+
+
+def test_the_curve_room_check_agrees_with_dense_sampling():
+    """A double integrator's curve among polygon zones: the check never passes a curve that dense sampling
+    finds inside a zone, and passes every curve whose densely sampled room stays above a small margin (the
+    17-point bound alone failed clear curves passing near a zone's vertex)."""
+    from emmd_cli.geometry.spline import curve_points, from_knots
+    from emmd_cli.geometry.zones import Prism
+    from emmd_cli.solver.verdict import check_curve_room
+
+    zones = [Prism(np.array([[0.3, 0.3], [0.5, 0.32], [0.45, 0.5], [0.4, 0.38], [0.32, 0.48]])),
+             Prism(np.array([[0.6, 0.6], [0.8, 0.6], [0.8, 0.62], [0.6, 0.62]]))]
+
+    def room(X):
+        D = np.stack([z.signed(X)[0] for z in zones], axis=1)
+        return D.min(axis=1), None
+
+    rng = np.random.default_rng(4)
+    dt, passed_clear, caught = 0.5, 0, 0
+    for trial in range(300):
+        P = np.cumsum(rng.normal(0, 0.04, (6, 2)), axis=0) + rng.random(2)
+        V = rng.normal(0, 0.1, (6, 2))
+        dense = room(curve_points(from_knots(P, V, dt)[None], np.linspace(0, 1, 4001))[0].reshape(-1, 2))[0]
+        verdict = check_curve_room(P, V, dt, room, 1.0)
+        if dense.min() < -1e-9:
+            assert verdict, f"trial {trial}: a curve {dense.min():.3g} deep passed"
+            caught += 1
+        elif dense.min() > 1e-4:
+            assert not verdict, f"trial {trial}: a clear curve (room {dense.min():.3g}) failed: {verdict}"
+            passed_clear += 1
+    assert caught > 20 and passed_clear > 20
