@@ -36,7 +36,7 @@ from emmd_cli.io import atomic_write, plan_npz, read_trajectory
 from emmd_cli.cli.jobs import Job
 from emmd_cli.cli.options import plan_request
 from emmd_cli.planner import build_problem, solve
-from emmd_cli.text import strict_json
+from emmd_cli.text import read_bytes, strict_json
 
 STATUSES = ("ok", "infeasible", "failed", "skipped")
 SUMMARY_FIELDS = ("job", "status", "seconds", "error")
@@ -62,7 +62,7 @@ def payload(job: Job) -> dict:
     for key in ("input", "spec"):
         value = job.options.get(key)
         if isinstance(value, str) and value != "-" and Path(value).is_file():
-            files[key] = (Path(value).name, Path(value).read_bytes())
+            files[key] = (Path(value).name, read_bytes(value))  # remembered as read: no job output replaces it
     return {"name": job.name, "options": job.options, "files": files}
 
 

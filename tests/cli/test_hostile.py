@@ -1275,3 +1275,15 @@ def test_export_speeds_follow_each_formats_semantics(tmp_path):
     items, _ = qgc.items(m, parse_origin("47,8,400"))
     speeds = [p[1] for cmd, _, p in items if cmd == qgc.DO_CHANGE_SPEED]
     assert speeds == [pytest.approx(5.0)]  # the vertical leg sets no ground speed of 12
+
+
+def test_batch_output_onto_a_jobs_input_is_refused(tmp_path, monkeypatch):
+    """A job's output NPZ (OUT/NAME.npz) that is a job's input file: refused at the write, the input as it was
+    (the batch reads every job's files before any runs, so the guard knows them)."""
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "out"
+    out.mkdir()
+    np.savez(out / "000-a.npz", samples=np.random.default_rng(7).random((100, 2)))
+    jobs = write(tmp_path, "jobs.yaml", QUICK_JOBS + "jobs:\n  - {name: a, input: out/000-a.npz}\n")
+    before = snapshot(tmp_path)
+    untouched(run("batch", jobs, "-d", out, "-q"), tmp_path, before, ["also an input"])
