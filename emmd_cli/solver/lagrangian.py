@@ -232,7 +232,7 @@ def run(problem: Problem, z0: np.ndarray, settings: SolverSettings | None = None
 
     def keep(z, viol):
         nonlocal kept, evaluations
-        if viol <= opt.tol:
+        if fall_back and viol <= opt.tol:  # only a final solve falls back: the others need not pay for it
             f = float(problem.cost(z)[0])
             evaluations += 1
             if kept is None or f < kept[0]:
@@ -318,7 +318,7 @@ def run(problem: Problem, z0: np.ndarray, settings: SolverSettings | None = None
         prev_viol = viol
     if no_step:  # the outer iterations ran out while no inner solve could take a step
         reason = "no progress"
-    if fall_back and kept is not None and max_violation(problem, z) > FALL_BACK * opt.tol:  # it wandered off
+    if kept is not None and max_violation(problem, z) > FALL_BACK * opt.tol:  # it wandered off a kept iterate
         z = kept[1]
         trace.fell_back = True
     trace.longest_stall = max(trace.longest_stall, stalled_for if reason != "converged" else 0)

@@ -214,13 +214,13 @@ def check_curve_room(P: np.ndarray, V: np.ndarray, dt: float, room, scale: float
     t, k = np.nonzero(0.5 * (r[:, :-1] + r[:, 1:]) < 0.5 * S[:, None] / (CURVE_POINTS - 1))
     u0, u1 = u[k], u[k + 1]
     r0, r1 = r[t, k], r[t, k + 1]
-    weights = C[0]
+    ctrl = C[0]  # control points (T + 1, d)
     for _ in range(CURVE_BISECTIONS):
         if not len(t):
             break
         um = 0.5 * (u0 + u1)
         B = np.stack([0.5 * (1 - um) ** 2, 0.5 * (1 + 2 * um - 2 * um * um), 0.5 * um * um], axis=1)
-        X = B[:, :1] * weights[t] + B[:, 1:2] * weights[t + 1] + B[:, 2:] * weights[t + 2]
+        X = B[:, :1] * ctrl[t] + B[:, 1:2] * ctrl[t + 1] + B[:, 2:] * ctrl[t + 2]
         rm = room(X)[0]
         np.minimum.at(deepest, t, np.minimum(rm, 0.0))
         t, u0, u1, r0, r1 = (np.concatenate([t, t]), np.concatenate([u0, um]), np.concatenate([um, u1]),

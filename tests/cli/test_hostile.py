@@ -690,8 +690,12 @@ def test_yaml_over_the_size_limits(tmp_path, monkeypatch, what):
 # ---------------------------------------------------------------------------------- outputs onto inputs
 
 
+FLOWN = "t,x,y\n0,0.2,0.2\n1,0.3,0.3\n2,0.4,0.35\n"
+
+
 def _user_files(folder):
-    """A sample CSV and NPZ, a spec (named .csv, which a spec may be) and a trajectory NPZ; links to them."""
+    """A sample CSV and NPZ, a spec (named .csv, which a spec may be), a trajectory NPZ and flown logs (CSV,
+    NPZ); links to them."""
     folder = Path(folder)
     write(folder, "pts.csv", POINTS)
     np.savez(folder / "pts.npz", samples=np.random.default_rng(7).random((100, 2)))
@@ -703,6 +707,11 @@ def _user_files(folder):
     os.link(folder / "pts.csv", folder / "view.png")
     (folder / "traj.png").symlink_to("t.npz")
     write(folder, "names_pts.yaml", "domain: {points: pts.csv}\n")
+    write(folder, "box.yaml", BOX)
+    write(folder, "flown.csv", FLOWN)
+    np.savez(folder / "flown.npz", kind=np.array("point"), trajectory=np.array([[0.2, 0.2], [0.3, 0.3]]))
+    (folder / "flown_link.csv").symlink_to("flown.csv")
+    os.link(folder / "flown.csv", folder / "flown_hard.csv")
 
 
 ONTO_INPUT = {
@@ -720,6 +729,14 @@ ONTO_INPUT = {
     "sample-npz-onto-input": ["sample", "pts.npz", "-o", "pts.npz"],
     "render-onto-trajectory": ["render", "t.npz", "-o", "traj.png"],
     "render-onto-input": ["render", "t.npz", "pts.csv", "-o", "view.png"],
+    "plan-onto-flown-csv": ["plan", "--spec", "box.yaml", *TINY, "--flown", "flown.csv", "-o", "flown.csv"],
+    "plan-onto-flown-npz": ["plan", "--spec", "box.yaml", *TINY, "--flown", "flown.npz", "-o", "flown.npz"],
+    "plan-onto-flown-symlink": ["plan", "--spec", "box.yaml", *TINY, "--flown", "flown_link.csv", "-o",
+                                "flown.csv"],
+    "plan-onto-flown-hard-link": ["plan", "--spec", "box.yaml", *TINY, "--flown", "flown.csv", "-o",
+                                  "flown_hard.csv"],
+    "replan-onto-spec": ["replan", "--spec", "spec.csv", "--simulate", "20", "--window", "10", "--samples", "200",
+                         "-o", "spec.csv"],
 }
 
 
@@ -931,37 +948,6 @@ def test_sigterm_inside_a_long_kernel_call_ends_within_a_second(tmp_path):
 # ================================================================================== round three
 # The newer surfaces: flown logs, replanning (--serve, --simulate), exports and batch (issue 38).
 
-FLOWN = "t,x,y\n0,0.2,0.2\n1,0.3,0.3\n2,0.4,0.35\n"
-
-
-def _round3_files(folder):
-    folder = Path(folder)
-    write(folder, "spec.csv", BOX)  # a spec may have any name: the output guard must know it by inode
-    write(folder, "box.yaml", BOX)
-    write(folder, "flown.csv", FLOWN)
-    np.savez(folder / "flown.npz", kind=np.array("point"), trajectory=np.array([[0.2, 0.2], [0.3, 0.3]]))
-    (folder / "flown_link.csv").symlink_to("flown.csv")
-    os.link(folder / "flown.csv", folder / "flown_hard.csv")
-
-
-ONTO_INPUT_3 = {
-    "plan-onto-flown-csv": ["plan", "--spec", "box.yaml", *TINY, "--flown", "flown.csv", "-o", "flown.csv"],
-    "plan-onto-flown-npz": ["plan", "--spec", "box.yaml", *TINY, "--flown", "flown.npz", "-o", "flown.npz"],
-    "plan-onto-flown-symlink": ["plan", "--spec", "box.yaml", *TINY, "--flown", "flown_link.csv", "-o",
-                                "flown.csv"],
-    "plan-onto-flown-hard-link": ["plan", "--spec", "box.yaml", *TINY, "--flown", "flown.csv", "-o",
-                                  "flown_hard.csv"],
-    "replan-onto-spec": ["replan", "--spec", "spec.csv", "--simulate", "20", "--window", "10", "--samples", "200",
-                         "-o", "spec.csv"],
-}
-
-
-@pytest.mark.parametrize("name", list(ONTO_INPUT_3))
-def test_round3_output_onto_an_input(tmp_path, monkeypatch, name):
-    monkeypatch.chdir(tmp_path)
-    _round3_files(tmp_path)
-    before = snapshot(tmp_path)
-    untouched(run(*ONTO_INPUT_3[name]), tmp_path, before, ["also an input"])
 
 
 def test_every_file_read_is_guarded_when_written(tmp_path, monkeypatch):
