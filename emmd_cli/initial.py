@@ -178,6 +178,27 @@ def initial_paths(points, weights, agents: int, horizon: int, step: float, rng,
     return np.stack(paths)
 
 
+def most_that_fit(tour_of, fewest: int, most: int, budget: float):
+    """The tour of ``tour_of(k) -> (tour, length)`` for the largest k from ``fewest`` to ``most`` whose length
+    fits ``budget``, by bisection on k (tours through more spread points are longer); that of ``fewest``
+    when none fits."""
+    tour, length = tour_of(most)
+    if length <= budget or most <= fewest:
+        return tour
+    lo, hi = fewest, most  # hi does not fit
+    best, length = tour_of(lo)
+    if length > budget:
+        return best
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        tour, length = tour_of(mid)
+        if length <= budget:
+            lo, best = mid, tour
+        else:
+            hi = mid
+    return best
+
+
 ROADMAP_SOURCES = 200  # tour points at most on a roadmap (each a shortest-path tree over the lattice)
 
 
@@ -211,8 +232,10 @@ def roadmap_paths(points, weights, agents: int, horizon: int, budget: float, rng
     dist, pred = roadmap.shortest(sources)
     A = agents
     first_end = len(nodes) + (A if start is not None else 0)
-    k = min(len(nodes), agents * horizon)
-    for _ in range(8):
+
+    def legs_of(k):
+        """Each agent's rows of ``where`` through the first k stops in an open tour (geodesic order), and the
+        longest agent's geodesic length."""
         stops = where[:k]
         G = dist[stops][:, sources[stops]]
         first = 0
@@ -225,10 +248,11 @@ def roadmap_paths(points, weights, agents: int, horizon: int, budget: float, rng
             if end is not None:
                 rows.append(where[first_end + a])
             legs.append(rows)
-        length = max((sum(dist[i][sources[j]] for i, j in zip(r[:-1], r[1:])) for r in legs), default=0.0)
-        if length <= budget or k <= agents:
-            break
-        k = max(agents, int(k * (budget / length) ** 2 * 0.9))  # a stop for every agent at least
+        return legs, max((sum(dist[i][sources[j]] for i, j in zip(r[:-1], r[1:])) for r in legs), default=0.0)
+
+    # without a start, two stops per agent at least: one stop would be a path standing still
+    fewest = min(len(nodes), A if start is not None else 2 * A)
+    legs = most_that_fit(legs_of, fewest, min(len(nodes), agents * horizon), budget)
     paths = []
     for a, rows in enumerate(legs):
         if not rows:
