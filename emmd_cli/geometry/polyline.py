@@ -38,3 +38,12 @@ def truncate(path: np.ndarray, arc: float) -> np.ndarray:
     f = (arc - s[k - 1]) / seg[k - 1]
     end = path[k - 1] + f * (path[k] - path[k - 1])
     return np.vstack([path[:k], end])
+
+
+def at_arc(path: np.ndarray, arcs: np.ndarray) -> np.ndarray:
+    """Points (m, d) of the polyline ``path`` (n, d) at the arc lengths ``arcs`` (m,), clamped to its ends."""
+    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    if s[-1] == 0:
+        return np.repeat(path[:1], len(arcs), axis=0)
+    return np.stack([np.interp(arcs, s, path[:, k]) for k in range(path.shape[1])], axis=1)

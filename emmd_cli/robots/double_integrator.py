@@ -33,6 +33,7 @@ from typing import Callable
 
 import numpy as np
 
+from emmd_cli.geometry import polyline
 from emmd_cli.geometry.spline import curve_points, curve_weights
 from emmd_cli.robots.room import ROOM_POINTS, ROOM_U
 from emmd_cli.solver.blocks import Part
@@ -54,6 +55,46 @@ def control_points(P: np.ndarray, v0: np.ndarray | None = None) -> np.ndarray:
     M[T, 0], M[T, 1] = -1.0, 1.0  # the start velocity row
     rhs = np.concatenate([P, np.zeros((A, 1, d)) if v0 is None else v0[:, None]], axis=1)
     return np.einsum("ij,ajk->aik", np.linalg.pinv(M), rhs)
+
+
+def ramp_length(steps: int, speed: float, accel: float, ramps: int) -> float:
+    """The longest path a trapezoidal profile covers in ``steps`` steps at most ``speed`` per step and ``accel``
+    per step^2, with ``ramps`` (0, 1 or 2) of its ends at rest."""
+    v = speed if ramps == 0 else min(speed, accel * steps / ramps)
+    return v * steps - ramps * v * v / (2.0 * accel)
+
+
+def ramped(P: np.ndarray, speed: float, accel: float, start_at_rest: bool, end_at_rest: bool,
+           keep_end: bool) -> np.ndarray:
+    """Paths (A, T, d) moved along themselves to a trapezoidal timing: from rest at the start (``start_at_rest``),
+    at most ``speed`` per step with ``accel`` per step^2, to rest at the end (``end_at_rest``), reaching the
+    path's end at the last step. A path longer than the profile covers is cut to what it covers, or, where its
+    end is fixed (``keep_end``), timed faster than the bounds (the solver then slows it). An initial guess whose
+    rests and accelerations already hold (a path at full speed to the last step had to stop in one)."""
+    A, T, _ = P.shape
+    tau, ramps = T - 1, int(start_at_rest) + int(end_at_rest)
+    if tau <= 0 or accel <= 0:
+        return P
+    out = np.empty_like(P)
+    t = np.arange(T, dtype=float)
+    for a in range(A):
+        L = polyline.length(P[a])
+        cap = ramp_length(tau, speed, accel, ramps)
+        v = speed if ramps == 0 else min(speed, accel * tau / ramps)
+        path, scale = P[a], 1.0
+        if L <= cap:  # the cruise speed that covers L exactly
+            v = L / tau if ramps == 0 else accel * (tau - np.sqrt(max(0.0, tau * tau - 2.0 * ramps * L / accel))) / ramps
+        elif keep_end:
+            scale = L / cap
+        else:
+            path, L = polyline.truncate(P[a], cap), cap
+        up = v / accel if start_at_rest else 0.0
+        down = v / accel if end_at_rest else 0.0
+        s = np.where(t < up, 0.5 * accel * t * t, 0.5 * accel * up * up + v * (t - up))
+        if end_at_rest:
+            s = np.where(t > tau - down, L / scale - 0.5 * accel * (tau - t) ** 2, s)
+        out[a] = polyline.at_arc(path, np.clip(s * scale, 0.0, L))
+    return out
 
 
 def _bounded(D: np.ndarray, bound: float):
