@@ -105,6 +105,7 @@ def _trace_summary(js: dict) -> dict:
     iterations = max(1, int(js.get("iterations", 0)))
     return {"rho_cap_share": sum(r["rho_cap_iterations"] for r in rows) / iterations,
             "longest_stall": max((r["longest_stall"] for r in rows), default=0),
+            "longest_plateau": max((r.get("longest_plateau", 0) for r in rows), default=0),
             "stalls": sum(r["stalls"] for r in rows),
             "phases": sum(r["feasibility_phases"] for r in rows),
             "stalled_starts": sum(r["stop_reason"] == "stalled" for r in rows)}
@@ -168,6 +169,7 @@ def summary(records: list) -> dict:
                    solve_worst=max((r["solve_seconds"] for r in solved), default=None),
                    rho_cap_share_worst=max((r["rho_cap_share"] for r in solved), default=None),
                    longest_stall=max((r["longest_stall"] for r in solved), default=None),
+                   longest_plateau=max((r.get("longest_plateau", 0) for r in solved), default=None),
                    stalled_runs=sum(bool(r.get("stalled")) for r in solved))
         camera = rs[0]["robot"] in CAMERA_ROBOTS
         ratios, spread = [], []
@@ -193,7 +195,8 @@ def targets(records: list) -> dict:
            "exit3": sum(r.get("exit") == 3 for r in feasible),
            "infeasible_refused": all(r.get("refused") for r in records if r["expect"] == "infeasible"),
            "rho_cap_share_worst": max((r.get("rho_cap_share", 0.0) for r in feasible), default=None),
-           "longest_stall": max((r.get("longest_stall", 0) for r in feasible), default=None)}
+           "longest_stall": max((r.get("longest_stall", 0) for r in feasible), default=None),
+           "longest_plateau": max((r.get("longest_plateau", 0) for r in feasible), default=None)}
     drones = [r for r in feasible if r["klass"].startswith("drone-") and "fleet" not in r["name"]
               and "zones" not in r["name"] and r.get("solve_seconds") is not None]
     out["drone_solve_median_worst_class"] = max((statistics.median(r["solve_seconds"] for r in drones

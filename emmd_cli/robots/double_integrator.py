@@ -83,7 +83,8 @@ def ramped(P: np.ndarray, speed: float, accel: float, start_at_rest: bool, end_a
         v = speed if ramps == 0 else min(speed, accel * tau / ramps)
         path, scale = P[a], 1.0
         if L <= cap:  # the cruise speed that covers L exactly
-            v = L / tau if ramps == 0 else accel * (tau - np.sqrt(max(0.0, tau * tau - 2.0 * ramps * L / accel))) / ramps
+            root = np.sqrt(max(0.0, tau * tau - 2.0 * ramps * L / accel))
+            v = L / tau if ramps == 0 else accel * (tau - root) / ramps
         elif keep_end:
             scale = L / cap
         else:

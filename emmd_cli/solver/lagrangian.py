@@ -88,8 +88,11 @@ class Record:
 @dataclass
 class Trace:
     """What a solve went through: outer iterations, the penalty at the end, NCG iterations run at the penalty
-    cap, stalls and feasibility phases (with their NCG iterations), the longest run of NCG iterations spent
-    stalled before a phase took over (or the solve ended), and the most violated entry at the end."""
+    cap, stalls and feasibility phases (with their NCG iterations), the longest stall (a run of NCG steps in a
+    row below STALL_STEP x max(1, |z|) on infeasible iterates, before a phase took over or the solve ended),
+    the longest plateau (NCG iterations in a row on infeasible iterates without the violation falling by the
+    factor STALL_DECREASE: a stricter measure, which counts slow progress too) and the most violated entry at
+    the end."""
 
     outer: int = 0
     rho: float = 0.0
@@ -98,13 +101,15 @@ class Trace:
     phases: int = 0
     phase_iterations: int = 0
     longest_stall: int = 0
+    longest_plateau: int = 0
     worst: Worst | None = None
     fell_back: bool = False  # the solve ended off tolerance and returned its best iterate within it
 
     def as_dict(self) -> dict:
         return {"outer": self.outer, "rho": self.rho, "rho_cap_iterations": self.rho_cap_iterations,
                 "stalls": self.stalls, "feasibility_phases": self.phases, "phase_iterations": self.phase_iterations,
-                "longest_stall": self.longest_stall, "fell_back": self.fell_back,
+                "longest_stall": self.longest_stall, "longest_plateau": self.longest_plateau,
+                "fell_back": self.fell_back,
                 "worst": None if self.worst is None else self.worst.as_dict()}
 
 
@@ -227,6 +232,7 @@ def run(problem: Problem, z0: np.ndarray, settings: SolverSettings | None = None
     no_step = 0
     raises = []        # the violation before each penalty raise in a row (cleared by one that was not needed)
     stalled_for = 0    # NCG iterations since the violation last fell by the factor STALL_DECREASE
+    tiny_for = 0       # tiny NCG steps in a row on infeasible iterates
     anchor, anchor_viol = z.copy(), max_violation(problem, z)
     kept = None  # (cost, z) of the best iterate within tolerance met so far: never ended worse than it
 
@@ -245,7 +251,7 @@ def run(problem: Problem, z0: np.ndarray, settings: SolverSettings | None = None
         base = None if problem.barrier is None else problem.barrier(z)
         inner = minimize(lagrangian, z, min(opt.inner_iter, opt.max_iter - iterations), opt.gtol, opt.beta,
                          rtol=opt.rtol, window=opt.window, backtrack=opt.backtrack, step=last_step,
-                         deadline=opt.deadline, tiny=tiny, patience=STALL_PATIENCE)
+                         deadline=opt.deadline, tiny=tiny, patience=STALL_PATIENCE, tiny_before=tiny_for)
         last_step = inner.step
         step = float(np.max(np.abs(inner.z - z), initial=0.0))
         z = inner.z if problem.recentre is None else problem.recentre(inner.z)
@@ -261,6 +267,11 @@ def run(problem: Problem, z0: np.ndarray, settings: SolverSettings | None = None
         keep(z, viol)
         stalled_for = 0 if viol <= STALL_DECREASE * min(prev_viol, np.inf) or viol <= opt.tol \
             else stalled_for + inner.iterations
+        if viol > opt.tol:
+            trace.longest_stall = max(trace.longest_stall, inner.tiny_longest)
+            tiny_for = inner.tiny_tail
+        else:
+            tiny_for = 0
         lam = lam + rho * h
         mu = np.maximum(0.0, mu + rho * g)
         stationary = inner.reason in ("gradient", "no progress", "converged")
@@ -283,7 +294,7 @@ def run(problem: Problem, z0: np.ndarray, settings: SolverSettings | None = None
         _report(callback, problem, z, outer, iterations, inner.f, viol, rho, step, "stall" if stall else "")
         if stall:
             trace.stalls += 1
-            trace.longest_stall = max(trace.longest_stall, stalled_for)
+            trace.longest_plateau = max(trace.longest_plateau, stalled_for)
             budget = min(PHASE_ITERATIONS, int(PHASE_SHARE * opt.max_iter), opt.max_iter - iterations)
             if trace.phases >= MAX_PHASES or budget <= 0:
                 reason = "stalled"
@@ -298,7 +309,7 @@ def run(problem: Problem, z0: np.ndarray, settings: SolverSettings | None = None
             if phase.violation > 0.5 * viol:
                 reason = "stalled"
                 break
-            z, prev_viol, stalled_for, last_step, no_step = phase.z, phase.violation, 0, None, 0
+            z, prev_viol, stalled_for, tiny_for, last_step, no_step = phase.z, phase.violation, 0, 0, None, 0
             lam, mu = np.zeros_like(lam), np.zeros_like(mu)
             raises.clear()
             if phase.violation < anchor_viol:
@@ -321,7 +332,7 @@ def run(problem: Problem, z0: np.ndarray, settings: SolverSettings | None = None
     if kept is not None and max_violation(problem, z) > FALL_BACK * opt.tol:  # it wandered off a kept iterate
         z = kept[1]
         trace.fell_back = True
-    trace.longest_stall = max(trace.longest_stall, stalled_for if reason != "converged" else 0)
+    trace.longest_plateau = max(trace.longest_plateau, stalled_for if reason != "converged" else 0)
     trace.outer, trace.rho, trace.worst = outer, float(rho), worst_entry(problem, z)
     f, _ = problem.cost(z)
     return ALResult(z=z, cost=float(f), max_violation=max_violation(problem, z), iterations=iterations,

@@ -93,3 +93,38 @@ def test_a_stall_no_phase_can_free_ends_the_solve_stalled():
     res = lagrangian.run(_stuck(), np.zeros(1), SolverSettings(max_iter=500, tol=1e-6))
     assert res.stop_reason == "stalled" and res.trace.stalls >= 1
     assert res.trace.worst is None  # no layout: the trace names no constraint
+
+
+@pytest.mark.parametrize("z0", [0.0, 1e-12])
+def test_the_longest_stall_counts_tiny_steps_until_a_phase_takes_over(z0):
+    """From z = 0 no step is possible; from 1e-12 the steps are tiny (the constraint's gradient nearly vanishes):
+    either way the trace's longest stall is at most STALL_PATIENCE tiny steps before a feasibility phase, and the
+    plateau (iterations without a 10 % fall in the violation) is measured beside it."""
+    res = lagrangian.run(_stuck(lambda z: z + 2.0), np.full(1, z0), SolverSettings(max_iter=500, tol=1e-6))
+    assert res.trace.phases >= 1 and res.max_violation <= 1e-6
+    assert res.trace.longest_stall <= lagrangian.STALL_PATIENCE
+    assert res.trace.as_dict()["longest_plateau"] >= 0
+
+
+def _valley(k):
+    """Rosenbrock's function with the valley's walls k times as steep: the steps along it are tiny."""
+    def fg(z):
+        x, y = z
+        r = y - x * x
+        return (1 - x) ** 2 + k * r * r, np.array([-2 * (1 - x) - 4 * k * x * r, 2 * k * r])
+    return fg
+
+
+def test_ncg_counts_its_runs_of_tiny_steps():
+    """In a steep valley NCG takes runs of steps below ``tiny``: the longest run and the run at the end are
+    counted, with the run that ended the previous call; steeper still, its one step is tiny."""
+    def run(k, before=0, patience=10):
+        return minimize(_valley(k), np.array([-1.2, 1.44]), max_iter=200, tiny=1e-7, patience=patience, gtol=0.0,
+                        backtrack=True, tiny_before=before)
+
+    res = run(1e8)
+    assert 1 <= res.tiny_longest <= res.iterations and res.tiny_tail <= res.tiny_longest
+    one = run(1e12)
+    assert one.iterations == one.tiny_longest == one.tiny_tail == 1
+    carried = run(1e12, before=9)  # the tenth tiny step in a row: a stall
+    assert carried.reason == "stalled" and carried.tiny_longest == carried.tiny_tail == 10
