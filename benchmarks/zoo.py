@@ -17,6 +17,7 @@ prints one summary row per class on stderr and writes everything as JSON (``benc
     python benchmarks/zoo.py                      # every problem (about an hour on 2 cores)
     python benchmarks/zoo.py --slice 20           # 20 problems spread over the classes (make test-heavy)
     python benchmarks/zoo.py --match drone-plates --seeds 0,1
+    python benchmarks/zoo.py --holdout 1 --out h1.json  # a hold-out set: the same generators, fresh draws
 
 Targets (issue 33) are evaluated by :func:`targets` from the records and reported beside the summary.
 """
@@ -47,9 +48,10 @@ TIMEOUT = 600.0  # seconds per plan: a run beyond it is recorded as a timeout
 CAMERA_ROBOTS = ("drone", "multirotor", "panda")
 
 
-def all_problems() -> list:
-    """Every problem of every family, in a stable order: (family module, problem)."""
-    return [(module, p) for module in FAMILIES.values() for p in module.problems()]
+def all_problems(draw: int = 0) -> list:
+    """Every problem of every family, in a stable order: (family module, problem); ``draw`` > 0: the hold-out
+    set of that number (fresh draws of the same generators, for problems nobody tuned on)."""
+    return [(module, p) for module in FAMILIES.values() for p in module.problems(draw=draw)]
 
 
 def spread_slice(problems: list, count: int) -> list:
@@ -231,10 +233,12 @@ def main(argv=None) -> int:
     ap.add_argument("--match", default=None, help="only problems whose name or class matches this regex")
     ap.add_argument("--seeds", default=None, help="plan seeds to use instead of each problem's (comma-separated)")
     ap.add_argument("--jobs", type=int, default=1, help="plans run side by side (1: timings undisturbed)")
+    ap.add_argument("--holdout", type=int, default=0,
+                    help="run hold-out set N instead (fresh draws of the same generators; written only with --out)")
     ap.add_argument("--out", default=None, help="JSON output (default benchmarks/results/zoo.json)")
     ap.add_argument("--keep", default=None, help="plan in this folder and keep it (default: a temporary one)")
     args = ap.parse_args(argv)
-    problems = all_problems()
+    problems = all_problems(args.holdout)
     if args.match:
         problems = [(m, p) for m, p in problems if re.search(args.match, p.name) or re.search(args.match, p.klass)]
     if args.slice:
@@ -258,10 +262,10 @@ def main(argv=None) -> int:
     table = summary(records)
     for klass, row in table.items():
         print(f"{klass:32s} {json.dumps(row)}", file=sys.stderr)
-    payload = {"commit": short_commit(), "problems": len(problems), "plans": len(runs),
+    payload = {"commit": short_commit(), "holdout": args.holdout, "problems": len(problems), "plans": len(runs),
                "seconds": time.perf_counter() - t0, "summary": table, "targets": targets(records),
                "records": records}
-    if args.out or not (args.slice or args.match or args.seeds):  # a full run lands in results/
+    if args.out or not (args.slice or args.match or args.seeds or args.holdout):  # a full run lands in results/
         path = Path(args.out) if args.out else ROOT / "benchmarks" / "results" / "zoo.json"
         path.write_text(json.dumps({"benchmark": "zoo", "machine": machine(), **payload}, indent=1, sort_keys=True,
                                    default=float))

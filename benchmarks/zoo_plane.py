@@ -1006,11 +1006,12 @@ def _layout(rng, klass: str, dynamics: str, i: int, known: bool) -> tuple[float,
             1.0 / float(rng.uniform(15, 60)), HORIZONS[(i + d) % len(HORIZONS)])
 
 
-def _feasible(klass: str, dynamics: str, i: int) -> ZooProblem:
-    """Problem i of a (class, dynamics) pair: the first draw whose witness is certified."""
+def _feasible(klass: str, dynamics: str, i: int, draw: int = 0) -> ZooProblem:
+    """Problem i of a (class, dynamics) pair: the first draw whose witness is certified (``draw`` > 0: of the
+    hold-out set of that number, other random draws of the same generators, named ``.../h<draw>``)."""
     known = klass == "walls" and dynamics == "unicycle" and i == 0
     for attempt in range(ATTEMPTS):
-        rng = _rng("plane", klass, dynamics, i, attempt)
+        rng = _rng("plane", klass, dynamics, i, attempt, *(("holdout", draw) if draw else ()))
         scale, origin, swap, flips, step, T = _layout(rng, klass, dynamics, i, known)
         scene = _scene(rng, klass, i, dynamics, step, known)
         if scene is None:
@@ -1022,7 +1023,7 @@ def _feasible(klass: str, dynamics: str, i: int) -> ZooProblem:
             continue
         start, end, W = got
         heading = float(W[0, 2]) if v.heading else None
-        name = f"plane/{klass}/{dynamics}/{i}"
+        name = f"plane/{klass}/{dynamics}/{i}" + (f"/h{draw}" if draw else "")
         tags = {"scale": scene.extent, "T": T, "dynamics": dynamics, "shape": scene.shape, "end": end is not None,
                 "known_hard": known, "start_heading": heading is not None, "min_turn_radius": v.min_turn_radius > 0,
                 "witness_length": float(np.sum(np.linalg.norm(np.diff(W[:, :2], axis=0), axis=1)))}
@@ -1039,13 +1040,13 @@ FLEET_WALLS = ("zigzag", "L", "T")              # the main wall of the fleet's w
 FLEET_APART = 0.15                              # the agents' starts at least this share of the extent apart
 
 
-def _fleet(i: int) -> ZooProblem:
+def _fleet(i: int, draw: int = 0) -> ZooProblem:
     """Fleet problem i (kinematic point robots, ``--agents`` A): a walls or zones scene (their builders), one
     start per agent (lattice nodes FLEET_APART of the extent apart), ends for problems 4 and 5; the witness
     (A, T, 2) one kinematic witness per agent from its own start (:func:`_witness`); the first certified draw."""
     klass, agents = FLEET[i]
     for attempt in range(ATTEMPTS):
-        rng = _rng("plane", "fleet", "kinematic", i, attempt)
+        rng = _rng("plane", "fleet", "kinematic", i, attempt, *(("holdout", draw) if draw else ()))
         scale = SCALES[i % len(SCALES)]
         origin = [round(float(u), 2) * scale for u in rng.uniform(-2, 2, 2)]
         swap, flips = bool(rng.random() < 0.5), [bool(f) for f in rng.random(2) < 0.5]
@@ -1073,7 +1074,7 @@ def _fleet(i: int) -> ZooProblem:
         start = np.array([g[0] for g in got])
         end = None if i < 4 else np.array([g[1] for g in got])
         W = np.stack([g[2] for g in got])
-        name = f"plane/fleet/kinematic/{i}"
+        name = f"plane/fleet/kinematic/{i}" + (f"/h{draw}" if draw else "")
         tags = {"scale": scene.extent, "T": T, "dynamics": "kinematic", "shape": scene.shape, "scene": klass,
                 "agents": agents, "end": end is not None,
                 "witness_length": float(np.sum(np.linalg.norm(np.diff(W, axis=1), axis=-1)))}
@@ -1195,10 +1196,13 @@ def _infeasible(case: str, klass: str, dynamics: str, reason: str) -> ZooProblem
                     reason=reason, tags={"scale": scene.extent, "T": T, "dynamics": dynamics, "case": case})
 
 
-def problems() -> list[ZooProblem]:
+def problems(draw: int = 0) -> list[ZooProblem]:
     """Every plane problem: PER_PAIR feasible ones per (class, dynamics), the infeasible ones, the fleet's,
     then the sweep's (each class added after the others, so that they keep their places; deterministic: the
-    same list on every call)."""
+    same list on every call). ``draw`` > 0: a hold-out set, the feasible and fleet problems drawn afresh."""
+    if draw:
+        return [_feasible(k, d, i, draw) for k in CLASSES for d in DYNAMICS for i in range(PER_PAIR)] + \
+            [_fleet(i, draw) for i in range(len(FLEET))]
     out = [_feasible(k, d, i) for k in CLASSES for d in DYNAMICS for i in range(PER_PAIR)]
     out += [_infeasible(*case) for case in INFEASIBLE] + [_fleet(i) for i in range(len(FLEET))]
     return out + _sweep()

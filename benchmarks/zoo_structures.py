@@ -1041,40 +1041,41 @@ def _multirotor_problem(name, structure, s, fmt, st, zones=None, band=None, agen
                       tags={"structure": structure, "extent": st["extent"], "format": fmt, **(tags or {})})
 
 
-def _class_problems(ci, structure):
+def _class_problems(ci, structure, draw=0):
     """The 16 problems of one structure class on 11 structures (extents spread over 0.05-2000, formats
     cycling): 4 drone (5 seeds), 2 multirotor, 2 multirotor-zones with their drone-zones pairs, drone fleets
     of 3 and 1 on 2 structures, a multirotor fleet of 3 and 1 on one."""
-    extents = [float(e) for e in np.random.default_rng([11, ci]).permutation(EXTENTS)]
+    extents = [float(e) for e in np.random.default_rng([11, ci, *([draw] if draw else [])]).permutation(EXTENTS)]
+    tail = f"/h{draw}" if draw else ""
 
     def make(j):
-        rng = np.random.default_rng([ci, j])
+        rng = np.random.default_rng([ci, j, *([1000 + draw] if draw else [])])
         return _scaled(GENERATORS[structure](rng), extents[j], rng), rng, FORMATS[(ci + j) % 3]
 
     out = []
     for j in range(4):
         s, rng, fmt = make(j)
         st = _setting(extents[j], rng, 60 if j == 3 else 100)
-        out.append(_drone_problem(f"structure/{structure}/drone/{j}", structure, s, fmt, st, seeds=DRONE_SEEDS))
+        out.append(_drone_problem(f"structure/{structure}/drone/{j}{tail}", structure, s, fmt, st, seeds=DRONE_SEEDS))
     for j in range(4, 8):
         s, rng, fmt = make(j)
         st = _setting(extents[j], rng, int(rng.choice([30, 50, 100])))
         if j >= 6:
-            out.append(_multirotor_problem(f"structure/{structure}/multirotor/{j}", structure, s, fmt, st))
+            out.append(_multirotor_problem(f"structure/{structure}/multirotor/{j}{tail}", structure, s, fmt, st))
             continue
         zones, band = _zones(s, _orbit_radius(s, st, 0.25 * st["max_accel"]), st, rng)
-        pair = {"pair": f"{structure}/{j}", "zones": True}
-        out.append(_multirotor_problem(f"structure/{structure}/multirotor-zones/{j}", structure, s, fmt, st,
+        pair = {"pair": f"{structure}/{j}{tail}", "zones": True}
+        out.append(_multirotor_problem(f"structure/{structure}/multirotor-zones/{j}{tail}", structure, s, fmt, st,
                                        zones, band, tags=pair))
-        out.append(_drone_problem(f"structure/{structure}/drone-zones/{j}", structure, s, fmt, st, zones, band,
+        out.append(_drone_problem(f"structure/{structure}/drone-zones/{j}{tail}", structure, s, fmt, st, zones, band,
                                   tags=pair))
     for j, robot in ((8, "drone"), (9, "drone"), (10, "multirotor")):
         s, rng, fmt = make(j)
         st = _setting(extents[j], rng, FLEET_T)
         build = _drone_problem if robot == "drone" else _multirotor_problem
         for agents in (3, 1):
-            out.append(build(f"structure/{structure}/{robot}-fleet{agents}/{j}", structure, s, fmt, st,
-                             agents=agents, tags={"fleet": f"{structure}/{j}", "agents": agents}))
+            out.append(build(f"structure/{structure}/{robot}-fleet{agents}/{j}{tail}", structure, s, fmt, st,
+                             agents=agents, tags={"fleet": f"{structure}/{j}{tail}", "agents": agents}))
     return out
 
 
@@ -1194,9 +1195,16 @@ def _infeasible_problems():
     return out
 
 
-def problems(certify: bool = True) -> list[ZooProblem]:
+def problems(certify: bool = True, draw: int = 0) -> list[ZooProblem]:
     """Every structure problem, deterministic (fixed seeds). With ``certify`` each feasible problem's witness
-    is checked by :func:`check` (an AssertionError names the first that fails)."""
+    is checked by :func:`check` (an AssertionError names the first that fails). ``draw`` > 0: a hold-out set,
+    the structure classes' problems drawn afresh (other structures, extents and settings)."""
+    if draw:
+        out = [p for ci, structure in enumerate(CLASSES) for p in _class_problems(ci, structure, draw)]
+        for p in out if certify else ():
+            r = check(p, p.witness_columns, p.witness)
+            assert r["feasible"], (p.name, r["violations"][:3])
+        return out
     out = [p for ci, structure in enumerate(CLASSES) for p in _class_problems(ci, structure)]
     out += [_panda_problem(i) for i in range(6)]
     if certify:

@@ -262,3 +262,15 @@ def test_infeasible_problems_say_why(problems):
         else:
             reach = (p.check["horizon"] - 1) * p.check["step"]
             assert np.linalg.norm(np.asarray(p.check["end"]) - start) > reach
+
+
+def test_a_holdout_set_draws_other_problems_of_the_same_classes(problems):
+    """Hold-out set 1: the same classes (but the horizon sweep's) and counts, other names and scenes, every
+    witness certified (the generator certifies each draw it returns)."""
+    held = zoo_plane.problems(draw=1)
+    ours = [p for p in feasible(problems) if p.klass != "plane-sweep-kinematic"]
+    assert sorted({p.klass for p in held}) == sorted({p.klass for p in ours})
+    assert len({p.name for p in held}) == len(held) and not {p.name for p in held} & {p.name for p in problems}
+    assert all(p.name.endswith("/h1") for p in held)
+    by_name = {p.name: p for p in ours}
+    assert all(p.files != by_name[p.name[:-3]].files for p in held)

@@ -218,3 +218,14 @@ def test_the_cylinder_test_agrees_with_dense_sampling():
     exact = lo < hi
     assert np.all(exact[dense])  # every breach the samples see is found
     assert np.all(hi[exact & ~dense] - lo[exact & ~dense] < 1e-3)  # the rest are slivers between samples
+
+
+def test_a_holdout_set_draws_other_structures_of_the_same_classes(zoo):
+    """Hold-out set 1: every structure class with its problems, other structures (certified witnesses: the
+    generator asserts each), names ending /h1."""
+    held = zs.problems(draw=1)
+    ours = [p for p in zoo if p.expect == "feasible" and p.robot != "panda"]
+    assert Counter(p.klass for p in held) == Counter(p.klass for p in ours)
+    assert all(p.name.endswith("/h1") for p in held)
+    by_name = {p.name: p for p in ours}
+    assert all(p.files != by_name[p.name[:-3]].files for p in held)
