@@ -25,7 +25,7 @@ from emmd_cli.pipelines import camera
 from emmd_cli.pipelines.point import LENGTH_RANGE, MOTION_MARGIN
 from emmd_cli.pipelines.report import separation_metrics, solver_metrics
 from emmd_cli.pipelines.types import GimbalOptions, Plan, PlanProblem
-from emmd_cli.robots.double_integrator import control_points
+from emmd_cli.robots.double_integrator import control_points, timed, timed_length
 from emmd_cli.robots.fleet import FleetRobot
 from emmd_cli.robots.multirotor import MultirotorRobot
 from emmd_cli.robots.room import ROOM_MARGIN
@@ -188,16 +188,22 @@ def motion_metrics(P: np.ndarray, V: np.ndarray, R: np.ndarray, yaw: np.ndarray,
 def _initial_fleet(problem: PlanProblem, fr: camera.CameraFrame, robots: list, targets, views, weights, starts,
                    seed: int, moving=None, roadmap=None) -> list[np.ndarray]:
     """Initial variables of every agent: tours through spread targets shared out among the agents
-    (:func:`emmd_cli.initial.initial_paths`), each agent looking as its nearest target does; in a moving world
-    (``moving(t)``: the targets' weights at t seconds) :func:`camera.following`."""
+    (:func:`emmd_cli.initial.initial_paths`), sized to and flown at a timing the multirotor can fly
+    (:func:`emmd_cli.robots.double_integrator.timed`), each agent looking as its nearest target does; in a
+    moving world (``moving(t)``: the targets' weights at t seconds) :func:`camera.following`."""
     rng = np.random.default_rng(seed + 1)
-    step = min(robots[0].step, robots[0].climb)
+    r0 = robots[0]
+    speed = min(r0.step, r0.climb)
+    timing = (0.9 * speed, 0.9 * r0.accel, starts is not None and r0.start_velocity is None, not r0.end_free)
+    cap = timed_length(problem.horizon - 1, *timing)
+    step = min(speed, cap / (0.9 * (problem.horizon - 1))) if cap > 0 else speed  # the tour fits the timing
     if moving is None:
         retour = None if roadmap is None else (
             lambda: camera.roadmap_tours(problem, fr, roadmap(), targets, weights, len(robots), step, seed, starts))
         P0 = camera.clear_tours(initial_paths(targets, weights, len(robots), problem.horizon, step, rng, starts,
                                               blocked=camera.chord_blocker(fr)), fr, step, retour,
                                 camera.room(problem, fr))
+        P0 = timed(P0, *timing, keep_end=False)
     else:
         P0 = camera.following(problem, targets, moving, len(robots), starts, rng)
     usable = np.flatnonzero(weights > 0)

@@ -30,7 +30,7 @@ from emmd_cli.pipelines.report import solver_metrics
 from emmd_cli.pipelines.types import MotionOptions, Plan, PlanProblem
 from emmd_cli.solver.restoration import restore
 from emmd_cli.geometry.spline import curve_points, from_knots
-from emmd_cli.robots.double_integrator import DoubleIntegratorRobot, control_points, knots, ramp_length, ramped
+from emmd_cli.robots.double_integrator import DoubleIntegratorRobot, control_points, knots, timed, timed_length
 from emmd_cli.robots.point import PointRobot
 from emmd_cli.robots.room import BARRIER_DEPTH, ROOM_MARGIN
 from emmd_cli.geometry.arcs import arcs
@@ -206,12 +206,12 @@ def setup(targets, weights, sigma: float, step: float, horizon: int, agents: int
     if room is not None and roadmap is None:  # a tour around the zones, on a roadmap of the free space
         roadmap = zone_roadmap(room, W, robot.step, robot.room_margin, None if lo is None else (lo, hi))
     keep = 1.0 - MOTION_MARGIN
-    ramps = None  # a double integrator's initial timing: (speed, accel, from rest, to rest) per step
+    timing = None  # a double integrator's initial timing: (speed, accel, from rest, to rest) per step
     tour_step = robot.step
     if motion is not None and not unicycle:
-        ramps = (0.9 * keep * robot.step, 0.9 * keep * motion.max_accel * dt * dt / scale, robot.start is not None,
-                 not motion.end_free)
-        cap = ramp_length(horizon - 1, ramps[0], ramps[1], int(ramps[2]) + int(ramps[3]))
+        timing = (0.9 * keep * robot.step, 0.9 * keep * motion.max_accel * dt * dt / scale, robot.start is not None,
+                 not motion.end_free or robot.end is not None)  # an end reached at rest is an end reached
+        cap = timed_length(horizon - 1, *timing)
         tour_step = min(robot.step, cap / (0.9 * (horizon - 1))) if cap > 0 else robot.step
     X0 = initial_paths(W, np.asarray(weights, dtype=float), agents, horizon, tour_step,
                        np.random.default_rng(seed + 1), robot.start, robot.end, roadmap=roadmap)
@@ -234,7 +234,7 @@ def setup(targets, weights, sigma: float, step: float, horizon: int, agents: int
                                accel=keep * motion.max_accel * dt * dt / scale, start=robot.start, end=robot.end,
                                end_free=motion.end_free, lo=lo, hi=hi, smoothness=smoothness, room=room,
                                room_margin=robot.room_margin, crossings=crossings)
-    C0 = control_points(ramped(X0, *ramps, keep_end=robot.end is not None))
+    C0 = control_points(timed(X0, *timing, keep_end=robot.end is not None))
     if lo is not None:
         C0 = np.clip(C0, lo, hi)
     if robot.start is not None:  # held fixed: at rest at the start

@@ -64,37 +64,77 @@ def ramp_length(steps: int, speed: float, accel: float, ramps: int) -> float:
     return v * steps - ramps * v * v / (2.0 * accel)
 
 
-def ramped(P: np.ndarray, speed: float, accel: float, start_at_rest: bool, end_at_rest: bool,
-           keep_end: bool) -> np.ndarray:
-    """Paths (A, T, d) moved along themselves to a trapezoidal timing: from rest at the start (``start_at_rest``),
-    at most ``speed`` per step with ``accel`` per step^2, to rest at the end (``end_at_rest``), reaching the
-    path's end at the last step. A path longer than the profile covers is cut to what it covers, or, where its
-    end is fixed (``keep_end``), timed faster than the bounds (the solver then slows it). An initial guess whose
-    rests and accelerations already hold (a path at full speed to the last step had to stop in one)."""
+def timed_length(steps: int, speed: float, accel: float, start_at_rest: bool, end_at_rest: bool) -> float:
+    """The longest straight path :func:`timed` flies in ``steps`` steps: what a tour may be long."""
+    return ramp_length(steps, speed, accel / np.sqrt(2.0), int(start_at_rest) + int(end_at_rest))
+
+
+TIMING_POINTS = 8  # a path is timed on this many points per step bound of its length
+
+
+def _speeds(limit: np.ndarray, h: float, part: float, start_at_rest: bool, end_at_rest: bool) -> np.ndarray:
+    """The fastest speeds at points h apart along a path, each at most its ``limit``, changing by at most
+    ``part`` per step^2 along the path (v^2 by 2 part h a point), from and to rest where asked: the forward
+    and backward passes, in closed form (v_k^2 = min over j of limit_j^2 + 2 part h |k - j|)."""
+    c = np.square(limit)
+    if start_at_rest:
+        c[0] = 0.0
+    if end_at_rest:
+        c[-1] = 0.0
+    k, rate = np.arange(len(c)), 2.0 * part * h
+    c = np.minimum(c, rate * k + np.minimum.accumulate(c - rate * k))
+    c = np.minimum(c, np.minimum.accumulate((c + rate * k)[::-1])[::-1] - rate * k)
+    return np.sqrt(np.maximum(c, 0.0))
+
+
+def _duration(v: np.ndarray, h: float) -> np.ndarray:
+    """The times (steps) at points h apart flown at the speeds v (constant acceleration between points)."""
+    return np.concatenate([[0.0], np.cumsum(2.0 * h / np.maximum(v[:-1] + v[1:], 1e-300))])
+
+
+def timed(P: np.ndarray, speed: float, accel: float, start_at_rest: bool, end_at_rest: bool,
+          keep_end: bool) -> np.ndarray:
+    """Paths (A, T, d) moved along themselves to a timing a double integrator can fly: at most ``speed`` per
+    step, and along-path and across-path accelerations each at most accel / sqrt(2) per step^2 (so together at
+    most ``accel``): from rest at the start (``start_at_rest``) and to rest at the end (``end_at_rest``), slowed
+    at every bend to sqrt(accel / sqrt(2) / curvature) (on the path resampled TIMING_POINTS points per step
+    bound). A path the timing flies in fewer than T - 1 steps is flown slower, to end at the last step; a longer
+    one is cut where the last step reaches (stopping there, when it ends at rest), or, where its end is fixed
+    (``keep_end``), flown faster than the bounds (the solver then slows it). An initial guess whose rests and
+    accelerations hold: a tour at full speed turned its corners, and stopped at its end, in one step."""
     A, T, _ = P.shape
-    tau, ramps = T - 1, int(start_at_rest) + int(end_at_rest)
-    if tau <= 0 or accel <= 0:
+    if T < 2 or accel <= 0 or speed <= 0:
         return P
+    part = accel / np.sqrt(2.0)
     out = np.empty_like(P)
-    t = np.arange(T, dtype=float)
     for a in range(A):
         L = polyline.length(P[a])
-        cap = ramp_length(tau, speed, accel, ramps)
-        v = speed if ramps == 0 else min(speed, accel * tau / ramps)
-        path, scale = P[a], 1.0
-        if L <= cap:  # the cruise speed that covers L exactly
-            root = np.sqrt(max(0.0, tau * tau - 2.0 * ramps * L / accel))
-            v = L / tau if ramps == 0 else accel * (tau - root) / ramps
-        elif keep_end:
-            scale = L / cap
-        else:
-            path, L = polyline.truncate(P[a], cap), cap
-        up = v / accel if start_at_rest else 0.0
-        down = v / accel if end_at_rest else 0.0
-        s = np.where(t < up, 0.5 * accel * t * t, 0.5 * accel * up * up + v * (t - up))
-        if end_at_rest:
-            s = np.where(t > tau - down, L / scale - 0.5 * accel * (tau - t) ** 2, s)
-        out[a] = polyline.at_arc(path, np.clip(s * scale, 0.0, L))
+        if L == 0:
+            out[a] = P[a]
+            continue
+        n = max(3, int(np.ceil(TIMING_POINTS * L / speed)) + 1)
+        Q, h = polyline.resample(P[a], n), L / (n - 1)
+        u = np.diff(Q, axis=0)
+        u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-300)
+        bend = np.arccos(np.clip(np.sum(u[:-1] * u[1:], axis=1), -1.0, 1.0))  # radians at the inner points
+        limit = np.full(n, speed)
+        limit[1:-1] = np.minimum(speed, np.sqrt(part * h / np.maximum(bend, 1e-12)))
+
+        def times(m):
+            return _duration(_speeds(limit[:m].copy(), h, part, start_at_rest, end_at_rest), h)
+
+        t, m = times(n), n
+        at = np.linspace(0.0, t[-1], T)
+        if t[-1] > T - 1 and not keep_end and not end_at_rest:
+            at = np.arange(T, dtype=float)
+        elif t[-1] > T - 1 and not keep_end:  # the most of the path that stops in time: bisection on its points
+            lo, hi = 2, n
+            while hi - lo > 1:
+                mid = (lo + hi) // 2
+                lo, hi = (mid, hi) if times(mid)[-1] <= T - 1 else (lo, mid)
+            m, t = lo, times(lo)
+            at = np.linspace(0.0, t[-1], T)
+        out[a] = polyline.at_arc(Q[:m], np.interp(at, t, np.arange(m) * h))
     return out
 
 
