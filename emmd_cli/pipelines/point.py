@@ -30,7 +30,8 @@ from emmd_cli.pipelines.report import solver_metrics
 from emmd_cli.pipelines.types import MotionOptions, Plan, PlanProblem
 from emmd_cli.solver.restoration import restore
 from emmd_cli.geometry.spline import curve_points, from_knots
-from emmd_cli.robots.double_integrator import DoubleIntegratorRobot, control_points, knots, timed, timed_length
+from emmd_cli.robots.double_integrator import (DoubleIntegratorRobot, control_points, flight_steps, knots, timed,
+                                             timed_length)
 from emmd_cli.robots.point import PointRobot
 from emmd_cli.robots.room import BARRIER_DEPTH, ROOM_MARGIN
 from emmd_cli.geometry.arcs import arcs
@@ -213,12 +214,17 @@ def setup(targets, weights, sigma: float, step: float, horizon: int, agents: int
                  not motion.end_free or robot.end is not None)  # an end reached at rest is an end reached
         cap = timed_length(horizon - 1, *timing)
         tour_step = min(robot.step, cap / (0.9 * (horizon - 1))) if cap > 0 else robot.step
-    X0 = initial_paths(W, np.asarray(weights, dtype=float), agents, horizon, tour_step,
-                       np.random.default_rng(seed + 1), robot.start, robot.end, roadmap=roadmap)
-    if lo is not None:
-        X0 = np.clip(X0, lo, hi)
-    if room is not None:  # what the roadmap could not route (a start off it): rerouted at T steps
-        X0 = robot.states(robot.reroute(X0.ravel()))
+    for _ in range(TOUR_TRIES):
+        X0 = initial_paths(W, np.asarray(weights, dtype=float), agents, horizon, tour_step,
+                           np.random.default_rng(seed + 1), robot.start, robot.end, roadmap=roadmap)
+        if lo is not None:
+            X0 = np.clip(X0, lo, hi)
+        if room is not None:  # what the roadmap could not route (a start off it): rerouted at T steps
+            X0 = robot.states(robot.reroute(X0.ravel()))
+        need = 0.0 if timing is None or robot.end is None else flight_steps(X0, *timing)
+        if need <= horizon - 1:
+            break
+        tour_step *= 0.9 * (horizon - 1) / need  # a tour to a fixed end that its timing cannot fly: a shorter one
     if motion is None:
         return PointSetup(robot=robot, z0=X0.ravel(), centre=centre, scale=scale, internal_targets=W, roadmap=roadmap)
     if unicycle:
@@ -282,6 +288,8 @@ def _with_headings(X0: np.ndarray, start_heading: float | None) -> np.ndarray:
         th = np.unwrap(th, axis=1)
     return np.concatenate([X0, th[..., None]], axis=2)
 
+
+TOUR_TRIES = 3  # a double integrator's initial tours to a fixed end, each shorter, until its timing fits
 
 # a double integrator plans 0.2 % inside its speed and acceleration bounds, so that the solver's
 # tolerance (1e-3 relative) leaves the stated bounds unbroken

@@ -92,6 +92,37 @@ def _duration(v: np.ndarray, h: float) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(2.0 * h / np.maximum(v[:-1] + v[1:], 1e-300))])
 
 
+def _timing(path: np.ndarray, speed: float, accel: float, start_at_rest: bool, end_at_rest: bool):
+    """The path (n, d) resampled TIMING_POINTS points per step bound, its spacing, and the time function
+    ``times(m) -> (m,)`` (steps) of its first m points at :func:`timed`'s speeds (ending at rest at point m
+    when ``end_at_rest``); None for a path of no length."""
+    L = polyline.length(path)
+    if L == 0:
+        return None
+    part = accel / np.sqrt(2.0)
+    n = max(3, int(np.ceil(TIMING_POINTS * L / speed)) + 1)
+    Q, h = polyline.resample(path, n), L / (n - 1)
+    u = np.diff(Q, axis=0)
+    u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-300)
+    bend = np.arccos(np.clip(np.sum(u[:-1] * u[1:], axis=1), -1.0, 1.0))  # radians at the inner points
+    limit = np.full(n, speed)
+    limit[1:-1] = np.minimum(speed, np.sqrt(part * h / np.maximum(bend, 1e-12)))
+
+    def times(m):
+        return _duration(_speeds(limit[:m].copy(), h, part, start_at_rest, end_at_rest), h)
+
+    return Q, h, times
+
+
+def flight_steps(P: np.ndarray, speed: float, accel: float, start_at_rest: bool, end_at_rest: bool) -> float:
+    """The most steps any of the paths (A, T, d) takes at :func:`timed`'s timing."""
+    out = 0.0
+    for path in P:
+        timing = _timing(path, speed, accel, start_at_rest, end_at_rest)
+        out = max(out, 0.0 if timing is None else float(timing[2](len(timing[0]))[-1]))
+    return out
+
+
 def timed(P: np.ndarray, speed: float, accel: float, start_at_rest: bool, end_at_rest: bool,
           keep_end: bool) -> np.ndarray:
     """Paths (A, T, d) moved along themselves to a timing a double integrator can fly: at most ``speed`` per
@@ -100,29 +131,19 @@ def timed(P: np.ndarray, speed: float, accel: float, start_at_rest: bool, end_at
     at every bend to sqrt(accel / sqrt(2) / curvature) (on the path resampled TIMING_POINTS points per step
     bound). A path the timing flies in fewer than T - 1 steps is flown slower, to end at the last step; a longer
     one is cut where the last step reaches (stopping there, when it ends at rest), or, where its end is fixed
-    (``keep_end``), flown faster than the bounds (the solver then slows it). An initial guess whose rests and
-    accelerations hold: a tour at full speed turned its corners, and stopped at its end, in one step."""
+    (``keep_end``), flown faster than the bounds (the solver then slows it; :func:`flight_steps` tells the
+    caller to tour shorter). An initial guess whose rests and accelerations hold: a tour at full speed turned
+    its corners, and stopped at its end, in one step."""
     A, T, _ = P.shape
     if T < 2 or accel <= 0 or speed <= 0:
         return P
-    part = accel / np.sqrt(2.0)
-    out = np.empty_like(P)
+    out = P.copy()
     for a in range(A):
-        L = polyline.length(P[a])
-        if L == 0:
-            out[a] = P[a]
+        timing = _timing(P[a], speed, accel, start_at_rest, end_at_rest)
+        if timing is None:
             continue
-        n = max(3, int(np.ceil(TIMING_POINTS * L / speed)) + 1)
-        Q, h = polyline.resample(P[a], n), L / (n - 1)
-        u = np.diff(Q, axis=0)
-        u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-300)
-        bend = np.arccos(np.clip(np.sum(u[:-1] * u[1:], axis=1), -1.0, 1.0))  # radians at the inner points
-        limit = np.full(n, speed)
-        limit[1:-1] = np.minimum(speed, np.sqrt(part * h / np.maximum(bend, 1e-12)))
-
-        def times(m):
-            return _duration(_speeds(limit[:m].copy(), h, part, start_at_rest, end_at_rest), h)
-
+        Q, h, times = timing
+        n = len(Q)
         t, m = times(n), n
         at = np.linspace(0.0, t[-1], T)
         if t[-1] > T - 1 and not keep_end and not end_at_rest:
