@@ -57,16 +57,12 @@ def control_points(P: np.ndarray, v0: np.ndarray | None = None) -> np.ndarray:
     return np.einsum("ij,ajk->aik", np.linalg.pinv(M), rhs)
 
 
-def ramp_length(steps: int, speed: float, accel: float, ramps: int) -> float:
-    """The longest path a trapezoidal profile covers in ``steps`` steps at most ``speed`` per step and ``accel``
-    per step^2, with ``ramps`` (0, 1 or 2) of its ends at rest."""
-    v = speed if ramps == 0 else min(speed, accel * steps / ramps)
-    return v * steps - ramps * v * v / (2.0 * accel)
-
-
 def timed_length(steps: int, speed: float, accel: float, start_at_rest: bool, end_at_rest: bool) -> float:
-    """The longest straight path :func:`timed` flies in ``steps`` steps: what a tour may be long."""
-    return ramp_length(steps, speed, accel / np.sqrt(2.0), int(start_at_rest) + int(end_at_rest))
+    """The longest straight path :func:`timed` flies in ``steps`` steps (a trapezoidal profile at most ``speed``
+    per step, accel / sqrt(2) per step^2 along it, from and to rest where asked): what a tour may be long."""
+    ramps, a = int(start_at_rest) + int(end_at_rest), accel / np.sqrt(2.0)
+    v = speed if ramps == 0 else min(speed, a * steps / ramps)
+    return v * steps - ramps * v * v / (2.0 * a)
 
 
 TIMING_POINTS = 8  # a path is timed on this many points per step bound of its length
