@@ -251,7 +251,7 @@ def run(problem: Problem, z0: np.ndarray, settings: SolverSettings | None = None
         base = None if problem.barrier is None else problem.barrier(z)
         inner = minimize(lagrangian, z, min(opt.inner_iter, opt.max_iter - iterations), opt.gtol, opt.beta,
                          rtol=opt.rtol, window=opt.window, backtrack=opt.backtrack, step=last_step,
-                         deadline=opt.deadline, tiny=tiny, patience=STALL_PATIENCE, tiny_before=tiny_for)
+                         deadline=opt.deadline, tiny=tiny, patience=STALL_PATIENCE)
         last_step = inner.step
         step = float(np.max(np.abs(inner.z - z), initial=0.0))
         z = inner.z if problem.recentre is None else problem.recentre(inner.z)
@@ -267,9 +267,9 @@ def run(problem: Problem, z0: np.ndarray, settings: SolverSettings | None = None
         keep(z, viol)
         stalled_for = 0 if viol <= STALL_DECREASE * min(prev_viol, np.inf) or viol <= opt.tol \
             else stalled_for + inner.iterations
-        if viol > opt.tol:
-            trace.longest_stall = max(trace.longest_stall, inner.tiny_longest)
-            tiny_for = inner.tiny_tail
+        if viol > opt.tol:  # a run of tiny steps measured across inner solves (NCG's patience counts its own)
+            trace.longest_stall = max(trace.longest_stall, tiny_for + inner.tiny_head, inner.tiny_longest)
+            tiny_for = tiny_for + inner.iterations if inner.tiny_head == inner.iterations else inner.tiny_tail
         else:
             tiny_for = 0
         lam = lam + rho * h

@@ -76,7 +76,8 @@ class NCGResult:
     evaluations: int
     reason: str
     step: float | None = None  # the largest entry of the last step taken (None: none taken)
-    tiny_longest: int = 0      # the longest run of accepted steps below ``tiny`` (``tiny_before`` included) ...
+    tiny_head: int = 0         # accepted steps below ``tiny`` in a row: the first run, ...
+    tiny_longest: int = 0      # ... the longest, ...
     tiny_tail: int = 0         # ... and the run at the end
 
 
@@ -169,7 +170,7 @@ def _stop_reason(history: list, f: float, f_new: float, ftol: float, rtol: float
 def minimize(fun_grad, z0: np.ndarray, max_iter: int, gtol: float = 1e-6,
              beta: str = "polak-ribiere", ftol: float = 1e-12, rtol: float = 0.0,
              window: int = 10, backtrack: bool = False, step: float | None = None,
-             deadline: float | None = None, tiny: float = 0.0, patience: int = 0, tiny_before: int = 0) -> NCGResult:
+             deadline: float | None = None, tiny: float = 0.0, patience: int = 0) -> NCGResult:
     """Minimize a smooth function given as ``fun_grad(z) -> (f, grad)``.
 
     Stops when the largest gradient entry is <= ``gtol`` ("gradient"), when an
@@ -179,8 +180,7 @@ def minimize(fun_grad, z0: np.ndarray, max_iter: int, gtol: float = 1e-6,
     the line search fails twice in a row ("line search failed") or after
     ``max_iter`` iterations ("iterations"), once ``deadline`` (``time.monotonic()``) has passed
     ("time limit"), or after ``patience`` accepted steps in a row whose largest entry is below ``tiny``
-    ("stalled"; patience 0: never; ``tiny_before`` such steps ended the previous call, and count towards
-    it). ``backtrack``: scale-aware first steps from ``step``
+    ("stalled"; patience 0: never). ``backtrack``: scale-aware first steps from ``step``
     (the last step of the previous call) and a backtracking fallback, see the module docstring.
     """
     rule = BETA_RULES[beta]
@@ -193,7 +193,7 @@ def minimize(fun_grad, z0: np.ndarray, max_iter: int, gtol: float = 1e-6,
     it = 0
     history = [f]
     stiff = False  # backtrack: the last step needed the fallback, so this one goes straight to it
-    small = longest = tiny_before  # accepted steps in a row below ``tiny``, and the longest run
+    small = head = longest = 0  # accepted steps in a row below ``tiny``: now, the first run, the longest
     while it < max_iter:
         if np.max(np.abs(g)) <= gtol:
             reason = "gradient"
@@ -221,6 +221,7 @@ def minimize(fun_grad, z0: np.ndarray, max_iter: int, gtol: float = 1e-6,
         step = alpha * float(np.max(np.abs(d)))
         it += 1
         small = small + 1 if step < tiny else 0
+        head += small == it  # still the first run
         longest = max(longest, small)
         stop = "stalled" if patience and small >= patience else _stop_reason(history, f, f_new, ftol, rtol, window)
         if stop is not None:
@@ -229,4 +230,4 @@ def minimize(fun_grad, z0: np.ndarray, max_iter: int, gtol: float = 1e-6,
         d = -g_new + rule(g_new, g, d) * d
         f_old, f, g = f, f_new, g_new
     return NCGResult(z=z, f=f, g=g, iterations=it, evaluations=memo.evaluations, reason=reason, step=step,
-                     tiny_longest=longest, tiny_tail=small)
+                     tiny_head=head, tiny_longest=longest, tiny_tail=small)

@@ -116,15 +116,14 @@ def _valley(k):
 
 
 def test_ncg_counts_its_runs_of_tiny_steps():
-    """In a steep valley NCG takes runs of steps below ``tiny``: the longest run and the run at the end are
-    counted, with the run that ended the previous call; steeper still, its one step is tiny."""
-    def run(k, before=0, patience=10):
-        return minimize(_valley(k), np.array([-1.2, 1.44]), max_iter=200, tiny=1e-7, patience=patience, gtol=0.0,
-                        backtrack=True, tiny_before=before)
+    """In a steep valley NCG takes runs of steps below ``tiny``: the first, longest and last runs are counted;
+    steeper still, its one step is tiny."""
+    def run(k):
+        return minimize(_valley(k), np.array([-1.2, 1.44]), max_iter=200, tiny=1e-7, patience=10, gtol=0.0,
+                        backtrack=True)
 
     res = run(1e8)
-    assert 1 <= res.tiny_longest <= res.iterations and res.tiny_tail <= res.tiny_longest
+    assert 1 <= res.tiny_longest <= res.iterations
+    assert res.tiny_head <= res.tiny_longest and res.tiny_tail <= res.tiny_longest
     one = run(1e12)
-    assert one.iterations == one.tiny_longest == one.tiny_tail == 1
-    carried = run(1e12, before=9)  # the tenth tiny step in a row: a stall
-    assert carried.reason == "stalled" and carried.tiny_longest == carried.tiny_tail == 10
+    assert one.iterations == one.tiny_head == one.tiny_longest == one.tiny_tail == 1
