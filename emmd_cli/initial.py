@@ -152,14 +152,16 @@ def initial_paths(points, weights, agents: int, horizon: int, step: float, rng,
             return paths
     order_all = spread_points(points, weights, 2 * agents * horizon, rng)
     k = min(len(order_all), agents * horizon)
+    # two stops per agent at least without a start: one stop would be a path standing still
+    fewest = min(len(order_all), max(2, agents) if start is not None else 2 * agents)
     for _ in range(8):
         P = points[order_all[:k]]
         first = int(np.argmin(np.sum((P - start[0]) ** 2, axis=1))) if start is not None else 0
         tour = P[open_tour(P, first, blocked)]
         length = polyline.length(tour)
-        if length <= agents * budget or k <= max(2, agents):
+        if length <= agents * budget or k <= fewest:
             break
-        k = max(2, agents, int(k * (agents * budget / length) ** 2 * 0.9))  # a point for every agent at least
+        k = max(fewest, int(k * (agents * budget / length) ** 2 * 0.9))
     pieces = np.array_split(np.arange(len(tour)), agents)
     paths = []
     for a, piece in enumerate(pieces):

@@ -5,7 +5,7 @@ import pytest
 
 from emmd_cli.geometry import polyline
 from emmd_cli.geometry.roadmap import Roadmap
-from emmd_cli.initial import most_that_fit, roadmap_paths
+from emmd_cli.initial import initial_paths, most_that_fit, roadmap_paths
 
 
 @pytest.mark.parametrize("budget, expect", [(37.5, 37), (0.5, 2), (1e9, 90)])
@@ -32,3 +32,12 @@ def test_roadmap_tour_far_beyond_the_budget_still_moves():
     length = polyline.length(paths[0])
     assert 0.5 * budget < length <= budget + 1e-9
     assert len(np.unique(paths[0].round(6), axis=0)) == 20
+
+
+def test_a_fleet_tour_far_beyond_the_budget_still_moves_every_agent():
+    """Three agents without starts on a ring whose tour is far beyond their budget: the tour kept a stop per
+    agent, so each agent stood still at its stop; now each gets two at least."""
+    a = np.linspace(0, 2 * np.pi, 400, endpoint=False)
+    ring = 5 + 4 * np.c_[np.cos(a), np.sin(a)]
+    paths = initial_paths(ring, np.ones(len(ring)), 3, 20, 0.01, np.random.default_rng(0))
+    assert all(polyline.length(P) > 0 for P in paths)
