@@ -85,14 +85,15 @@ def old_initial_paths(points, weights, agents, horizon, step, rng, start=None, e
     budget = 0.9 * step * (horizon - 1)
     order_all = old_spread_points(points, weights, 2 * agents * horizon, rng)
     k = min(len(order_all), agents * horizon)
+    fewest = min(len(order_all), max(2, agents) if start is not None else 2 * agents)  # two stops an agent (e73cee4)
     for _ in range(8):
         P = points[order_all[:k]]
         first = int(np.argmin(np.sum((P - start[0]) ** 2, axis=1))) if start is not None else 0
         tour = P[old_tour(P, first, blocked)]
         length = polyline.length(tour)
-        if length <= agents * budget or k <= max(2, agents):  # a stop for every agent (4ec59df)
+        if length <= agents * budget or k <= fewest:
             break
-        k = max(2, agents, int(k * (agents * budget / length) ** 2 * 0.9))
+        k = max(fewest, int(k * (agents * budget / length) ** 2 * 0.9))
     pieces = np.array_split(np.arange(len(tour)), agents)
     paths = []
     for a, piece in enumerate(pieces):
