@@ -13,14 +13,7 @@ def length(path: np.ndarray) -> float:
 
 def resample(path: np.ndarray, count: int) -> np.ndarray:
     """``count`` points at equal arc length along a polyline (n, d)."""
-    if len(path) == 1:
-        return np.repeat(path, count, axis=0)
-    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
-    if s[-1] == 0:
-        return np.repeat(path[:1], count, axis=0)
-    t = np.linspace(0.0, s[-1], count)
-    return np.stack([np.interp(t, s, path[:, k]) for k in range(path.shape[1])], axis=1)
+    return at_arc(path, np.linspace(0.0, _arcs(path)[-1], count))
 
 
 def truncate(path: np.ndarray, arc: float) -> np.ndarray:
@@ -42,8 +35,12 @@ def truncate(path: np.ndarray, arc: float) -> np.ndarray:
 
 def at_arc(path: np.ndarray, arcs: np.ndarray) -> np.ndarray:
     """Points (m, d) of the polyline ``path`` (n, d) at the arc lengths ``arcs`` (m,), clamped to its ends."""
-    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
+    s = _arcs(path)
     if s[-1] == 0:
         return np.repeat(path[:1], len(arcs), axis=0)
     return np.stack([np.interp(arcs, s, path[:, k]) for k in range(path.shape[1])], axis=1)
+
+
+def _arcs(path: np.ndarray) -> np.ndarray:
+    """The arc length (n,) of a polyline (n, d) at each of its points, from 0."""
+    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])

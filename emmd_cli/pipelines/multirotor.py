@@ -25,7 +25,7 @@ from emmd_cli.pipelines import camera
 from emmd_cli.pipelines.point import LENGTH_RANGE, MOTION_MARGIN
 from emmd_cli.pipelines.report import separation_metrics, solver_metrics
 from emmd_cli.pipelines.types import GimbalOptions, Plan, PlanProblem
-from emmd_cli.robots.double_integrator import control_points, timed, timed_length
+from emmd_cli.robots.double_integrator import control_points, timed, timed_step
 from emmd_cli.robots.fleet import FleetRobot
 from emmd_cli.robots.multirotor import MultirotorRobot
 from emmd_cli.robots.room import ROOM_MARGIN
@@ -195,8 +195,7 @@ def _initial_fleet(problem: PlanProblem, fr: camera.CameraFrame, robots: list, t
     r0 = robots[0]
     speed = min(r0.step, r0.climb)
     timing = (0.9 * speed, 0.9 * r0.accel, starts is not None and r0.start_velocity is None, not r0.end_free)
-    cap = timed_length(problem.horizon - 1, *timing)
-    step = min(speed, cap / (0.9 * (problem.horizon - 1))) if cap > 0 else speed  # the tour fits the timing
+    step = timed_step(speed, problem.horizon - 1, *timing)  # the tour fits the timing
     if moving is None:
         retour = None if roadmap is None else (
             lambda: camera.roadmap_tours(problem, fr, roadmap(), targets, weights, len(robots), step, seed, starts))

@@ -31,7 +31,7 @@ from emmd_cli.pipelines.types import MotionOptions, Plan, PlanProblem
 from emmd_cli.solver.restoration import restore
 from emmd_cli.geometry.spline import curve_points, from_knots
 from emmd_cli.robots.double_integrator import (DoubleIntegratorRobot, control_points, flight_steps, knots, timed,
-                                             timed_length)
+                                             timed_step)
 from emmd_cli.robots.point import PointRobot
 from emmd_cli.robots.room import BARRIER_DEPTH, ROOM_MARGIN
 from emmd_cli.geometry.arcs import arcs
@@ -212,8 +212,7 @@ def setup(targets, weights, sigma: float, step: float, horizon: int, agents: int
     if motion is not None and not unicycle:
         timing = (0.9 * keep * robot.step, 0.9 * keep * motion.max_accel * dt * dt / scale, robot.start is not None,
                  not motion.end_free or robot.end is not None)  # an end reached at rest is an end reached
-        cap = timed_length(horizon - 1, *timing)
-        tour_step = min(robot.step, cap / (0.9 * (horizon - 1))) if cap > 0 else robot.step
+        tour_step = timed_step(robot.step, horizon - 1, *timing)
     for _ in range(TOUR_TRIES):
         X0 = initial_paths(W, np.asarray(weights, dtype=float), agents, horizon, tour_step,
                            np.random.default_rng(seed + 1), robot.start, robot.end, roadmap=roadmap)

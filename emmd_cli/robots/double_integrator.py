@@ -65,6 +65,14 @@ def timed_length(steps: int, speed: float, accel: float, start_at_rest: bool, en
     return v * steps - ramps * v * v / (2.0 * a)
 
 
+def timed_step(step: float, steps: int, speed: float, accel: float, start_at_rest: bool, end_at_rest: bool) -> float:
+    """The step bound to size an initial tour by (:func:`emmd_cli.initial.initial_paths` fills 0.9 x ``step`` x
+    ``steps``) so that :func:`timed` can fly it: at most ``step``, less where the rests and accelerations cost
+    length."""
+    cap = timed_length(steps, speed, accel, start_at_rest, end_at_rest)
+    return min(step, cap / (0.9 * steps)) if cap > 0 else step
+
+
 TIMING_POINTS = 8  # a path is timed on this many points per step bound of its length
 
 
